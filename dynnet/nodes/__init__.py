@@ -1,0 +1,5 @@
+"""Network vertices (sections 2.3, 2.5, 2.6)."""
+
+from dynnet.nodes.node import NeighbourState, Node
+
+__all__ = ["NeighbourState", "Node"]

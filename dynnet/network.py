@@ -1,0 +1,309 @@
+"""Sections 2.3-2.5: the dynamic network as a networkx graph of node and edge objects."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from itertools import combinations
+
+import networkx as nx
+import numpy as np
+
+from dynnet.collision.base import Correspondences, Topology
+from dynnet.edges import ExternalEdge, InternalEdge
+from dynnet.errors import InputError, require
+from dynnet.material import Material
+from dynnet.nodes import Node
+
+#: refuse to materialise more external edges than this (each is a Python object on the graph)
+MAX_MATERIALISED_EXTERNAL_EDGES = 200_000
+
+
+def _array(value, name: str, dtype, shape: tuple) -> np.ndarray:
+    """``value`` as an array of ``dtype`` whose shape matches ``shape`` (None = any length)."""
+    try:
+        array = np.asarray(value, dtype=dtype)
+    except (TypeError, ValueError) as error:
+        raise InputError(f"{name}: cannot be read as an array of {np.dtype(dtype)}: {error}")
+    if dtype is np.int64:
+        raw = np.asarray(value)
+        require(
+            raw.size == 0 or np.issubdtype(raw.dtype, np.integer) or np.array_equal(raw, array),
+            name,
+            "an array with non-integer entries",
+            "must hold integer ids",
+        )
+    ok = array.ndim == len(shape) and all(
+        want is None or got == want for got, want in zip(array.shape, shape, strict=True)
+    )
+    wanted = "(" + ", ".join("n" if s is None else str(s) for s in shape) + ")"
+    require(ok, f"{name}.shape", array.shape, f"must be {wanted}")
+    return array
+
+
+class DynamicNetwork:
+    """The network of section 2: one :class:`~dynnet.nodes.Node` per vertex, internal edges
+    between vertices of one object, external edges between objects.
+
+    ``net.graph`` is a :class:`networkx.DiGraph`; node ``i`` has the attribute ``"node"`` (the
+    :class:`~dynnet.nodes.Node`) and every edge the attribute ``"edge"`` (an
+    :class:`~dynnet.edges.InternalEdge` or :class:`~dynnet.edges.ExternalEdge`). An edge
+    ``u -> v`` carries a force on ``v``. Internal edges exist in both directions. External edges
+    are materialised where ``omega = 1`` (the source is in the target's ``chi2``) and change every
+    round; with ``all_external_edges=True`` all ``2 N1 N2`` of them are (small networks only).
+
+    Build it with :meth:`from_arrays` (or ``from_meshes``). Run it with :func:`dynnet.run`.
+    """
+
+    def __init__(
+        self,
+        rest_positions: np.ndarray,
+        object_index: np.ndarray,
+        status: np.ndarray,
+        internal_edges: np.ndarray,
+        materials: tuple[Material, ...],
+        faces: np.ndarray | None,
+        face_object: np.ndarray | None,
+        external_input: np.ndarray,
+        all_external_edges: bool,
+        names: tuple[str, ...],
+    ):
+        for array in (rest_positions, object_index, status, internal_edges, external_input):
+            array.setflags(write=False)
+        self.rest_positions = rest_positions
+        self.object_index = object_index
+        self.status = status
+        self.internal_edges = internal_edges
+        self.materials = materials
+        self.faces = faces
+        self.face_object = face_object
+        self.external_input = external_input
+        self.all_external_edges = all_external_edges
+        self.names = names
+        surface = np.zeros(len(rest_positions), dtype=bool)
+        if faces is None:
+            surface[:] = True
+        else:
+            surface[faces.ravel()] = True
+        surface.setflags(write=False)
+        self.topology = Topology(object_index, faces, face_object, surface)
+        self.graph = nx.DiGraph()
+        self._nodes = [
+            Node(i, object_index[i], rest_positions[i], status[i],
+                 materials[object_index[i]].K_inv, external_input[i])
+            for i in range(len(rest_positions))
+        ]  # fmt: skip
+        for node in self._nodes:
+            self.graph.add_node(node.id, node=node, object=node.object, status=node.status)
+        for i, j in internal_edges:
+            K = materials[object_index[i]].K
+            a, b = self._nodes[i], self._nodes[j]
+            self.graph.add_edge(i, j, edge=InternalEdge(a, b, K), kind="internal")
+            self.graph.add_edge(j, i, edge=InternalEdge(b, a, K), kind="internal")
+        if all_external_edges:
+            for a, b in combinations(range(self.n_objects), 2):
+                for i in np.flatnonzero(object_index == a):
+                    for j in np.flatnonzero(object_index == b):
+                        self._add_external(int(i), int(j))
+                        self._add_external(int(j), int(i))
+
+    # -- construction ----------------------------------------------------------------------------
+    @classmethod
+    def from_arrays(
+        cls,
+        rest_positions,
+        object_index,
+        status,
+        internal_edges,
+        materials: Material | Sequence[Material],
+        faces=None,
+        external_input=None,
+        *,
+        all_external_edges: bool = False,
+        names: Sequence[str] | None = None,
+    ) -> DynamicNetwork:
+        """Build a network from plain arrays (sections 2.3-2.5, 2.8).
+
+        Parameters
+        ----------
+        rest_positions : (n, 3) float
+            ``P`` of every vertex, finite.
+        object_index : (n,) int
+            The object of every vertex, ``0 .. n_objects - 1``, at least two objects.
+        status : (n,) int
+            1 mobile, 0 fixed.
+        internal_edges : (m, 2) int
+            Undirected pairs of vertices of the same object (both directions are added).
+        materials : Material or sequence of Material
+            One per object (or one for all).
+        faces : (f, 3) int, optional
+            Surface triangles in node ids, each within one object; needed by inside tests.
+        external_input : (n, 3) float, optional
+            ``s(v,in)``, e.g. gravity; zero by default.
+        all_external_edges : bool
+            Materialise all ``2 N1 N2`` external edges instead of only the active ones.
+        names : sequence of str, optional
+            A name per object.
+
+        Examples
+        --------
+        >>> net = DynamicNetwork.from_arrays(
+        ...     [[0, 0, 0], [1, 0, 0], [0.5, 0, 0], [1.5, 0, 0]], [0, 0, 1, 1], [0, 1, 1, 0],
+        ...     [[0, 1], [2, 3]], Material(1.0))
+        >>> net
+        DynamicNetwork(4 nodes, 2 objects, 2 internal edges, 8 external edges conceptually)
+        >>> net.graph.number_of_edges()
+        4
+        """
+        P = _array(rest_positions, "rest_positions", float, (None, 3))
+        n = P.shape[0]
+        require(bool(np.all(np.isfinite(P))), "rest_positions", "non-finite values",
+                "every coordinate must be finite (no NaN or inf)")  # fmt: skip
+        obj = _array(object_index, "object_index", np.int64, (n,))
+        require(n > 0 and obj.min() >= 0, "object_index", "negative or empty",
+                "object ids must be 0, 1, 2, ...")  # fmt: skip
+        n_objects = int(obj.max()) + 1
+        present = np.bincount(obj, minlength=n_objects) > 0
+        require(bool(present.all()), "object_index", f"ids {sorted(set(obj.tolist()))}",
+                "object ids must be 0 .. n_objects-1 with every object present")  # fmt: skip
+        require(n_objects >= 2, "object_index", f"{n_objects} object",
+                "a dynamic network needs at least two objects (section 2.2)")  # fmt: skip
+        st = _array(status, "status", np.int64, (n,))
+        require(bool(np.isin(st, (0, 1)).all()), "status", sorted(set(st.tolist())),
+                "Status must be 0 (fixed) or 1 (mobile) (section 2.5)")  # fmt: skip
+        edges = _array(internal_edges, "internal_edges", np.int64,
+                       (None, 2)) if len(internal_edges) else np.zeros((0, 2), np.int64)  # fmt: skip
+        if edges.size:
+            require(bool(((edges >= 0) & (edges < n)).all()), "internal_edges",
+                    "ids out of range", f"node ids must be in 0 .. {n - 1}")  # fmt: skip
+            require(bool((edges[:, 0] != edges[:, 1]).all()), "internal_edges", "a self loop",
+                    "an edge joins two different vertices")  # fmt: skip
+            cross = obj[edges[:, 0]] != obj[edges[:, 1]]
+            require(not cross.any(), "internal_edges",
+                    edges[cross][0].tolist() if cross.any() else None,
+                    "internal edges join vertices of the same object (section 2.4.1)")
+            edges = np.unique(np.sort(edges, axis=1), axis=0)
+        if isinstance(materials, Material):
+            materials = (materials,) * n_objects
+        materials = tuple(materials)
+        require(len(materials) == n_objects, "materials", f"{len(materials)} given",
+                f"need one Material per object ({n_objects})")  # fmt: skip
+        for m in materials:
+            if not isinstance(m, Material):
+                raise TypeError(f"materials: {m!r} is not a dynnet.Material")
+        face_object = None
+        if faces is not None:
+            faces = _array(faces, "faces", np.int64, (None, 3))
+            require(bool(((faces >= 0) & (faces < n)).all()), "faces", "ids out of range",
+                    f"node ids must be in 0 .. {n - 1}")  # fmt: skip
+            face_object = obj[faces[:, 0]]
+            mixed = (obj[faces[:, 1]] != face_object) | (obj[faces[:, 2]] != face_object)
+            require(not mixed.any(), "faces", "a face spanning two objects",
+                    "each triangle's vertices belong to one object")  # fmt: skip
+            faces.setflags(write=False)
+            face_object.setflags(write=False)
+        if external_input is None:
+            s_in = np.zeros((n, 3))
+        else:
+            s_in = _array(external_input, "external_input", float, (n, 3))
+            require(bool(np.all(np.isfinite(s_in))), "external_input", "non-finite values",
+                    "external forces must be finite")  # fmt: skip
+        if names is None:
+            names = tuple(f"object{i}" for i in range(n_objects))
+        names = tuple(str(x) for x in names)
+        require(len(names) == n_objects and len(set(names)) == n_objects, "names", names,
+                "one distinct name per object")  # fmt: skip
+        net_counts = np.bincount(obj)
+        conceptual = sum(2 * int(net_counts[a]) * int(net_counts[b])
+                         for a, b in combinations(range(n_objects), 2))  # fmt: skip
+        if all_external_edges and conceptual > MAX_MATERIALISED_EXTERNAL_EDGES:
+            raise InputError(
+                f"all_external_edges = True: {conceptual} external edges (2 N1 N2) would be "
+                f"materialised, more than {MAX_MATERIALISED_EXTERNAL_EDGES}; leave it False, "
+                "which materialises only the active ones and gives identical rounds"
+            )
+        return cls(P, obj, st, edges, materials, faces, face_object, s_in,
+                   bool(all_external_edges), names)  # fmt: skip
+
+    # -- access ----------------------------------------------------------------------------------
+    def node(self, i: int) -> Node:
+        """Node ``i`` with its constants and state (``P``, ``status``, ``chi1`` .. ``chi4``)."""
+        return self._nodes[i]
+
+    @property
+    def nodes(self) -> tuple[Node, ...]:
+        return tuple(self._nodes)
+
+    @property
+    def n_nodes(self) -> int:
+        return len(self._nodes)
+
+    @property
+    def n_objects(self) -> int:
+        return len(self.materials)
+
+    @property
+    def k(self) -> np.ndarray:
+        """Stiffness ``k`` of each object."""
+        return np.array([m.k for m in self.materials])
+
+    @property
+    def h(self) -> np.ndarray:
+        """Poisson's ratio ``h`` of each object."""
+        return np.array([m.h for m in self.materials])
+
+    def positions(self) -> np.ndarray:
+        """Current ``chi1`` of every node, ``(n, 3)``."""
+        return np.array([node.chi1 for node in self._nodes])
+
+    def correspondences(self) -> Correspondences:
+        """Current ``chi2`` of every node, with weights."""
+        return Correspondences.from_rows(
+            np.array([n.id for n in self._nodes if n.chi2], dtype=np.int64),
+            [np.array(sorted(n.chi2)) for n in self._nodes if n.chi2],
+            [np.array([n.chi2_weights[t] for t in sorted(n.chi2)]) for n in self._nodes if n.chi2],
+        )
+
+    def internal_weights(self) -> np.ndarray:
+        """The factor ``(1/2)^(Status_i Status_j)`` of each row of ``internal_edges``."""
+        return np.array([self.graph.edges[i, j]["edge"].weight for i, j in self.internal_edges])
+
+    @property
+    def external_edges_conceptual(self) -> int:
+        """``2 N1 N2`` summed over object pairs: the external edges of section 2.4.2."""
+        counts = np.bincount(self.object_index)
+        return sum(2 * int(counts[a]) * int(counts[b])
+                   for a, b in combinations(range(self.n_objects), 2))  # fmt: skip
+
+    @property
+    def active_external_edges(self) -> int:
+        """External edges with ``omega = 1``: one per (vertex, corresponding vertex) pair."""
+        return sum(len(node.chi2) for node in self._nodes)
+
+    def mean_edge_length(self) -> float:
+        """Mean rest length of the internal edges: the length scale of default tolerances."""
+        if not len(self.internal_edges):
+            return 1.0
+        a, b = self.internal_edges.T
+        return float(np.linalg.norm(self.rest_positions[a] - self.rest_positions[b], axis=1).mean())
+
+    # -- the dynamic part: external edges follow chi2 ------------------------------------------
+    def _add_external(self, source: int, target: int) -> None:
+        edge = ExternalEdge(self._nodes[source], self._nodes[target])
+        self.graph.add_edge(source, target, edge=edge, kind="external")
+
+    def _update_external_edges(self) -> None:
+        """Materialise exactly the external edges with ``omega = 1`` (unless all are)."""
+        if self.all_external_edges:
+            return
+        wanted = {(m, node.id) for node in self._nodes for m in node.chi2}
+        present = {(u, v) for u, v, kind in self.graph.edges(data="kind") if kind == "external"}
+        self.graph.remove_edges_from(present - wanted)
+        for source, target in sorted(wanted - present):
+            self._add_external(source, target)
+
+    def __repr__(self) -> str:
+        return (
+            f"DynamicNetwork({self.n_nodes} nodes, {self.n_objects} objects, "
+            f"{len(self.internal_edges)} internal edges, "
+            f"{self.external_edges_conceptual} external edges conceptually)"
+        )

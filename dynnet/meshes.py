@@ -15,7 +15,6 @@ import math
 import re
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Union
 
 import numpy as np
 import trimesh
@@ -106,7 +105,9 @@ def _count(value: object, name: str, minimum: int) -> int:
 
 
 def _mesh(mesh: object, name: str = "mesh") -> trimesh.Trimesh:
-    require(isinstance(mesh, trimesh.Trimesh), name, type(mesh).__name__, "must be a trimesh.Trimesh")
+    require(
+        isinstance(mesh, trimesh.Trimesh), name, type(mesh).__name__, "must be a trimesh.Trimesh"
+    )
     require(len(mesh.faces) > 0, name, mesh, "must have at least one triangle")
     return mesh  # type: ignore[return-value]
 
@@ -259,14 +260,14 @@ def subdivided_box(edge: float = 1.0, divisions: int = 1) -> trimesh.Trimesh:
             else:
                 u_ax_s, v_ax_s = u_ax, v_ax
 
-            def corner(du: int, dv: int, u_ax_s: int = u_ax_s, v_ax_s: int = v_ax_s) -> np.ndarray:
+            corners = []
+            for du, dv in ((0, 0), (1, 0), (1, 1), (0, 1)):
                 idx = np.empty((len(u_idx), 3), dtype=np.int64)
                 idx[:, axis] = side
                 idx[:, u_ax_s] = u_idx + du
                 idx[:, v_ax_s] = v_idx + dv
-                return lattice_index[idx[:, 0], idx[:, 1], idx[:, 2]]
-
-            a, b, c, e = corner(0, 0), corner(1, 0), corner(1, 1), corner(0, 1)
+                corners.append(lattice_index[idx[:, 0], idx[:, 1], idx[:, 2]])
+            a, b, c, e = corners
             faces.append(np.column_stack((a, b, c)))
             faces.append(np.column_stack((a, c, e)))
     return trimesh.Trimesh(vertices=vertices, faces=np.vstack(faces), process=False)
@@ -432,7 +433,7 @@ def interior_random(
         out.append(accepted[: count - have])
         have += len(out[-1])
     require(have >= count, "margin", margin,
-            f"left too little room: only {have} of {count} points found inside the mesh")  # fmt: skip
+            f"left too little room: only {have} of {count} points found inside")  # fmt: skip
     return np.vstack(out) if out else np.zeros((0, 3))
 
 
@@ -605,7 +606,7 @@ _ACCEPTED = (
     "half-space strings (their union), a boolean mask of shape (n,), or an array of node indices"
 )
 
-FixedSpec = Union[str, Sequence[str], np.ndarray, Sequence[int], Sequence[bool]]
+FixedSpec = str | Sequence[str] | np.ndarray | Sequence[int] | Sequence[bool]
 
 
 def _parse_half_space(spec: str) -> tuple[int, str, float]:
@@ -698,7 +699,7 @@ def fixed_mask(points: np.ndarray, spec: FixedSpec) -> np.ndarray:
             arr = np.asarray([], dtype=object)
         if arr.dtype == bool:
             require(arr.shape == (n,), "fixed", f"boolean mask of shape {arr.shape}",
-                    f"must have shape ({n},), one entry per node; accepted: {_ACCEPTED}")  # fmt: skip
+                    f"must have shape ({n},), one per node; accepted: {_ACCEPTED}")  # fmt: skip
             return arr.copy()
         if np.issubdtype(arr.dtype, np.integer) and arr.ndim == 1:
             require(bool(((arr >= 0) & (arr < n)).all()), "fixed", f"indices {arr.tolist()[:8]}",
@@ -713,7 +714,7 @@ def fixed_mask(points: np.ndarray, spec: FixedSpec) -> np.ndarray:
 # Bodies and assembly
 # --------------------------------------------------------------------------------------------
 
-EdgeRule = Union[str, tuple]
+EdgeRule = str | tuple[str, float]
 _EDGE_RULES = '"faces", "tetrahedra" or ("distance", threshold)'
 
 
@@ -797,8 +798,9 @@ class Body:
         except InputError as exc:
             raise InputError(f"{where}: {exc}") from None
         if self.edge_rule is not None:
-            object.__setattr__(self, "edge_rule", _check_edge_rule(self.edge_rule,
-                                                                   f"{where}: edge_rule"))
+            object.__setattr__(
+                self, "edge_rule", _check_edge_rule(self.edge_rule, f"{where}: edge_rule")
+            )
 
     @property
     def world_vertices(self) -> np.ndarray:

@@ -94,7 +94,7 @@ class DynamicNetwork:
         ]  # fmt: skip
         for node in self._nodes:
             self.graph.add_node(node.id, node=node, object=node.object, status=node.status)
-        for i, j in internal_edges:
+        for i, j in internal_edges.tolist():
             K = materials[object_index[i]].K
             a, b = self._nodes[i], self._nodes[j]
             self.graph.add_edge(i, j, edge=InternalEdge(a, b, K), kind="internal")

@@ -66,6 +66,11 @@ class Correspondences:
     (they sum to 1; the paper's mean gives ``1 / #chi2`` each). Vertices absent from ``vertices``
     have an empty ``Cv``.
 
+    Detectors that correspond to a point of the other surface (the converging mode) also give,
+    per row, the hit triangle ``faces`` (index into the topology's faces), its unit outward
+    ``normals`` and the signed ``gaps`` ``n . (x_v - sum_m w_m x_m)`` (negative = penetrating);
+    the targets are then that triangle's three vertices with barycentric weights.
+
     Examples
     --------
     >>> c = Correspondences.from_mapping({3: [0, 1], 0: [3]})
@@ -79,6 +84,43 @@ class Correspondences:
     offsets: np.ndarray
     targets: np.ndarray
     weights: np.ndarray
+    faces: np.ndarray | None = None
+    normals: np.ndarray | None = None
+    gaps: np.ndarray | None = None
+
+    @classmethod
+    def on_triangles(
+        cls,
+        vertices: np.ndarray,
+        triangles: np.ndarray,
+        barycentric: np.ndarray,
+        faces: np.ndarray,
+        normals: np.ndarray,
+        gaps: np.ndarray,
+    ) -> Correspondences:
+        """Rows that correspond to points on triangles: vertex ``vertices[r]`` to the point
+        ``sum_j barycentric[r, j] x(triangles[r, j])`` of face ``faces[r]``.
+
+        ``triangles`` ``(c, 3)`` node ids, ``barycentric`` ``(c, 3)``, ``normals`` ``(c, 3)``,
+        ``gaps`` ``(c,)``; rows are sorted by vertex.
+        """
+        vertices = np.asarray(vertices, dtype=np.int64)
+        order = np.argsort(vertices, kind="stable")
+        c = len(vertices)
+        return cls(
+            vertices[order],
+            np.arange(0, 3 * c + 1, 3, dtype=np.int64),
+            np.asarray(triangles, dtype=np.int64)[order].reshape(-1),
+            np.asarray(barycentric, dtype=float)[order].reshape(-1),
+            np.asarray(faces, dtype=np.int64)[order],
+            np.asarray(normals, dtype=float)[order].reshape(c, 3),
+            np.asarray(gaps, dtype=float)[order].reshape(c),
+        )
+
+    @property
+    def on_surface(self) -> bool:
+        """True when rows carry triangles, normals and gaps (surface-point correspondences)."""
+        return self.normals is not None
 
     @classmethod
     def empty(cls) -> Correspondences:
@@ -194,7 +236,20 @@ class Correspondences:
                     f"{name} {int(ids[interior][0])} is an interior point; only surface vertices "
                     "penetrate or correspond"
                 )
-        if not np.all(np.isfinite(self.weights)) or np.any(self.weights < 0):
+        if self.on_surface:
+            c = len(self)
+            if (
+                self.gaps is None or self.faces is None or self.normals.shape != (c, 3)
+                or self.gaps.shape != (c,) or self.faces.shape != (c,)
+                or np.any(self.counts != 3)
+            ):
+                raise DetectorError(
+                    "surface correspondences need, per row, 3 targets, a face, a (3,) normal "
+                    "and a gap"
+                )
+            if not (np.isfinite(self.normals).all() and np.isfinite(self.gaps).all()):
+                raise DetectorError("contact normals and gaps must be finite")
+        if not np.all(np.isfinite(self.weights)) or np.any(self.weights < -1e-12):
             raise DetectorError("correspondence weights must be finite and >= 0")
         sums = np.add.reduceat(self.weights, self.offsets[:-1]) if len(self) else np.zeros(0)
         if not np.allclose(sums, 1.0, rtol=0, atol=1e-9):

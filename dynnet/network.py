@@ -79,6 +79,8 @@ class DynamicNetwork:
         self.external_input = external_input
         self.all_external_edges = all_external_edges
         self.names = names
+        #: the :class:`dynnet.meshes.Assembly` the network was built from, if any
+        self.assembly = None
         surface = np.zeros(len(rest_positions), dtype=bool)
         if faces is None:
             surface[:] = True
@@ -223,6 +225,39 @@ class DynamicNetwork:
             )
         return cls(P, obj, st, edges, materials, faces, face_object, s_in,
                    bool(all_external_edges), names)  # fmt: skip
+
+    @classmethod
+    def from_meshes(
+        cls,
+        bodies,
+        edge_rule=None,
+        external_input=None,
+        *,
+        all_external_edges: bool = False,
+    ) -> DynamicNetwork:
+        """Build a network from :class:`dynnet.meshes.Body` objects (sections 2.3-2.5).
+
+        Nodes are numbered body by body, surface vertices first, then interior points; internal
+        edges follow ``edge_rule`` (see :func:`dynnet.meshes.assemble`).
+
+        >>> from dynnet.meshes import Body, subdivided_box
+        >>> net = DynamicNetwork.from_meshes([
+        ...     Body("a", subdivided_box(1.0, 1), Material(1.0), fixed="all"),
+        ...     Body("b", subdivided_box(1.0, 1), Material(2.0), translation=(0, 0, 0.9))])
+        >>> net.names, net.n_nodes, len(net.faces)
+        (('a', 'b'), 16, 24)
+        """
+        from dynnet.meshes import assemble
+
+        assembly = assemble(bodies, edge_rule)
+        network = cls.from_arrays(
+            assembly.rest_positions, assembly.object_index, assembly.status,
+            assembly.internal_edges, assembly.materials, faces=assembly.faces,
+            external_input=external_input, all_external_edges=all_external_edges,
+            names=assembly.names,
+        )  # fmt: skip
+        network.assembly = assembly
+        return network
 
     # -- access ----------------------------------------------------------------------------------
     def node(self, i: int) -> Node:

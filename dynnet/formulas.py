@@ -184,3 +184,61 @@ def penetration_depth(chi1: np.ndarray, target: np.ndarray) -> np.ndarray:
 def vector_norm(vectors: np.ndarray) -> np.ndarray:
     """Euclidean norm over the last axis: how section 2.12's vector inequalities are measured."""
     return np.sqrt(np.einsum("...i,...i->...", vectors, vectors))
+
+
+# --- The converging mode: contact forces carried as node state ----------------------------------
+# Not in the paper: docs/converging.md derives them. A contact row c joins a vertex v to the point
+# sum_m beta_m x_m of a triangle of another object, with unit normal n and gap g = n . (x_v - that
+# point). The vertex carries the contact force magnitude lambda >= 0 as extra state.
+
+
+def contact_signal(coefficient, force, normal) -> np.ndarray:
+    """The force a contact puts on one of its nodes: ``coefficient * lambda * n``.
+
+    The coefficient is ``+1`` for the vertex and ``-beta_m`` for corner ``m`` of the triangle it
+    touches, so the forces of one contact sum to zero (action = reaction).
+
+    >>> contact_signal(-0.25, 2.0, np.array([0.6, 0.0, 0.8]))
+    array([-0.3,  0. , -0.4])
+    """
+    return _per_row(np.multiply(coefficient, force)) * normal
+
+
+def contact_force_update(force, gap, alpha, compliance, omega=1.0):
+    """``lambda_new = max(0, lambda - omega g / (alpha D))``: a projected step that closes the gap.
+
+    ``D`` is :func:`contact_compliance`; for a lone contact one step closes ``g`` exactly.
+
+    >>> contact_force_update(1.0, -0.5, 0.1, 2.0)
+    3.5
+    >>> contact_force_update(1.0, 0.5, 0.1, 2.0)
+    0.0
+    """
+    updated = np.maximum(0.0, force - omega * np.divide(gap, np.multiply(alpha, compliance)))
+    return updated if np.ndim(updated) else float(updated)
+
+
+def contact_compliance(coefficients, normal_compliance, shares) -> np.ndarray:
+    """``D_c = sum_j |coef_j| (n^T M_inv(j) n) a(j)`` over a contact's nodes ``j`` (mass splitting).
+
+    ``coefficients`` ``(..., 4)`` are ``(1, -beta_1, -beta_2, -beta_3)``, ``normal_compliance``
+    ``(..., 4)`` the ``n^T Status(j) K_inv(j) n`` of each node, ``shares`` ``(..., 4)`` the
+    ``a(j) = sum of |coef|`` over every contact touching node ``j``. For a lone contact
+    ``a(j) = |coef_j|`` and ``D = sum coef_j^2 n^T M_inv n``: the gap change per unit of
+    ``alpha lambda``.
+
+    >>> contact_compliance(np.array([1.0, -1.0, 0, 0]), np.array([1.0, 1.0, 1, 1]),
+    ...                    np.array([1.0, 1.0, 0, 0]))
+    2.0
+    """
+    value = np.einsum("...j,...j,...j->...", np.abs(coefficients), normal_compliance, shares)
+    return value if np.ndim(value) else float(value)
+
+
+def momentum(chi1_prime, chi1, chi1_previous, mu) -> np.ndarray:
+    """Heavy-ball acceleration: ``chi1(t') + mu (chi1(t) - chi1(t-1))``.
+
+    >>> momentum(np.array([1.0, 0, 0]), np.array([0.5, 0, 0]), np.zeros(3), 0.5)
+    array([1.25, 0.  , 0.  ])
+    """
+    return chi1_prime + mu * (chi1 - chi1_previous)

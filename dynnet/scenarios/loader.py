@@ -1,0 +1,719 @@
+"""Scenario files: a whole experiment (objects, detector, solver settings) as a TOML file.
+
+The format is documented in ``docs/scenario-format.md``. A scenario is parsed with
+:mod:`tomllib` and validated here, key by key; nothing in it is ever executed (fixed regions are
+parsed by :func:`dynnet.meshes.fixed_mask`'s regular expression, detectors are looked up in
+:data:`DETECTOR_KINDS`, solver keys are checked against :func:`dynnet.run`'s signature). Every
+error is a :class:`dynnet.errors.InputError` naming the key path (``objects[1].material.k``), the
+value and the rule.
+"""
+
+from __future__ import annotations
+
+import copy
+import difflib
+import importlib
+import inspect
+import math
+import re
+import tomllib
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from dynnet.errors import InputError
+from dynnet.material import Material
+
+__all__ = [
+    "DETECTOR_KINDS",
+    "MESH_PRIMITIVES",
+    "Scenario",
+    "builtin_scenarios",
+    "default_engine",
+    "detector_classes",
+    "load_scenario",
+    "parse_scenario",
+    "solver_keys",
+    "to_toml",
+]
+
+#: ``[detector] kind`` -> (module, class name). Looked up lazily, so a detector that is not
+#: importable only fails the scenarios that use it. Add new detectors here.
+DETECTOR_KINDS: dict[str, tuple[str, str]] = {
+    "radial": ("dynnet.collision.detectors", "RadialDetector"),
+    "nearest": ("dynnet.collision.detectors", "NearestVertexDetector"),
+    "surface": ("dynnet.collision.surface", "SurfacePointDetector"),
+}
+
+#: ``mesh.primitive`` -> (function in dynnet.meshes, {parameter: kind}), kind "length" (a
+#: number > 0) or "count" (an int >= the minimum in _COUNT_MINIMUM).
+MESH_PRIMITIVES: dict[str, tuple[str, dict[str, str]]] = {
+    "paper-sphere": ("paper_sphere", {"radius": "length"}),
+    "paper-cube": ("paper_cube", {"edge": "length"}),
+    "uv-sphere": ("uv_sphere", {"radius": "length", "segments": "count", "rings": "count"}),
+    "box": ("subdivided_box", {"edge": "length", "divisions": "count"}),
+}
+_COUNT_MINIMUM = {"segments": 3, "rings": 1, "divisions": 1}
+
+_TOP_KEYS = ("name", "description", "seed", "edge_rule", "detector", "solver", "objects")
+_OBJECT_KEYS = ("name", "mesh", "translation", "material", "fixed", "interior", "edge_rule",
+                "force")  # fmt: skip
+_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
+_BUILTIN_PACKAGE = "dynnet.scenarios"
+
+
+# --------------------------------------------------------------------------------------------
+# Errors and small checks
+# --------------------------------------------------------------------------------------------
+
+
+def _fail(path: str, value: object, rule: str) -> InputError:
+    return InputError(f"{path} = {value!r}: {rule}")
+
+
+def _suggest(word: str, choices) -> str:
+    close = difflib.get_close_matches(str(word), list(choices), n=1, cutoff=0.6)
+    return f"; did you mean {close[0]!r}?" if close else ""
+
+
+def _check_keys(table: Mapping, allowed, path: str) -> None:
+    for key in table:
+        if key not in allowed:
+            where = f"{path}.{key}" if path else key
+            raise InputError(
+                f"{where}: unknown key {key!r}{_suggest(key, allowed)} "
+                f"(allowed: {', '.join(allowed)})"
+            )
+
+
+def _table(value: object, path: str) -> dict:
+    if not isinstance(value, dict):
+        raise _fail(path, value, "must be a table")
+    return value
+
+
+def _is_number(value: object) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
+def _number(value: object, path: str, *, positive: bool = False, minimum: float | None = None):
+    if not _is_number(value) or not math.isfinite(value):
+        raise _fail(path, value, "must be a finite number")
+    if positive and not value > 0:
+        raise _fail(path, value, "must be > 0")
+    if minimum is not None and value < minimum:
+        raise _fail(path, value, f"must be >= {minimum}")
+    return float(value)
+
+
+def _integer(value: object, path: str, minimum: int) -> int:
+    if not isinstance(value, int) or isinstance(value, bool) or value < minimum:
+        raise _fail(path, value, f"must be an integer >= {minimum}")
+    return value
+
+
+def _vector(value: object, path: str) -> tuple[float, float, float]:
+    if not isinstance(value, list) or len(value) != 3:
+        raise _fail(path, value, "must be a list of 3 finite numbers")
+    return tuple(_number(x, f"{path}[{i}]") for i, x in enumerate(value))  # type: ignore
+
+
+def _string(value: object, path: str) -> str:
+    if not isinstance(value, str):
+        raise _fail(path, value, "must be a string")
+    return value
+
+
+def _edge_rule(value: object, path: str):
+    if isinstance(value, str):
+        if value in ("faces", "tetrahedra"):
+            return value
+        raise _fail(path, value, 'must be "faces", "tetrahedra" or {distance = threshold}'
+                    + _suggest(value, ("faces", "tetrahedra", "distance")))  # fmt: skip
+    if isinstance(value, dict):
+        _check_keys(value, ("distance",), path)
+        if "distance" not in value:
+            raise _fail(path, value, "a table edge rule is {distance = threshold}")
+        return ("distance", _number(value["distance"], f"{path}.distance", positive=True))
+    raise _fail(path, value, 'must be "faces", "tetrahedra" or {distance = threshold}')
+
+
+# --------------------------------------------------------------------------------------------
+# Registries checked against signatures
+# --------------------------------------------------------------------------------------------
+
+
+def solver_keys() -> dict[str, inspect.Parameter]:
+    """The valid ``[solver]`` keys: every keyword-only parameter of :func:`dynnet.run` except
+    ``callback``, read from its signature (so new options are accepted as soon as run() has
+    them)."""
+    from dynnet.scheduler import run
+
+    return {
+        name: p
+        for name, p in inspect.signature(run).parameters.items()
+        if p.kind is inspect.Parameter.KEYWORD_ONLY and name != "callback"
+    }
+
+
+def default_engine() -> str:
+    """``"vectorized"`` when that engine is available, else ``"object"``."""
+    from dynnet.scheduler import _engine_classes
+
+    return "vectorized" if "vectorized" in _engine_classes() else "object"
+
+
+def detector_classes() -> dict[str, type]:
+    """The importable detector classes of :data:`DETECTOR_KINDS`, by kind."""
+    found = {}
+    for kind, (module, name) in DETECTOR_KINDS.items():
+        try:
+            found[kind] = getattr(importlib.import_module(module), name)
+        except (ImportError, AttributeError):
+            continue
+    return found
+
+
+def _detector_class(kind: object, path: str) -> type:
+    if not isinstance(kind, str):
+        raise _fail(path, kind, "must be a string naming a detector kind")
+    if kind not in DETECTOR_KINDS:
+        raise _fail(path, kind, f"unknown detector kind{_suggest(kind, DETECTOR_KINDS)} "
+                    f"(known: {', '.join(DETECTOR_KINDS)})")  # fmt: skip
+    module, name = DETECTOR_KINDS[kind]
+    try:
+        return getattr(importlib.import_module(module), name)
+    except (ImportError, AttributeError) as error:
+        raise _fail(path, kind, f"the detector {module}.{name} is not available ({error})") from None
+
+
+def _detector_parameters(cls: type) -> dict[str, inspect.Parameter]:
+    return {
+        name: p
+        for name, p in inspect.signature(cls).parameters.items()
+        if p.kind not in (inspect.Parameter.VAR_POSITIONAL, inspect.Parameter.VAR_KEYWORD)
+    }
+
+
+def _toml_to_python(value: Any) -> Any:
+    """TOML arrays become tuples (hashable, what constructors expect for points)."""
+    if isinstance(value, list):
+        return tuple(_toml_to_python(v) for v in value)
+    if isinstance(value, dict):
+        return {k: _toml_to_python(v) for k, v in value.items()}
+    return value
+
+
+def _check_detector(table: dict, path: str = "detector") -> tuple[str, dict]:
+    table = _table(table, path)
+    if "kind" not in table:
+        raise _fail(path, table, f"needs a 'kind' (one of {', '.join(DETECTOR_KINDS)})")
+    cls = _detector_class(table["kind"], f"{path}.kind")
+    params = {k: v for k, v in table.items() if k != "kind"}
+    accepted = _detector_parameters(cls)
+    _check_keys(params, ("kind", *accepted), path)
+    missing = [
+        name for name, p in accepted.items()
+        if p.default is inspect.Parameter.empty and name not in params
+    ]  # fmt: skip
+    if missing:
+        raise _fail(f"{path}.{missing[0]}", None,
+                    f"required by the {table['kind']!r} detector ({cls.__name__})")  # fmt: skip
+    return table["kind"], params
+
+
+def _build_detector(kind: str, params: dict, path: str = "detector"):
+    cls = _detector_class(kind, f"{path}.kind")
+    try:
+        return cls(**{k: _toml_to_python(v) for k, v in params.items()})
+    except InputError as error:
+        raise InputError(f"{path}: {error}") from None
+    except (TypeError, ValueError) as error:
+        raise InputError(f"{path} = {params!r}: {cls.__name__} refused it: {error}") from None
+
+
+def _check_solver(table: object, path: str = "solver") -> dict:
+    table = _table(table, path)
+    keys = solver_keys()
+    _check_keys(table, tuple(keys), path)
+    for key, value in table.items():
+        default = keys[key].default
+        where = f"{path}.{key}"
+        if isinstance(default, bool):
+            if not isinstance(value, bool):
+                raise _fail(where, value, "must be true or false")
+        elif isinstance(default, int) and not isinstance(default, bool):
+            _integer(value, where, 0)
+        elif isinstance(default, float):
+            _number(value, where)
+        elif isinstance(default, str):
+            _string(value, where)
+        elif isinstance(default, dict) and not isinstance(value, dict):
+            raise _fail(where, value, "must be a table")
+        elif default is None and isinstance(value, (int, float)) and not isinstance(value, bool):
+            _number(value, where)
+    if "engine" in table:
+        from dynnet.scheduler import _engine_classes
+
+        engines = tuple(_engine_classes())
+        if table["engine"] not in engines:
+            raise _fail(f"{path}.engine", table["engine"],
+                        f"must be one of {engines}{_suggest(table['engine'], engines)}")  # fmt: skip
+    return dict(table)
+
+
+# --------------------------------------------------------------------------------------------
+# Objects
+# --------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class ObjectSpec:
+    """One validated ``[[objects]]`` entry."""
+
+    name: str
+    mesh: dict
+    mesh_file: Path | None
+    translation: tuple[float, float, float]
+    material: Material
+    fixed: Any
+    interior: dict | None
+    edge_rule: Any
+    force: tuple[float, float, float] | None
+
+
+def _check_mesh(value: object, path: str, base_dir: Path | None) -> tuple[dict, Path | None]:
+    table = _table(value, path)
+    if ("primitive" in table) == ("path" in table):
+        raise _fail(path, table, "give exactly one of 'primitive' (with its parameters) or "
+                    "'path' (a mesh file)")  # fmt: skip
+    if "path" in table:
+        _check_keys(table, ("path",), path)
+        given = _string(table["path"], f"{path}.path")
+        file = Path(given).expanduser()
+        if not file.is_absolute():
+            file = (base_dir or Path.cwd()) / file
+        if not file.is_file():
+            raise _fail(f"{path}.path", given, f"mesh file not found (looked for {file})")
+        return table, file
+    primitive = table["primitive"]
+    if primitive not in MESH_PRIMITIVES:
+        raise _fail(f"{path}.primitive", primitive,
+                    f"unknown primitive{_suggest(primitive, MESH_PRIMITIVES)} "
+                    f"(known: {', '.join(MESH_PRIMITIVES)})")  # fmt: skip
+    _, parameters = MESH_PRIMITIVES[primitive]
+    _check_keys(table, ("primitive", *parameters), path)
+    for key, kind in parameters.items():
+        if key in table:
+            if kind == "length":
+                _number(table[key], f"{path}.{key}", positive=True)
+            else:
+                _integer(table[key], f"{path}.{key}", _COUNT_MINIMUM[key])
+    return table, None
+
+
+def _check_fixed(value: object, path: str):
+    from dynnet.meshes import _check_fixed_spec
+
+    if isinstance(value, str):
+        spec = value
+    elif isinstance(value, list) and all(isinstance(v, str) for v in value):
+        spec = list(value)
+    elif isinstance(value, list) and all(
+        isinstance(v, int) and not isinstance(v, bool) for v in value
+    ):
+        if any(v < 0 for v in value):
+            raise _fail(path, value, "node indices must be >= 0")
+        spec = np.asarray(value, dtype=np.int64)
+    else:
+        raise _fail(path, value, 'must be "all", "none", a half-space such as "z >= 45", a list '
+                    "of half-spaces, or a list of node indices")  # fmt: skip
+    try:
+        _check_fixed_spec(spec)
+    except InputError as error:
+        raise InputError(f"{path}: {error}") from None
+    return spec
+
+
+def _check_interior(value: object, path: str) -> dict:
+    table = _table(value, path)
+    if ("grid" in table) == ("random" in table):
+        raise _fail(path, table, "give exactly one of 'grid' (a spacing) or 'random' (a count)")
+    if "grid" in table:
+        _check_keys(table, ("grid", "offset", "margin"), path)
+        _number(table["grid"], f"{path}.grid", positive=True)
+        if "offset" in table:
+            _vector(table["offset"], f"{path}.offset")
+    else:
+        _check_keys(table, ("random", "seed", "margin"), path)
+        _integer(table["random"], f"{path}.random", 0)
+        if "seed" in table:
+            _integer(table["seed"], f"{path}.seed", 0)
+    if "margin" in table:
+        _number(table["margin"], f"{path}.margin", minimum=0.0)
+    return table
+
+
+def _check_object(value: object, i: int, base_dir: Path | None) -> ObjectSpec:
+    path = f"objects[{i}]"
+    table = _table(value, path)
+    _check_keys(table, _OBJECT_KEYS, path)
+    for key in ("name", "mesh", "material"):
+        if key not in table:
+            raise _fail(f"{path}.{key}", None, "is required")
+    name = _string(table["name"], f"{path}.name")
+    if not _NAME.match(name):
+        raise _fail(f"{path}.name", name, "must be letters, digits, '_', '.' or '-' (it names "
+                    "the object's mesh file in the results)")  # fmt: skip
+    mesh, mesh_file = _check_mesh(table["mesh"], f"{path}.mesh", base_dir)
+    material = _table(table["material"], f"{path}.material")
+    _check_keys(material, ("k", "h"), f"{path}.material")
+    if "k" not in material:
+        raise _fail(f"{path}.material.k", None, "is required (the stiffness, section 2.9)")
+    k = _number(material["k"], f"{path}.material.k", positive=True)
+    h = _number(material.get("h", 0.0), f"{path}.material.h")
+    if not -1.0 < h < 0.5:
+        raise _fail(f"{path}.material.h", material["h"],
+                    "Poisson's ratio must lie in the open interval (-1, 0.5)")  # fmt: skip
+    translation = _vector(table.get("translation", [0.0, 0.0, 0.0]), f"{path}.translation")
+    fixed = _check_fixed(table.get("fixed", "none"), f"{path}.fixed")
+    interior = _check_interior(table["interior"], f"{path}.interior") if "interior" in table \
+        else None  # fmt: skip
+    rule = _edge_rule(table["edge_rule"], f"{path}.edge_rule") if "edge_rule" in table else None
+    force = _vector(table["force"], f"{path}.force") if "force" in table else None
+    return ObjectSpec(name, mesh, mesh_file, translation, Material(k, h), fixed, interior, rule,
+                      force)  # fmt: skip
+
+
+def _load_mesh(spec: ObjectSpec, path: str):
+    import trimesh
+
+    from dynnet import meshes
+
+    if spec.mesh_file is not None:
+        try:
+            loaded = trimesh.load(spec.mesh_file, force="mesh", process=False)
+        except Exception as error:  # trimesh raises many kinds on unreadable files
+            raise _fail(f"{path}.path", spec.mesh["path"],
+                        f"could not be read as a triangle mesh: {error}") from None  # fmt: skip
+        if not isinstance(loaded, trimesh.Trimesh) or len(loaded.faces) == 0:
+            raise _fail(f"{path}.path", spec.mesh["path"], "holds no triangles")
+        return trimesh.Trimesh(np.asarray(loaded.vertices, dtype=float),
+                               np.asarray(loaded.faces, dtype=np.int64), process=False)  # fmt: skip
+    function, parameters = MESH_PRIMITIVES[spec.mesh["primitive"]]
+    kwargs = {k: v for k, v in spec.mesh.items() if k in parameters}
+    try:
+        return getattr(meshes, function)(**kwargs)
+    except InputError as error:
+        raise InputError(f"{path}: {error}") from None
+
+
+# --------------------------------------------------------------------------------------------
+# The scenario
+# --------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, eq=False)
+class Scenario:
+    """A validated scenario file.
+
+    Two scenarios are equal when their parsed TOML (:attr:`data`) is equal.
+
+    Attributes
+    ----------
+    name : str
+        The ``name`` key, else the file's stem.
+    data : dict
+        The parsed TOML, as given (a copy is returned by :meth:`as_dict`).
+    source : str
+        The TOML text as given.
+    path : Path or None
+        The file it was read from (None for text or built-ins read from the package).
+    objects : tuple of ObjectSpec
+    edge_rule : "faces", "tetrahedra", ("distance", d) or None
+    detector_kind : str
+    detector_params : dict
+    solver : dict
+        The ``[solver]`` table, keys valid for :func:`dynnet.run`.
+    seed : int
+    """
+
+    name: str
+    data: dict
+    source: str
+    path: Path | None
+    objects: tuple[ObjectSpec, ...]
+    edge_rule: Any
+    detector_kind: str
+    detector_params: dict
+    solver: dict
+    seed: int
+    description: str = ""
+    _cache: dict = field(default_factory=dict, repr=False)
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, Scenario):
+            return NotImplemented
+        return self.data == other.data
+
+    def __hash__(self) -> int:
+        return hash(self.source)
+
+    def __repr__(self) -> str:
+        names = ", ".join(o.name for o in self.objects)
+        return f"Scenario({self.name!r}: {names}; detector {self.detector_kind!r})"
+
+    def as_dict(self) -> dict:
+        """A deep copy of the parsed TOML."""
+        return copy.deepcopy(self.data)
+
+    def as_toml(self) -> str:
+        """The scenario as TOML text (from :attr:`data`; comments are not kept, see
+        :attr:`source` for the text as given). Parses back to an equal scenario."""
+        return to_toml(self.data)
+
+    def bodies(self) -> list:
+        """The objects as :class:`dynnet.meshes.Body` (meshes built or read, interior points
+        sampled; deterministic)."""
+        from dynnet.meshes import Body, interior_grid, interior_random
+
+        bodies = []
+        for i, spec in enumerate(self.objects):
+            path = f"objects[{i}]"
+            mesh = _load_mesh(spec, f"{path}.mesh")
+            interior = None
+            if spec.interior is not None:
+                placed = mesh.copy()
+                placed.apply_translation(spec.translation)
+                table = spec.interior
+                try:
+                    if "grid" in table:
+                        interior = interior_grid(
+                            placed, float(table["grid"]),
+                            tuple(table.get("offset", (0.0, 0.0, 0.0))), table.get("margin"),
+                        )  # fmt: skip
+                    else:
+                        interior = interior_random(
+                            placed, table["random"], table.get("seed", self.seed),
+                            float(table.get("margin", 0.0)),
+                        )  # fmt: skip
+                except InputError as error:
+                    raise InputError(f"{path}.interior: {error}") from None
+            try:
+                bodies.append(Body(spec.name, mesh, spec.material, fixed=spec.fixed,
+                                   interior=interior, translation=spec.translation,
+                                   edge_rule=spec.edge_rule))  # fmt: skip
+            except InputError as error:
+                raise InputError(f"{path}: {error}") from None
+        return bodies
+
+    def external_input(self, bodies: list | None = None) -> np.ndarray | None:
+        """``s(v,in)`` (section 2.8) of every node from the objects' ``force``, or None."""
+        if all(spec.force is None for spec in self.objects):
+            return None
+        bodies = self.bodies() if bodies is None else bodies
+        rows = [
+            np.tile(np.asarray(spec.force or (0.0, 0.0, 0.0)), (body.n_nodes, 1))
+            for spec, body in zip(self.objects, bodies, strict=True)
+        ]
+        return np.vstack(rows)
+
+    def network(self):
+        """A new :class:`dynnet.DynamicNetwork` of the scenario (sections 2.3-2.5, 2.8)."""
+        from dynnet.network import DynamicNetwork
+
+        bodies = self.bodies()
+        try:
+            return DynamicNetwork.from_meshes(bodies, self.edge_rule, self.external_input(bodies))
+        except InputError as error:
+            raise InputError(f"objects: {error}") from None
+
+    def detector(self):
+        """A new detector built from the ``[detector]`` table."""
+        return _build_detector(self.detector_kind, self.detector_params)
+
+    def run_settings(self, **overrides) -> dict:
+        """The keyword arguments for :func:`dynnet.run`: ``[solver]``, then ``overrides`` (None
+        values ignored); ``engine`` defaults to :func:`default_engine`."""
+        settings = dict(self.solver)
+        settings.update({k: v for k, v in overrides.items() if v is not None})
+        settings.setdefault("engine", default_engine())
+        _check_solver({k: v for k, v in settings.items()}, "solver")
+        return settings
+
+    def run(self, callback: Callable | None = None, network=None, **overrides):
+        """Build the network and the detector and :func:`dynnet.run` them."""
+        from dynnet.scheduler import run
+
+        network = self.network() if network is None else network
+        settings = self.run_settings(**overrides)
+        return run(network, self.detector(), callback=callback, **settings)
+
+
+def parse_scenario(
+    text: str, *, base_dir: str | Path | None = None, name: str | None = None,
+    path: Path | None = None,
+) -> Scenario:  # fmt: skip
+    """Parse and validate scenario TOML ``text``; mesh paths are relative to ``base_dir``
+    (default: the current directory)."""
+    where = str(path) if path is not None else (name or "<scenario>")
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as error:
+        raise InputError(f"{where}: TOML syntax error: {error}") from None
+    base = Path(base_dir) if base_dir is not None else None
+    _check_keys(data, _TOP_KEYS, "")
+    scenario_name = data.get("name", name or (path.stem if path is not None else "scenario"))
+    scenario_name = _string(scenario_name, "name")
+    description = _string(data.get("description", ""), "description")
+    seed = _integer(data.get("seed", 0), "seed", 0)
+    rule = _edge_rule(data["edge_rule"], "edge_rule") if "edge_rule" in data else None
+    if "objects" not in data:
+        raise _fail("objects", None, "is required: at least two [[objects]] tables")
+    objects = data["objects"]
+    if not isinstance(objects, list) or len(objects) < 2:
+        raise _fail("objects", objects, "must be at least two [[objects]] tables")
+    specs = tuple(_check_object(o, i, base) for i, o in enumerate(objects))
+    names = [s.name for s in specs]
+    for i, n in enumerate(names):
+        if names.index(n) != i:
+            raise _fail(f"objects[{i}].name", n, "object names must be unique")
+    if "detector" not in data:
+        raise _fail("detector", None, f"is required: a [detector] table with a kind (one of "
+                    f"{', '.join(DETECTOR_KINDS)})")  # fmt: skip
+    kind, params = _check_detector(data["detector"])
+    solver = _check_solver(data.get("solver", {}))
+    scenario = Scenario(scenario_name, data, text, path, specs, rule, kind, params, solver, seed,
+                        description)  # fmt: skip
+    scenario.detector()  # validates the parameters (cheap: detectors are built lazily)
+    return scenario
+
+
+def builtin_scenarios() -> dict[str, str]:
+    """``{name: description}`` of the built-in scenarios (``dynnet/scenarios/*.toml``)."""
+    out = {}
+    for entry in sorted(resources.files(_BUILTIN_PACKAGE).iterdir(), key=lambda e: e.name.removesuffix(".toml")):
+        if entry.name.endswith(".toml"):
+            data = tomllib.loads(entry.read_text(encoding="utf-8"))
+            out[entry.name[: -len(".toml")]] = str(data.get("description", ""))
+    return out
+
+
+def builtin_source(name: str) -> str:
+    """The TOML text of built-in scenario ``name``."""
+    known = builtin_scenarios()
+    if name not in known:
+        raise InputError(f"scenario {name!r}: no such built-in scenario{_suggest(name, known)} "
+                         f"(built-in: {', '.join(known)}; or give a path to a .toml file)")
+    return resources.files(_BUILTIN_PACKAGE).joinpath(f"{name}.toml").read_text(encoding="utf-8")
+
+
+def load_scenario(name_or_path: str | Path) -> Scenario:
+    """A built-in scenario by name (see :func:`builtin_scenarios`), or a TOML file by path.
+
+    A string that names an existing file, ends in ``.toml`` or contains a path separator is a
+    path; mesh paths inside the file are relative to the file's directory.
+    """
+    if isinstance(name_or_path, Path):
+        is_path = True
+    elif isinstance(name_or_path, str):
+        is_path = (name_or_path.endswith(".toml") or "/" in name_or_path or "\\" in name_or_path
+                   or Path(name_or_path).is_file())  # fmt: skip
+    else:
+        raise TypeError(f"name_or_path = {name_or_path!r}: must be a str or Path")
+    if not is_path:
+        return parse_scenario(builtin_source(name_or_path), name=name_or_path)
+    file = Path(name_or_path).expanduser()
+    if not file.is_file():
+        raise InputError(f"scenario file {str(name_or_path)!r}: not found")
+    try:
+        text = file.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as error:
+        raise InputError(f"scenario file {str(name_or_path)!r}: cannot be read: {error}") from None
+    return parse_scenario(text, base_dir=file.resolve().parent, path=file)
+
+
+# --------------------------------------------------------------------------------------------
+# A small TOML writer (the subset scenarios use: tables, arrays of tables, scalars, arrays)
+# --------------------------------------------------------------------------------------------
+
+_BARE_KEY = re.compile(r"^[A-Za-z0-9_-]+$")
+
+
+def _key(key: str) -> str:
+    return key if _BARE_KEY.match(key) else _string_literal(key)
+
+
+def _string_literal(s: str) -> str:
+    escaped = (s.replace("\\", "\\\\").replace('"', '\\"').replace("\n", "\\n")
+               .replace("\t", "\\t").replace("\r", "\\r"))  # fmt: skip
+    escaped = "".join(c if ord(c) >= 0x20 and ord(c) != 0x7F else f"\\u{ord(c):04x}"
+                      for c in escaped)  # fmt: skip
+    return f'"{escaped}"'
+
+
+def _value(v: Any) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, int):
+        return str(v)
+    if isinstance(v, float):
+        if math.isnan(v):
+            return "nan"
+        if math.isinf(v):
+            return "inf" if v > 0 else "-inf"
+        return repr(v)
+    if isinstance(v, str):
+        return _string_literal(v)
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(_value(x) for x in v) + "]"
+    if isinstance(v, dict):
+        return "{ " + ", ".join(f"{_key(k)} = {_value(x)}" for k, x in v.items()) + " }"
+    raise TypeError(f"cannot write {type(v).__name__} as TOML")
+
+
+def _is_table_array(v: Any) -> bool:
+    return isinstance(v, list) and len(v) > 0 and all(isinstance(x, dict) for x in v)
+
+
+def to_toml(data: Mapping) -> str:
+    """``data`` as TOML text; ``tomllib.loads(to_toml(d)) == d`` for scenario-like data.
+
+    >>> to_toml({"a": 1, "t": {"x": [1.5, 2.0]}, "objs": [{"name": "s"}]})
+    'a = 1\\n\\n[t]\\nx = [1.5, 2.0]\\n\\n[[objs]]\\nname = "s"\\n'
+    """
+    lines: list[str] = []
+    _emit(data, [], lines)
+    return "\n".join(lines).strip("\n") + "\n"
+
+
+def _is_flat(v: Any) -> bool:
+    return isinstance(v, dict) and not any(
+        isinstance(x, dict) or _is_table_array(x) for x in v.values()
+    )
+
+
+def _emit(table: Mapping, prefix: list[str], lines: list[str]) -> None:
+    """Key/values first (small tables inside a table inline), then sub-tables."""
+
+    def inline(v: Any) -> bool:
+        return not _is_table_array(v) and (not isinstance(v, dict) or (bool(prefix) and _is_flat(v)))
+
+    for k, v in table.items():
+        if inline(v):
+            lines.append(f"{_key(k)} = {_value(v)}")
+    for k, v in table.items():
+        if inline(v):
+            continue
+        header = ".".join(_key(p) for p in (*prefix, k))
+        if isinstance(v, dict):
+            lines.extend(("", f"[{header}]"))
+            _emit(v, [*prefix, k], lines)
+        else:
+            for item in v:
+                lines.extend(("", f"[[{header}]]"))
+                _emit(item, [*prefix, k], lines)

@@ -188,7 +188,8 @@ def _detector_class(kind: object, path: str) -> type:
     try:
         return getattr(importlib.import_module(module), name)
     except (ImportError, AttributeError) as error:
-        raise _fail(path, kind, f"the detector {module}.{name} is not available ({error})") from None
+        rule = f"the detector {module}.{name} is not available ({error})"
+        raise _fail(path, kind, rule) from None
 
 
 def _detector_parameters(cls: type) -> dict[str, inspect.Parameter]:
@@ -260,9 +261,10 @@ def _check_solver(table: object, path: str = "solver") -> dict:
         from dynnet.scheduler import _engine_classes
 
         engines = tuple(_engine_classes())
-        if table["engine"] not in engines:
-            raise _fail(f"{path}.engine", table["engine"],
-                        f"must be one of {engines}{_suggest(table['engine'], engines)}")  # fmt: skip
+        engine = table["engine"]
+        if engine not in engines:
+            rule = f"must be one of {engines}{_suggest(engine, engines)}"
+            raise _fail(f"{path}.engine", engine, rule)
     return dict(table)
 
 
@@ -596,7 +598,8 @@ def parse_scenario(
 def builtin_scenarios() -> dict[str, str]:
     """``{name: description}`` of the built-in scenarios (``dynnet/scenarios/*.toml``)."""
     out = {}
-    for entry in sorted(resources.files(_BUILTIN_PACKAGE).iterdir(), key=lambda e: e.name.removesuffix(".toml")):
+    entries = resources.files(_BUILTIN_PACKAGE).iterdir()
+    for entry in sorted(entries, key=lambda e: e.name.removesuffix(".toml")):
         if entry.name.endswith(".toml"):
             data = tomllib.loads(entry.read_text(encoding="utf-8"))
             out[entry.name[: -len(".toml")]] = str(data.get("description", ""))
@@ -607,8 +610,10 @@ def builtin_source(name: str) -> str:
     """The TOML text of built-in scenario ``name``."""
     known = builtin_scenarios()
     if name not in known:
-        raise InputError(f"scenario {name!r}: no such built-in scenario{_suggest(name, known)} "
-                         f"(built-in: {', '.join(known)}; or give a path to a .toml file)")
+        raise InputError(
+            f"scenario {name!r}: no such built-in scenario{_suggest(name, known)} "
+            f"(built-in: {', '.join(known)}; or give a path to a .toml file)"
+        )
     return resources.files(_BUILTIN_PACKAGE).joinpath(f"{name}.toml").read_text(encoding="utf-8")
 
 
@@ -701,7 +706,9 @@ def _emit(table: Mapping, prefix: list[str], lines: list[str]) -> None:
     """Key/values first (small tables inside a table inline), then sub-tables."""
 
     def inline(v: Any) -> bool:
-        return not _is_table_array(v) and (not isinstance(v, dict) or (bool(prefix) and _is_flat(v)))
+        if _is_table_array(v):
+            return False
+        return not isinstance(v, dict) or (bool(prefix) and _is_flat(v))
 
     for k, v in table.items():
         if inline(v):

@@ -24,6 +24,7 @@ imported lazily; without them every function falls back to its numpy reference.
 from __future__ import annotations
 
 import functools
+import os
 
 import numpy as np
 from scipy.spatial import cKDTree
@@ -113,6 +114,23 @@ def _compact(vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.nd
 # --- optional accelerated libraries (imported lazily) -------------------------------------------
 
 
+#: Threads libigl uses unless ``IGL_NUM_THREADS`` is already set. Its thread pool costs more than
+#: it saves on meshes of a few thousand faces: on the paper's scene (2 cores) the fast winding
+#: number took 2.7 ms with one thread and 4.0 ms with two (7.0 ms when other work shares the CPU).
+IGL_THREADS = "1"
+
+
+@functools.cache
+def _import_igl():
+    """The ``igl`` module, or None. Sets ``IGL_NUM_THREADS`` (see :data:`IGL_THREADS`) if unset."""
+    os.environ.setdefault("IGL_NUM_THREADS", IGL_THREADS)
+    try:
+        import igl
+    except ImportError:  # pragma: no cover - depends on the environment
+        return None
+    return igl
+
+
 @functools.cache
 def _igl_fast_winding():
     """libigl's triangle-soup fast winding number, or None.
@@ -120,9 +138,8 @@ def _igl_fast_winding():
     libigl >= 2.6 (nanobind) calls it ``fast_winding_number(V, F, Q)`` (overloaded with the
     point-cloud version); 2.2 - 2.5 (pybind11) called it ``fast_winding_number_for_meshes``.
     """
-    try:
-        import igl
-    except ImportError:  # pragma: no cover - depends on the environment
+    igl = _import_igl()
+    if igl is None:  # pragma: no cover - depends on the environment
         return None
     function = getattr(igl, "fast_winding_number_for_meshes", None)
     if function is None:
@@ -133,9 +150,8 @@ def _igl_fast_winding():
 @functools.cache
 def _igl_point_mesh_distance():
     """libigl's ``point_mesh_squared_distance(P, V, F) -> (sqrD, I, C)``, or None."""
-    try:
-        import igl
-    except ImportError:  # pragma: no cover - depends on the environment
+    igl = _import_igl()
+    if igl is None:  # pragma: no cover - depends on the environment
         return None
     return getattr(igl, "point_mesh_squared_distance", None)
 
@@ -324,14 +340,36 @@ def inside(points, vertices, faces, backend: str = "auto", cull: bool = True) ->
         f"use 'auto' or one of {INSIDE_BACKENDS}",
     )
     points, vertices, faces = _mesh_args(points, vertices, faces)
+    if faces.shape[0] == 0 or points.shape[0] == 0:
+        return np.zeros(points.shape[0], dtype=bool)
+    vertices, faces = _compact(vertices, faces)
+    return inside_compact(points, vertices, faces, resolve_backend(backend), cull)
+
+
+def resolve_backend(backend: str) -> str:
+    """The :func:`inside` backend ``backend`` stands for here; raises if it is unavailable."""
+    if backend == "auto":
+        return available_backends()[0]
+    require(
+        backend in INSIDE_BACKENDS, "backend", backend, f"use 'auto' or one of {INSIDE_BACKENDS}"
+    )
+    if backend not in available_backends():
+        raise InputError(f"backend = {backend!r}: its library is not installed")
+    return backend
+
+
+def inside_compact(
+    points: np.ndarray, vertices: np.ndarray, faces: np.ndarray, backend: str, cull: bool = True
+) -> np.ndarray:
+    """:func:`inside` without the checks, for callers that already hold checked arrays.
+
+    ``points`` ``(q, 3)`` and ``vertices`` ``(v, 3)`` finite float arrays, ``faces`` ``(f, 3)``
+    int64 using every vertex (see :func:`bounding_box`), ``backend`` one of
+    :func:`available_backends` (not ``"auto"``).
+    """
     result = np.zeros(points.shape[0], dtype=bool)
     if faces.shape[0] == 0 or points.shape[0] == 0:
         return result
-    if backend == "auto":
-        backend = available_backends()[0]
-    elif backend not in available_backends():
-        raise InputError(f"backend = {backend!r}: its library is not installed")
-    vertices, faces = _compact(vertices, faces)
     if cull:
         lower, upper = vertices.min(axis=0), vertices.max(axis=0)
         query = np.flatnonzero(in_box(points, lower, upper))

@@ -1,0 +1,363 @@
+"""The vectorised engine: the paper's rounds on whole arrays (numpy + scipy.sparse).
+
+E. Arbabi, "Dynamic Network: Graphical Deformation of Penetrated Objects", section 2: every vertex
+is a node, internal edges join vertices of one object (2.4.1), external edges join a vertex to its
+corresponding vertices in the other objects (2.4.2), the output functions of section 2.11 give
+every edge's signal, the transition of section 2.9 moves every node by
+``Status alpha K_inv (s(v,in) + sum of incoming signals)``, the correction of 2.9/2.10 moves every
+penetrating node part of the way to its corresponding vertices, and section 2.12 measures the
+depth.
+
+This engine computes exactly what :class:`dynnet.engines.object.ObjectEngine` computes, by calling
+the *same* functions of :mod:`dynnet.formulas` (``internal_weight``, ``internal_signal``,
+``external_signal``, ``transition``, ``correspondence_target``, ``correction``,
+``penetration_depth``), once per round on arrays instead of once per node or edge:
+
+* internal edges as ``edge_index`` arrays ``(source, target)`` holding both directions of every
+  undirected edge, grouped by object so each group uses its object's ``K`` as a ``(3, 3)`` matrix;
+  the forces on the nodes are gathered with a sparse ``(n, 2m)`` incidence matrix built once;
+* external edges only where ``omega = 1``: one per pair ``(v_n, v_m)`` with ``v_m in chi2(v_n)``,
+  read straight from the current :class:`~dynnet.collision.base.Correspondences` (``2 N1 N2`` edges
+  are never materialised: memory is O(n + internal edges + active contacts)).
+
+State is kept as arrays: ``chi1`` ``(n, 3)``, ``chi3`` ``(n,)`` and the current
+``Correspondences`` (``chi2`` with weights). ``chi4`` is not needed: every neighbour value is
+read from the committed arrays, which are what ``chi4`` would hold during a round.
+
+The networkx view is kept in step: :meth:`VectorizedEngine.commit` writes every node's
+``chi1``/``chi2``/``chi3`` and re-wires only the external edges whose ``omega`` changed, so after
+every round ``network.node(i)`` and ``network.graph`` show the engine's state (except ``chi4``,
+which this engine never builds: it is left empty). That costs about 0.5 ms a round on the paper's
+scene (``chi1`` rows are handed to the nodes as read-only views, ``chi2`` rebuilt only where it
+changed); ``Node._commit`` on every node would cost ~10 ms, twice the engine's whole round.
+``tests/test_engine_equivalence.py`` checks round by round that both engines agree, and
+``benchmarks/bench_engines.py`` times them.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse as sp
+
+from dynnet import formulas
+from dynnet.collision.base import Correspondences
+from dynnet.network import DynamicNetwork
+
+
+def _read_only(array: np.ndarray) -> np.ndarray:
+    array.setflags(write=False)
+    return array
+
+
+def _row_targets(positions: np.ndarray, correspondences: Correspondences) -> np.ndarray:
+    """``formulas.correspondence_target`` of every row, ``(c, 3)``.
+
+    Rows are grouped by their length so each group is one rectangular call of the formula
+    (``(r, m)`` targets and weights): no padding, memory O(active contacts).
+
+    Parameters
+    ----------
+    positions : (n, 3) float
+        The positions the corresponding vertices are read from.
+    correspondences : Correspondences
+        ``c`` rows.
+    """
+    out = np.zeros((len(correspondences), 3))
+    if not len(correspondences):
+        return out
+    counts = correspondences.counts
+    starts = correspondences.offsets[:-1]
+    for width in np.unique(counts):
+        rows = np.flatnonzero(counts == width)
+        entries = starts[rows][:, None] + np.arange(width)
+        out[rows] = formulas.correspondence_target(
+            positions, correspondences.targets[entries], correspondences.weights[entries]
+        )
+    return out
+
+
+def _chi2_rows(correspondences: Correspondences) -> dict[int, dict[int, float]]:
+    """``{vertex: {target: weight}}`` of every row (what a node stores as ``chi2_weights``)."""
+    targets = correspondences.targets.tolist()
+    weights = correspondences.weights.tolist()
+    offsets = correspondences.offsets.tolist()
+    return {
+        v: dict(zip(targets[a:b], weights[a:b], strict=True))
+        for v, a, b in zip(correspondences.vertices.tolist(), offsets[:-1], offsets[1:],
+                           strict=True)
+    }  # fmt: skip
+
+
+def _same_rows(a: Correspondences, b: Correspondences) -> bool:
+    """True when ``a`` and ``b`` hold the same rows (same vertices, targets and weights)."""
+    return a is b or all(
+        np.array_equal(x, y)
+        for x, y in ((a.vertices, b.vertices), (a.offsets, b.offsets), (a.targets, b.targets),
+                     (a.weights, b.weights))
+    )  # fmt: skip
+
+
+class VectorizedEngine:
+    """Runs the per-node and per-edge steps of a round on arrays (same results as the object
+    engine, to rounding).
+
+    The :class:`~dynnet.scheduler.Scheduler` drives it through the same methods as
+    :class:`~dynnet.engines.object.ObjectEngine`; every method reads the committed state and
+    returns staged arrays.
+
+    Parameters
+    ----------
+    network : DynamicNetwork
+        Its current node state (``chi1``, ``chi2`` with weights, ``chi3``) is the starting state.
+
+    Attributes
+    ----------
+    source, target : (2m,) int
+        Both directions of every internal edge; the edge ``source -> target`` carries the force on
+        ``target``. Sorted by (object, target, source).
+    edge_weight : (2m,) float
+        ``(1/2)^(Status_source Status_target)`` of each directed edge (section 2.11).
+    chi1 : (n, 3) float
+        The committed positions (read-only; replaced, never modified, by :meth:`commit`).
+    chi3 : (n,) int
+        The committed update counters.
+    correspondences : Correspondences
+        The committed ``chi2`` of every node.
+
+    Examples
+    --------
+    Node 1 is pulled 0.1 off its rest position and corresponds to node 2 of the other object,
+    which does not penetrate itself (``#chi2(2) = 0``: divisor 1, counted once):
+
+    >>> from dynnet import Correspondences, DynamicNetwork, Material
+    >>> net = DynamicNetwork.from_arrays(
+    ...     [[0, 0, 0], [1, 0, 0], [0.5, 0, 0], [1.5, 0, 0]], [0, 0, 1, 1], [0, 1, 1, 0],
+    ...     [[0, 1], [2, 3]], Material(1.0))
+    >>> engine = VectorizedEngine(net)
+    >>> engine.source, engine.target
+    (array([1, 0, 3, 2]), array([0, 1, 2, 3]))
+    >>> moved = net.rest_positions + [[0, 0, 0], [0.1, 0, 0], [0, 0, 0], [0, 0, 0]]
+    >>> engine.commit(moved, Correspondences.from_mapping({1: [2]}), 1)
+    >>> force, empty = engine.forces()
+    >>> force[:, 0], empty
+    (array([ 0.1, -0.1,  0. ,  0. ]), 1)
+    >>> net.node(1).chi1, net.node(1).chi2, net.node(1).chi3
+    (array([1.1, 0. , 0. ]), frozenset({2}), 1)
+    """
+
+    name = "vectorized"
+
+    def __init__(self, network: DynamicNetwork):
+        self.network = network
+        n = network.n_nodes
+        obj = network.object_index
+        status = network.status
+        self._P = network.rest_positions
+        self._status = status
+        self._external_input = network.external_input
+        edges = network.internal_edges.reshape(-1, 2)
+        source = np.concatenate([edges[:, 0], edges[:, 1]]).astype(np.int64)
+        target = np.concatenate([edges[:, 1], edges[:, 0]]).astype(np.int64)
+        order = np.lexsort((source, target, obj[source]))  # object, then target, then source
+        self.source = _read_only(source[order])
+        self.target = _read_only(target[order])
+        self.edge_weight = _read_only(
+            np.asarray(formulas.internal_weight(status[self.source], status[self.target]), float)
+        )
+        # per object: a slice of the directed edges, its K; the object's nodes and their K_inv
+        edge_object = obj[self.source]
+        bounds = np.searchsorted(edge_object, np.arange(network.n_objects + 1))
+        self._edge_groups = [
+            (slice(int(bounds[o]), int(bounds[o + 1])), material.K)
+            for o, material in enumerate(network.materials)
+            if bounds[o + 1] > bounds[o]
+        ]
+        self._node_groups = [
+            (np.flatnonzero(obj == o), material.K_inv)
+            for o, material in enumerate(network.materials)
+        ]
+        # incidence: row v sums the signals of the edges directed toward v, in ascending source
+        # order (columns are sorted that way within a row), as the object engine sums them
+        n_directed = self.source.shape[0]
+        self._incoming = sp.csr_matrix(
+            (np.ones(n_directed), (self.target, np.arange(n_directed))), shape=(n, n_directed)
+        )
+        # the committed state, read from the network's nodes
+        nodes = network.nodes
+        self.chi1 = _read_only(np.array([node.chi1 for node in nodes], dtype=float).reshape(n, 3))
+        self.chi3 = _read_only(np.array([node.chi3 for node in nodes], dtype=np.int64))
+        self.correspondences = network.correspondences()
+        self._chi2 = _chi2_rows(self.correspondences)
+        self._pairs = self._active_pairs(self.correspondences)
+        for node in nodes:  # this engine never builds chi4: show none rather than a stale one
+            node._snapshot({})
+
+    # -- state ---------------------------------------------------------------------------------
+    def positions(self) -> np.ndarray:
+        """The committed ``chi1`` of every node, ``(n, 3)`` (a copy)."""
+        return np.array(self.chi1)
+
+    def snapshot(self) -> None:
+        """Start a round. Nothing to record: the committed arrays are what ``chi4`` would hold
+        (section 2.6), and they do not change until :meth:`commit`."""
+
+    # -- section 2.11: output functions --------------------------------------------------------
+    def internal_forces(self) -> np.ndarray:
+        """The sum of the internal signals on the edges directed toward each node, ``(n, 3)``.
+
+        Each directed edge's signal is ``formulas.internal_signal(K, weight, d_source,
+        d_target)`` with ``d = chi1 - P`` (section 2.11), computed for all ``2m`` edges at once.
+        """
+        d = self.chi1 - self._P
+        signal = np.empty((self.source.shape[0], 3))
+        for edges, K in self._edge_groups:
+            signal[edges] = formulas.internal_signal(
+                K,
+                self.edge_weight[edges],
+                np.take(d, self.source[edges], axis=0),
+                np.take(d, self.target[edges], axis=0),
+            )
+        return self._incoming @ signal
+
+    def forces(self) -> tuple[np.ndarray, int]:
+        """Output functions of section 2.11 on the committed state.
+
+        Returns
+        -------
+        total : (n, 3) float
+            ``s(v,in) + sum of incoming signals`` (internal and external) on every node.
+        empty_chi2_divisions : int
+            Active external edges ``v_m -> v_n`` whose source has ``#chi2(v_m) = 0`` (the
+            divisor is then 1, as in :class:`~dynnet.edges.ExternalEdge`).
+        """
+        internal_on = self.internal_forces()
+        total = self._external_input + internal_on
+        target_node, source_node = self._pairs  # edge v_m -> v_n for each v_m in chi2(v_n)
+        count = np.zeros(self.network.n_nodes, dtype=np.int64)
+        count[self.correspondences.vertices] = self.correspondences.counts
+        source_count = count[source_node]
+        signal = formulas.external_signal(internal_on[source_node], np.maximum(source_count, 1), 1)
+        np.add.at(total, target_node, signal)
+        return total, int(np.count_nonzero(source_count == 0))
+
+    # -- section 2.9: transition and correction ------------------------------------------------
+    def transition(self, total_force: np.ndarray, alpha: float) -> np.ndarray:
+        """``chi1(t')`` of every node, ``(n, 3)``, staged (section 2.9).
+
+        Parameters
+        ----------
+        total_force : (n, 3) float
+            As returned by :meth:`forces`.
+        alpha : float
+            The step size of this round.
+        """
+        staged = np.empty((self.network.n_nodes, 3))
+        for nodes, K_inv in self._node_groups:
+            staged[nodes] = formulas.transition(
+                self.chi1[nodes], self._status[nodes], alpha, K_inv, total_force[nodes]
+            )
+        return staged
+
+    def correct(
+        self, chi1_prime: np.ndarray, correspondences: Correspondences, weights: np.ndarray
+    ) -> np.ndarray:
+        """``chi1(t+1)``, ``(n, 3)``: each penetrating node moves ``weights[row]`` of the way to
+        the weighted mean of its corresponding vertices' ``chi1(t')`` (sections 2.9, 2.10).
+
+        Parameters
+        ----------
+        chi1_prime : (n, 3) float
+        correspondences : Correspondences
+            ``chi2(t+1)``, ``c`` rows.
+        weights : (c,) float
+            The share of the depth each row's vertex moves.
+        """
+        result = np.array(chi1_prime, dtype=float)
+        if len(correspondences):
+            vertices = correspondences.vertices
+            target = _row_targets(result, correspondences)
+            result[vertices] = formulas.correction(
+                result[vertices], self._status[vertices], np.asarray(weights, float), target
+            )
+        return result
+
+    # -- section 2.12: depth -------------------------------------------------------------------
+    def depths(self) -> np.ndarray:
+        """The depth vector of section 2.12 of every node from the committed state, ``(n, 3)``;
+        zero where ``chi2`` is empty."""
+        depth = np.zeros((self.network.n_nodes, 3))
+        corr = self.correspondences
+        if len(corr):
+            target = _row_targets(self.chi1, corr)
+            depth[corr.vertices] = formulas.penetration_depth(self.chi1[corr.vertices], target)
+        return depth
+
+    # -- commit --------------------------------------------------------------------------------
+    @staticmethod
+    def _active_pairs(correspondences: Correspondences) -> tuple[np.ndarray, np.ndarray]:
+        """``(v_n, v_m)`` of every active external edge ``v_m -> v_n`` (``v_m in chi2(v_n)``),
+        two ``(c_entries,)`` int arrays."""
+        return correspondences.vertices[correspondences.rows], correspondences.targets
+
+    def commit(self, chi1: np.ndarray, correspondences: Correspondences, chi3: int) -> None:
+        """Make ``(chi1, chi2, chi3)`` the committed state of every node at once.
+
+        The arrays become the engine's state; the network's nodes are written too (only the
+        ``chi2`` of nodes whose row changed is rebuilt) and the external edges whose ``omega``
+        changed are re-wired, so ``network.node(i)`` and ``network.graph`` show this state.
+
+        Parameters
+        ----------
+        chi1 : (n, 3) float
+        correspondences : Correspondences
+            ``chi2`` of every node.
+        chi3 : int
+            The counter of every node.
+        """
+        n = self.network.n_nodes
+        new_chi1 = _read_only(np.array(chi1, dtype=float).reshape(n, 3))
+        chi3 = int(chi3)
+        unchanged = _same_rows(self.correspondences, correspondences)
+        new_chi2 = self._chi2 if unchanged else _chi2_rows(correspondences)
+        self._write_nodes(new_chi1, None if unchanged else self._chi2, new_chi2, chi3)
+        if not unchanged:
+            self._rewire(self.correspondences, correspondences)
+        self.chi1 = new_chi1
+        self.chi3 = _read_only(np.full(n, chi3, dtype=np.int64))
+        self.correspondences = correspondences
+        self._chi2 = new_chi2
+        self._pairs = self._active_pairs(correspondences)
+
+    def _write_nodes(self, chi1, old_chi2, new_chi2, chi3: int) -> None:
+        """Write the committed state into the network's :class:`~dynnet.nodes.Node` objects.
+
+        ``chi1`` rows are handed over as read-only views of the committed array (the array is
+        replaced, never modified); ``chi2`` is rebuilt only where a row changed (nowhere when
+        ``old_chi2`` is None).
+        """
+        nodes = self.network._nodes
+        for node, row in zip(nodes, chi1, strict=True):
+            node._chi1 = row
+            node._chi3 = chi3
+        if old_chi2 is None:
+            return
+        empty: dict[int, float] = {}
+        for v in old_chi2.keys() - new_chi2.keys():
+            nodes[v]._commit(chi1[v], empty, chi3)
+        for v, row in new_chi2.items():
+            if old_chi2.get(v) != row:
+                nodes[v]._commit(chi1[v], row, chi3)
+
+    def _rewire(self, old: Correspondences, new: Correspondences) -> None:
+        """Materialise the external edges with ``omega = 1`` of ``new`` in ``network.graph``,
+        touching only the edges that changed (nothing when all ``2 N1 N2`` are materialised)."""
+        net = self.network
+        if net.all_external_edges:
+            return
+        before = set(zip(old.targets.tolist(), old.vertices[old.rows].tolist(), strict=True))
+        after = set(zip(new.targets.tolist(), new.vertices[new.rows].tolist(), strict=True))
+        graph = net.graph
+        gone = [e for e in before - after if graph.has_edge(*e)]
+        graph.remove_edges_from(gone)
+        for source, target in sorted(after - before):
+            net._add_external(source, target)

@@ -1,0 +1,351 @@
+"""A run's results on disk: ``report.json``, ``state.npz``, one mesh per object, figures.
+
+The format is documented (and kept stable) in ``docs/results-format.md``. :func:`write_results`
+writes a directory atomically; :func:`read_results` loads one back.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import re
+import shutil
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from dynnet.errors import InputError
+
+__all__ = [
+    "FORMAT_NAME",
+    "FORMAT_VERSION",
+    "Results",
+    "mesh_file_name",
+    "read_results",
+    "results_from_run",
+    "state_arrays",
+    "write_results",
+]
+
+FORMAT_NAME = "dynnet-results"
+#: bumped only on incompatible changes (new keys may be added without a bump)
+FORMAT_VERSION = 1
+REPORT = "report.json"
+STATE = "state.npz"
+
+
+def mesh_file_name(name: str) -> str:
+    """``<name>.ply``, with characters other than letters, digits, ``_ . -`` replaced by ``_``."""
+    return re.sub(r"[^A-Za-z0-9_.-]", "_", name) + ".ply"
+
+
+def _finite_or_none(value: float) -> float | None:
+    value = float(value)
+    return value if math.isfinite(value) else None
+
+
+def _jsonable(value: Any) -> Any:
+    """Plain JSON values: numpy scalars and arrays converted, non-finite floats as null."""
+    if isinstance(value, dict):
+        return {str(k): _jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_jsonable(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return _jsonable(value.tolist())
+    if isinstance(value, (bool, np.bool_)):
+        return bool(value)
+    if isinstance(value, (int, np.integer)):
+        return int(value)
+    if isinstance(value, (float, np.floating)):
+        return _finite_or_none(value)
+    if value is None or isinstance(value, str):
+        return value
+    return repr(value)
+
+
+def state_arrays(result) -> dict[str, np.ndarray]:
+    """The arrays of ``state.npz`` for a :class:`dynnet.RunResult` (no object arrays)."""
+    net = result.network
+    n = net.n_nodes
+    corr = net.correspondences()
+    faces = net.faces if net.faces is not None else np.zeros((0, 3), dtype=np.int64)
+    face_object = net.face_object if net.face_object is not None else np.zeros(0, dtype=np.int64)
+    arrays = {
+        "rest_positions": np.asarray(net.rest_positions, dtype=np.float64),
+        "positions": np.asarray(net.positions(), dtype=np.float64).reshape(n, 3),
+        "status": np.asarray(net.status, dtype=np.int64),
+        "object_index": np.asarray(net.object_index, dtype=np.int64),
+        "object_names": np.asarray(net.names, dtype=str),
+        "surface": np.asarray(net.topology.surface, dtype=bool),
+        "k": np.asarray(net.k, dtype=np.float64),
+        "h": np.asarray(net.h, dtype=np.float64),
+        "internal_edges": np.asarray(net.internal_edges, dtype=np.int64).reshape(-1, 2),
+        "internal_weights": np.asarray(net.internal_weights(), dtype=np.float64).reshape(-1),
+        "correspondences": np.asarray(corr.pairs(), dtype=np.int64).reshape(-1, 2),
+        "correspondence_weights": np.asarray(corr.weights, dtype=np.float64).reshape(-1),
+        "chi3": np.array([node.chi3 for node in net.nodes], dtype=np.int64),
+        "external_input": np.asarray(net.external_input, dtype=np.float64),
+        "faces": np.asarray(faces, dtype=np.int64).reshape(-1, 3),
+        "face_object": np.asarray(face_object, dtype=np.int64),
+    }
+    if corr.on_surface:
+        arrays["correspondence_faces"] = np.asarray(corr.faces, dtype=np.int64)
+        arrays["correspondence_normals"] = np.asarray(corr.normals, dtype=np.float64)
+        arrays["correspondence_gaps"] = np.asarray(corr.gaps, dtype=np.float64)
+    arrays["history_round"] = np.array([r.round for r in result.history], dtype=np.int64)
+    for name, values in result.history_arrays().items():
+        arrays[f"history_{name}"] = np.asarray(values)
+    for name, value in arrays.items():
+        if value.dtype == object:
+            raise TypeError(f"state array {name!r} has dtype object; state.npz holds no pickles")
+    return arrays
+
+
+def _object_meshes(arrays: dict[str, np.ndarray], names) -> dict[str, tuple]:
+    """``{name: (node ids, local faces)}`` of every object's surface."""
+    out = {}
+    faces, face_object = arrays["faces"], arrays["face_object"]
+    for b, name in enumerate(names):
+        own = faces[face_object == b]
+        ids = np.unique(own)
+        local = np.searchsorted(ids, own) if len(own) else own.reshape(0, 3)
+        out[name] = (ids, local)
+    return out
+
+
+def _report(result, scenario, arrays, wall_time_s: float, setup_time_s: float | None) -> dict:
+    import dynnet
+
+    net = result.network
+    settings = dict(result.settings)
+    counts = np.bincount(arrays["object_index"], minlength=net.n_objects)
+    objects = []
+    for b, name in enumerate(net.names):
+        on_faces = arrays["face_object"] == b
+        objects.append(
+            {
+                "name": name,
+                "nodes": int(counts[b]),
+                "surface_vertices": int((arrays["surface"] & (arrays["object_index"] == b)).sum()),
+                "faces": int(on_faces.sum()),
+                "fixed_nodes": int(((arrays["status"] == 0) & (arrays["object_index"] == b)).sum()),
+                "k": float(net.k[b]),
+                "h": float(net.h[b]),
+                "mesh": mesh_file_name(name),
+            }
+        )
+    return {
+        "format": FORMAT_NAME,
+        "format_version": FORMAT_VERSION,
+        "dynnet_version": dynnet.__version__,
+        "converged": bool(result.converged),
+        "status": result.status,
+        "rounds": int(result.rounds),
+        "max_penetration": _finite_or_none(result.max_penetration),
+        "max_residual_force": _finite_or_none(result.max_residual_force),
+        "eps1": _finite_or_none(result.eps1),
+        "eps2": _finite_or_none(result.eps2),
+        "engine": result.engine,
+        "mode": settings.get("mode", "paper"),
+        "options": _jsonable(settings.get("options", {})),
+        "settings": _jsonable(settings),
+        "wall_time_s": float(wall_time_s),
+        "setup_time_s": None if setup_time_s is None else float(setup_time_s),
+        "nodes": int(net.n_nodes),
+        "internal_edges": int(len(net.internal_edges)),
+        "external_edges_conceptual": int(net.external_edges_conceptual),
+        "active_external_edges": int(net.active_external_edges),
+        "objects": objects,
+        "scenario": {
+            "name": None if scenario is None else scenario.name,
+            "text": None if scenario is None else scenario.source,
+            "parsed": None if scenario is None else _jsonable(scenario.as_dict()),
+        },
+    }
+
+
+def _is_replaceable(directory: Path) -> bool:
+    """An existing directory may be replaced when it is empty or holds a previous report."""
+    return directory.is_dir() and (not any(directory.iterdir()) or (directory / REPORT).is_file())
+
+
+def write_results(
+    result,
+    scenario,
+    out_dir: str | os.PathLike,
+    wall_time_s: float,
+    *,
+    setup_time_s: float | None = None,
+    figures: bool = True,
+) -> Path:
+    """Write ``result`` (a :class:`dynnet.RunResult`) into ``out_dir``, atomically.
+
+    Everything is written into a temporary sibling directory, which is renamed to ``out_dir``
+    only when complete. An existing ``out_dir`` is replaced only then, and only when it is empty
+    or holds a ``report.json`` (a previous results directory); anything else is refused, so a
+    mistyped ``--out`` cannot delete unrelated files. On any failure nothing is left behind and
+    an existing ``out_dir`` is untouched.
+
+    Parameters
+    ----------
+    result : RunResult
+    scenario : Scenario or None
+        Recorded in ``report.json`` (its text and parsed dict).
+    out_dir : path
+    wall_time_s : float
+        Time of the run, recorded in the report.
+    setup_time_s : float, optional
+        Time to build the network and detector, recorded in the report.
+    figures : bool
+        Write the PNG figures (:func:`dynnet.drawing.write_figures`).
+
+    Returns
+    -------
+    Path
+        ``out_dir``.
+    """
+    out = Path(out_dir)
+    if out.exists() and not _is_replaceable(out):
+        kind = "a directory that is not a dynnet results directory" if out.is_dir() else "a file"
+        raise InputError(
+            f"out_dir = {str(out)!r}: exists and is {kind} (no {REPORT}); refusing to replace "
+            "it: choose a new or empty directory"
+        )
+    parent = out.absolute().parent
+    parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.tmp-", dir=parent))
+    try:
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o777 & ~umask)  # mkdtemp makes it private; results are ordinary files
+        arrays = state_arrays(result)
+        np.savez_compressed(tmp / STATE, **arrays)
+        report = _report(result, scenario, arrays, wall_time_s, setup_time_s)
+        (tmp / REPORT).write_text(
+            json.dumps(report, indent=2, allow_nan=False) + "\n", encoding="utf-8"
+        )
+        _write_meshes(arrays, result.network.names, tmp)
+        if figures:
+            from dynnet import drawing
+
+            drawing.write_figures(_in_memory(report, arrays, tmp), tmp)
+        _swap_into_place(tmp, out)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    return out
+
+
+def _write_meshes(arrays: dict[str, np.ndarray], names, directory: Path) -> None:
+    import trimesh
+
+    for name, (ids, local) in _object_meshes(arrays, names).items():
+        if len(local) == 0:
+            continue
+        mesh = trimesh.Trimesh(arrays["positions"][ids], local, process=False)
+        mesh.export(directory / mesh_file_name(name))
+
+
+def _swap_into_place(tmp: Path, out: Path) -> None:
+    if not out.exists():
+        os.replace(tmp, out)
+        return
+    old = Path(tempfile.mkdtemp(prefix=f".{out.name}.old-", dir=tmp.parent))
+    os.rmdir(old)
+    os.replace(out, old)
+    try:
+        os.replace(tmp, out)
+    except BaseException:
+        os.replace(old, out)
+        raise
+    shutil.rmtree(old, ignore_errors=True)
+
+
+@dataclass
+class Results:
+    """A results directory loaded back (or a run held in memory in the same shape).
+
+    Attributes
+    ----------
+    report : dict
+        ``report.json``.
+    arrays : dict of str -> ndarray
+        ``state.npz``.
+    meshes : dict of str -> trimesh.Trimesh
+        The deformed surface of each object, by name (``<name>.ply``).
+    directory : Path or None
+    """
+
+    report: dict
+    arrays: dict[str, np.ndarray]
+    meshes: dict = field(default_factory=dict)
+    directory: Path | None = None
+
+    def __getitem__(self, key: str) -> np.ndarray:
+        return self.arrays[key]
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        return tuple(str(x) for x in self.arrays["object_names"])
+
+    @property
+    def positions(self) -> np.ndarray:
+        return self.arrays["positions"]
+
+    @property
+    def rest_positions(self) -> np.ndarray:
+        return self.arrays["rest_positions"]
+
+    @property
+    def displacement(self) -> np.ndarray:
+        """``|chi1 - P|`` of every node, ``(N,)``."""
+        return np.linalg.norm(self.positions - self.rest_positions, axis=1)
+
+    @property
+    def history(self) -> dict[str, np.ndarray]:
+        """The ``history_*`` arrays without the prefix."""
+        return {k[len("history_") :]: v for k, v in self.arrays.items() if k.startswith("history_")}
+
+    def __repr__(self) -> str:
+        r = self.report
+        return (
+            f"Results(status={r.get('status')!r}, rounds={r.get('rounds')}, "
+            f"nodes={r.get('nodes')}, directory={str(self.directory)!r})"
+        )
+
+
+def _in_memory(report: dict, arrays: dict[str, np.ndarray], directory: Path | None) -> Results:
+    return Results(report=report, arrays=arrays, meshes={}, directory=directory)
+
+
+def results_from_run(result, scenario=None, wall_time_s: float = math.nan) -> Results:
+    """A :class:`Results` of a :class:`dynnet.RunResult` without writing anything."""
+    arrays = state_arrays(result)
+    return _in_memory(_report(result, scenario, arrays, wall_time_s, None), arrays, None)
+
+
+def read_results(directory: str | os.PathLike) -> Results:
+    """Load a directory written by :func:`write_results` (``np.load`` with pickles refused)."""
+    import trimesh
+
+    directory = Path(directory)
+    report_file, state_file = directory / REPORT, directory / STATE
+    for file in (report_file, state_file):
+        if not file.is_file():
+            raise InputError(f"{str(directory)!r}: no {file.name}; not a dynnet results directory")
+    try:
+        report = json.loads(report_file.read_text(encoding="utf-8"))
+    except (json.JSONDecodeError, UnicodeDecodeError) as error:
+        raise InputError(f"{report_file}: not valid JSON: {error}") from None
+    with np.load(state_file, allow_pickle=False) as data:
+        arrays = {name: data[name] for name in data.files}
+    meshes = {}
+    for name in arrays.get("object_names", []):
+        file = directory / mesh_file_name(str(name))
+        if file.is_file():
+            meshes[str(name)] = trimesh.load(file, force="mesh", process=False)
+    return Results(report=report, arrays=arrays, meshes=meshes, directory=directory)

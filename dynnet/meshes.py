@@ -290,15 +290,87 @@ def paper_cube(edge: float = PAPER_CUBE_EDGE) -> trimesh.Trimesh:
 # --------------------------------------------------------------------------------------------
 
 
+def _point_triangle_distance(
+    p: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.ndarray
+) -> np.ndarray:
+    """Distance from each point ``p[i]`` to the triangle ``(a[i], b[i], c[i])``; all (k, 3)."""
+    n = np.cross(b - a, c - a)
+    nn = np.einsum("ij,ij->i", n, n)
+    safe = np.where(nn > 0, nn, 1.0)
+    height = np.einsum("ij,ij->i", p - a, n) / safe
+    q = p - height[:, None] * n  # projection onto the plane
+    inside = nn > 0
+    for x, y in ((a, b), (b, c), (c, a)):
+        inside &= np.einsum("ij,ij->i", np.cross(y - x, q - x), n) >= 0
+    plane = np.abs(height) * np.sqrt(nn)
+    best = np.full(len(p), np.inf)
+    for x, y in ((a, b), (b, c), (c, a)):
+        d = y - x
+        dd = np.einsum("ij,ij->i", d, d)
+        t = np.clip(np.einsum("ij,ij->i", p - x, d) / np.where(dd > 0, dd, 1.0), 0.0, 1.0)
+        best = np.minimum(best, np.linalg.norm(p - x - t[:, None] * d, axis=1))
+    return np.where(inside, plane, best)
+
+
+def _surface_distance(
+    mesh: trimesh.Trimesh, points: np.ndarray, radius: float, chunk: int = 20_000
+) -> np.ndarray:
+    """Exact distance from each point to the mesh surface where it is below ``radius``.
+
+    Points farther than ``radius`` get ``inf`` (or their true distance, when a candidate
+    triangle happens to be found). Candidates: triangles with a vertex within
+    ``radius + longest edge`` (cKDTree), then an exact point-triangle distance.
+    """
+    vertices = np.asarray(mesh.vertices, dtype=np.float64)
+    faces = np.asarray(mesh.faces, dtype=np.int64)
+    out = np.full(len(points), np.inf)
+    if len(points) == 0:
+        return out
+    edge_vectors = vertices[faces[:, [1, 2, 0]]] - vertices[faces]
+    longest = float(np.sqrt(np.einsum("fij,fij->fi", edge_vectors, edge_vectors).max()))
+    tree = cKDTree(vertices)
+    # vertex -> incident faces, as CSR
+    corner_vertex = faces.ravel()
+    order = np.argsort(corner_vertex, kind="stable")
+    face_of_corner = (np.arange(len(corner_vertex)) // 3)[order]
+    degree = np.bincount(corner_vertex, minlength=len(vertices))
+    start = np.concatenate(([0], np.cumsum(degree)[:-1]))
+    for lo in range(0, len(points), chunk):
+        pts = points[lo : lo + chunk]
+        near = tree.query_ball_point(pts, radius + longest, return_sorted=False)
+        counts = np.fromiter((len(x) for x in near), dtype=np.int64, count=len(pts))
+        if counts.sum() == 0:
+            continue
+        vids = np.fromiter((v for x in near for v in x), dtype=np.int64, count=int(counts.sum()))
+        pids = np.repeat(np.arange(len(pts)), counts)
+        fcount = degree[vids]
+        total = int(fcount.sum())
+        first = np.repeat(start[vids] - np.concatenate(([0], np.cumsum(fcount)[:-1])), fcount)
+        fids = face_of_corner[first + np.arange(total)]
+        key = np.unique(np.repeat(pids, fcount) * np.int64(len(faces)) + fids)
+        pp, ff = key // len(faces), key % len(faces)
+        tri = vertices[faces[ff]]
+        d = _point_triangle_distance(pts[pp], tri[:, 0], tri[:, 1], tri[:, 2])
+        group = np.flatnonzero(np.r_[True, pp[1:] != pp[:-1]])
+        out[lo + pp[group]] = np.minimum.reduceat(d, group)
+    return out
+
+
 def _inside_with_margin(mesh: trimesh.Trimesh, candidates: np.ndarray, margin: float) -> np.ndarray:
-    """Boolean mask: strictly inside ``mesh`` and at least ``margin`` from its surface."""
+    """Boolean mask: strictly inside ``mesh`` and at least ``margin`` from its surface.
+
+    A point within ``1e-9 * diag`` of the surface (``diag`` the bounding-box diagonal) counts
+    as on it, and is dropped even when ``margin = 0``.
+    """
     if len(candidates) == 0:
         return np.zeros(0, dtype=bool)
     inside = np.asarray(mesh.contains(candidates), dtype=bool)
     idx = np.flatnonzero(inside)
     if len(idx):
-        _, distance, _ = trimesh.proximity.closest_point(mesh, candidates[idx])
-        ok = (distance >= margin) & (distance > 0)
+        on_surface = 1e-9 * float(np.linalg.norm(np.ptp(mesh.bounds, axis=0)))
+        radius = max(margin, on_surface)
+        distance = _surface_distance(mesh, candidates[idx], radius)
+        ok = (distance >= margin) & (distance > on_surface)
         inside[idx[~ok]] = False
     return inside
 
@@ -517,7 +589,10 @@ def tetrahedra(points: np.ndarray, mesh: trimesh.Trimesh) -> np.ndarray:
 
     A tetrahedron is kept when its centroid is inside the mesh and its volume is not negligible
     (``> 1e-12 * diag^3``, ``diag`` the bounding-box diagonal; coplanar surface points give
-    flat cells). Used by :func:`edges_from_tetrahedra`.
+    flat cells). Grids and UV spheres are full of cospherical points, where the Delaunay
+    tetrahedralisation is not unique: ties are broken by a fixed, seeded jitter of
+    ``1e-7 * diag`` (deterministic; without it qhull takes minutes on large grids). Used by
+    :func:`edges_from_tetrahedra`.
 
     Returns
     -------
@@ -534,15 +609,20 @@ def tetrahedra(points: np.ndarray, mesh: trimesh.Trimesh) -> np.ndarray:
     pts = _points(points)
     mesh = _mesh(mesh)
     require(len(pts) >= 4, "points", f"{len(pts)} points", "need at least 4 for tetrahedra")
+    # Grid and UV-sphere points are massively cospherical: qhull then spends minutes resolving
+    # ties (156 s for 54k cube points). A fixed, seeded jitter of 1e-7 * diag resolves them
+    # (1-2 s); cells are then measured on the original points, so ties become flat cells and
+    # are dropped by the volume test below.
+    diag = float(np.linalg.norm(pts.max(axis=0) - pts.min(axis=0)))
+    jitter = np.random.default_rng(0).uniform(-1.0, 1.0, pts.shape) * (1e-7 * diag)
     try:
-        tri = Delaunay(pts)
+        tri = Delaunay(pts + jitter)
     except Exception as exc:  # scipy raises QhullError (a RuntimeError) on flat input
         raise InputError(f"points: Delaunay tetrahedralisation failed ({exc})") from None
     simplices = tri.simplices.astype(np.int64)
     corners = pts[simplices]  # (t, 4, 3)
     e1, e2, e3 = (corners[:, i] - corners[:, 0] for i in (1, 2, 3))
     volume = np.abs(np.einsum("ij,ij->i", e1, np.cross(e2, e3))) / 6.0
-    diag = float(np.linalg.norm(pts.max(axis=0) - pts.min(axis=0)))
     solid = volume > 1e-12 * diag**3
     simplices, corners = simplices[solid], corners[solid]
     inside = np.asarray(mesh.contains(corners.mean(axis=1)), dtype=bool)

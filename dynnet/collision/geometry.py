@@ -233,7 +233,11 @@ def winding_number_exact(points, vertices, faces) -> np.ndarray:
             + np.einsum("...i,...i->...", a, c) * lb
             + np.einsum("...i,...i->...", b, c) * la
         )
-        out[start : start + step] = np.arctan2(det, denom).sum(axis=1) / (2.0 * np.pi)
+        half = np.arctan2(det, denom)
+        # A point on a triangle (coplanar, inside it) would get +-2 pi from the sign of a zero;
+        # its principal value is 0, so that points on the surface get 1/2.
+        half[(det == 0) & (denom < 0)] = 0.0
+        out[start : start + step] = half.sum(axis=1) / (2.0 * np.pi)
     return out
 
 
@@ -407,8 +411,10 @@ def point_triangle_closest(points, a, b, c) -> tuple[np.ndarray, np.ndarray]:
     Notes
     -----
     Ericson's Voronoi-region tests, evaluated for all rows at once; where several regions claim a
-    row (degenerate triangles), the first in Ericson's order wins: vertex A, vertex B, edge AB,
-    vertex C, edge AC, edge BC, face.
+    row, the first in Ericson's order wins: vertex A, vertex B, edge AB, vertex C, edge AC,
+    edge BC, face. Rows of (nearly) degenerate triangles (``sin`` of the angle at ``a`` below
+    ``1e-5``), where rounding leaves the region tests undecided, take the closest point of the
+    three edges instead (off by at most the sliver's height).
 
     Examples
     --------
@@ -463,8 +469,37 @@ def point_triangle_closest(points, a, b, c) -> tuple[np.ndarray, np.ndarray]:
         assign((d3 >= 0) & (d4 <= d3), zero, one, zero)
         # Vertex A (highest priority).
         assign((d1 <= 0) & (d2 <= 0), one, zero, zero)
+    # A (nearly) degenerate triangle leaves va, vb, vc at rounding level with random signs, so no
+    # region may claim a row and the face formula is garbage: take its nearest edge instead.
+    normal = np.cross(ab, ac)
+    sliver = dot(normal, normal) <= 1e-10 * dot(ab, ab) * dot(ac, ac)  # sin(angle A) <= 1e-5
+    bad = sliver | ~np.all(np.isfinite(bary) & (bary >= -1e-9) & (bary <= 1 + 1e-9), axis=1)
+    if bad.any():
+        bary[bad] = _nearest_edge(p[bad], a[bad], b[bad], c[bad])
+    np.clip(bary, 0.0, 1.0, out=bary)
+    bary /= bary.sum(axis=1, keepdims=True)
     closest = bary[:, 0:1] * a + bary[:, 1:2] * b + bary[:, 2:3] * c
     return bary, closest
+
+
+def _nearest_edge(p, a, b, c) -> np.ndarray:
+    """Barycentrics of the closest point on the three edges (segments) of each triangle."""
+    best = np.full(p.shape[0], np.inf)
+    bary = np.zeros((p.shape[0], 3))
+    for i, j in ((0, 1), (0, 2), (1, 2)):
+        start, stop = (a, b, c)[i], (a, b, c)[j]
+        edge = stop - start
+        length2 = np.einsum("ij,ij->i", edge, edge)
+        t = np.einsum("ij,ij->i", p - start, edge) / np.where(length2 > 0, length2, 1.0)
+        t = np.clip(np.where(length2 > 0, t, 0.0), 0.0, 1.0)
+        diff = p - (start + t[:, None] * edge)
+        d2 = np.einsum("ij,ij->i", diff, diff)
+        better = d2 < best
+        best[better] = d2[better]
+        bary[better] = 0.0
+        bary[better, i] = 1.0 - t[better]
+        bary[better, j] = t[better]
+    return bary
 
 
 def _pair_distances(points, triangles, rows, face_ids):

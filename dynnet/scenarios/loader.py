@@ -160,6 +160,32 @@ def solver_keys() -> dict[str, inspect.Parameter]:
     }
 
 
+def _run_default(name: str) -> Any:
+    """The default of :func:`dynnet.run`'s parameter ``name`` (``inspect.Parameter.empty`` when
+    it has none or no such parameter)."""
+    from dynnet.scheduler import run
+
+    parameter = inspect.signature(run).parameters.get(name)
+    return inspect.Parameter.empty if parameter is None else parameter.default
+
+
+def _check_mode(table: dict, path: str) -> None:
+    """Validate ``mode`` and ``options`` with :func:`dynnet.modes.resolve`, when both exist."""
+    keys = solver_keys()
+    if "mode" not in keys:
+        return
+    try:
+        from dynnet.modes import resolve
+    except ImportError:
+        return
+    mode = table.get("mode", keys["mode"].default)
+    options = table.get("options") if "options" in keys else None
+    try:
+        resolve(mode, options)
+    except InputError as error:
+        raise InputError(f"{path}.{error}") from None
+
+
 def default_engine() -> str:
     """``"vectorized"`` when that engine is available, else ``"object"``."""
     from dynnet.scheduler import _engine_classes
@@ -237,26 +263,50 @@ def _build_detector(kind: str, params: dict, path: str = "detector"):
         raise InputError(f"{path} = {params!r}: {cls.__name__} refused it: {error}") from None
 
 
+_KINDS = {
+    "bool": ("true or false", lambda v: isinstance(v, bool)),
+    "int": ("an integer", lambda v: isinstance(v, int) and not isinstance(v, bool)),
+    "float": ("a number", lambda v: _is_number(v) and math.isfinite(v)),
+    "str": ("a string", lambda v: isinstance(v, str)),
+    "Mapping": ("a table", lambda v: isinstance(v, dict)),
+    "dict": ("a table", lambda v: isinstance(v, dict)),
+}
+
+
+def _expected_kinds(parameter: inspect.Parameter) -> list[str]:
+    """What a ``[solver]`` value may be, from run()'s default and annotation."""
+    default = parameter.default
+    if default is not None and default is not inspect.Parameter.empty:
+        kind = type(default).__name__
+        if kind in _KINDS:
+            return ["float", "int"] if kind == "float" else [kind]
+    annotation = parameter.annotation
+    text = annotation if isinstance(annotation, str) else getattr(annotation, "__name__", "")
+    if annotation is not inspect.Parameter.empty and not isinstance(annotation, str):
+        text = str(annotation)
+    words = set(re.findall(r"[A-Za-z_]+", text))
+    kinds = [kind for kind in _KINDS if kind in words]
+    if "float" in kinds and "int" not in kinds:
+        kinds.append("int")
+    return kinds
+
+
+def _check_solver_value(value: object, parameter: inspect.Parameter, where: str) -> None:
+    kinds = _expected_kinds(parameter)
+    if not kinds or any(_KINDS[kind][1](value) for kind in kinds):
+        if kinds == ["int"] and value < 0:
+            raise _fail(where, value, "must be an integer >= 0")
+        return
+    words = sorted({_KINDS[kind][0] for kind in kinds})
+    raise _fail(where, value, f"must be {' or '.join(words)}")
+
+
 def _check_solver(table: object, path: str = "solver") -> dict:
     table = _table(table, path)
     keys = solver_keys()
     _check_keys(table, tuple(keys), path)
     for key, value in table.items():
-        default = keys[key].default
-        where = f"{path}.{key}"
-        if isinstance(default, bool):
-            if not isinstance(value, bool):
-                raise _fail(where, value, "must be true or false")
-        elif isinstance(default, int) and not isinstance(default, bool):
-            _integer(value, where, 0)
-        elif isinstance(default, float):
-            _number(value, where)
-        elif isinstance(default, str):
-            _string(value, where)
-        elif isinstance(default, dict) and not isinstance(value, dict):
-            raise _fail(where, value, "must be a table")
-        elif default is None and isinstance(value, (int, float)) and not isinstance(value, bool):
-            _number(value, where)
+        _check_solver_value(value, keys[key], f"{path}.{key}")
     if "engine" in table:
         from dynnet.scheduler import _engine_classes
 
@@ -265,6 +315,7 @@ def _check_solver(table: object, path: str = "solver") -> dict:
         if engine not in engines:
             rule = f"must be one of {engines}{_suggest(engine, engines)}"
             raise _fail(f"{path}.engine", engine, rule)
+    _check_mode(table, path)
     return dict(table)
 
 
@@ -437,7 +488,8 @@ class Scenario:
         The file it was read from (None for text or built-ins read from the package).
     objects : tuple of ObjectSpec
     edge_rule : "faces", "tetrahedra", ("distance", d) or None
-    detector_kind : str
+    detector_kind : str or None
+        None when the file has no ``[detector]``: :func:`dynnet.run` then uses its mode's.
     detector_params : dict
     solver : dict
         The ``[solver]`` table, keys valid for :func:`dynnet.run`.
@@ -450,7 +502,7 @@ class Scenario:
     path: Path | None
     objects: tuple[ObjectSpec, ...]
     edge_rule: Any
-    detector_kind: str
+    detector_kind: str | None
     detector_params: dict
     solver: dict
     seed: int
@@ -477,6 +529,14 @@ class Scenario:
         """The scenario as TOML text (from :attr:`data`; comments are not kept, see
         :attr:`source` for the text as given). Parses back to an equal scenario."""
         return to_toml(self.data)
+
+    def object_edge_rule(self, i: int):
+        """The internal-edge rule of object ``i``: its own ``edge_rule``, else the top-level one,
+        else ``"faces"``."""
+        own = self.objects[i].edge_rule
+        if own is not None:
+            return own
+        return self.edge_rule if self.edge_rule is not None else "faces"
 
     def bodies(self) -> list:
         """The objects as :class:`dynnet.meshes.Body` (meshes built or read, interior points
@@ -508,7 +568,7 @@ class Scenario:
             try:
                 bodies.append(Body(spec.name, mesh, spec.material, fixed=spec.fixed,
                                    interior=interior, translation=spec.translation,
-                                   edge_rule=spec.edge_rule))  # fmt: skip
+                                   edge_rule=self.object_edge_rule(i)))  # fmt: skip
             except InputError as error:
                 raise InputError(f"{path}: {error}") from None
         return bodies
@@ -530,12 +590,15 @@ class Scenario:
 
         bodies = self.bodies()
         try:
-            return DynamicNetwork.from_meshes(bodies, self.edge_rule, self.external_input(bodies))
+            # each body carries its rule (its own, else the top-level one, else "faces")
+            return DynamicNetwork.from_meshes(bodies, None, self.external_input(bodies))
         except InputError as error:
             raise InputError(f"objects: {error}") from None
 
     def detector(self):
-        """A new detector built from the ``[detector]`` table."""
+        """A new detector built from the ``[detector]`` table, or None without one."""
+        if self.detector_kind is None:
+            return None
         return _build_detector(self.detector_kind, self.detector_params)
 
     def run_settings(self, **overrides) -> dict:
@@ -584,10 +647,13 @@ def parse_scenario(
     for i, n in enumerate(names):
         if names.index(n) != i:
             raise _fail(f"objects[{i}].name", n, "object names must be unique")
-    if "detector" not in data:
+    if "detector" in data:
+        kind, params = _check_detector(data["detector"])
+    elif _run_default("detector") is None:
+        kind, params = None, {}  # run() picks its mode's detector
+    else:
         raise _fail("detector", None, f"is required: a [detector] table with a kind (one of "
                     f"{', '.join(DETECTOR_KINDS)})")  # fmt: skip
-    kind, params = _check_detector(data["detector"])
     solver = _check_solver(data.get("solver", {}))
     scenario = Scenario(scenario_name, data, text, path, specs, rule, kind, params, solver, seed,
                         description)  # fmt: skip

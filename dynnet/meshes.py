@@ -492,20 +492,24 @@ def interior_random(
     )  # fmt: skip
     rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
     lo, hi = mesh.bounds
+    # a point inside the mesh is at most half the smallest box extent from its surface
+    half_extent = 0.5 * float(np.min(hi - lo))
+    require(count == 0 or margin < half_extent, "margin", margin,
+            f"no point inside is that far from the surface (< {half_extent:g})")  # fmt: skip
     box_volume = float(np.prod(hi - lo))
-    fraction = max(abs(float(mesh.volume)) / box_volume, 1e-3) if box_volume > 0 else 1.0
+    rate = max(abs(float(mesh.volume)) / box_volume, 1e-3) if box_volume > 0 else 1.0
     out: list[np.ndarray] = []
-    have = 0
-    for _ in range(100):
-        if have >= count:
-            break
-        batch = int(min(max(2 * (count - have) / fraction, 64), 2_000_000))
+    have, tried = 0, 0
+    while have < count and tried < 10_000_000:
+        batch = int(min(max(1.5 * (count - have) / rate, 64), 1_000_000))
         candidates = lo + (hi - lo) * rng.random((batch, 3))
         accepted = candidates[_inside_with_margin(mesh, candidates, float(margin))]
         out.append(accepted[: count - have])
         have += len(out[-1])
+        tried += batch
+        rate = max(len(accepted) / batch, 1e-4)
     require(have >= count, "margin", margin,
-            f"left too little room: only {have} of {count} points found inside")  # fmt: skip
+            f"left too little room: {have} of {count} points found in {tried} tries")  # fmt: skip
     return np.vstack(out) if out else np.zeros((0, 3))
 
 

@@ -837,7 +837,7 @@ class Body:
     translation : (3,) float
         Placement: world = local + translation.
     edge_rule : optional
-        This body's internal-edge rule; overrides nothing passed to :func:`assemble` explicitly.
+        This body's internal-edge rule, used when :func:`assemble` is called without one.
 
     Examples
     --------

@@ -419,6 +419,22 @@ def test_fixed_mask_rejects(spec):
     assert "fixed" in str(info.value)
 
 
+@settings(max_examples=60, deadline=None)
+@given(
+    st.sampled_from("xyz"),
+    st.sampled_from(["<", "<=", ">", ">="]),
+    st.floats(-60, 60, allow_nan=False),
+    st.sampled_from(["", " ", "  "]),
+)
+def test_fixed_mask_half_space_matches_numpy(axis, op, value, space):
+    pts = np.random.default_rng(0).uniform(-50, 50, (200, 3))
+    pts[:5, "xyz".index(axis)] = value  # points exactly on the plane
+    spec = f"{space}{axis}{space}{op}{space}{value!r}{space}"
+    coord = pts[:, "xyz".index(axis)]
+    expected = {"<": coord < value, "<=": coord <= value, ">": coord > value, ">=": coord >= value}
+    assert np.array_equal(M.fixed_mask(pts, spec), expected[op])
+
+
 def test_fixed_mask_names_spec_and_accepted_forms():
     with pytest.raises(InputError) as info:
         M.fixed_mask(P, "__import__('os')")

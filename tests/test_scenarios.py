@@ -323,3 +323,12 @@ def test_mode_and_options_are_validated_early():
     assert message.startswith("solver.options.splitt") and "'split'" in message
     message = error_of(SMALL.replace("max_rounds = 3", "options = 3"))
     assert message.startswith("solver.options")
+
+
+def test_detector_modes():
+    scenario = load_scenario("paper")
+    assert scenario.detector_modes == ("paper",)
+    assert type(scenario.detector("paper")).__name__ == "RadialDetector"
+    assert scenario.detector("converging") is None  # run() then uses the mode's own detector
+    message = error_of(SMALL.replace('kind = "nearest"', 'kind = "nearest"\nmodes = ["papr"]'))
+    assert message.startswith("detector.modes[0]") and "'paper'" in message

@@ -18,7 +18,7 @@ import math
 import re
 import tomllib
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -235,14 +235,36 @@ def _toml_to_python(value: Any) -> Any:
     return value
 
 
-def _check_detector(table: dict, path: str = "detector") -> tuple[str, dict]:
+def _known_modes() -> tuple[str, ...] | None:
+    if "mode" not in solver_keys():
+        return ("paper",)
+    try:
+        from dynnet.modes import MODES
+    except ImportError:
+        return None
+    return tuple(MODES)
+
+
+def _check_detector_modes(value: object, path: str) -> tuple[str, ...]:
+    if not isinstance(value, list) or not value or not all(isinstance(v, str) for v in value):
+        raise _fail(path, value, "must be a non-empty list of mode names")
+    known = _known_modes()
+    for i, mode in enumerate(value):
+        if known is not None and mode not in known:
+            rule = f"unknown mode{_suggest(mode, known)} (modes: {', '.join(known)})"
+            raise _fail(f"{path}[{i}]", mode, rule)
+    return tuple(value)
+
+
+def _check_detector(table: dict, path: str = "detector") -> tuple[str, dict, tuple | None]:
     table = _table(table, path)
     if "kind" not in table:
         raise _fail(path, table, f"needs a 'kind' (one of {', '.join(DETECTOR_KINDS)})")
     cls = _detector_class(table["kind"], f"{path}.kind")
-    params = {k: v for k, v in table.items() if k != "kind"}
+    params = {k: v for k, v in table.items() if k not in ("kind", "modes")}
+    modes = _check_detector_modes(table["modes"], f"{path}.modes") if "modes" in table else None
     accepted = _detector_parameters(cls)
-    _check_keys(params, ("kind", *accepted), path)
+    _check_keys(params, ("kind", "modes", *accepted), path)
     missing = [
         name for name, p in accepted.items()
         if p.default is inspect.Parameter.empty and name not in params
@@ -250,7 +272,7 @@ def _check_detector(table: dict, path: str = "detector") -> tuple[str, dict]:
     if missing:
         raise _fail(f"{path}.{missing[0]}", None,
                     f"required by the {table['kind']!r} detector ({cls.__name__})")  # fmt: skip
-    return table["kind"], params
+    return table["kind"], params, modes
 
 
 def _build_detector(kind: str, params: dict, path: str = "detector"):
@@ -491,6 +513,9 @@ class Scenario:
     detector_kind : str or None
         None when the file has no ``[detector]``: :func:`dynnet.run` then uses its mode's.
     detector_params : dict
+    detector_modes : tuple of str or None
+        The ``[detector] modes``: the detector is used only in these modes (others use
+        :func:`dynnet.run`'s default detector); None: in every mode.
     solver : dict
         The ``[solver]`` table, keys valid for :func:`dynnet.run`.
     seed : int
@@ -507,7 +532,7 @@ class Scenario:
     solver: dict
     seed: int
     description: str = ""
-    _cache: dict = field(default_factory=dict, repr=False)
+    detector_modes: tuple[str, ...] | None = None
 
     def __eq__(self, other: object) -> bool:
         if not isinstance(other, Scenario):
@@ -595,9 +620,20 @@ class Scenario:
         except InputError as error:
             raise InputError(f"objects: {error}") from None
 
-    def detector(self):
-        """A new detector built from the ``[detector]`` table, or None without one."""
+    def mode(self, settings: Mapping | None = None) -> str:
+        """The mode a run with ``settings`` (default: :attr:`solver`) uses: its ``mode``, else
+        :func:`dynnet.run`'s default, else "paper" (a run() without modes)."""
+        settings = self.solver if settings is None else settings
+        default = _run_default("mode")
+        return settings.get("mode", "paper" if default is inspect.Parameter.empty else default)
+
+    def detector(self, mode: str | None = None):
+        """A new detector built from the ``[detector]`` table, or None (run()'s default) when
+        there is none or ``mode`` (default: :meth:`mode`) is not in its ``modes``."""
         if self.detector_kind is None:
+            return None
+        mode = self.mode() if mode is None else mode
+        if self.detector_modes is not None and mode not in self.detector_modes:
             return None
         return _build_detector(self.detector_kind, self.detector_params)
 
@@ -616,7 +652,8 @@ class Scenario:
 
         network = self.network() if network is None else network
         settings = self.run_settings(**overrides)
-        return run(network, self.detector(), callback=callback, **settings)
+        detector = self.detector(self.mode(settings))
+        return run(network, detector, callback=callback, **settings)
 
 
 def parse_scenario(
@@ -647,8 +684,9 @@ def parse_scenario(
     for i, n in enumerate(names):
         if names.index(n) != i:
             raise _fail(f"objects[{i}].name", n, "object names must be unique")
+    modes = None
     if "detector" in data:
-        kind, params = _check_detector(data["detector"])
+        kind, params, modes = _check_detector(data["detector"])
     elif _run_default("detector") is None:
         kind, params = None, {}  # run() picks its mode's detector
     else:
@@ -656,8 +694,9 @@ def parse_scenario(
                     f"{', '.join(DETECTOR_KINDS)})")  # fmt: skip
     solver = _check_solver(data.get("solver", {}))
     scenario = Scenario(scenario_name, data, text, path, specs, rule, kind, params, solver, seed,
-                        description)  # fmt: skip
-    scenario.detector()  # validates the parameters (cheap: detectors are built lazily)
+                        description, modes)  # fmt: skip
+    if kind is not None:  # validates the parameters (cheap: detectors are built lazily)
+        _build_detector(kind, params)
     return scenario
 
 

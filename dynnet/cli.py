@@ -126,6 +126,7 @@ def _overrides(args) -> dict:
         raise _UsageError(f"--alpha {args.alpha}: must be finite and > 0")
     if args.mode is not None:
         if _run_accepts("mode"):
+            _check_mode(args.mode)
             overrides["mode"] = args.mode
         elif args.mode != "paper":
             raise _UsageError(
@@ -133,6 +134,19 @@ def _overrides(args) -> dict:
                 "literal 'paper' formulation is available"
             )
     return overrides
+
+
+def _check_mode(mode: str) -> None:
+    try:
+        from dynnet.modes import MODES
+    except ImportError:  # run() validates it
+        return
+    if mode not in MODES:
+        import difflib
+
+        close = difflib.get_close_matches(mode, MODES, n=1)
+        hint = f"; did you mean {close[0]!r}?" if close else ""
+        raise _UsageError(f"--mode {mode!r}: unknown mode{hint} (modes: {', '.join(MODES)})")
 
 
 def _command_run(args, stdout, stderr) -> int:

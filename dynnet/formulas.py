@@ -242,3 +242,20 @@ def momentum(chi1_prime, chi1, chi1_previous, mu) -> np.ndarray:
     array([1.25, 0.  , 0.  ])
     """
     return chi1_prime + mu * (chi1 - chi1_previous)
+
+
+def penetration(depth: np.ndarray, normal: np.ndarray | None = None) -> np.ndarray:
+    """How deep a vertex is inside the other object, from its depth vector (section 2.12).
+
+    With vertex correspondences (the paper) the norm of the depth vector; with surface
+    correspondences the depth along the outward normal, ``max(0, n . depth)``: a vertex inside the
+    contact band but outside the body does not penetrate.
+
+    >>> penetration(np.array([[3.0, 4.0, 0.0]]))
+    array([5.])
+    >>> penetration(np.array([[0.0, 0, 2], [0, 0, -1]]), np.array([[0.0, 0, 1], [0, 0, 1]]))
+    array([2., 0.])
+    """
+    if normal is None:
+        return vector_norm(depth)
+    return np.maximum(0.0, np.einsum("...i,...i->...", normal, depth))

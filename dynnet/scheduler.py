@@ -3,66 +3,70 @@
 One round, from the committed state at ``t`` (every node computes from the same snapshot; new values
 are staged and committed together, so the order nodes are visited in never matters):
 
-1. ``chi4``: every node records its neighbours' ``(chi1, chi2)``;
+1. ``chi4``: every node records its neighbours' state;
 2. output functions: internal signals, then external signals (section 2.11);
 3. termination test on this state (section 2.12): stop if it holds;
-4. transition: ``chi1(t') = chi1 + Status alpha K_inv (s(v,in) + sum of signals)`` (2.9);
+4. transition: ``chi1(t') = chi1 + Status alpha K_inv (s(v,in) + sum of signals)`` (2.9), plus
+   momentum if the mode asks for it;
 5. collision detection on ``chi1(t')`` gives ``chi2(t+1)`` (2.9);
-6. correction: penetrating nodes move part of the way to their corresponding vertices (2.9);
+6. correction by the contact model: the paper moves penetrating nodes part of the way to their
+   corresponding vertices (2.9); the converging mode updates the contact forces;
 7. ``chi3 += 1`` and commit.
 
-The initial state (2.10) is the correction step applied to the rest positions.
+The initial state (2.10) is the correction step applied to the rest positions. What a mode changes
+is listed in :mod:`dynnet.modes`; the engines (who computes the per-node and per-edge steps) are in
+:mod:`dynnet.engines`.
 """
 
 from __future__ import annotations
 
+import inspect
 import math
-from collections.abc import Callable
+import warnings
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from dynnet import formulas
 from dynnet.collision.base import Correspondences, Detector, FunctionDetector
+from dynnet.contact import CONTACT_MODELS
 from dynnet.engines.object import ObjectEngine
 from dynnet.errors import InputError, require
+from dynnet.modes import resolve
 from dynnet.network import DynamicNetwork
+from dynnet.stability import spectrum
 
-#: correction weight rules (section 2.9): the share of the depth a penetrating node moves
-CORRECTIONS = ("stiffness", "half")
-#: which nodes the force test of section 2.12 runs over
-BALANCE_OVER = ("all", "mobile")
+
+class StabilityWarning(UserWarning):
+    """A constant step size above the network's stability limit (it will diverge)."""
 
 
 def _engine_classes() -> dict[str, type]:
-    engines: dict[str, type] = {"object": ObjectEngine}
-    try:
-        from dynnet.engines.vectorized import VectorizedEngine
-    except ImportError:  # the vectorised engine is optional until it lands
-        pass
-    else:
-        engines["vectorized"] = VectorizedEngine
-    return engines
+    from dynnet.engines.vectorized import VectorizedEngine
+
+    return {"object": ObjectEngine, "vectorized": VectorizedEngine}
 
 
-# --- step size (section 2.9) ------------------------------------------------------------------
+# --- step size (section 2.9 and section 4's future work) --------------------------------------
 
 
-@dataclass(frozen=True)
+@dataclass
 class ConstantStep:
     """A constant ``alpha`` (the paper's experiment used 0.1)."""
 
     alpha: float
 
     def __post_init__(self):
-        require(math.isfinite(self.alpha) and self.alpha > 0, "alpha", self.alpha,
+        require(isinstance(self.alpha, (int, float)) and math.isfinite(self.alpha)
+                and self.alpha > 0, "alpha", self.alpha,
                 "the step size must be finite and > 0")  # fmt: skip
 
-    def __call__(self, chi3: int) -> float:
+    def __call__(self, chi3: int, history: list) -> float:
         return float(self.alpha)
 
 
-@dataclass(frozen=True)
+@dataclass
 class GammaBetaStep:
     """``alpha = gamma ** (beta * chi3 + 1)`` with ``0 < gamma < 1``, ``0 <= beta <= 1`` (2.9)."""
 
@@ -70,19 +74,42 @@ class GammaBetaStep:
     beta: float = 0.0
 
     def __post_init__(self):
-        require(math.isfinite(self.gamma) and 0 < self.gamma < 1, "gamma", self.gamma,
+        require(isinstance(self.gamma, (int, float)) and math.isfinite(self.gamma)
+                and 0 < self.gamma < 1, "gamma", self.gamma,
                 "must satisfy 0 < gamma < 1 (section 2.9)")  # fmt: skip
-        require(math.isfinite(self.beta) and 0 <= self.beta <= 1, "beta", self.beta,
+        require(isinstance(self.beta, (int, float)) and math.isfinite(self.beta)
+                and 0 <= self.beta <= 1, "beta", self.beta,
                 "must satisfy 0 <= beta <= 1 (section 2.9)")  # fmt: skip
 
-    def __call__(self, chi3: int) -> float:
+    def __call__(self, chi3: int, history: list) -> float:
         return formulas.step_size(chi3, self.gamma, self.beta)
+
+
+@dataclass
+class AdaptiveStep:
+    """The paper's future work (section 4): ``alpha`` grows by ``grow`` while the largest mobile
+    force falls and shrinks by ``shrink`` when it rises by more than ``tolerance`` (the start of
+    positive feedback); kept within ``[minimum, maximum]``."""
+
+    alpha: float
+    maximum: float
+    grow: float = 1.1
+    shrink: float = 0.5
+    tolerance: float = 1.02
+    minimum: float = 1e-6
+
+    def __call__(self, chi3: int, history: list) -> float:
+        if len(history) >= 2:
+            before, now = history[-2].max_force, history[-1].max_force
+            factor = self.shrink if now > self.tolerance * before else self.grow
+            self.alpha = min(self.maximum, max(self.minimum, self.alpha * factor))
+        return self.alpha
 
 
 # --- results ----------------------------------------------------------------------------------
 
 HISTORY_FIELDS = (
-    "max_penetration", "max_force", "max_force_all", "penetrating", "alpha",
+    "max_penetration", "max_force", "max_force_all", "penetrating", "contacts", "alpha",
     "empty_chi2_divisions",
 )  # fmt: skip
 
@@ -91,8 +118,10 @@ HISTORY_FIELDS = (
 class RoundRecord:
     """The measures of one state (section 2.12), and the step taken from it.
 
-    ``max_force`` is over mobile nodes, ``max_force_all`` over all; ``alpha`` is NaN for the
-    final state, from which no step was taken.
+    ``max_penetration`` is the deepest vertex (measured as the mode says: before or after the
+    correction); ``max_force`` is over mobile nodes, ``max_force_all`` over all; ``penetrating``
+    counts vertices inside another object, ``contacts`` vertices with a non-empty ``chi2``;
+    ``alpha`` is NaN for the final state, from which no step was taken.
     """
 
     round: int
@@ -100,6 +129,7 @@ class RoundRecord:
     max_force: float
     max_force_all: float
     penetrating: int
+    contacts: int
     alpha: float
     empty_chi2_divisions: int
 
@@ -110,7 +140,8 @@ class RunResult:
 
     ``status`` is ``"converged"``, ``"max_rounds"`` or ``"diverged"``; ``rounds`` the number of
     rounds (transitions) done; ``history`` one :class:`RoundRecord` per evaluated state
-    (``rounds + 1`` of them, the last the final state); ``network`` holds the final state.
+    (``rounds + 1`` of them, the last the final state); ``network`` holds the final state;
+    ``settings`` the mode, options and step rule used.
     """
 
     network: DynamicNetwork
@@ -134,6 +165,14 @@ class RunResult:
     def max_residual_force(self) -> float:
         return self.history[-1].max_force
 
+    @property
+    def mode(self) -> str:
+        return self.settings.get("mode", "paper")
+
+    @property
+    def options(self) -> dict:
+        return self.settings.get("options", {})
+
     def history_arrays(self) -> dict[str, np.ndarray]:
         """The history as one array per field, ``(rounds + 1,)`` each."""
         return {
@@ -148,7 +187,7 @@ class RunResult:
         )
 
 
-# --- the scheduler ----------------------------------------------------------------------------
+# --- measures shared by every engine -----------------------------------------------------------
 
 
 def correction_weights(
@@ -168,6 +207,64 @@ def correction_weights(
     return formulas.correction_weight(k[correspondences.vertices], k_other)
 
 
+def penetrations(positions: np.ndarray, correspondences: Correspondences) -> np.ndarray:
+    """The penetration of every row's vertex at ``positions`` (:func:`formulas.penetration`)."""
+    if not len(correspondences):
+        return np.zeros(0)
+    targets, weights = correspondences.padded()
+    depth = formulas.penetration_depth(
+        positions[correspondences.vertices],
+        formulas.correspondence_target(positions, targets, weights),
+    )
+    return formulas.penetration(depth, correspondences.normals)
+
+
+def held_nodes(network: DynamicNetwork, correspondences: Correspondences) -> np.ndarray:
+    """Nodes that something outside the network holds: fixed nodes, and every node that shares a
+    contact with a fixed node (pressed against a fixed body)."""
+    held = network.status == 0
+    if len(correspondences):
+        vertex = correspondences.vertices[correspondences.rows]
+        touching = held[vertex] | held[correspondences.targets]
+        held = held.copy()
+        held[vertex[touching]] = True
+        held[correspondences.targets[touching]] = True
+    return held
+
+
+def internal_weights(network: DynamicNetwork, rule: str) -> np.ndarray:
+    """The factor of every internal edge: the paper's ``(1/2)^(Status Status)`` or 1 ("newton")."""
+    i, j = network.internal_edges.T
+    if rule == "newton":
+        return np.ones(len(i))
+    return np.asarray(formulas.internal_weight(network.status[i], network.status[j]), dtype=float)
+
+
+# --- the scheduler ----------------------------------------------------------------------------
+
+
+def _default_detector(options: dict, length: float):
+    from dynnet.collision.detectors import NearestVertexDetector
+    from dynnet.collision.surface import SurfacePointDetector
+
+    if options["correspondence"] == "surface":
+        return SurfacePointDetector(
+            band=options["band"] * length, hysteresis=options["hysteresis"] * length
+        )
+    return NearestVertexDetector()
+
+
+def _takes_one_argument(function: Callable) -> bool:
+    """True for a plain ``Cv(positions)`` function (wrapped in FunctionDetector)."""
+    try:
+        parameters = inspect.signature(function).parameters.values()
+    except (TypeError, ValueError):
+        return False
+    positional = [p for p in parameters if p.kind in (p.POSITIONAL_ONLY, p.POSITIONAL_OR_KEYWORD)
+                  and p.default is p.empty]  # fmt: skip
+    return len(positional) == 1
+
+
 class Scheduler:
     """Runs synchronous rounds of a network with a detector (sections 2.9, 2.10, 2.12).
 
@@ -178,112 +275,200 @@ class Scheduler:
     def __init__(
         self,
         network: DynamicNetwork,
-        detector: Detector | Callable,
+        detector: Detector | Callable | None = None,
         *,
+        mode: str = "converging",
+        options: Mapping | None = None,
         alpha: float | None = None,
         gamma: float = 0.1,
         beta: float = 0.0,
         eps1: float | None = None,
         eps2: float | None = None,
         max_rounds: int = 1000,
-        correction: str = "stiffness",
-        balance_over: str = "all",
         engine: str = "object",
     ):
         if not isinstance(network, DynamicNetwork):
             raise TypeError(f"network: {type(network).__name__} is not a DynamicNetwork")
-        if not callable(detector):
+        self.mode = mode
+        self.options = resolve(mode, options)
+        opts = self.options
+        length = network.mean_edge_length()
+        if detector is None:
+            detector = _default_detector(opts, length)
+        elif not callable(detector):
             raise TypeError(f"detector = {detector!r}: must be callable (see dynnet.collision)")
-        if not isinstance(detector, Detector) or _takes_one_argument(detector):
+        elif _takes_one_argument(detector):
             detector = FunctionDetector(detector)
         self.network = network
         self.detector = detector
-        self.step_rule = ConstantStep(alpha) if alpha is not None else GammaBetaStep(gamma, beta)
-        length = network.mean_edge_length()
         self.eps1 = 0.01 * length if eps1 is None else eps1
         self.eps2 = 1e-3 * float(network.k.min()) * length if eps2 is None else eps2
         for name in ("eps1", "eps2"):
             value = getattr(self, name)
             require(isinstance(value, (int, float)) and math.isfinite(value) and value > 0,
                     name, value, "a termination threshold must be finite and > 0")  # fmt: skip
-        require(isinstance(max_rounds, int) and max_rounds >= 0, "max_rounds", max_rounds,
-                "must be an int >= 0")  # fmt: skip
+        require(isinstance(max_rounds, int) and not isinstance(max_rounds, bool)
+                and max_rounds >= 0, "max_rounds", max_rounds, "must be an int >= 0")  # fmt: skip
         self.max_rounds = max_rounds
-        require(correction in CORRECTIONS, "correction", correction, f"one of {CORRECTIONS}")
-        require(balance_over in BALANCE_OVER, "balance_over", balance_over,
-                f"one of {BALANCE_OVER}")  # fmt: skip
-        self.correction = correction
-        self.balance_over = balance_over
         engines = _engine_classes()
         require(engine in engines, "engine", engine, f"one of {tuple(engines)}")
-        self.engine = engines[engine](network)
+        model_class = CONTACT_MODELS[opts["contact"]]
+        self.model = (
+            model_class(split=opts["split"], correction=opts["correction"])
+            if opts["contact"] == "transmitted" else model_class()
+        )  # fmt: skip
+        weights = internal_weights(network, opts["internal_weights"])
+        self.engine = engines[engine](network, self.model, weights)
+        self._spectrum = None
+        self.momentum = self._momentum(weights)
+        self.step_rule = self._step_rule(alpha, gamma, beta, weights)
         self.history: list[RoundRecord] = []
         self.rounds = 0
         self.status: str | None = None
+        self._detected = np.zeros(0)
         positions = network.rest_positions
         self._blow_up = 1e3 * max(float(np.ptp(positions, axis=0).max()), length)
 
+    def _spectrum_of(self, weights):
+        if self._spectrum is None:
+            self._spectrum = spectrum(self.network, weights)
+        return self._spectrum
+
+    def _momentum(self, weights) -> float:
+        mu = self.options["momentum"]
+        if mu == "auto":
+            return self._spectrum_of(weights).heavy_ball_mu
+        require(mu < 1.0, "options.momentum", mu, "heavy-ball momentum must be < 1")
+        return float(mu)
+
+    def _step_rule(self, alpha, gamma, beta, weights):
+        rule = self.options["step"]
+        if rule == "schedule":
+            return ConstantStep(alpha) if alpha is not None else GammaBetaStep(gamma, beta)
+        limit = self._spectrum_of(weights).alpha_limit * (1.0 + self.momentum)
+        if alpha is not None:
+            step = ConstantStep(alpha)
+            if alpha >= limit:
+                warnings.warn(
+                    f"alpha = {alpha:g} is above this network's stability limit {limit:.4g} "
+                    "(2 (1 + momentum) / lambda_max): the rounds will diverge",
+                    StabilityWarning, stacklevel=3,
+                )  # fmt: skip
+            if rule == "auto":
+                return step
+        start = 0.6 * limit if alpha is None else alpha
+        if rule == "auto":
+            return ConstantStep(start)
+        return AdaptiveStep(alpha=0.5 * start, maximum=0.95 * limit)
+
+    def settings(self) -> dict:
+        """The mode, options, step rule and momentum in force (written into report.json)."""
+        return {
+            "mode": self.mode,
+            "options": dict(self.options),
+            "step": repr(self.step_rule),
+            "momentum": self.momentum,
+            "max_rounds": self.max_rounds,
+            "detector": repr(self.detector),
+            "stability_limit": None if self._spectrum is None else self._spectrum.alpha_limit,
+        }
+
     def detect(self, positions: np.ndarray) -> Correspondences:
         """``Cv`` of ``positions`` from the detector, validated."""
-        found = self.detector(np.array(positions, dtype=float), self.network.topology)
+        positions = np.array(positions, dtype=float)
+        if getattr(self.detector, "wants_previous", False):
+            found = self.detector(positions, self.network.topology,
+                                  previous=self.engine.correspondences)  # fmt: skip
+        else:
+            found = self.detector(positions, self.network.topology)
         if not isinstance(found, Correspondences):
             raise InputError(
                 f"the detector returned {type(found).__name__}; it must return Correspondences "
                 "(wrap a plain function in dynnet.FunctionDetector)"
             )
         found.validate(self.network.topology)
+        if self.model.needs_surface and not found.on_surface:
+            raise InputError(
+                f"mode {self.mode!r} uses contact forces along surface normals, but "
+                f"{self.detector!r} gives vertex correspondences: use a SurfacePointDetector "
+                "(the default detector), or mode='paper'"
+            )
         return found
 
-    def _settle(self, chi1_prime: np.ndarray, chi3: int) -> None:
+    def _settle(self, chi1_prime: np.ndarray, chi3: int, alpha: float) -> None:
         correspondences = self.detect(chi1_prime)
-        weights = correction_weights(self.network, correspondences, self.correction)
-        chi1 = self.engine.correct(chi1_prime, correspondences, weights)
-        self.engine.commit(chi1, correspondences, chi3)
+        self._detected = penetrations(chi1_prime, correspondences)
+        previous = (self.engine.correspondences, self.engine.contact_forces)
+        chi1, forces = self.model.correct(self.engine, chi1_prime, correspondences, alpha,
+                                          previous)  # fmt: skip
+        self.engine.commit(chi1, correspondences, forces, chi3)
 
     def initialise(self) -> None:
         """The initial state of section 2.10: ``chi2(0) = Cv(P)``, the correction applied to
         ``P``, ``chi3(0) = 0``."""
-        self._settle(self.network.rest_positions, 0)
         self.history, self.rounds, self.status = [], 0, None
+        self._settle(self.network.rest_positions, 0, self.step_rule(0, []))
+
+    def _measure(self, force: np.ndarray, empty: int) -> RoundRecord:
+        engine, opts = self.engine, self.options
+        correspondences = engine.correspondences
+        if opts["depth"] == "before":
+            depth = self._detected
+        else:
+            depth = penetrations(engine.positions(), correspondences)
+        magnitude = formulas.vector_norm(force)
+        mobile = self.network.status == 1
+        return RoundRecord(
+            round=self.rounds,
+            max_penetration=float(depth.max(initial=0.0)),
+            max_force=float(magnitude[mobile].max(initial=0.0)),
+            max_force_all=float(magnitude.max(initial=0.0)),
+            penetrating=int(np.count_nonzero(depth > 0)),
+            contacts=len(correspondences),
+            alpha=math.nan,
+            empty_chi2_divisions=int(empty),
+        ), magnitude
 
     def step(self) -> bool:
         """Evaluate the current state and, unless it terminates, run one round. False when done."""
         engine = self.engine
         engine.snapshot()
         force, empty = engine.forces()
-        depth = engine.depths()
-        magnitude = formulas.vector_norm(force)
-        mobile = self.network.status == 1
-        record = RoundRecord(
-            round=self.rounds,
-            max_penetration=float(formulas.vector_norm(depth).max(initial=0.0)),
-            max_force=float(magnitude[mobile].max(initial=0.0)),
-            max_force_all=float(magnitude.max(initial=0.0)),
-            penetrating=int(sum(1 for n in self.network.nodes if n.chi2)),
-            alpha=math.nan,
-            empty_chi2_divisions=int(empty),
-        )
+        record, magnitude = self._measure(force, empty)
         self.history.append(record)
-        checked = record.max_force if self.balance_over == "mobile" else record.max_force_all
-        if record.max_penetration < self.eps1 and checked < self.eps2:
-            self.status = "converged"
-            return False
+        over = self.options["balance_over"]
+        if over == "all":
+            checked = record.max_force_all
+        elif over == "mobile":
+            checked = record.max_force
+        else:
+            free = ~held_nodes(self.network, engine.correspondences)
+            checked = float(magnitude[free].max(initial=0.0))
         if not (math.isfinite(checked) and math.isfinite(record.max_penetration)):
             self.status = "diverged"
+            return False
+        if record.max_penetration < self.eps1 and checked < self.eps2:
+            self.status = "converged"
             return False
         if self.rounds >= self.max_rounds:
             self.status = "max_rounds"
             return False
-        chi3 = self.network.node(0).chi3
-        record.alpha = self.step_rule(chi3)
-        chi1_prime = engine.transition(force, record.alpha)
+        chi3 = self.rounds
+        record.alpha = self.step_rule(chi3, self.history)
+        chi1_prime = engine.transition(force, record.alpha, self.momentum)
         excursion = np.abs(chi1_prime - self.network.rest_positions).max(initial=0.0)
         if not (np.isfinite(chi1_prime).all() and excursion < self._blow_up):
             self.status = "diverged"
             return False
-        self._settle(chi1_prime, chi3 + 1)
+        self._settle(chi1_prime, chi3 + 1, record.alpha)
         self.rounds += 1
         return True
+
+    def finish(self) -> None:
+        """Bring the network's node objects up to date (engines that keep arrays need it)."""
+        finish = getattr(self.engine, "finish", None)
+        if finish is not None:
+            finish()
 
     def run(self, callback: Callable[[RoundRecord], None] | None = None) -> RunResult:
         """Initialise, then step until termination; ``callback`` sees every record."""
@@ -294,6 +479,7 @@ class Scheduler:
                 callback(self.history[-1])
             if not going:
                 break
+        self.finish()
         return RunResult(
             network=self.network,
             status=self.status,
@@ -302,39 +488,22 @@ class Scheduler:
             eps1=self.eps1,
             eps2=self.eps2,
             engine=self.engine.name,
-            settings={
-                "step": repr(self.step_rule),
-                "correction": self.correction,
-                "balance_over": self.balance_over,
-                "max_rounds": self.max_rounds,
-            },
+            settings=self.settings(),
         )
-
-
-def _takes_one_argument(function: Callable) -> bool:
-    """True for a plain ``Cv(positions)`` function (wrapped in FunctionDetector)."""
-    import inspect
-
-    try:
-        parameters = inspect.signature(function).parameters.values()
-    except (TypeError, ValueError):
-        return False
-    positional = [p for p in parameters if p.kind in (p.POSITIONAL_ONLY, p.POSITIONAL_OR_KEYWORD)]
-    return len(positional) == 1
 
 
 def run(
     network: DynamicNetwork,
-    detector: Detector | Callable,
+    detector: Detector | Callable | None = None,
     *,
+    mode: str = "converging",
+    options: Mapping | None = None,
     alpha: float | None = None,
     gamma: float = 0.1,
     beta: float = 0.0,
     eps1: float | None = None,
     eps2: float | None = None,
     max_rounds: int = 1000,
-    correction: str = "stiffness",
-    balance_over: str = "all",
     engine: str = "object",
     callback: Callable[[RoundRecord], None] | None = None,
 ) -> RunResult:
@@ -343,30 +512,34 @@ def run(
     Parameters
     ----------
     network : DynamicNetwork
-    detector : Detector or callable
+    detector : Detector or callable, optional
         ``detector(positions, topology) -> Correspondences``, or a plain ``Cv(positions) ->
         {vertex: corresponding vertices}`` function (wrapped in :class:`FunctionDetector`).
+        Default: the mode's (closest surface points with a contact band for "converging",
+        nearest penetrating vertices for "paper").
+    mode : {"converging", "paper"}
+        The literal formalism, or the formulation that converges (:mod:`dynnet.modes`).
+    options : mapping, optional
+        Individual options overriding the mode's (see :data:`dynnet.modes.OPTIONS`).
     alpha : float, optional
-        A constant step size. Without it, ``alpha = gamma ** (beta * chi3 + 1)``.
+        A constant step size. Without it: the paper's ``gamma ** (beta * chi3 + 1)`` in mode
+        "paper", a step from the network's spectrum in mode "converging".
     gamma, beta : float
         The schedule of section 2.9; the defaults give the paper's constant 0.1.
     eps1, eps2 : float, optional
-        Termination thresholds on the depth and the force (section 2.12); by default 1 % of the
-        mean internal edge length and ``1e-3 * min(k) * mean edge length``.
+        Termination thresholds on the penetration and the force (section 2.12); by default 1 %
+        of the mean internal edge length and ``1e-3 * min(k) * mean edge length``.
     max_rounds : int
         The limit on ``chi3`` the paper mentions (section 2.12).
-    correction : {"stiffness", "half"}
-        The share of the depth moved: ``k_other / (k_self + k_other)`` or always 1/2 (2.9).
-    balance_over : {"all", "mobile"}
-        The force test over all nodes (the paper) or mobile ones only.
     engine : {"object", "vectorized"}
+        Node-by-node over the graph (inspectable), or whole arrays (fast); same results.
     callback : callable, optional
         Called with each :class:`RoundRecord` (progress reporting).
 
     The final state is in ``network`` (``network.node(i)``) and ``result.network``.
     """
     scheduler = Scheduler(
-        network, detector, alpha=alpha, gamma=gamma, beta=beta, eps1=eps1, eps2=eps2,
-        max_rounds=max_rounds, correction=correction, balance_over=balance_over, engine=engine,
+        network, detector, mode=mode, options=options, alpha=alpha, gamma=gamma, beta=beta,
+        eps1=eps1, eps2=eps2, max_rounds=max_rounds, engine=engine,
     )  # fmt: skip
     return scheduler.run(callback)

@@ -16,7 +16,7 @@ def build(case, **kwargs):
 
 
 def rounds(net, detector, n=ROUNDS, **kwargs):
-    scheduler = Scheduler(net, detector, alpha=kwargs.pop("alpha", 0.05), **kwargs)
+    scheduler = Scheduler(net, detector, mode="paper", alpha=kwargs.pop("alpha", 0.05), **kwargs)
     scheduler.initialise()
     states = [net.positions()]
     for _ in range(n):
@@ -117,7 +117,7 @@ def test_chi3_counts_the_rounds_and_history_has_one_row_more(case):
 def test_external_edges_are_exactly_the_omega_one_edges(case):
     """After every round the graph's external edges are {(w, v) : w in chi2(v)} (2.11)."""
     net = build(case)
-    scheduler = Scheduler(net, case.detector(), alpha=0.05)
+    scheduler = Scheduler(net, case.detector(), mode="paper", alpha=0.05)
     scheduler.initialise()
     for _ in range(3):
         external = {(u, v) for u, v, k in net.graph.edges(data="kind") if k == "external"}

@@ -34,7 +34,7 @@ def always_in_contact(x):
 def test_initial_state_moves_tips_by_stiffness_share():
     """2.10 with k_A = 1, k_B = 2: node 2 moves 2/3 of 0.4, node 3 moves 1/3: both at 26/15."""
     net = chain()
-    scheduler = Scheduler(net, tips_overlap, alpha=0.5)
+    scheduler = Scheduler(net, tips_overlap, mode="paper", alpha=0.5)
     scheduler.initialise()
     np.testing.assert_allclose(net.positions()[:, 0], [0, 1, 26 / 15, 26 / 15, 2.6])
     assert net.node(2).chi2 == {3} and net.node(3).chi2 == {2}
@@ -46,7 +46,7 @@ def test_signals_of_round_zero_by_hand():
     2(0 - 2/15) = -4/15 on node 3. External: 3->2 carries node 3's internal force -4/15; 2->3
     carries node 2's, 2/15. Totals: (0, -2/15, -2/15, -2/15, 4/15)."""
     net = chain()
-    scheduler = Scheduler(net, tips_overlap, alpha=0.5)
+    scheduler = Scheduler(net, tips_overlap, mode="paper", alpha=0.5)
     scheduler.initialise()
     scheduler.engine.snapshot()
     total, empty = scheduler.engine.forces()
@@ -69,14 +69,14 @@ def test_one_round_by_hand_contact_released():
     """alpha = 1/2, K_inv_A = I, K_inv_B = I/2: chi1(t') = (0, 14/15, 25/15, 25.5/15, 2.6); the
     tips separate, Cv is empty, no correction; chi3 = 1."""
     net = chain()
-    scheduler = Scheduler(net, tips_overlap, alpha=0.5)
+    scheduler = Scheduler(net, tips_overlap, mode="paper", alpha=0.5)
     scheduler.initialise()
     assert scheduler.step()
     np.testing.assert_allclose(net.positions()[:, 0], [0, 14 / 15, 25 / 15, 25.5 / 15, 2.6])
     assert all(net.node(i).chi2 == frozenset() for i in range(5))
     assert [net.node(i).chi3 for i in range(5)] == [1] * 5
     record = scheduler.history[0]
-    assert record.max_penetration == 0.0 and record.penetrating == 2
+    assert record.max_penetration == 0.0 and record.contacts == 2 and record.penetrating == 0
     assert record.max_force == pytest.approx(2 / 15)
     assert record.max_force_all == pytest.approx(4 / 15)
     assert record.alpha == 0.5
@@ -87,7 +87,7 @@ def test_one_round_by_hand_with_correction():
     """Contact held: the correction moves node 2 by 2/3 and node 3 by 1/3 of their gap in
     chi1(t'), both to 76/45 (2.9)."""
     net = chain()
-    scheduler = Scheduler(net, always_in_contact, alpha=0.5)
+    scheduler = Scheduler(net, always_in_contact, mode="paper", alpha=0.5)
     scheduler.initialise()
     scheduler.step()
     np.testing.assert_allclose(net.positions()[:, 0], [0, 14 / 15, 76 / 45, 76 / 45, 2.6])
@@ -96,7 +96,8 @@ def test_one_round_by_hand_with_correction():
 def test_half_correction_rule():
     """correction="half": both tips move half of 0.4 at the start, to 1.8 (2.10)."""
     net = chain()
-    scheduler = Scheduler(net, tips_overlap, alpha=0.5, correction="half")
+    scheduler = Scheduler(net, tips_overlap, mode="paper", alpha=0.5,
+                          options={"correction": "half"})
     scheduler.initialise()
     np.testing.assert_allclose(net.positions()[[2, 3], 0], [1.8, 1.8])
 
@@ -105,7 +106,7 @@ def test_empty_chi2_of_the_source_is_counted_not_divided_by():
     """Cv = {2: [3]} only: edge 3 -> 2 has omega = 1 but #chi2(3) = 0; node 3's internal force is
     passed on whole and the round records one empty_chi2_division."""
     net = chain()
-    scheduler = Scheduler(net, lambda x: {2: [3]}, alpha=0.5)
+    scheduler = Scheduler(net, lambda x: {2: [3]}, mode="paper", alpha=0.5)
     scheduler.initialise()
     scheduler.engine.snapshot()
     total, empty = scheduler.engine.forces()
@@ -120,10 +121,11 @@ def test_empty_chi2_of_the_source_is_counted_not_divided_by():
 def test_fixed_nodes_carry_reaction_so_the_literal_force_test_never_passes():
     """Force test over all nodes (the paper) vs mobile only, on a chain that balances its mobile
     nodes: 'all' runs to max_rounds, 'mobile' converges (paper-findings item 8)."""
-    literal = run(chain(), tips_overlap, alpha=0.3, max_rounds=300, eps1=1e-3, eps2=1e-6)
+    literal = run(chain(), tips_overlap, mode="paper", alpha=0.3, max_rounds=300, eps1=1e-3,
+                  eps2=1e-6)
     assert literal.status == "max_rounds" and literal.history[-1].max_force_all > 0.1
-    mobile = run(chain(), always_in_contact, alpha=0.3, max_rounds=2000, eps1=1e-3, eps2=1e-9,
-                 balance_over="mobile")
+    mobile = run(chain(), always_in_contact, mode="paper", alpha=0.3, max_rounds=2000,
+                 eps1=1e-3, eps2=1e-9, options={"balance_over": "mobile"})
     assert mobile.converged
     assert mobile.rounds == len(mobile.history) - 1
     # at balance the held contact keeps the tips together

@@ -25,12 +25,17 @@ class ExternalEdge:
     would divide by zero. dynnet then passes the source's internal force on whole (divisor 1)
     and the scheduler counts each such edge per round in the history (``empty_chi2_divisions``),
     so it never happens silently. docs/formalism.md explains the choice.
+
+    ``split="conserving"`` replaces ``omega / #chi2(v_m)`` by the weight of ``v_m`` in
+    ``chi2(v_n)`` over the total weight of ``v_m`` in all the ``chi2`` it belongs to, so the source's
+    force is passed on exactly once (paper-findings item 5); the source reads those weights from
+    its ``chi4``.
     """
 
     kind = "external"
-    __slots__ = ("source", "target", "signal", "divided_by_empty")
+    __slots__ = ("source", "target", "split", "signal", "divided_by_empty")
 
-    def __init__(self, source: Node, target: Node):
+    def __init__(self, source: Node, target: Node, split: str = "paper"):
         if source.object == target.object:
             raise ValueError(
                 f"external edge {source.id} -> {target.id}: both nodes are in object "
@@ -38,6 +43,7 @@ class ExternalEdge:
             )
         self.source = source.id
         self.target = target.id
+        self.split = split
         self.signal = np.zeros(3)
         #: True when the last output had omega = 1 and #chi2(source) = 0
         self.divided_by_empty = False
@@ -49,6 +55,12 @@ class ExternalEdge:
     def output(self, source: Node, internal_force_on_source: np.ndarray) -> np.ndarray:
         """Compute and store ``s(e)`` (section 2.11) from the source's state and the sum of the
         internal signals on edges directed toward the source."""
+        if self.split == "conserving":
+            weight = source.chi4[self.target].chi2_weights.get(self.source, 0.0)
+            total = sum(s.chi2_weights.get(self.source, 0.0) for s in source.chi4.values())
+            self.divided_by_empty = False
+            self.signal = formulas.external_signal(internal_force_on_source, total or 1.0, weight)
+            return self.signal
         omega = self.omega(source)
         count = len(source.chi2)
         self.divided_by_empty = bool(omega and count == 0)

@@ -1,9 +1,9 @@
-"""The object engine: the paper's rounds node by node, edge by edge, over the networkx graph.
+"""The object engine: the rounds node by node, edge by edge, over the networkx graph.
 
 This is the reference and the teaching view: every signal is computed by an edge object's output
 function and stored on the edge, every position by a node's transition function, so any node and
-edge can be inspected after any round. It is slow (Python objects); :mod:`dynnet.engines.vectorized`
-runs the same formulas on arrays.
+edge can be inspected after any round. It is slow (Python objects);
+:mod:`dynnet.engines.vectorized` runs the same formulas on arrays.
 """
 
 from __future__ import annotations
@@ -12,44 +12,67 @@ import numpy as np
 
 from dynnet import formulas
 from dynnet.collision.base import Correspondences
+from dynnet.contact.force import contact_nodes
 from dynnet.network import DynamicNetwork
-from dynnet.nodes import NeighbourState
+from dynnet.nodes import ContactPoint
 
 
 class ObjectEngine:
     """Runs the per-node and per-edge steps of a round on a :class:`DynamicNetwork`.
 
-    The :class:`~dynnet.scheduler.Scheduler` drives it; all methods read the committed state and
-    return staged arrays, so results never depend on the order nodes are visited in (sums over
-    incoming edges are taken in ascending source id).
+    The :class:`~dynnet.scheduler.Scheduler` drives it. Every method reads the committed state
+    and returns staged arrays; sums over incoming edges are taken in ascending source id, so
+    results never depend on the order nodes are visited in.
+
+    Parameters
+    ----------
+    network : DynamicNetwork
+    model : contact model
+        From :mod:`dynnet.contact`: decides the external edges and the correction.
+    internal_weights : (m,) float, optional
+        The factor of every internal edge (default: the paper's ``(1/2)^(Status Status)``).
     """
 
     name = "object"
 
-    def __init__(self, network: DynamicNetwork):
+    def __init__(self, network: DynamicNetwork, model, internal_weights: np.ndarray | None = None):
         self.network = network
+        self.model = model
+        graph = network.graph
+        if internal_weights is not None:
+            for (i, j), w in zip(network.internal_edges.tolist(), internal_weights, strict=True):
+                graph.edges[i, j]["edge"].weight = float(w)
+                graph.edges[j, i]["edge"].weight = float(w)
+        nodes = network.nodes
+        for u, v, kind in list(graph.edges(data="kind")):
+            if kind != "external":
+                continue
+            if network.all_external_edges:  # every 2 N1 N2 edge, with this model's output
+                graph.edges[u, v]["edge"] = model.make_edge(nodes[u], nodes[v])
+            else:  # left by an earlier run: this model wires its own
+                graph.remove_edge(u, v)
+        self.correspondences = Correspondences.empty()
+        self.contact_forces = np.zeros(0)
 
     def positions(self) -> np.ndarray:
         return self.network.positions()
 
     def snapshot(self) -> None:
-        """Start a round: every node records its neighbours' ``(chi1, chi2)`` as ``chi4`` (2.6)."""
+        """Start a round: every node records its neighbours' state as ``chi4`` (section 2.6)."""
         graph, nodes = self.network.graph, self.network.nodes
         for node in nodes:
             neighbours = set(graph.predecessors(node.id)) | set(graph.successors(node.id))
-            node._snapshot({u: NeighbourState(nodes[u].chi1, nodes[u].chi2)
-                            for u in sorted(neighbours)})  # fmt: skip
+            node._snapshot({u: nodes[u]._state() for u in sorted(neighbours)})
 
     def forces(self) -> tuple[np.ndarray, int]:
-        """Output functions of section 2.11 on the state recorded by :meth:`snapshot`.
+        """Output functions on the state recorded by :meth:`snapshot` (section 2.11).
 
-        Returns the total force ``s(v,in) + sum of incoming signals`` on every node ``(n, 3)`` and
-        the number of external edges whose source had an empty ``chi2``.
+        Phase 1, internal signals; phase 2, external signals (which may carry the internal force
+        on their source). Returns the total force ``s(v,in) + sum of incoming signals`` on every
+        node ``(n, 3)`` and the number of external edges that met an empty ``chi2``.
         """
         net, graph = self.network, self.network.graph
         nodes = net.nodes
-        # phase 1: internal signals; phase 2: external signals, which carry the internal force
-        # acting on their source (2.11)
         internal_on = np.zeros((len(nodes), 3))
         for node in nodes:
             for source in sorted(graph.predecessors(node.id)):
@@ -67,20 +90,22 @@ class ObjectEngine:
                 total[node.id] += edge.signal
         return total, empty_divisions
 
-    def transition(self, total_force: np.ndarray, alpha: float) -> np.ndarray:
-        """``chi1(t')`` of every node (section 2.9), staged, not committed."""
-        return np.array(
-            [node.transition(total_force[node.id], alpha) for node in self.network.nodes]
-        )
+    def transition(self, total_force: np.ndarray, alpha: float, mu: float = 0.0) -> np.ndarray:
+        """``chi1(t')`` of every node (section 2.9), with heavy-ball momentum ``mu``; staged."""
+        return np.array([
+            formulas.momentum(node.transition(total_force[node.id], alpha), node.chi1,
+                              node.chi1_previous, mu)
+            for node in self.network.nodes
+        ])  # fmt: skip
 
-    def correct(
+    def move_toward(
         self, chi1_prime: np.ndarray, correspondences: Correspondences, weights: np.ndarray
     ) -> np.ndarray:
-        """``chi1(t+1)``: each penetrating node moves ``weights[row]`` of the way to the mean of
-        its corresponding vertices' ``chi1(t')`` (sections 2.9, 2.10)."""
+        """Section 2.9's correction: each penetrating node moves ``weights[row]`` of the way to
+        the weighted mean of its corresponding vertices' ``chi1(t')``."""
         result = np.array(chi1_prime, dtype=float)
         nodes = self.network.nodes
-        for row, vertex in enumerate(correspondences.vertices):
+        for row, vertex in enumerate(correspondences.vertices.tolist()):
             a, b = correspondences.offsets[row], correspondences.offsets[row + 1]
             target = formulas.correspondence_target(
                 chi1_prime, correspondences.targets[a:b], correspondences.weights[a:b]
@@ -88,32 +113,53 @@ class ObjectEngine:
             result[vertex] = nodes[vertex].corrected(chi1_prime[vertex], weights[row], target)
         return result
 
-    def depths(self) -> np.ndarray:
-        """The depth vector of section 2.12 of every node; zero where ``chi2`` is empty.
+    def push(
+        self, chi1_prime: np.ndarray, correspondences: Correspondences, change, alpha: float
+    ) -> np.ndarray:
+        """Move every node from ``chi1(t')`` by one transition under the *change* of the contact
+        forces (the converging mode's correction): each node sums the contact signals of the
+        contacts it takes part in, then applies its own transition function."""
+        on = {}
+        nodes, coefficients = contact_nodes(correspondences)
+        for row in range(len(correspondences)):
+            for node, coefficient in zip(nodes[row].tolist(), coefficients[row], strict=True):
+                signal = formulas.contact_signal(coefficient, change[row],
+                                                 correspondences.normals[row])  # fmt: skip
+                on[node] = on.get(node, 0.0) + signal
+        result = np.array(chi1_prime, dtype=float)
+        for i in sorted(on):
+            result[i] = self.network.node(i).transition(on[i], alpha, start=chi1_prime[i])
+        return result
 
-        A node reads its corresponding vertices' ``chi1`` from its ``chi4`` (the active external
-        edge ``w -> v`` makes every ``w`` in ``chi2(v)`` a neighbour), so call :meth:`snapshot`
-        first."""
-        depth = np.zeros((self.network.n_nodes, 3))
-        for node in self.network.nodes:
-            if node.chi2:
-                targets = sorted(node.chi2)
-                target = formulas.correspondence_target(
-                    np.array([node.chi4[t].chi1 for t in targets]),
-                    np.arange(len(targets)),
-                    np.array([node.chi2_weights[t] for t in targets]),
-                )
-                depth[node.id] = formulas.penetration_depth(node.chi1, target)
-        return depth
-
-    def commit(self, chi1: np.ndarray, correspondences: Correspondences, chi3: int) -> None:
+    def commit(
+        self, chi1: np.ndarray, correspondences: Correspondences, contact_forces, chi3: int
+    ) -> None:
         """Write the new state of every node at once, then re-wire the external edges."""
-        weights = {
-            int(v): dict(zip(correspondences.targets[a:b].tolist(),
-                             correspondences.weights[a:b].tolist(), strict=True))
-            for v, a, b in zip(correspondences.vertices, correspondences.offsets[:-1],
-                               correspondences.offsets[1:], strict=True)
-        }  # fmt: skip
+        weights, contact = {}, {}
+        for row, v in enumerate(correspondences.vertices.tolist()):
+            a, b = correspondences.offsets[row], correspondences.offsets[row + 1]
+            weights[v] = dict(zip(correspondences.targets[a:b].tolist(),
+                                  correspondences.weights[a:b].tolist(), strict=True))  # fmt: skip
+            if correspondences.on_surface:
+                contact[v] = ContactPoint(int(correspondences.faces[row]),
+                                          correspondences.normals[row].copy(),
+                                          float(correspondences.gaps[row]),
+                                          float(contact_forces[row]))  # fmt: skip
         for node in self.network.nodes:
-            node._commit(chi1[node.id], weights.get(node.id, {}), chi3)
-        self.network._update_external_edges()
+            node._commit(chi1[node.id], weights.get(node.id, {}), chi3, contact.get(node.id))
+        self.correspondences = correspondences
+        self.contact_forces = np.asarray(contact_forces, dtype=float)
+        self._rewire(correspondences)
+
+    def _rewire(self, correspondences: Correspondences) -> None:
+        """Materialise exactly the external edges the contact model needs now (2.4.2)."""
+        net = self.network
+        if net.all_external_edges:
+            return
+        graph, nodes = net.graph, net.nodes
+        wanted = self.model.edge_pairs(correspondences)
+        present = {(u, v) for u, v, kind in graph.edges(data="kind") if kind == "external"}
+        graph.remove_edges_from(present - wanted)
+        for source, target in sorted(wanted - present):
+            edge = self.model.make_edge(nodes[source], nodes[target])
+            graph.add_edge(source, target, edge=edge, kind="external")

@@ -1,5 +1,5 @@
 """Network vertices (sections 2.3, 2.5, 2.6)."""
 
-from dynnet.nodes.node import NeighbourState, Node
+from dynnet.nodes.node import ContactPoint, NeighbourState, Node
 
-__all__ = ["NeighbourState", "Node"]
+__all__ = ["ContactPoint", "NeighbourState", "Node"]

@@ -29,11 +29,28 @@ def _frozen(vector: np.ndarray) -> np.ndarray:
     return array
 
 
+class ContactPoint(NamedTuple):
+    """Where a vertex touches another object (the converging mode's extra state).
+
+    ``face`` is the triangle (index into the network's faces), ``normal`` its unit outward
+    normal, ``gap`` the signed distance ``n . (x_v - point)`` when detected (negative: inside),
+    ``force`` the contact force magnitude ``lambda >= 0`` the vertex carries.
+    """
+
+    face: int
+    normal: np.ndarray
+    gap: float
+    force: float
+
+
 class NeighbourState(NamedTuple):
-    """One entry of ``chi4``: a neighbour's ``(chi1, chi2)`` at the start of the round (2.6)."""
+    """One entry of ``chi4``: a neighbour's ``(chi1, chi2)`` at the start of the round (2.6),
+    with the weights of its ``chi2`` and its contact point, if any."""
 
     chi1: np.ndarray
     chi2: frozenset[int]
+    chi2_weights: Mapping[int, float] = MappingProxyType({})
+    contact: ContactPoint | None = None
 
 
 class Node:
@@ -65,7 +82,7 @@ class Node:
 
     __slots__ = (
         "_id", "_object", "_P", "_status", "_K_inv", "_external_input",
-        "_chi1", "_chi2", "_chi2_weights", "_chi3", "_chi4",
+        "_chi1", "_chi2", "_chi2_weights", "_chi3", "_chi4", "_contact", "_chi1_previous",
     )  # fmt: skip
 
     def __init__(
@@ -88,6 +105,8 @@ class Node:
         self._chi2_weights: Mapping[int, float] = MappingProxyType({})
         self._chi3 = 0
         self._chi4: Mapping[int, NeighbourState] = MappingProxyType({})
+        self._contact: ContactPoint | None = None
+        self._chi1_previous = self._P
 
     # -- constants (section 2.5) ---------------------------------------------------------------
     @property
@@ -144,25 +163,53 @@ class Node:
         return self._chi4
 
     @property
+    def contact(self) -> ContactPoint | None:
+        """The contact point and force of the converging mode, or None."""
+        return self._contact
+
+    @property
+    def chi1_previous(self) -> np.ndarray:
+        """``chi1`` one round earlier (what momentum needs), read-only."""
+        return self._chi1_previous
+
+    @property
     def displacement(self) -> np.ndarray:
         """``d = chi1 - P``."""
         return self._chi1 - self._P
 
     # -- transition (section 2.9) --------------------------------------------------------------
-    def transition(self, total_force: np.ndarray, alpha: float) -> np.ndarray:
-        """``chi1(t')`` from the sum of incoming signals and ``s(v,in)`` (section 2.9)."""
-        return formulas.transition(self._chi1, self._status, alpha, self._K_inv, total_force)
+    def transition(
+        self, total_force: np.ndarray, alpha: float, start: np.ndarray | None = None
+    ) -> np.ndarray:
+        """``chi1(t')`` from the sum of incoming signals and ``s(v,in)`` (section 2.9).
+
+        ``start`` replaces ``chi1`` as the point moved from (the converging mode's correction
+        moves from ``chi1(t')``)."""
+        origin = self._chi1 if start is None else start
+        return formulas.transition(origin, self._status, alpha, self._K_inv, total_force)
 
     def corrected(self, chi1_prime: np.ndarray, weight: float, target: np.ndarray) -> np.ndarray:
         """``chi1(t+1)``: move ``weight`` of the way toward ``target`` (section 2.9)."""
         return formulas.correction(chi1_prime, self._status, weight, target)
 
     # -- written by the scheduler only ---------------------------------------------------------
-    def _commit(self, chi1: np.ndarray, chi2: Mapping[int, float], chi3: int) -> None:
+    def _commit(
+        self,
+        chi1: np.ndarray,
+        chi2: Mapping[int, float],
+        chi3: int,
+        contact: ContactPoint | None = None,
+    ) -> None:
+        self._chi1_previous = self._chi1
         self._chi1 = _frozen(chi1)
         self._chi2 = frozenset(chi2)
         self._chi2_weights = MappingProxyType(dict(chi2))
         self._chi3 = int(chi3)
+        self._contact = contact
+
+    def _state(self) -> NeighbourState:
+        """What a neighbour records of this node in its ``chi4``."""
+        return NeighbourState(self._chi1, self._chi2, self._chi2_weights, self._contact)
 
     def _snapshot(self, chi4: dict[int, NeighbourState]) -> None:
         self._chi4 = MappingProxyType(chi4)
@@ -170,7 +217,8 @@ class Node:
     def __repr__(self) -> str:
         x = ", ".join(f"{c:.6g}" for c in self._chi1)
         chi2 = sorted(self._chi2)
+        contact = "" if self._contact is None else f", contact_force={self._contact.force:.6g}"
         return (
             f"Node({self._id}, object={self._object}, status={self._status}, chi1=[{x}], "
-            f"chi2={chi2}, chi3={self._chi3}, chi4={len(self._chi4)} neighbours)"
+            f"chi2={chi2}, chi3={self._chi3}, chi4={len(self._chi4)} neighbours{contact})"
         )

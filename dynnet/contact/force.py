@@ -1,0 +1,170 @@
+"""Contact forces carried as node state, applied equal and opposite (the converging mode).
+
+Not in the paper; docs/converging.md derives it from paper-findings and
+``converging-formulation``. It keeps the paper's network, internal edges and synchronous rounds,
+and replaces "transmit the other side's internal force, then move half the depth" by:
+
+* every contact vertex ``v`` carries a force magnitude ``lambda_v >= 0`` (extra node state);
+* the external edges between ``v`` and the corners ``m`` of the triangle it touches carry
+  ``+beta_m lambda_v n`` to ``v`` and ``-beta_m lambda_v n`` to ``m``: the forces of one contact sum
+  to zero (action = reaction by construction);
+* after detection, ``lambda`` takes one projected step that closes the gap,
+  ``lambda <- max(0, lambda - g / (alpha D))`` (:func:`dynnet.formulas.contact_force_update`), and
+  the change of the contact forces moves the nodes (:meth:`ForceContact.correct`): the general form
+  of the paper's ``k2 / (k1 + k2)`` split.
+
+At a fixed point the gap is zero wherever ``lambda > 0`` and every mobile node is balanced.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from dynnet import formulas
+from dynnet.collision.base import Correspondences
+from dynnet.errors import InputError
+from dynnet.nodes import Node
+
+
+def contact_nodes(correspondences: Correspondences) -> tuple[np.ndarray, np.ndarray]:
+    """Each contact's four nodes ``(v, m1, m2, m3)`` and coefficients ``(1, -b1, -b2, -b3)``."""
+    c = len(correspondences)
+    nodes = np.empty((c, 4), dtype=np.int64)
+    coefficients = np.empty((c, 4))
+    nodes[:, 0] = correspondences.vertices
+    nodes[:, 1:] = correspondences.targets.reshape(c, 3)
+    coefficients[:, 0] = 1.0
+    coefficients[:, 1:] = -correspondences.weights.reshape(c, 3)
+    return nodes, coefficients
+
+
+def carried_forces(
+    previous: Correspondences | None, forces: np.ndarray | None, current: Correspondences
+) -> np.ndarray:
+    """``lambda`` of every current contact: a vertex still in contact keeps its force, a new
+    contact starts at 0."""
+    out = np.zeros(len(current))
+    if previous is None or forces is None or not len(previous) or not len(current):
+        return out
+    row = np.minimum(np.searchsorted(previous.vertices, current.vertices), len(previous) - 1)
+    kept = previous.vertices[row] == current.vertices
+    out[kept] = forces[row[kept]]
+    return out
+
+
+def compliance(network, correspondences: Correspondences) -> np.ndarray:
+    """``D_c`` of every contact with mass splitting (:func:`dynnet.formulas.contact_compliance`)."""
+    nodes, coefficients = contact_nodes(correspondences)
+    K_inv = np.stack([m.K_inv for m in network.materials])[network.object_index[nodes]]
+    n = correspondences.normals
+    normal_compliance = network.status[nodes] * np.einsum("ci,cjik,ck->cj", n, K_inv, n)
+    shares = np.zeros(network.n_nodes)
+    np.add.at(shares, nodes.ravel(), np.abs(coefficients).ravel())
+    return formulas.contact_compliance(coefficients, normal_compliance, shares[nodes])
+
+
+def forces_on_nodes(n_nodes: int, correspondences: Correspondences, magnitudes) -> np.ndarray:
+    """The force every contact puts on its four nodes, summed per node, ``(n, 3)``."""
+    out = np.zeros((n_nodes, 3))
+    if not len(correspondences):
+        return out
+    nodes, coefficients = contact_nodes(correspondences)
+    signals = formulas.contact_signal(
+        coefficients, np.asarray(magnitudes)[:, None], correspondences.normals[:, None, :]
+    )
+    np.add.at(out, nodes.ravel(), signals.reshape(-1, 3))
+    return out
+
+
+class ForceEdge:
+    """An external edge of the converging mode, ``source -> target``, between a contact vertex
+    and a corner of the triangle it touches (either way round).
+
+    Its output function sums, from the source's state and ``chi4``:
+
+    * ``+beta_source lambda_t n_t`` if the source is a corner of the target's contact triangle;
+    * ``-beta_target lambda_s n_s`` if the target is a corner of the source's contact triangle.
+    """
+
+    kind = "external"
+    __slots__ = ("source", "target", "signal", "divided_by_empty")
+
+    def __init__(self, source: Node, target: Node):
+        if source.object == target.object:
+            raise ValueError(f"external edge {source.id} -> {target.id} within one object")
+        self.source = source.id
+        self.target = target.id
+        self.signal = np.zeros(3)
+        self.divided_by_empty = False
+
+    def output(self, source: Node, internal_force_on_source: np.ndarray) -> np.ndarray:
+        signal = np.zeros(3)
+        target = source.chi4[self.target]
+        if target.contact is not None and self.source in target.chi2:
+            beta = target.chi2_weights[self.source]
+            signal = signal + formulas.contact_signal(beta, target.contact.force,
+                                                      target.contact.normal)  # fmt: skip
+        if source.contact is not None and self.target in source.chi2:
+            beta = source.chi2_weights[self.target]
+            signal = signal + formulas.contact_signal(-beta, source.contact.force,
+                                                      source.contact.normal)  # fmt: skip
+        self.signal = signal
+        return signal
+
+    def __repr__(self) -> str:
+        return f"ForceEdge({self.source} -> {self.target})"
+
+
+class ForceContact:
+    """Contact forces as node state (the converging mode's contact model).
+
+    Parameters
+    ----------
+    omega : float
+        Relaxation of the force update (1 closes a lone contact's gap in one step).
+    """
+
+    name = "force"
+    needs_surface = True
+
+    def __init__(self, omega: float = 1.0):
+        self.omega = omega
+
+    # -- the object engine's view ----------------------------------------------------------------
+    @staticmethod
+    def edge_pairs(correspondences: Correspondences) -> set[tuple[int, int]]:
+        """Both directions between every contact vertex and its triangle's corners."""
+        v = correspondences.vertices[correspondences.rows].tolist()
+        m = correspondences.targets.tolist()
+        return set(zip(m, v, strict=True)) | set(zip(v, m, strict=True))
+
+    @staticmethod
+    def make_edge(source: Node, target: Node) -> ForceEdge:
+        return ForceEdge(source, target)
+
+    # -- the vectorised engine's view ------------------------------------------------------------
+    @staticmethod
+    def external_forces(n_nodes, correspondences, magnitudes, internal_force):
+        """``+lambda n`` on each contact vertex, ``-beta_m lambda n`` on each corner, ``(n, 3)``."""
+        return forces_on_nodes(n_nodes, correspondences, magnitudes), 0
+
+    # -- the correction -------------------------------------------------------------------------
+    def correct(self, engine, chi1_prime, correspondences, alpha, previous):
+        """Update every contact force from its gap at ``chi1(t')``, then move the nodes by what the
+        change of the contact forces does in one transition. Returns ``(chi1, lambda)``."""
+        if not correspondences.on_surface:
+            raise InputError(
+                "the force contact model needs surface correspondences (triangle, normal, gap): "
+                "use a SurfacePointDetector, or mode='paper' for vertex correspondences"
+            )
+        if not len(correspondences):
+            return np.array(chi1_prime, dtype=float), np.zeros(0)
+        old_correspondences, old_forces = previous
+        carried = carried_forces(old_correspondences, old_forces, correspondences)
+        D = compliance(engine.network, correspondences)
+        movable = D > 0
+        updated = np.zeros(len(correspondences))
+        updated[movable] = formulas.contact_force_update(
+            carried[movable], correspondences.gaps[movable], alpha, D[movable], self.omega
+        )
+        return engine.push(chi1_prime, correspondences, updated - carried, alpha), updated

@@ -23,6 +23,7 @@ __all__ = [
     "draw_displacement",
     "draw_scene",
     "draw_section",
+    "contact_view",
     "section_segments",
     "write_figures",
 ]
@@ -70,7 +71,10 @@ def _equal_3d(ax, points: np.ndarray) -> None:
     ax.set_zlabel("z")
 
 
-def draw_scene(data, which: str = "after", ax=None, *, values=None, cmap="viridis", alpha=0.9):
+def draw_scene(
+    data, which: str = "after", ax=None, *, values=None, cmap="viridis", alpha=0.9,
+    objects=None, view=None,
+):  # fmt: skip
     """The objects' surfaces in 3D, before (rest positions ``P``) or after (final ``chi1``).
 
     Parameters
@@ -80,7 +84,11 @@ def draw_scene(data, which: str = "after", ax=None, *, values=None, cmap="viridi
     ax : mpl_toolkits.mplot3d.Axes3D, optional
     values : (N,) float, optional
         Colour the faces by the mean of their vertices' values (e.g. displacement) instead of
-        one colour per object.
+        one colour per object; the colour scale runs from 0 to the largest value of all nodes.
+    objects : sequence of int, optional
+        Draw only these objects (default all).
+    view : (elevation, azimuth), optional
+        In degrees; default :data:`VIEW`.
 
     Returns
     -------
@@ -104,7 +112,9 @@ def draw_scene(data, which: str = "after", ax=None, *, values=None, cmap="viridi
         norm = _value_norm(values)
         values = np.asarray(values, dtype=float)
     drawn = []
-    for b, name in enumerate(res.names):
+    chosen = range(len(res.names)) if objects is None else [int(b) for b in objects]
+    for b in chosen:
+        name = res.names[b]
         own = faces[face_object == b]
         if not len(own):
             continue
@@ -119,11 +129,30 @@ def draw_scene(data, which: str = "after", ax=None, *, values=None, cmap="viridi
         collection.set_label(name)
         ax.add_collection3d(collection)
         drawn.append(collection)
-    shown = points[np.unique(faces)] if len(faces) else points
+    on = np.isin(face_object, list(chosen))
+    shown = points[np.unique(faces[on])] if on.any() else points
     _equal_3d(ax, shown)
-    ax.view_init(*VIEW)
-    ax.set_title(f"{'before' if which == 'before' else 'after'}: " + ", ".join(res.names))
+    ax.view_init(*(VIEW if view is None else view))
+    ax.set_title(f"{which}: " + ", ".join(res.names[b] for b in chosen))
     return drawn
+
+
+def contact_view(data, obj: int) -> tuple[float, float]:
+    """A view (elevation, azimuth) of object ``obj`` from the side of the other objects, so its
+    contact region faces the camera (elevation clamped to +-60 degrees)."""
+    res = _as_results(data)
+    points, owner = res.rest_positions, res["object_index"]
+    direction = points[owner != obj].mean(axis=0) - points[owner == obj].mean(axis=0)
+    length = float(np.linalg.norm(direction))
+    if length == 0:
+        return VIEW
+    elevation = float(np.degrees(np.arcsin(np.clip(direction[2] / length, -1, 1))))
+    elevation = float(np.clip(elevation, -60.0, 60.0))
+    if abs(direction[0]) + abs(direction[1]) < 1e-9 * length:
+        azimuth = VIEW[1]
+    else:
+        azimuth = float(np.degrees(np.arctan2(direction[1], direction[0])))
+    return elevation, azimuth
 
 
 def _value_norm(values):
@@ -228,12 +257,21 @@ def draw_section(data, ax=None, *, y: float | None = None):
     return drawn
 
 
-def draw_displacement(data, ax=None, *, cmap="viridis"):
+def draw_displacement(data, ax=None, *, cmap="viridis", objects=None, view=None, colorbar=True):
     """The deformed surfaces coloured by the displacement magnitude ``|chi1 - P|``.
+
+    Parameters
+    ----------
+    data : Results or RunResult
+    ax : Axes3D, optional
+    objects : sequence of int, optional
+        Only these objects (default all); the colour scale is always that of all nodes.
+    view : (elevation, azimuth), optional
+    colorbar : bool
 
     Returns
     -------
-    (list of Poly3DCollection, Colorbar)
+    (list of Poly3DCollection, Colorbar or None)
     """
     from matplotlib.cm import ScalarMappable
 
@@ -241,12 +279,27 @@ def draw_displacement(data, ax=None, *, cmap="viridis"):
     if ax is None:
         _, ax = _new_axes("3d")
     magnitude = res.displacement
-    drawn = draw_scene(res, "after", ax, values=magnitude, cmap=cmap, alpha=1.0)
-    mappable = ScalarMappable(norm=_value_norm(magnitude), cmap=cmap)
-    bar = ax.figure.colorbar(mappable, ax=ax, shrink=0.7, label="|chi1 - P|")
-    top = float(np.nanmax(magnitude)) if magnitude.size else 0.0
-    ax.set_title(f"displacement magnitude (max {top:.4g})")
+    drawn = draw_scene(res, "after", ax, values=magnitude, cmap=cmap, alpha=1.0,
+                       objects=objects, view=view)  # fmt: skip
+    bar = None
+    if colorbar:
+        mappable = ScalarMappable(norm=_value_norm(magnitude), cmap=cmap)
+        bar = ax.figure.colorbar(mappable, ax=ax, shrink=0.6, label="|chi1 - P|")
+    chosen = range(len(res.names)) if objects is None else objects
+    own = np.isin(res["object_index"], list(chosen))
+    top = float(np.nanmax(magnitude[own])) if own.any() else 0.0
+    names = ", ".join(res.names[b] for b in chosen)
+    ax.set_title(f"{names}\ndisplacement, max {top:.4g}", pad=18)
     return drawn, bar
+
+
+def _draw_displacement_figure(res, figure) -> None:
+    """One panel per object (at most 3), each seen from the side of its contact."""
+    count = min(len(res.names), 3)
+    axes = [figure.add_subplot(1, count, b + 1, projection="3d") for b in range(count)]
+    for b, ax in enumerate(axes):
+        draw_displacement(res, ax, objects=[b], view=contact_view(res, b),
+                          colorbar=b == count - 1)  # fmt: skip
 
 
 def _positive_or_nan(values: np.ndarray) -> np.ndarray:
@@ -319,15 +372,16 @@ def draw_convergence(data, axes=None):
 def write_figures(data, out_dir: str | os.PathLike) -> dict[str, Path]:
     """Write the five figures of :data:`FIGURE_FILES` into ``out_dir`` (created if needed).
 
-    ``scene_before.png`` / ``scene_after.png``: 3D views of the rest and deformed surfaces;
-    ``section.png``: the x-z section through the contact, before dashed and after solid;
-    ``displacement.png``: the deformed surfaces coloured by ``|chi1 - P|``;
-    ``convergence.png``: the per-round curves. Each is :data:`FIGURE_SIZE` at :data:`DPI`.
+        ``scene_before.png`` / ``scene_after.png``: 3D views of the rest and deformed surfaces;
+        ``section.png``: the x-z section through the contact, before dashed and after solid;
+        ``displacement.png``: the deformed surfaces coloured by ``|chi1 - P|``, one panel per object
+    (up to three), each seen from the side of its contact;
+        ``convergence.png``: the per-round curves. Each is :data:`FIGURE_SIZE` at :data:`DPI`.
 
-    Returns
-    -------
-    dict of str -> Path
-        File name -> path written.
+        Returns
+        -------
+        dict of str -> Path
+            File name -> path written.
     """
     res = _as_results(data)
     out = Path(out_dir)
@@ -337,15 +391,18 @@ def write_figures(data, out_dir: str | os.PathLike) -> dict[str, Path]:
         ("scene_before.png", "3d", lambda ax: draw_scene(res, "before", ax)),
         ("scene_after.png", "3d", lambda ax: draw_scene(res, "after", ax)),
         ("section.png", None, lambda ax: draw_section(res, ax)),
-        ("displacement.png", "3d", lambda ax: draw_displacement(res, ax)),
-        ("convergence.png", None, None),
+        ("displacement.png", None, "displacement"),
+        ("convergence.png", None, "convergence"),
     )
     for name, projection, draw in jobs:
         figure, ax = _new_axes(projection)
-        if draw is None:
+        if draw == "convergence":
             figure.delaxes(ax)
             draw_convergence(res, figure.subplots(2, 2, sharex=True).ravel())
             figure.subplots_adjust(hspace=0.3, wspace=0.3)
+        elif draw == "displacement":
+            figure.delaxes(ax)
+            _draw_displacement_figure(res, figure)
         else:
             draw(ax)
         figure.savefig(out / name, dpi=DPI)

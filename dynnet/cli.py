@@ -16,6 +16,7 @@ when the run finished (converged or not: the report says which), 2 on bad input,
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import inspect
 import math
 import sys
@@ -154,6 +155,9 @@ def _command_run(args, stdout, stderr) -> int:
     from dynnet.scenarios import load_scenario
 
     overrides = _overrides(args)
+    if not args.no_figures and importlib.util.find_spec("matplotlib") is None:
+        raise _UsageError("the figures need matplotlib (pip install matplotlib), or pass "
+                          "--no-figures")  # fmt: skip
     scenario = load_scenario(args.scenario)
     settings = scenario.run_settings(**overrides)  # validates before the slow part
     start = time.perf_counter()

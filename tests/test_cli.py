@@ -62,6 +62,7 @@ def scenario_file(tmp_path) -> Path:
 @pytest.fixture(scope="module")
 def finished(tmp_path_factory):
     """One end-to-end run (figures included), shared by the checks below."""
+    pytest.importorskip("matplotlib")
     folder = tmp_path_factory.mktemp("run")
     (folder / "boxes.toml").write_text(SCENARIO)
     stderr = Terminal()

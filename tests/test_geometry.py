@@ -116,6 +116,68 @@ def test_exact_winding_number_chunks_give_the_same_answer(monkeypatch):
     )
 
 
+# --- ray crossings ------------------------------------------------------------------------------
+
+
+@settings(max_examples=25)
+@given(mesh=meshes, seed=seeds)
+def test_ray_crossings_equal_the_exact_winding_number(mesh, seed):
+    points = query_points(mesh, seed, n=150)
+    exact = g.winding_number_exact(points, mesh.vertices, mesh.faces)
+    _, _, _, d2 = g.closest_points_brute_force(points, mesh.vertices, mesh.faces)
+    off = np.sqrt(d2) > 1e-9 * mesh_scale(mesh)
+    crossings = g.winding_crossings(points, mesh.vertices, mesh.faces)
+    assert crossings.dtype.kind == "i"
+    np.testing.assert_array_equal(crossings[off], np.round(exact[off]).astype(int))
+
+
+def test_ray_crossings_on_grid_aligned_points_of_an_axis_aligned_box():
+    # Points on the box's own grid lines (the same x, y as its vertices): a ray along an axis would
+    # run through edges and vertices; the generic ray and the top-left rule count them once.
+    box = trimesh.creation.box(extents=(2, 2, 2))
+    for _ in range(2):
+        box = box.subdivide()
+    grid = np.arange(-1.5, 1.51, 0.25)
+    points = np.stack(np.meshgrid(grid, grid, grid, indexing="ij"), axis=-1).reshape(-1, 3)
+    points = points[np.all(np.abs(np.abs(points) - 1) > 1e-9, axis=1)]  # not on the surface
+    expected = np.all(np.abs(points) < 1, axis=1).astype(int)
+    np.testing.assert_array_equal(g.winding_crossings(points, box.vertices, box.faces), expected)
+    # Reversed faces: the winding number changes sign.
+    np.testing.assert_array_equal(
+        g.winding_crossings(points, box.vertices, box.faces[:, ::-1]), -expected
+    )
+
+
+def test_ray_crossings_count_overlapping_shells():
+    a = trimesh.creation.icosphere(subdivisions=2)
+    b = trimesh.creation.icosphere(subdivisions=2)
+    b.apply_translation([1.0, 0.3, 0.1])
+    mesh = trimesh.util.concatenate([a, b])  # closed, self-intersecting
+    assert g.is_closed(mesh.faces)
+    points = [[0.5, 0.15, 0.05], [-0.5, 0, 0], [1.5, 0.3, 0.1], [3, 0, 0]]
+    np.testing.assert_array_equal(
+        g.winding_crossings(points, mesh.vertices, mesh.faces), [2, 1, 1, 0]
+    )
+    np.testing.assert_array_equal(
+        g.inside(points, mesh.vertices, mesh.faces), [True, True, True, False]
+    )
+
+
+def test_inside_auto_uses_winding_numbers_on_an_open_mesh(monkeypatch):
+    sphere = trimesh.creation.icosphere(subdivisions=2)
+    open_faces = sphere.faces[1:]  # one triangle missing
+    assert g.is_closed(sphere.faces) and not g.is_closed(open_faces)
+    assert g.resolve_backend("auto", closed=True) == "crossings"
+    assert g.resolve_backend("auto", closed=False) in ("igl", "numpy")
+    called = []
+    monkeypatch.setattr(g, "_crossings", lambda *a: called.append(1) or np.zeros(len(a[0]), int))
+    got = g.inside([[0, 0, 0], [0, 0, 3]], sphere.vertices, open_faces)
+    np.testing.assert_array_equal(got, [True, False])
+    assert called == []
+    g.inside([[0, 0, 0]], sphere.vertices, sphere.faces)
+    assert called == [1]
+
+
 # --- inside -------------------------------------------------------------------------------------
 
 
@@ -229,7 +291,8 @@ def test_package_imports_and_detects_without_libigl_and_embreex():
         import numpy as np, trimesh
         from dynnet.collision import geometry, detectors
         from dynnet.collision.base import Topology
-        assert geometry.available_backends() == ("numpy",), geometry.available_backends()
+        found = geometry.available_backends()
+        assert found == ("crossings", "numpy"), found
         a = trimesh.creation.box()
         b = trimesh.creation.box(transform=trimesh.transformations.translation_matrix(
             [0.2, 0.1, 0.8]))

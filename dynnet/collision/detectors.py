@@ -8,7 +8,8 @@ stored as ``chi2`` of section 2.6). Rules shared by every detector here:
   (the paper leaves this open; paper-findings item 10).
 * A surface vertex of object ``A`` *penetrates* object ``B != A`` when it is inside ``B``'s current
   surface: the faces of ``B`` at the current positions, winding number > 1/2
-  (:func:`dynnet.collision.geometry.inside`, culled to ``B``'s bounding box first).
+  (:func:`dynnet.collision.geometry.inside`, culled to ``B``'s bounding box first; by default
+  the exact ray-crossing count when ``B``'s faces are closed, else the winding number).
 * The *penetrating vertices of* ``B`` *towards* ``A`` are ``B``'s surface vertices inside ``A``:
   the other side of the same overlap. A vertex of ``A`` inside ``B`` corresponds to some of them.
 * With three or more objects a vertex inside several objects gets correspondences in each; its
@@ -52,6 +53,7 @@ class _Layout:
         self.faces = []  # per object, in node ids
         self.mesh_nodes = []  # per object, the nodes its faces use
         self.local_faces = []  # per object, faces renumbered into mesh_nodes
+        self.closed = []  # per object, whether its faces form a closed surface
         self.surface_nodes = []
         for obj in range(self.n_objects):
             own = faces[face_object == obj]
@@ -64,6 +66,7 @@ class _Layout:
             used = np.unique(own)
             self.mesh_nodes.append(used)
             self.local_faces.append(np.searchsorted(used, own).astype(np.int64))
+            self.closed.append(geometry.is_closed(own))
             self.surface_nodes.append(np.flatnonzero(surface & (objects == obj)))
         # Surface nodes of every object but obj: the points tested against obj's surface.
         self.others = [
@@ -102,10 +105,10 @@ class _MeshDetector:
         Pairs with no penetrating node are left out.
         """
         layout = self.layout(topology)
-        backend = geometry.resolve_backend(self.backend)
         objects = np.asarray(topology.object_index)
         found = {}
         for b in range(layout.n_objects):
+            backend = geometry.resolve_backend(self.backend, closed=layout.closed[b])
             nodes = layout.others[b]
             hit = geometry.inside_compact(
                 positions[nodes],
@@ -201,7 +204,7 @@ class RadialDetector(_MeshDetector):
     ----------
     centre : (3,) float
         A fixed point; the paper used the sphere's centre.
-    backend : {"auto", "igl", "embree", "numpy"}
+    backend : {"auto", "crossings", "igl", "embree", "numpy"}
         Inside test (:func:`dynnet.collision.geometry.inside`).
     cull : bool
         Skip the inside test for points outside the other object's bounding box.
@@ -271,7 +274,7 @@ class NearestVertexDetector(_MeshDetector):
 
     Parameters
     ----------
-    backend : {"auto", "igl", "embree", "numpy"}
+    backend : {"auto", "crossings", "igl", "embree", "numpy"}
         Inside test (:func:`dynnet.collision.geometry.inside`).
     cull : bool
         Skip the inside test for points outside the other object's bounding box.

@@ -8,9 +8,11 @@ the tests assert they agree within one shared tolerance constant (trimesh's styl
   chunked to bound memory (:func:`winding_number_exact`). Fast: libigl's ``fast_winding_number``
   (Barill et al. 2018, a Barnes-Hut tree; :data:`WINDING_TOLERANCE` is its error away from the
   surface).
-* :func:`inside` -- ``winding > 0.5`` with bounding-box culling. Backends: ``"igl"`` (the default
-  when libigl is installed), ``"embree"`` (trimesh ``contains`` with embreex: ray parity),
-  ``"numpy"`` (exact winding numbers).
+* :func:`inside` -- ``winding > 0.5`` with bounding-box culling. Backends: ``"crossings"``
+  (:func:`winding_crossings`: the signed count of crossings of a ray, exact for closed meshes,
+  pure numpy, the fastest here and the default for closed meshes), ``"igl"`` (libigl's fast
+  winding number; the default for open meshes when installed), ``"embree"`` (trimesh
+  ``contains`` with embreex: ray parity), ``"numpy"`` (exact winding numbers, slow).
 * :func:`closest_points_on_triangles` -- exact point-triangle distance (Ericson's region method,
   vectorised) searched over a KD-tree of triangle centroids, verified against a conservative bound
   so the answer is the true closest triangle; :func:`closest_points_brute_force` is the reference.
@@ -39,7 +41,9 @@ __all__ = [
     "closest_points_brute_force",
     "closest_points_on_triangles",
     "inside",
+    "is_closed",
     "point_triangle_closest",
+    "winding_crossings",
     "winding_number",
     "winding_number_exact",
 ]
@@ -53,8 +57,9 @@ WINDING_TOLERANCE = 2e-2
 #: which the fast and the brute-force closest-point searches agree.
 DISTANCE_TOLERANCE = 1e-9
 
-#: Backends of :func:`inside`, in order of preference for ``backend="auto"``.
-INSIDE_BACKENDS = ("igl", "embree", "numpy")
+#: Backends of :func:`inside`, in order of preference for ``backend="auto"`` (``"crossings"``
+#: and ``"embree"`` count ray crossings, so ``"auto"`` uses them only on closed meshes).
+INSIDE_BACKENDS = ("crossings", "igl", "embree", "numpy")
 
 _CHUNK_PAIRS = 1 << 18  # point-triangle pairs evaluated at once: bounds memory to a few MB
 
@@ -167,12 +172,12 @@ def _has_embree() -> bool:
 
 
 def available_backends() -> tuple[str, ...]:
-    """The :func:`inside` backends usable here, best first (``"numpy"`` always is).
+    """The :func:`inside` backends usable here, best first (``"crossings"``, ``"numpy"`` always).
 
-    >>> "numpy" in available_backends()
-    True
+    >>> available_backends()[0], available_backends()[-1]
+    ('crossings', 'numpy')
     """
-    found = []
+    found = ["crossings"]
     if _igl_fast_winding() is not None:
         found.append("igl")
     if _has_embree():
@@ -288,6 +293,147 @@ def _winding_igl(fast, points: np.ndarray, vertices: np.ndarray, faces: np.ndarr
     return np.asarray(w, dtype=float).reshape(-1)
 
 
+#: The ray of :func:`winding_crossings` points along the third row of this fixed rotation: a
+#: direction aligned with no axis, grid line or symmetry plane of a mesh built by hand, so that
+#: a ray through an edge or a vertex of the projection is as unlikely as for a random ray.
+_RAY_FRAME = np.array(
+    [
+        [0.926591, -0.213484, 0.309608],
+        [0.287817, 0.93634, -0.201051],
+        [-0.24698, 0.278738, 0.928068],
+    ]
+)
+_RAY_FRAME, _ = np.linalg.qr(_RAY_FRAME)  # exactly orthonormal (to rounding)
+if np.linalg.det(_RAY_FRAME) < 0:  # keep it a rotation: the crossing signs rely on it
+    _RAY_FRAME[0] *= -1.0
+
+
+def winding_crossings(points, vertices, faces) -> np.ndarray:
+    """Winding number of a closed mesh by the signed count of crossings of a ray (exact).
+
+    Parameters
+    ----------
+    points : (q, 3) float
+    vertices : (v, 3) float
+    faces : (f, 3) int
+        A closed, consistently oriented surface (:func:`is_closed`); self-intersections are fine.
+        On an open mesh the count depends on the ray's direction.
+
+    Returns
+    -------
+    (q,) int
+        For every point, the triangles its ray leaves through minus those it enters through: the
+        winding number (1 inside, 0 outside, 2 where two shells of the mesh overlap).
+
+    Notes
+    -----
+    The ray is cast along a fixed generic direction (:data:`_RAY_FRAME`). Triangles and points
+    are projected on the plane normal to it, triangles are binned on a uniform grid of about one
+    triangle size, and each point is tested against the triangles of its cell only. The 2-D
+    point-in-triangle test evaluates every edge function in a canonical vertex order and breaks
+    ties by the top-left rule, so a ray through a shared edge or vertex is counted exactly once.
+    Points on the surface get either neighbouring value.
+
+    Examples
+    --------
+    >>> import trimesh
+    >>> box = trimesh.creation.box(extents=(2, 2, 2))
+    >>> winding_crossings([[0, 0, 0], [0, 0, 5], [0.999, 0.999, 0.999]], box.vertices, box.faces)
+    array([1, 0, 1])
+    """
+    points, vertices, faces = _mesh_args(points, vertices, faces)
+    return _crossings(points, vertices, faces)
+
+
+def _crossings(points: np.ndarray, vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    m = points.shape[0]
+    out = np.zeros(m, dtype=np.int64)
+    if m == 0 or faces.shape[0] == 0:
+        return out
+    projected = vertices @ _RAY_FRAME.T
+    queries = points @ _RAY_FRAME.T
+    x, y, z = projected[:, 0], projected[:, 1], projected[:, 2]
+    lower, upper = queries.min(axis=0), queries.max(axis=0)
+    i0, i1, i2 = faces[:, 0], faces[:, 1], faces[:, 2]
+    x0, x1, x2, y0, y1, y2 = x[i0], x[i1], x[i2], y[i0], y[i1], y[i2]
+    xmin, xmax = np.minimum(np.minimum(x0, x1), x2), np.maximum(np.maximum(x0, x1), x2)
+    ymin, ymax = np.minimum(np.minimum(y0, y1), y2), np.maximum(np.maximum(y0, y1), y2)
+    zmax = np.maximum(np.maximum(z[i0], z[i1]), z[i2])
+    area = (x1 - x0) * (y2 - y0) - (y1 - y0) * (x2 - x0)  # twice the projected signed area
+    keep = np.flatnonzero(
+        (area != 0)
+        & (xmax >= lower[0])
+        & (xmin <= upper[0])
+        & (ymax >= lower[1])
+        & (ymin <= upper[1])
+        & (zmax > lower[2])
+    )
+    if keep.size == 0:
+        return out
+    xmin, xmax, ymin, ymax = xmin[keep], xmax[keep], ymin[keep], ymax[keep]
+
+    # Uniform grid over the points' projected box, cells about one triangle wide.
+    span = np.maximum(upper[:2] - lower[:2], 0.0)
+    size = float(np.median(np.maximum(xmax - xmin, ymax - ymin)))
+    size = max(size, float(span.max()) / 1024.0, 1e-300)
+    while (span[0] // size + 1) * (span[1] // size + 1) > 4 * (keep.size + m):
+        size *= 2.0
+    nx, ny = int(span[0] // size) + 1, int(span[1] // size) + 1
+
+    def cell(values, start, n):
+        return np.clip(((values - start) // size).astype(np.int64), 0, n - 1)
+
+    ix0, ix1 = cell(xmin, lower[0], nx), cell(xmax, lower[0], nx)
+    iy0, iy1 = cell(ymin, lower[1], ny), cell(ymax, lower[1], ny)
+    wide = ix1 - ix0 + 1
+    count = wide * (iy1 - iy0 + 1)
+    owner = np.repeat(np.arange(keep.size), count)
+    local = np.arange(owner.size) - np.repeat(np.cumsum(count) - count, count)
+    width = wide[owner]
+    cells = (iy0[owner] + local // width) * nx + ix0[owner] + local % width
+    order = np.argsort(cells, kind="stable")
+    cell_owner = owner[order]
+    cell_start = np.searchsorted(cells[order], np.arange(nx * ny + 1))
+
+    # (point, triangle) pairs: the triangles binned in the point's cell whose box holds it.
+    home = cell(queries[:, 1], lower[1], ny) * nx + cell(queries[:, 0], lower[0], nx)
+    n_pairs = cell_start[home + 1] - cell_start[home]
+    row = np.repeat(np.arange(m), n_pairs)
+    first = np.repeat(cell_start[home] - (np.cumsum(n_pairs) - n_pairs), n_pairs)
+    local_face = cell_owner[np.arange(row.size) + first]
+    px, py = queries[row, 0], queries[row, 1]
+    in_box = (
+        (px >= xmin[local_face])
+        & (px <= xmax[local_face])
+        & (py >= ymin[local_face])
+        & (py <= ymax[local_face])
+    )
+    row, px, py = row[in_box], px[in_box], py[in_box]
+    face = keep[local_face[in_box]]
+    tri = faces[face]
+    sign = np.where(area[face] > 0, 1.0, -1.0)  # +1: the ray leaves through it
+
+    # Edge functions, each computed from its lower vertex id to its higher one so that the two
+    # triangles sharing an edge get exactly opposite values; ties by the top-left rule.
+    covered = np.ones(row.size, dtype=bool)
+    weights = np.empty((row.size, 3))
+    for k in range(3):
+        a, b = tri[:, k], tri[:, (k + 1) % 3]
+        lo, hi = np.minimum(a, b), np.maximum(a, b)
+        xl, yl = x[lo], y[lo]
+        value = ((x[hi] - xl) * (py - yl) - (y[hi] - yl) * (px - xl)) * np.where(
+            a == lo, sign, -sign
+        )
+        dx, dy = (x[b] - x[a]) * sign, (y[b] - y[a]) * sign
+        covered &= (value > 0) | ((value == 0) & ((dy < 0) | ((dy == 0) & (dx < 0))))
+        weights[:, (k + 2) % 3] = value  # the edge opposite vertex k + 2
+    row, tri, sign, weights = row[covered], tri[covered], sign[covered], weights[covered]
+    height = np.einsum("pk,pk->p", weights, z[tri]) / weights.sum(axis=1)
+    hit = height > queries[row, 2]
+    np.add.at(out, row[hit], sign[hit].astype(np.int64))
+    return out
+
+
 def _inside_embree(points: np.ndarray, vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
     """trimesh ``contains`` (ray parity through embreex) on checked, compacted arrays."""
     import trimesh
@@ -318,10 +464,14 @@ def inside(points, vertices, faces, backend: str = "auto", cull: bool = True) ->
     points : (q, 3) float
     vertices : (v, 3) float
     faces : (f, 3) int
-        A closed, outward-oriented surface (the ``"embree"`` backend counts ray crossings and needs
-        it watertight; the winding-number backends degrade gracefully on holes).
-    backend : {"auto", "igl", "embree", "numpy"}
-        See :data:`INSIDE_BACKENDS`; ``"auto"`` takes the first of :func:`available_backends`.
+        An outward-oriented surface. The ray backends (``"crossings"``, ``"embree"``) need it
+        closed; the winding-number backends degrade gracefully on holes.
+    backend : {"auto", "crossings", "igl", "embree", "numpy"}
+        ``"crossings"``: the signed count of crossings of a ray (:func:`winding_crossings`),
+        exact and pure numpy. ``"igl"``: libigl's fast winding number. ``"embree"``: trimesh
+        ``contains`` (ray parity with embreex). ``"numpy"``: the exact winding number (slow).
+        ``"auto"``: ``"crossings"`` when the mesh is closed (:func:`is_closed`), else ``"igl"``
+        when installed, else ``"numpy"``.
     cull : bool
         Points outside the mesh's axis-aligned bounding box are outside without any query.
         ``False`` queries every point (for benchmarks).
@@ -347,13 +497,39 @@ def inside(points, vertices, faces, backend: str = "auto", cull: bool = True) ->
     if faces.shape[0] == 0 or points.shape[0] == 0:
         return np.zeros(points.shape[0], dtype=bool)
     vertices, faces = _compact(vertices, faces)
-    return inside_compact(points, vertices, faces, resolve_backend(backend), cull)
+    backend = resolve_backend(backend, closed=is_closed(faces) if backend == "auto" else True)
+    return inside_compact(points, vertices, faces, backend, cull)
 
 
-def resolve_backend(backend: str) -> str:
-    """The :func:`inside` backend ``backend`` stands for here; raises if it is unavailable."""
+def is_closed(faces) -> bool:
+    """True when every directed edge of ``faces`` is matched by the opposite edge of another face.
+
+    That is a closed, consistently oriented surface (self-intersections allowed): the signed count
+    of ray crossings is then its winding number.
+
+    >>> import trimesh
+    >>> box = trimesh.creation.box()
+    >>> is_closed(box.faces), is_closed(box.faces[1:])
+    (True, False)
+    """
+    faces = np.asarray(faces, dtype=np.int64)
+    if faces.size == 0:
+        return False
+    tail = faces.reshape(-1)
+    head = faces[:, [1, 2, 0]].reshape(-1)
+    n = int(faces.max()) + 1
+    return bool(np.array_equal(np.sort(tail * n + head), np.sort(head * n + tail)))
+
+
+def resolve_backend(backend: str, closed: bool = True) -> str:
+    """The :func:`inside` backend ``backend`` stands for here; raises if it is unavailable.
+
+    ``"auto"`` is ``"crossings"`` for a ``closed`` mesh, else the first winding-number backend.
+    """
     if backend == "auto":
-        return available_backends()[0]
+        if closed:
+            return "crossings"
+        return "igl" if "igl" in available_backends() else "numpy"
     require(
         backend in INSIDE_BACKENDS, "backend", backend, f"use 'auto' or one of {INSIDE_BACKENDS}"
     )
@@ -381,7 +557,9 @@ def inside_compact(
         query = np.arange(points.shape[0])
     if query.size == 0:
         return result
-    if backend == "embree":
+    if backend == "crossings":
+        result[query] = _crossings(points[query], vertices, faces) > 0
+    elif backend == "embree":
         result[query] = _inside_embree(points[query], vertices, faces)
     elif backend == "igl":
         result[query] = _winding_igl(_igl_fast_winding(), points[query], vertices, faces) > 0.5

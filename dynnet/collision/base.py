@@ -148,7 +148,10 @@ class Correspondences:
 
     @classmethod
     def from_rows(
-        cls, vertices: np.ndarray, targets: list[np.ndarray], weights: list[np.ndarray] | None = None
+        cls,
+        vertices: np.ndarray,
+        targets: list[np.ndarray],
+        weights: list[np.ndarray] | None = None,
     ) -> Correspondences:
         """Rows from per-vertex target arrays (and weights; default equal), sorted by vertex."""
         order = np.argsort(np.asarray(vertices, dtype=np.int64), kind="stable")
@@ -239,8 +242,11 @@ class Correspondences:
         if self.on_surface:
             c = len(self)
             if (
-                self.gaps is None or self.faces is None or self.normals.shape != (c, 3)
-                or self.gaps.shape != (c,) or self.faces.shape != (c,)
+                self.gaps is None
+                or self.faces is None
+                or self.normals.shape != (c, 3)
+                or self.gaps.shape != (c,)
+                or self.faces.shape != (c,)
                 or np.any(self.counts != 3)
             ):
                 raise DetectorError(

@@ -116,8 +116,9 @@ class SurfacePointDetector:
             best["g"].append(gap)
         if not best["v"]:
             z = np.zeros((0, 3))
-            return Correspondences.on_triangles(np.zeros(0, np.int64), z.astype(np.int64), z,
-                                                np.zeros(0, np.int64), z, np.zeros(0))
+            return Correspondences.on_triangles(
+                np.zeros(0, np.int64), z.astype(np.int64), z, np.zeros(0, np.int64), z, np.zeros(0)
+            )
         v, f, bary, n, g = (np.concatenate(best[k]) for k in ("v", "f", "bary", "n", "g"))
         # one row per vertex: the object with the smallest gap (ties: lowest face id)
         order = np.lexsort((f, g, v))

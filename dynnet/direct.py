@@ -1,0 +1,551 @@
+"""A direct solver for the equilibrium the converging mode's rounds approach (a reference).
+
+Not in the paper. The rounds of ``mode="converging"`` (:mod:`dynnet.contact.force`) converge to a
+contact equilibrium; this module computes that equilibrium directly, to check the rounds against
+and to give a fast answer (``converging-formulation``, "A direct reference").
+
+The model, with ``d = x - P`` (fixed nodes have ``d = 0``):
+
+* internal forces ``-A d``, ``A = sum over objects of (L_w restricted to the object) kron K_obj``
+  with ``L_w`` the Laplacian of the internal edges weighted by
+  :func:`dynnet.scheduler.internal_weights` (the same factors as the rounds), mobile rows and
+  columns only;
+* external input ``s_in``;
+* contact ``c`` (a row of the detector's :class:`~dynnet.collision.base.Correspondences`): vertex
+  ``v`` touches the point ``sum_j beta_j x_{m_j}`` of a triangle with unit normal ``n``; the gap
+  ``g = n . (x_v - sum_j beta_j x_{m_j})`` is linear in ``x`` for fixed ``n, beta``; the force
+  ``lambda_c >= 0`` puts ``+lambda n`` on ``v`` and ``-beta_j lambda n`` on ``m_j``.
+
+Equilibrium on the mobile nodes: ``-A d + s_in + G^T lambda = 0`` (``G`` the Jacobian of the gaps),
+with ``g >= 0``, ``lambda >= 0``, ``g lambda = 0``.
+
+Algorithm (:func:`solve_equilibrium`):
+
+* outer loop: detect at the current positions (new triangles, normals, barycentric weights, with
+  the detector's hysteresis); stop when the positions move less than ``eps1``, every mobile node's
+  net force is below ``eps2`` and the active contact set did not change;
+* inner loop, for fixed ``n, beta``: an active set (primal-dual: drop active contacts with
+  ``lambda < 0``, add contacts with ``g < 0``) until it settles; active contacts are equalities
+  ``g = -C lambda`` with a small compliance ``C = compliance * (G diag(A)^-1 G^T)_cc`` (contacts
+  tested from both objects are partly redundant; the compliance keeps the system regular);
+* each active-set system is ``[[A, G^T], [G, -C]]``. ``method="schur"`` (default) factors ``A``
+  once (it never changes: per object ``A^-1 = L^-1 kron K^-1``, so only the scalar Laplacian is
+  factored) and solves the dense contact block ``(G A^-1 G^T + C) lambda = -q``; ``method="kkt"``
+  factors the whole sparse KKT matrix each inner step with ``scipy.sparse.linalg.splu``.
+
+The final state is written into the network's nodes by an
+:class:`~dynnet.engines.object.ObjectEngine`, as the rounds would (``chi1``, ``chi2`` with weights,
+``chi3`` = outer iterations, the contact point with its force).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Mapping
+
+import numpy as np
+import scipy.linalg
+import scipy.sparse as sp
+from scipy.sparse.csgraph import connected_components
+from scipy.sparse.linalg import splu
+
+from dynnet.collision.base import Correspondences, FunctionDetector
+from dynnet.contact.force import ForceContact, carried_forces, contact_nodes, forces_on_nodes
+from dynnet.engines.object import ObjectEngine
+from dynnet.errors import InputError, require
+from dynnet.modes import resolve
+from dynnet.network import DynamicNetwork
+from dynnet.scheduler import (
+    RoundRecord,
+    RunResult,
+    _default_detector,
+    _takes_one_argument,
+    internal_weights,
+    penetrations,
+)
+
+METHODS = ("schur", "kkt")
+
+
+# --- the linear model --------------------------------------------------------------------------
+
+
+class _Model:
+    """``A`` (per object), the mobile numbering and the internal forces of a network."""
+
+    def __init__(self, network: DynamicNetwork, weights: np.ndarray):
+        self.network = network
+        n = network.n_nodes
+        self.n = n
+        self.mobile = network.status == 1
+        self.mobile_ids = np.flatnonzero(self.mobile)
+        self.index = np.full(n, -1, dtype=np.int64)  # node -> mobile slot
+        self.index[self.mobile_ids] = np.arange(len(self.mobile_ids))
+        i, j = network.internal_edges.T if len(network.internal_edges) else (np.zeros(0, int),) * 2
+        self.edge_i, self.edge_j, self.w = i, j, np.asarray(weights, dtype=float)
+        self.K = np.stack([m.K for m in network.materials])
+        self.K_inv = np.stack([np.linalg.inv(K) for K in self.K])
+        self._check_regular()
+        adjacency = sp.coo_matrix((np.r_[self.w, self.w], (np.r_[i, j], np.r_[j, i])),
+                                  shape=(n, n)).tocsr()  # fmt: skip
+        laplacian = (sp.diags(np.asarray(adjacency.sum(axis=1)).ravel()) - adjacency).tocsr()
+        self.degree = np.asarray(adjacency.sum(axis=1)).ravel()
+        # per object: its mobile nodes, the scalar Laplacian and its factor
+        self.objects = []
+        obj_of = network.object_index
+        for o in range(network.n_objects):
+            ids = np.flatnonzero(self.mobile & (obj_of == o))
+            if not len(ids):
+                self.objects.append(None)
+                continue
+            L = laplacian[ids][:, ids].tocsc()
+            lu = splu(L, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
+                      options={"SymmetricMode": True})  # fmt: skip
+            self.objects.append({"ids": ids, "L": L, "lu": lu, "cache": {}})
+        self.local = np.full(n, -1, dtype=np.int64)  # node -> slot within its object's block
+        for entry in self.objects:
+            if entry is not None:
+                self.local[entry["ids"]] = np.arange(len(entry["ids"]))
+        self._A = None
+
+    def _check_regular(self) -> None:
+        """Every mobile node must be tied to a fixed node by internal edges, or ``A`` is singular
+        (a free-floating object, or a loose piece, moves as a rigid body)."""
+        net = self.network
+        n = self.n
+        graph = sp.coo_matrix((np.ones(len(self.edge_i)), (self.edge_i, self.edge_j)),
+                              shape=(n, n))  # fmt: skip
+        count, label = connected_components(graph, directed=False)
+        anchored = np.zeros(count, dtype=bool)
+        anchored[label[~self.mobile]] = True
+        loose = self.mobile & ~anchored[label]
+        if loose.any():
+            first = int(np.flatnonzero(loose)[0])
+            name = net.names[net.object_index[first]]
+            raise InputError(
+                f"object {name!r}: {int(loose.sum())} mobile node(s) (e.g. node {first}) are not "
+                "connected to any fixed node by internal edges, so the equilibrium is not unique "
+                "(the stiffness matrix is singular); fix at least one node of every object, or "
+                "of every loose piece (Status 0), to use the direct solver"
+            )
+
+    # -- A ---------------------------------------------------------------------------------------
+    def A(self) -> sp.csr_matrix:
+        """The ``(3m, 3m)`` stiffness of the mobile nodes (``d`` ordered node-major)."""
+        if self._A is None:
+            blocks = []
+            for o, entry in enumerate(self.objects):
+                if entry is None:
+                    continue
+                blocks.append((entry["ids"], sp.kron(entry["L"], self.K[o])))
+            m = len(self.mobile_ids)
+            rows = []
+            for ids, block in blocks:
+                slots = (3 * self.index[ids][:, None] + np.arange(3)).ravel()
+                coo = block.tocoo()
+                rows.append((slots[coo.row], slots[coo.col], coo.data))
+            r, c, v = (np.concatenate(x) for x in zip(*rows, strict=True)) if rows else ([],) * 3
+            A = sp.coo_matrix((v, (r, c)), shape=(3 * m, 3 * m)).tocsr()
+            self._A = A
+        return self._A
+
+    def A_diagonal_inverse(self) -> np.ndarray:
+        """``(n, 3, 3)``: the inverse of each mobile node's diagonal block of ``A`` (0 if fixed)."""
+        out = np.zeros((self.n, 3, 3))
+        obj = self.network.object_index
+        mob = self.mobile_ids
+        out[mob] = self.K_inv[obj[mob]] / self.degree[mob][:, None, None]
+        return out
+
+    def solve_A(self, force: np.ndarray) -> np.ndarray:
+        """``d`` with ``A d = force`` on the mobile nodes, ``(n, 3)`` (0 on fixed nodes)."""
+        d = np.zeros((self.n, 3))
+        for o, entry in enumerate(self.objects):
+            if entry is None:
+                continue
+            ids = entry["ids"]
+            d[ids] = entry["lu"].solve(np.ascontiguousarray(force[ids])) @ self.K_inv[o].T
+        return d
+
+    def inverse_columns(self, o: int, nodes: np.ndarray) -> np.ndarray:
+        """Columns of ``L_o^-1`` for the given nodes of object ``o``, ``(n_o, len(nodes))``
+        (cached: the contact nodes change little between outer iterations)."""
+        entry = self.objects[o]
+        cache = entry["cache"]
+        missing = [int(k) for k in nodes if int(k) not in cache]
+        if missing:
+            rhs = np.zeros((len(entry["ids"]), len(missing)))
+            rhs[self.local[missing], np.arange(len(missing))] = 1.0
+            solved = entry["lu"].solve(rhs)
+            for column, k in enumerate(missing):
+                cache[k] = solved[:, column]
+        if not len(nodes):
+            return np.zeros((len(entry["ids"]), 0))
+        return np.stack([cache[int(k)] for k in nodes], axis=1)
+
+    # -- forces ----------------------------------------------------------------------------------
+    def internal_forces(self, d: np.ndarray) -> np.ndarray:
+        """``-A d`` on every node, fixed ones included (the rounds' internal signals), ``(n, 3)``."""
+        i, j = self.edge_i, self.edge_j
+        K = self.K[self.network.object_index[i]]
+        on_i = self.w[:, None] * np.einsum("eab,eb->ea", K, d[j] - d[i])
+        out = np.zeros((self.n, 3))
+        np.add.at(out, i, on_i)
+        np.add.at(out, j, -on_i)
+        return out
+
+
+# --- the contact block -------------------------------------------------------------------------
+
+
+class _Contacts:
+    """The contacts of one detection: ``G``, the compliance ``C`` and the rest gaps."""
+
+    def __init__(self, model: _Model, found: Correspondences):
+        self.found = found
+        nodes, coefficients = contact_nodes(found)
+        mobile = model.mobile[nodes]
+        # a contact whose four nodes are all fixed cannot change: it takes no force
+        self.usable = mobile.any(axis=1)
+        self.rows = np.flatnonzero(self.usable)
+        self.nodes = nodes[self.rows]
+        self.coefficients = np.where(mobile, coefficients, 0.0)[self.rows]
+        self.normals = found.normals[self.rows]
+        P = model.network.rest_positions
+        # g(d) = g_rest + G d with g_rest the gap at d = 0 (same n, beta)
+        self.g_rest = np.einsum("cj,cja,ca->c", coefficients[self.rows], P[nodes[self.rows]],
+                                self.normals)  # fmt: skip
+        Dinv = model.A_diagonal_inverse()[self.nodes]  # (c, 4, 3, 3)
+        jacobi = np.einsum("cj,ca,cjab,cb->c", self.coefficients**2, self.normals, Dinv,
+                           self.normals)  # fmt: skip
+        self.jacobi = jacobi
+        self.model = model
+
+    def __len__(self) -> int:
+        return len(self.rows)
+
+    def gaps(self, d: np.ndarray) -> np.ndarray:
+        """Linear gaps at displacement ``d`` ``(n, 3)`` (fixed ``n``, ``beta``)."""
+        return self.g_rest + np.einsum("cj,cja,ca->c", self.coefficients, d[self.nodes],
+                                       self.normals)  # fmt: skip
+
+    def forces(self, lam: np.ndarray) -> np.ndarray:
+        """``G^T lambda`` on every node, ``(n, 3)``."""
+        out = np.zeros((self.model.n, 3))
+        np.add.at(out, self.nodes.ravel(),
+                  (self.coefficients[:, :, None] * lam[:, None, None]
+                   * self.normals[:, None, :]).reshape(-1, 3))  # fmt: skip
+        return out
+
+    def G(self) -> sp.csr_matrix:
+        """The ``(c, 3m)`` Jacobian of the gaps on the mobile nodes."""
+        model = self.model
+        c = len(self)
+        slot = model.index[self.nodes]  # (c, 4)
+        keep = slot >= 0
+        row = np.repeat(np.arange(c)[:, None], 4, axis=1)[keep]
+        values = (self.coefficients[:, :, None] * self.normals[:, None, :])[keep]  # (k, 3)
+        cols = 3 * slot[keep][:, None] + np.arange(3)
+        return sp.coo_matrix((values.ravel(), (np.repeat(row, 3), cols.ravel())),
+                             shape=(c, 3 * len(model.mobile_ids))).tocsr()  # fmt: skip
+
+    def schur(self) -> np.ndarray:
+        """``S = G A^-1 G^T`` (dense ``c x c``): per object ``(B L^-1 B^T) o (N K^-1 N^T)``."""
+        model = self.model
+        c = len(self)
+        S = np.zeros((c, c))
+        obj = model.network.object_index
+        for o, entry in enumerate(model.objects):
+            if entry is None:
+                continue
+            here = (obj[self.nodes] == o) & model.mobile[self.nodes]
+            if not here.any():
+                continue
+            unique, inverse = np.unique(self.nodes[here], return_inverse=True)
+            B = np.zeros((c, len(unique)))
+            rows = np.nonzero(here)[0]
+            np.add.at(B, (rows, inverse), self.coefficients[here])
+            columns = model.inverse_columns(o, unique)  # (n_o, u)
+            Linv_uu = columns[model.local[unique]]  # (u, u)
+            nkn = self.normals @ model.K_inv[o] @ self.normals.T
+            S += (B @ Linv_uu @ B.T) * nkn
+        return S
+
+
+# --- the solver --------------------------------------------------------------------------------
+
+
+def _active_set(S, C, q, start, tol, max_steps=200):
+    """``lambda >= 0``, ``w = q + S lambda + C lambda >= 0`` on active rows, complementarity
+    (primal-dual active set, single changes once it repeats a set). Returns lambda, steps."""
+    c = len(q)
+    active = np.zeros(c, dtype=bool)
+    active[start] = True
+    seen = set()
+    lam = np.zeros(c)
+    careful = False
+    M = S + np.diag(C)
+    for step in range(1, max_steps + 1):
+        lam = np.zeros(c)
+        idx = np.flatnonzero(active)
+        if idx.size:
+            sub = M[np.ix_(idx, idx)]
+            try:
+                factor = scipy.linalg.cho_factor(sub, check_finite=False)
+                lam[idx] = scipy.linalg.cho_solve(factor, -q[idx], check_finite=False)
+            except np.linalg.LinAlgError:
+                lam[idx] = scipy.linalg.lstsq(sub, -q[idx], check_finite=False)[0]
+        g = q + S @ lam
+        negative = active & (lam < 0)
+        violated = ~active & (g < -tol)
+        if not negative.any() and not violated.any():
+            return lam, step
+        key = active.tobytes()
+        if key in seen:
+            careful = True
+        seen.add(key)
+        if careful:  # one change at a time: the most negative force, else the deepest gap
+            if negative.any():
+                active[np.flatnonzero(negative)[np.argmin(lam[negative])]] = False
+            else:
+                active[np.flatnonzero(violated)[np.argmin(g[violated])]] = True
+        else:
+            active[negative] = False
+            active[violated] = True
+    lam = np.maximum(lam, 0.0)
+    return lam, max_steps
+
+
+def _kkt_active_set(model, contacts, C, s_in, start, tol, max_steps=200):
+    """The same active set, each step one sparse KKT solve ``[[A, G^T], [G, -C]]`` (splu)."""
+    A = model.A()
+    G = contacts.G()
+    m3 = A.shape[0]
+    rhs_force = s_in[model.mobile_ids].ravel()
+    c = len(contacts)
+    active = np.zeros(c, dtype=bool)
+    active[start] = True
+    seen, careful = set(), False
+    d = np.zeros((model.n, 3))
+    lam = np.zeros(c)
+    for step in range(1, max_steps + 1):
+        idx = np.flatnonzero(active)
+        Gw = G[idx]
+        K = sp.bmat([[A, Gw.T], [Gw, -sp.diags(C[idx])]], format="csc")
+        rhs = np.r_[rhs_force, -contacts.g_rest[idx]]
+        solution = splu(K, permc_spec="COLAMD").solve(rhs)
+        d = np.zeros((model.n, 3))
+        d[model.mobile_ids] = solution[:m3].reshape(-1, 3)
+        lam = np.zeros(c)
+        lam[idx] = -solution[m3:]
+        g = contacts.gaps(d)
+        negative = active & (lam < 0)
+        violated = ~active & (g < -tol)
+        if not negative.any() and not violated.any():
+            return lam, d, step
+        key = active.tobytes()
+        careful = careful or key in seen
+        seen.add(key)
+        if careful:
+            if negative.any():
+                active[np.flatnonzero(negative)[np.argmin(lam[negative])]] = False
+            else:
+                active[np.flatnonzero(violated)[np.argmin(g[violated])]] = True
+        else:
+            active[negative] = False
+            active[violated] = True
+    return np.maximum(lam, 0.0), d, max_steps
+
+
+def _detector(network, detector, options, length):
+    if detector is None:
+        return _default_detector(options, length)
+    if not callable(detector):
+        raise TypeError(f"detector = {detector!r}: must be callable (see dynnet.collision)")
+    if _takes_one_argument(detector):
+        return FunctionDetector(detector)
+    return detector
+
+
+def _detect(detector, network, positions, previous) -> Correspondences:
+    if getattr(detector, "wants_previous", False):
+        found = detector(positions, network.topology, previous=previous)
+    else:
+        found = detector(positions, network.topology)
+    if not isinstance(found, Correspondences):
+        raise InputError(
+            f"the detector returned {type(found).__name__}; it must return Correspondences "
+            "(wrap a plain function in dynnet.FunctionDetector)"
+        )
+    found.validate(network.topology)
+    if not found.on_surface:
+        raise InputError(
+            f"the direct solver uses contact forces along surface normals, but {detector!r} "
+            "gives vertex correspondences: use a SurfacePointDetector (the default detector)"
+        )
+    return found
+
+
+def solve_equilibrium(
+    network: DynamicNetwork,
+    detector=None,
+    *,
+    options: Mapping | None = None,
+    eps1: float | None = None,
+    eps2: float | None = None,
+    max_iterations: int = 50,
+    compliance: float = 1e-3,
+    method: str = "schur",
+    callback: Callable[[RoundRecord], None] | None = None,
+) -> RunResult:
+    """The contact equilibrium of the converging mode, solved directly (see the module doc).
+
+    Parameters
+    ----------
+    network : DynamicNetwork
+        Every object needs a fixed node (else :class:`~dynnet.errors.InputError`: singular).
+    detector : Detector or callable, optional
+        Default: the converging mode's :class:`~dynnet.collision.surface.SurfacePointDetector`
+        (band and hysteresis from ``options``).
+    options : mapping, optional
+        Options of mode ``"converging"`` (``internal_weights``, ``band``, ``hysteresis``).
+    eps1, eps2 : float, optional
+        Stop when positions change less than ``eps1`` in an outer iteration and every mobile
+        node's net force is below ``eps2`` (defaults as :func:`dynnet.run`).
+    max_iterations : int
+        Outer iterations (re-detections).
+    compliance : float
+        The relative compliance of the active contacts: ``C_c = compliance * (G diag(A)^-1
+        G^T)_cc``.
+    method : {"schur", "kkt"}
+        Dense Schur complement on a once-factored ``A`` (fast), or the sparse KKT matrix
+        factored every active-set step.
+    callback : callable, optional
+        Called with each outer iteration's :class:`~dynnet.scheduler.RoundRecord`.
+
+    Returns
+    -------
+    RunResult
+        ``rounds`` = outer iterations, one history record per outer iteration (measured on a
+        fresh detection at the new positions), ``engine = "direct"``. The final state is
+        written into ``network``'s nodes; ``settings["solver"]`` has the timings and counts.
+    """
+    if not isinstance(network, DynamicNetwork):
+        raise TypeError(f"network: {type(network).__name__} is not a DynamicNetwork")
+    opts = resolve("converging", options)
+    require(opts["contact"] == "force", "options.contact", opts["contact"],
+            "the direct solver solves the 'force' contact model")  # fmt: skip
+    require(method in METHODS, "method", method, f"one of {METHODS}")
+    require(isinstance(max_iterations, int) and not isinstance(max_iterations, bool)
+            and max_iterations >= 1, "max_iterations", max_iterations,
+            "must be an int >= 1")  # fmt: skip
+    require(isinstance(compliance, (int, float)) and math.isfinite(compliance) and compliance > 0,
+            "compliance", compliance, "must be finite and > 0")  # fmt: skip
+    length = network.mean_edge_length()
+    eps1 = 0.01 * length if eps1 is None else eps1
+    eps2 = 1e-3 * float(network.k.min()) * length if eps2 is None else eps2
+    for name, value in (("eps1", eps1), ("eps2", eps2)):
+        require(isinstance(value, (int, float)) and math.isfinite(value) and value > 0,
+                name, value, "a termination threshold must be finite and > 0")  # fmt: skip
+    detector = _detector(network, detector, opts, length)
+    weights = internal_weights(network, opts["internal_weights"])
+    started = time.perf_counter()
+    model = _Model(network, weights)
+    factor_time = time.perf_counter() - started
+    P = network.rest_positions
+    s_in = np.asarray(network.external_input, dtype=float)
+    mobile = model.mobile
+    tol = 1e-9 * length
+    blow_up = 1e3 * max(float(np.ptp(P, axis=0).max()), length)
+    d_free = model.solve_A(s_in) if method == "schur" else None
+
+    def measure(d, found, lam_found, iteration):
+        positions = P + d
+        force = model.internal_forces(d) + s_in + forces_on_nodes(model.n, found, lam_found)
+        magnitude = np.linalg.norm(force, axis=1)
+        depth = penetrations(positions, found)
+        return RoundRecord(
+            round=iteration,
+            max_penetration=float(depth.max(initial=0.0)),
+            max_force=float(magnitude[mobile].max(initial=0.0)),
+            max_force_all=float(magnitude.max(initial=0.0)),
+            penetrating=int(np.count_nonzero(depth > 0)),
+            contacts=len(found),
+            alpha=math.nan,
+            empty_chi2_divisions=0,
+        )
+
+    d = np.zeros((model.n, 3))
+    found = _detect(detector, network, P, None)
+    previous_found, previous_lam = None, None
+    history: list[RoundRecord] = []
+    status = "max_rounds"
+    inner_steps = []
+    active_vertices = None
+    final_found, final_lam = found, np.zeros(len(found))
+    iteration = 0
+    for iteration in range(1, max_iterations + 1):
+        contacts = _Contacts(model, found)
+        # warm start: contacts whose vertex was active last time, plus penetrating ones
+        carried = carried_forces(previous_found, previous_lam, found)[contacts.rows]
+        start = np.flatnonzero((carried > 0) | (contacts.gaps(d) < -tol))
+        C = compliance * contacts.jacobi
+        if method == "schur":
+            S = contacts.schur()
+            q = contacts.gaps(d_free)
+            lam, steps = _active_set(S, C, q, start, tol)
+            d_new = d_free + model.solve_A(contacts.forces(lam))
+        else:
+            lam, d_new, steps = _kkt_active_set(model, contacts, C, s_in, start, tol)
+        inner_steps.append(steps)
+        lam_found = np.zeros(len(found))
+        lam_found[contacts.rows] = lam
+        moved = float(np.linalg.norm(d_new - d, axis=1).max(initial=0.0))
+        d = d_new
+        if not (np.isfinite(d).all() and np.abs(d).max(initial=0.0) < blow_up):
+            status = "diverged"
+            history.append(measure(np.nan_to_num(d), found, lam_found, iteration))
+            break
+        # re-detect at the new positions; the forces carry over by vertex
+        fresh = _detect(detector, network, P + d, found)
+        lam_fresh = carried_forces(found, lam_found, fresh)
+        record = measure(d, fresh, lam_fresh, iteration)
+        history.append(record)
+        if callback is not None:
+            callback(record)
+        now_active = frozenset(found.vertices[lam_found > 0].tolist())
+        settled = now_active == active_vertices
+        active_vertices = now_active
+        previous_found, previous_lam = found, lam_found
+        final_found, final_lam = fresh, lam_fresh
+        found = fresh
+        if settled and moved < eps1 and record.max_force < eps2:
+            status = "converged"
+            break
+    solve_time = time.perf_counter() - started
+    engine = ObjectEngine(network, ForceContact(), weights)
+    engine.commit(P + d, final_found, final_lam, chi3=iteration)
+    return RunResult(
+        network=network,
+        status=status,
+        rounds=iteration,
+        history=history,
+        eps1=eps1,
+        eps2=eps2,
+        engine="direct",
+        settings={
+            "mode": "converging",
+            "options": dict(opts),
+            "engine": "direct",
+            "max_rounds": max_iterations,
+            "detector": repr(detector),
+            "solver": {
+                "method": method,
+                "compliance": compliance,
+                "inner_steps": inner_steps,
+                "factor_seconds": factor_time,
+                "solve_seconds": solve_time,
+            },
+        },
+    )

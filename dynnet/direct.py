@@ -520,7 +520,10 @@ def solve_equilibrium(
         previous_found, previous_lam = found, lam_found
         final_found, final_lam = fresh, lam_fresh
         found = fresh
-        if settled and moved < eps1 and record.max_force < eps2:
+        balanced = record.max_force < eps2 and record.max_penetration < eps1
+        # no contact before or after: the linear solve was exact, another pass changes nothing
+        exact = not len(previous_found) and not len(fresh)
+        if balanced and (exact or (settled and moved < eps1)):
             status = "converged"
             break
     solve_time = time.perf_counter() - started

@@ -186,7 +186,7 @@ class _Model:
 
     # -- forces ----------------------------------------------------------------------------------
     def internal_forces(self, d: np.ndarray) -> np.ndarray:
-        """``-A d`` on every node, fixed ones included (the rounds' internal signals), ``(n, 3)``."""
+        """``-A d`` on every node, fixed ones included (the rounds' internal signals) ``(n, 3)``."""
         i, j = self.edge_i, self.edge_j
         K = self.K[self.network.object_index[i]]
         on_i = self.w[:, None] * np.einsum("eab,eb->ea", K, d[j] - d[i])

@@ -531,13 +531,23 @@ def run(
         of the mean internal edge length and ``1e-3 * min(k) * mean edge length``.
     max_rounds : int
         The limit on ``chi3`` the paper mentions (section 2.12).
-    engine : {"object", "vectorized"}
-        Node-by-node over the graph (inspectable), or whole arrays (fast); same results.
+    engine : {"object", "vectorized", "direct"}
+        Node-by-node over the graph (inspectable), or whole arrays (fast); same results. Or the
+        equilibrium solved directly (a sparse factorisation with an active set of contacts).
     callback : callable, optional
         Called with each :class:`RoundRecord` (progress reporting).
 
     The final state is in ``network`` (``network.node(i)``) and ``result.network``.
+    ``engine="direct"`` solves the converging mode's equilibrium directly instead of running
+    rounds (:func:`dynnet.direct.solve_equilibrium`; ``alpha``, ``gamma``, ``beta`` do not apply).
     """
+    if engine == "direct":
+        from dynnet.direct import solve_equilibrium
+
+        require(mode == "converging", "mode", mode,
+                "engine='direct' solves the converging mode's equilibrium")  # fmt: skip
+        return solve_equilibrium(network, detector, options=options, eps1=eps1, eps2=eps2,
+                                 max_iterations=max(1, max_rounds), callback=callback)  # fmt: skip
     scheduler = Scheduler(
         network, detector, mode=mode, options=options, alpha=alpha, gamma=gamma, beta=beta,
         eps1=eps1, eps2=eps2, max_rounds=max_rounds, engine=engine,

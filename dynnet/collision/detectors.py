@@ -166,10 +166,10 @@ def _nearest_with_ties(
 ) -> tuple[np.ndarray, np.ndarray]:
     """Flat pairs ``(query row, candidate index)``: each query's nearest candidates.
 
-    Ties: every candidate within ``d_min (1 + TIE_RTOL) + atol`` of the query. Sorted by row.
+    Ties: every candidate within ``d_min (1 + TIE_RTOL) + atol`` of the query (unordered).
     """
-    tree = cKDTree(candidates)
-    k = min(4, candidates.shape[0])
+    tree = cKDTree(candidates, balanced_tree=False, compact_nodes=False)
+    k = min(2, candidates.shape[0])
     dist, ids = tree.query(queries, k=k)
     dist, ids = dist.reshape(-1, k), ids.reshape(-1, k)
     reach = dist[:, 0] * (1.0 + TIE_RTOL) + atol
@@ -177,14 +177,13 @@ def _nearest_with_ties(
     rows, cols = np.nonzero(within)
     picked = ids[rows, cols]
     crowded = np.flatnonzero(within[:, -1]) if k < candidates.shape[0] else np.zeros(0, int)
-    if crowded.size:  # more than k ties: take all of them
+    if crowded.size:  # k or more ties: take all of them
         balls = tree.query_ball_point(queries[crowded], reach[crowded])
         keep = ~np.isin(rows, crowded)
         lengths = np.array([len(x) for x in balls], dtype=np.int64)
         rows = np.concatenate([rows[keep], np.repeat(crowded, lengths)])
         picked = np.concatenate([picked[keep], np.concatenate([np.asarray(x, int) for x in balls])])
-    order = np.lexsort((picked, rows))
-    return rows[order], picked[order].astype(np.int64)
+    return rows, picked.astype(np.int64)
 
 
 def _scale(positions: np.ndarray) -> float:

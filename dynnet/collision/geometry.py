@@ -15,12 +15,14 @@ the tests assert they agree within one shared tolerance constant (trimesh's styl
   ``contains`` with embreex: ray parity), ``"numpy"`` (exact winding numbers, slow).
 * :func:`closest_points_on_triangles` -- exact point-triangle distance (Ericson's region method,
   vectorised) searched over a KD-tree of triangle centroids, verified against a conservative bound
-  so the answer is the true closest triangle; :func:`closest_points_brute_force` is the reference.
-  Both agree within :data:`DISTANCE_TOLERANCE`.
+  so the answer is the true closest triangle (or libigl's AABB tree when installed, about twice as
+  fast); :func:`closest_points_brute_force` is the reference. They agree within
+  :data:`DISTANCE_TOLERANCE`.
 
 The meshes deform every round, so no backend may rely on an acceleration structure built once: every
 timing quoted in ``benchmarks/bench_detection.py`` includes the build. Accelerated libraries are
-imported lazily; without them every function falls back to its numpy reference.
+imported lazily; without them every function falls back to numpy (``"crossings"`` keeps the inside
+test fast and exact without any of them).
 """
 
 from __future__ import annotations

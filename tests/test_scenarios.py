@@ -83,11 +83,14 @@ def test_paper_scenario_is_the_papers_scene(paper_network):
 
 
 def test_paper_detector_and_solver():
+    """The paper's radial detector (section 3) in mode "paper"; the converging mode's own
+    detector (None: run()'s default) otherwise; the default mode is the converging one."""
     scenario = load_scenario("paper")
-    detector = scenario.detector()
+    detector = scenario.detector("paper")
     assert type(detector).__name__ == "RadialDetector"
     assert np.allclose(detector.centre, [0.0, 0.0, -29.7])
-    assert scenario.solver["alpha"] == 0.1 and scenario.solver["mode"] == "paper"
+    assert scenario.detector("converging") is None
+    assert scenario.mode() == "converging" and "alpha" not in scenario.solver
     assert set(scenario.solver) <= set(solver_keys())
 
 

@@ -356,7 +356,7 @@ class Scheduler:
                 )  # fmt: skip
             if rule == "auto":
                 return step
-        start = 0.6 * limit if alpha is None else alpha
+        start = 0.85 * limit if alpha is None else alpha
         if rule == "auto":
             return ConstantStep(start)
         return AdaptiveStep(alpha=0.5 * start, maximum=0.95 * limit)

@@ -192,7 +192,8 @@ class Report:
         widths = [max(len(row[i]) for row in rows) for i in range(4)]
         lines = []
         for j, row in enumerate(rows):
-            lines.append("  ".join(c.ljust(w) for c, w in zip(row[:4], widths)) + "  " + row[4])
+            cells = "  ".join(c.ljust(w) for c, w in zip(row[:4], widths, strict=True))
+            lines.append(cells + "  " + row[4])
             if j == 0:
                 lines.append("  ".join("-" * w for w in widths) + "  " + "-" * 12)
         head = (
@@ -495,8 +496,11 @@ def action_equals_reaction(state, tolerance: float = 0.05) -> CheckResult:
     For each pair of objects (a, b) in contact (a vertex of one corresponding to points of the
     other): the sum of the non-contact forces (internal, plus external input) on a's contact
     nodes must equal minus the sum on b's, within ``tolerance`` relative to the larger of the
-    two; a pair where one side's contact nodes are all fixed is not applicable (the support
-    takes the load). When the state carries contact forces, each contact's forces
+    two (but to no less than ``n eps2 / tolerance`` for ``n`` contact nodes: each may be off
+    balance by ``eps2``). A pair where one side is held by a support (its contact nodes all
+    fixed, or some of its loaded ones) is not applicable: the support takes an unknown share. A
+    node in two pairs has its load split in proportion to the contact forces (or correspondence
+    weights) it gets from each. When the state carries contact forces, each contact's forces
     (``+lambda n`` and ``-beta_m lambda n``) must also sum to zero, and ``lambda >= 0``.
     """
     s = _S(state)
@@ -544,17 +548,18 @@ def action_equals_reaction(state, tolerance: float = 0.05) -> CheckResult:
         fixed_a, fixed_b = bool(np.all(s.status[ia] == 0)), bool(np.all(s.status[ib] == 0))
         scale = max(np.linalg.norm(sa), np.linalg.norm(sb))
         mismatch = float(np.linalg.norm(sa + sb))
-        rel = mismatch / max(scale, eps2)
+        # relative to the larger sum, but never to less than what the force tolerance resolves:
+        # each contact node may be off balance by eps2, so n eps2 of mismatch is always allowed
+        floor = len(nodes) * eps2 / tolerance if tolerance > 0 else 0.0
+        rel = mismatch / max(scale, floor, 1e-300)
         # not applicable: a side held by a support (all its contact nodes fixed: one side fixed;
         # some: the support takes an unknown share), or a load below what the force tolerance
         # resolves (each contact node may be off balance by eps2)
         loaded = np.array([d[i] > 0 for i in nodes]) if s.has_contacts else True
         held = bool(np.any((s.status[nodes] == 0) & loaded))
-        resolution = eps2 * len(nodes)
         reason = (
             "one side fixed" if (fixed_a or fixed_b)
             else "fixed contact nodes" if held
-            else "load below eps2 x contact nodes" if scale <= resolution
             else None
         )  # fmt: skip
         applicable = reason is None
@@ -608,7 +613,11 @@ def action_equals_reaction(state, tolerance: float = 0.05) -> CheckResult:
     if len(s.cv):
         parts.append(
             f"contact force sums: max {contact_residual:.3g}"
-            + (f" at vertex {contact_worst}" if not contact_ok and contact_worst is not None else "")
+            + (
+                f" at vertex {contact_worst}"
+                if not contact_ok and contact_worst is not None
+                else ""
+            )
             + (f"; lambda < 0 at vertices {negative[:5]}" if negative else "")
         )
     worst = worst_node
@@ -704,7 +713,7 @@ def winding_numbers(points: np.ndarray, vertices: np.ndarray, faces: np.ndarray)
 
 
 def _closest_on_triangles(p, a, b, c):
-    """Closest points on triangles (a, b, c) to points p, all (..., 3), broadcast (Ericson 5.1.5)."""
+    """Closest points on triangles (a, b, c) to points p, (..., 3) broadcast (Ericson 5.1.5)."""
     ab, ac, ap = b - a, c - a, p - a
     d1, d2 = np.einsum("...i,...i", ab, ap), np.einsum("...i,...i", ac, ap)
     bp = p - b
@@ -918,11 +927,15 @@ def _intersection_volumes(s: _S, objects) -> dict | None:
     for b in objects:
         V, F, _ = s.object_mesh(b)
         try:
-            mesh = manifold3d.Mesh64(vert_properties=np.ascontiguousarray(V, dtype=np.float64),
-                                     tri_verts=np.ascontiguousarray(F, dtype=np.uint64))
+            mesh = manifold3d.Mesh64(
+                vert_properties=np.ascontiguousarray(V, dtype=np.float64),
+                tri_verts=np.ascontiguousarray(F, dtype=np.uint64),
+            )
         except (AttributeError, TypeError):
-            mesh = manifold3d.Mesh(vert_properties=np.ascontiguousarray(V, dtype=np.float32),
-                                   tri_verts=np.ascontiguousarray(F, dtype=np.uint32))
+            mesh = manifold3d.Mesh(
+                vert_properties=np.ascontiguousarray(V, dtype=np.float32),
+                tri_verts=np.ascontiguousarray(F, dtype=np.uint32),
+            )
         m = manifold3d.Manifold(mesh)
         solids[b] = m if m.status() == manifold3d.Error.NoError else str(m.status())
     out = {}

@@ -152,6 +152,7 @@ def penetrating_scenes(draw, max_objects: int = 3, rigid: bool = True) -> list[B
     part (a random fraction), or entirely (rigid) when ``rigid`` allows. The penetration is
     between 5 % and 25 % of the pressing body's height. At most ~250 nodes.
     """
+
     def material():
         return Material(draw(st.floats(0.5, 5.0)), draw(st.floats(-0.3, 0.45)))
 

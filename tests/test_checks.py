@@ -270,6 +270,10 @@ def test_vertex_inside_a_box_detected_with_its_depth():
     assert no_vertex_inside(_box_and_probe(np.array([0.3, 0.2, 1.01]))).value == 0.0
     deep = no_vertex_inside(_box_and_probe(np.array([0.1, 0.25, 0.0])))
     assert deep.worst == 8 and deep.value == pytest.approx(0.75, abs=1e-12)
+    nan = _box_and_probe(np.array([0.3, 0.2, 1.5]))
+    nan["positions"][9] = np.nan  # a diverged run: never "nothing inside"
+    r = no_vertex_inside(nan)
+    assert not r.ok and r.worst == 9
 
 
 # ------------------------------------------------------------------------------------------------

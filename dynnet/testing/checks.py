@@ -844,6 +844,11 @@ def no_vertex_inside(state, tolerance: float | None = None) -> CheckResult:
     objects = sorted(set(s.face_object.tolist()))
     if len(objects) < 2:
         return CheckResult(name, 0.0, tolerance, True, None, False, "fewer than two surfaces")
+    broken = np.flatnonzero(s.surface & ~np.isfinite(s.x).all(axis=1))
+    if len(broken):
+        return CheckResult(name, math.inf, tolerance, False, int(broken[0]), True,
+                           f"{len(broken)} surface vertices have non-finite positions, e.g. "
+                           f"node {int(broken[0])}", {"non_finite": broken.tolist()})  # fmt: skip
     length = s.length()
     deepest, worst, worst_pair = 0.0, None, None
     inside_total, per_pair = 0, {}

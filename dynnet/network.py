@@ -315,10 +315,17 @@ class DynamicNetwork:
         return sum(len(node.chi2) for node in self._nodes)
 
     def mean_edge_length(self) -> float:
-        """Mean rest length of the internal edges: the length scale of default tolerances."""
-        if not len(self.internal_edges):
+        """The length scale of default tolerances: the mean rest length of the surface mesh's
+        edges (the sides of the faces), or of the internal edges when there are no faces."""
+        if self.faces is not None and len(self.faces):
+            f = self.faces
+            edges = np.unique(np.sort(np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]]),
+                                      axis=1), axis=0)  # fmt: skip
+        elif len(self.internal_edges):
+            edges = self.internal_edges
+        else:
             return 1.0
-        a, b = self.internal_edges.T
+        a, b = edges.T
         return float(np.linalg.norm(self.rest_positions[a] - self.rest_positions[b], axis=1).mean())
 
     # -- the dynamic part: external edges follow chi2 ------------------------------------------

@@ -325,7 +325,7 @@ class _S:
 
     # -- derived -------------------------------------------------------------------------------
     def length(self) -> float:
-        return mean_edge_length(self.P, self.edges)
+        return mean_edge_length(self.P, self.edges, self.faces)
 
     def contact_rows(self) -> dict[int, np.ndarray]:
         """``{v: rows of correspondences with v first}``."""
@@ -341,9 +341,16 @@ class _S:
         return self.x[ids], local.reshape(-1, 3), ids
 
 
-def mean_edge_length(rest_positions: np.ndarray, internal_edges: np.ndarray) -> float:
-    """Mean rest length of the internal edges (1.0 without edges): the tolerances' length scale."""
+def mean_edge_length(
+    rest_positions: np.ndarray, internal_edges: np.ndarray, faces: np.ndarray | None = None
+) -> float:
+    """The tolerances' length scale: mean rest length of the surface mesh's edges (the sides of
+    the faces), or of the internal edges without faces (1.0 without either)."""
     e = np.asarray(internal_edges, dtype=np.int64).reshape(-1, 2)
+    if faces is not None and len(faces):
+        f = np.asarray(faces, dtype=np.int64).reshape(-1, 3)
+        e = np.unique(np.sort(np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]]), axis=1),
+                      axis=0)  # fmt: skip
     if not len(e):
         return 1.0
     p = np.asarray(rest_positions, dtype=np.float64)

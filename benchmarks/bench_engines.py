@@ -4,20 +4,22 @@ Run ``python benchmarks/bench_engines.py [--rounds-object 3] [--rounds-vectorize
 
 The scene is section 3's (``dynnet.meshes.paper_scene()`` + ``assemble()``: 3236 nodes, about
 18,500 undirected internal edges from the surface triangles and Delaunay tetrahedra). Both
-engines run the same rounds from identical networks, in one process, with the same detector; the
-detector is timed separately (it is shared by both engines). The phases are the engine calls a
-:class:`dynnet.Scheduler` round makes, timed one by one with the scheduler's own order:
+engines run the same rounds from identical networks, in one process, with the same detector.
 
-snapshot -> forces -> depths -> transition -> detect -> correct -> commit
+Each round is a real ``Scheduler.step()``; the engine's methods, the contact model's correction
+and the detector are wrapped with timers, so every phase is timed exactly where and as the
+scheduler calls it:
 
-"engine" is the sum of the engine's phases (everything but detection); "scheduler step" is a
-whole ``Scheduler.step()`` (engine, detection and the scheduler's bookkeeping). Times are medians
-over the rounds run; the ratio is object / vectorised.
+* snapshot, forces (internal + external signals), transition: the engine;
+* correction: the contact model's correction step, including the engine call it makes
+  (``move_toward`` for the paper, ``push`` for the converging mode); commit: the engine;
+* detect: the collision detector (shared by both engines, not part of the engine's work);
+* engine = snapshot + forces + transition + correction + commit; step = the whole round.
 
-The detector is a stand-in for the paper's radial ``Cv`` (cheap and deterministic, enough for
-timing): a surface vertex of one body that lies inside the *rest* shape of the other (the ball
-r = 45, the box of edge 90) corresponds to the nearest surface vertex of the other body, found with
-a KD-tree over the current positions.
+Times are medians over the rounds run; the ratio is object / vectorised. A table is printed per
+mode: "paper" (the paper's contact with the radial detector of section 3) and "converging"
+(contact forces and surface points, its default detector), both with alpha = 0.05 (below the
+scene's stability limit; the converging mode's own step comes from an eigen-solve).
 """
 
 from __future__ import annotations
@@ -26,17 +28,17 @@ import argparse
 import statistics
 import sys
 import time
+from collections import defaultdict
 from pathlib import Path
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from dynnet import Correspondences, DynamicNetwork, Scheduler  # noqa: E402
-from dynnet.scheduler import correction_weights  # noqa: E402
+from dynnet import DynamicNetwork, Scheduler  # noqa: E402
 
-PHASES = ("snapshot", "forces", "depths", "transition", "correct", "commit")
+ENGINE_PHASES = ("snapshot", "forces", "transition", "correction", "commit")
+ROWS = (*ENGINE_PHASES, "engine", "detect", "step")
 
 
 def paper_network() -> DynamicNetwork:
@@ -50,92 +52,81 @@ def paper_network() -> DynamicNetwork:
     )  # fmt: skip
 
 
-class StandInDetector:
-    """Inside the other body's rest shape -> the nearest surface vertex of that body (see the
-    module docstring). ``positions (n, 3) -> Correspondences``."""
+def paper_detector():
+    """Section 3's detector: radial correspondence from the sphere's centre."""
+    from dynnet.collision.detectors import RadialDetector
+    from dynnet.meshes import PAPER_SPHERE_CENTRE
 
-    def __init__(self, network: DynamicNetwork):
-        from dynnet.meshes import (
-            PAPER_CUBE_CENTRE,
-            PAPER_CUBE_EDGE,
-            PAPER_SPHERE_CENTRE,
-            PAPER_SPHERE_RADIUS,
-        )
-
-        topo = network.topology
-        self.surface = [np.flatnonzero(topo.surface & (topo.object_index == o)) for o in (0, 1)]
-        centre, radius = np.asarray(PAPER_SPHERE_CENTRE, float), float(PAPER_SPHERE_RADIUS)
-        low = np.asarray(PAPER_CUBE_CENTRE, float) - PAPER_CUBE_EDGE / 2
-        high = low + PAPER_CUBE_EDGE
-        self.inside = [  # inside object 0 (the sphere), inside object 1 (the cube)
-            lambda x: np.linalg.norm(x - centre, axis=1) < radius,
-            lambda x: np.all((x > low) & (x < high), axis=1),
-        ]
-
-    def __call__(self, positions, topology) -> Correspondences:
-        vertices, targets = [], []
-        for own, other in ((0, 1), (1, 0)):
-            mine, theirs = self.surface[own], self.surface[other]
-            hit = mine[self.inside[other](positions[mine])]
-            if hit.size:
-                _, nearest = cKDTree(positions[theirs]).query(positions[hit])
-                vertices.append(hit)
-                targets.append(theirs[nearest])
-        if not vertices:
-            return Correspondences.empty()
-        v, t = np.concatenate(vertices), np.concatenate(targets)
-        order = np.argsort(v)
-        count = len(v)
-        return Correspondences(v[order], np.arange(count + 1), t[order], np.ones(count))
+    return RadialDetector(PAPER_SPHERE_CENTRE)
 
 
-def time_phases(network: DynamicNetwork, engine: str, rounds: int, alpha: float) -> dict:
-    """Median seconds of each engine phase and of detection over ``rounds`` rounds."""
-    sched = Scheduler(network, StandInDetector(network), alpha=alpha, engine=engine,
-                      max_rounds=10**6)  # fmt: skip
-    sched.initialise()
+class _Timed:
+    """A callable wrapper that adds its wall time to ``clock[key]`` (attributes pass through)."""
+
+    def __init__(self, function, clock: dict, key: str):
+        self._function, self._clock, self._key = function, clock, key
+
+    def __call__(self, *args, **kwargs):
+        start = time.perf_counter()
+        try:
+            return self._function(*args, **kwargs)
+        finally:
+            self._clock[self._key] += time.perf_counter() - start
+
+    def __getattr__(self, name):
+        return getattr(self._function, name)
+
+
+def make_scheduler(network: DynamicNetwork, mode: str, engine: str, alpha: float) -> Scheduler:
+    common = dict(alpha=alpha, engine=engine, max_rounds=10**6)
+    if mode == "paper":
+        return Scheduler(network, paper_detector(), mode="paper", **common)
+    return Scheduler(network, mode="converging", **common)
+
+
+def time_rounds(mode: str, engine: str, rounds: int, alpha: float) -> dict:
+    """Median seconds per round of every phase, and the final positions."""
+    sched = make_scheduler(paper_network(), mode, engine, alpha)
+    clock: dict[str, float] = defaultdict(float)
     eng = sched.engine
-    samples: dict[str, list[float]] = {p: [] for p in (*PHASES, "detect")}
-    clock = time.perf_counter
-    for r in range(rounds):
-        t0 = clock()
-        eng.snapshot()
-        t1 = clock()
-        force, _ = eng.forces()
-        t2 = clock()
-        eng.depths()
-        t3 = clock()
-        chi1_prime = eng.transition(force, alpha)
-        t4 = clock()
-        corr = sched.detect(chi1_prime)
-        t5 = clock()
-        weights = correction_weights(network, corr, sched.correction)
-        chi1 = eng.correct(chi1_prime, corr, weights)
-        t6 = clock()
-        eng.commit(chi1, corr, r + 1)
-        t7 = clock()
-        for name, dt in zip((*PHASES[:4], "detect", "correct", "commit"),
-                            (t1 - t0, t2 - t1, t3 - t2, t4 - t3, t5 - t4, t6 - t5, t7 - t6),
-                            strict=True):  # fmt: skip
-            samples[name].append(dt)
-    result = {name: statistics.median(v) for name, v in samples.items()}
-    engine_total = [sum(samples[p][i] for p in PHASES) for i in range(rounds)]
-    result["engine"] = statistics.median(engine_total)
+    for name in ("snapshot", "forces", "transition", "commit"):
+        setattr(eng, name, _Timed(getattr(eng, name), clock, name))
+    sched.model.correct = _Timed(sched.model.correct, clock, "correction")
+    sched.detector = _Timed(sched.detector, clock, "detect")
+    sched.initialise()
+    samples = defaultdict(list)
+    for _ in range(rounds):
+        clock.clear()
+        start = time.perf_counter()
+        going = sched.step()
+        clock["step"] = time.perf_counter() - start
+        clock["engine"] = sum(clock[p] for p in ENGINE_PHASES)
+        for row in ROWS:
+            samples[row].append(clock[row])
+        if not going:
+            break
+    result = {row: statistics.median(samples[row]) for row in ROWS}
+    result["rounds"] = len(samples["step"])
     result["final"] = eng.positions()
     return result
 
 
-def time_steps(network: DynamicNetwork, engine: str, rounds: int, alpha: float) -> float:
-    """Median seconds of a whole ``Scheduler.step()``."""
-    sched = Scheduler(network, StandInDetector(network), alpha=alpha, engine=engine,
-                      max_rounds=10**6)  # fmt: skip
-    sched.initialise()
-    samples = []
-    for _ in range(rounds):
-        t0 = time.perf_counter()
-        sched.step()
-        samples.append(time.perf_counter() - t0)
-    return statistics.median(samples)
+def table(mode: str, times: dict, gap: float, compared: int) -> str:
+    o, v = times["object"], times["vectorized"]
+    lines = [
+        f"mode {mode!r}: median over {o['rounds']} (object) / {v['rounds']} (vectorized) rounds",
+        "",
+        f"| {'phase':<12} | {'object ms':>10} | {'vectorized ms':>13} | {'object/vect':>11} |",
+        f"|{'-' * 14}|{'-' * 11}:|{'-' * 14}:|{'-' * 12}:|",
+    ]
+    for row in ROWS:
+        a, b = o[row], v[row]
+        ratio = f"{a / b:.0f}x" if b > 0 else "-"
+        label = f"**{row}**" if row in ("engine", "step") else row
+        lines.append(f"| {label:<12} | {1e3 * a:10.3f} | {1e3 * b:13.3f} | {ratio:>11} |")
+    lines.append("")
+    lines.append(f"max |chi1_object - chi1_vectorized| after {compared} rounds: {gap:.3g}")
+    return "\n".join(lines)
 
 
 def main(argv=None) -> None:
@@ -143,37 +134,24 @@ def main(argv=None) -> None:
     parser.add_argument("--rounds-object", type=int, default=3)
     parser.add_argument("--rounds-vectorized", type=int, default=30)
     parser.add_argument("--alpha", type=float, default=0.05)
+    parser.add_argument("--modes", nargs="+", default=["paper", "converging"])
     args = parser.parse_args(argv)
 
-    t0 = time.perf_counter()
+    start = time.perf_counter()
     base = paper_network()
-    build = time.perf_counter() - t0
-    n_edges = len(base.internal_edges)
-    print(f"paper scene: {base.n_nodes} nodes, {n_edges} undirected internal edges "
-          f"({2 * n_edges} directed), network built in {build:.2f} s")  # fmt: skip
-
-    runs = {"object": args.rounds_object, "vectorized": args.rounds_vectorized}
-    phases = {e: time_phases(paper_network(), e, r, args.alpha) for e, r in runs.items()}
-    steps = {e: time_steps(paper_network(), e, r, args.alpha) for e, r in runs.items()}
-
-    # same rounds: compare the state after the object engine's rounds
-    check = time_phases(paper_network(), "vectorized", args.rounds_object, args.alpha)["final"]
-    gap = float(np.abs(check - phases["object"]["final"]).max())
-
-    rows = [*PHASES, "engine", "detect", "scheduler step"]
-    print(f"\nper-round time, median over {runs['object']} (object) / "
-          f"{runs['vectorized']} (vectorized) rounds, alpha = {args.alpha}\n")  # fmt: skip
-    print(f"| {'phase':<16} | {'object ms':>10} | {'vectorized ms':>13} | {'object/vect':>11} |")
-    print(f"|{'-' * 18}|{'-' * 11}:|{'-' * 14}:|{'-' * 12}:|")
-    for row in rows:
-        if row == "scheduler step":
-            o, v = steps["object"], steps["vectorized"]
-        else:
-            o, v = phases["object"][row], phases["vectorized"][row]
-        ratio = f"{o / v:.0f}x" if v > 0 else "-"
-        label = f"**{row}**" if row == "engine" else row
-        print(f"| {label:<16} | {1e3 * o:10.3f} | {1e3 * v:13.3f} | {ratio:>11} |")
-    print(f"\nmax |chi1_object - chi1_vectorized| after {runs['object']} rounds: {gap:.3g}")
+    build = time.perf_counter() - start
+    m = len(base.internal_edges)
+    print(f"paper scene: {base.n_nodes} nodes, {m} undirected internal edges ({2 * m} directed), "
+          f"network built in {build:.2f} s\n")  # fmt: skip
+    rounds = {"object": args.rounds_object, "vectorized": args.rounds_vectorized}
+    for mode in args.modes:
+        times = {e: time_rounds(mode, e, r, args.alpha) for e, r in rounds.items()}
+        # the same rounds: the vectorised engine's state after as many rounds as the object's
+        n = times["object"]["rounds"]
+        check = time_rounds(mode, "vectorized", n, args.alpha)["final"]
+        gap = float(np.abs(check - times["object"]["final"]).max())
+        print(table(mode, times, gap, n))
+        print()
 
 
 if __name__ == "__main__":

@@ -24,9 +24,12 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from dynnet import Correspondences, DynamicNetwork, Material, Scheduler
+from dynnet.contact import TransmittedContact
 from dynnet.engines.object import ObjectEngine
 from dynnet.engines.vectorized import VectorizedEngine
-from dynnet.scheduler import HISTORY_FIELDS, correction_weights
+from dynnet.formulas import vector_norm
+from dynnet.meshes import Body, subdivided_box
+from dynnet.scheduler import HISTORY_FIELDS, correction_weights, penetrations
 
 #: relative tolerance between the engines (they differ only in summation order)
 RTOL = 1e-9
@@ -136,6 +139,35 @@ step_rules = st.one_of(
     st.builds(lambda g, b: {"gamma": g, "beta": b}, st.floats(0.05, 0.9), st.floats(0.0, 1.0)),
 )
 corrections = st.sampled_from(["stiffness", "half"])
+#: how the transmitted force is shared: over #chi2(v_m) (the paper), or conserved
+splits = st.sampled_from(["paper", "conserving"])
+
+
+# --- building schedulers and engines -----------------------------------------------------------
+
+
+def make_scheduler(network, detector, engine: str, settings_: dict, rounds: int) -> Scheduler:
+    """A Scheduler in mode "paper" with ``settings_`` (step rule and options)."""
+    settings_ = dict(settings_)
+    names = ("correction", "split", "internal_weights")
+    options = {k: settings_.pop(k) for k in names if k in settings_}
+    return Scheduler(network, detector, mode="paper", options=options, engine=engine,
+                     max_rounds=rounds, eps1=1e-12, eps2=1e-12, **settings_)  # fmt: skip
+
+
+def paper_engines(scene: Scene, correction: str, split: str = "paper") -> list:
+    """The object engine, then the vectorised engine with the same contact model, then (for the
+    paper's split) the vectorised engine's own section 2.11 path without a model; each on its own
+    copy of the network."""
+    model = TransmittedContact(split=split, correction=correction)
+    engines = [ObjectEngine(scene.network(), model), VectorizedEngine(scene.network(), model)]
+    if split == "paper":
+        engines.append(VectorizedEngine(scene.network()))
+    return engines
+
+
+def commit(engine, chi1, correspondences, chi3: int) -> None:
+    engine.commit(chi1, correspondences, np.zeros(len(correspondences)), chi3)
 
 
 # --- comparisons --------------------------------------------------------------------------------
@@ -147,6 +179,8 @@ def node_state(network: DynamicNetwork):
         network.positions(),
         [dict(node.chi2_weights) for node in network.nodes],
         [node.chi3 for node in network.nodes],
+        np.array([getattr(node, "chi1_previous", node.P) for node in network.nodes]),
+        [getattr(node, "contact", None) for node in network.nodes],
     )
 
 
@@ -154,66 +188,89 @@ def external_edges(network: DynamicNetwork) -> set[tuple[int, int]]:
     return {(u, v) for u, v, kind in network.graph.edges(data="kind") if kind == "external"}
 
 
-def assert_same_state(reference: Scheduler, other: Scheduler, scene: Scene) -> None:
-    """``other`` shows the same chi1, chi2 (with weights), chi3 and history as ``reference``."""
-    chi1_a, chi2_a, chi3_a = node_state(reference.network)
-    chi1_b, chi2_b, chi3_b = node_state(other.network)
-    np.testing.assert_allclose(chi1_b, chi1_a, rtol=RTOL, atol=ATOL * scene.length)
-    np.testing.assert_allclose(other.engine.positions(), chi1_a, rtol=RTOL,
-                               atol=ATOL * scene.length)  # fmt: skip
-    assert chi2_b == chi2_a
+def assert_same_contacts(a: list, b: list, length: float, force: float) -> None:
+    """Per node: both None, or the same face and (to rounding) normal, gap and force."""
+    for x, y in zip(a, b, strict=True):
+        assert (x is None) == (y is None)
+        if x is not None:
+            assert x.face == y.face
+            np.testing.assert_allclose(y.normal, x.normal, rtol=RTOL, atol=ATOL)
+            np.testing.assert_allclose(y.gap, x.gap, rtol=RTOL, atol=ATOL * length)
+            np.testing.assert_allclose(y.force, x.force, rtol=RTOL, atol=ATOL * force)
+
+
+def assert_same_state(reference: Scheduler, other: Scheduler, length: float, force: float):
+    """``other`` shows the same chi1, chi2 (with weights), chi3, contact state and history as
+    ``reference``; ``length`` and ``force`` scale the absolute tolerances."""
+    chi1_a, chi2_a, chi3_a, previous_a, contact_a = node_state(reference.network)
+    chi1_b, chi2_b, chi3_b, previous_b, contact_b = node_state(other.network)
+    np.testing.assert_allclose(chi1_b, chi1_a, rtol=RTOL, atol=ATOL * length)
+    np.testing.assert_allclose(previous_b, previous_a, rtol=RTOL, atol=ATOL * length)
+    np.testing.assert_allclose(other.engine.positions(), chi1_a, rtol=RTOL, atol=ATOL * length)
+    if chi2_b != chi2_a:  # same supports, weights to rounding (surface points are barycentric)
+        assert [row.keys() for row in chi2_b] == [row.keys() for row in chi2_a]
+        for row_a, row_b in zip(chi2_a, chi2_b, strict=True):
+            for key, weight in row_a.items():
+                np.testing.assert_allclose(row_b[key], weight, rtol=RTOL, atol=ATOL)
     assert chi3_b == chi3_a
+    assert_same_contacts(contact_a, contact_b, length, force)
     assert len(other.history) == len(reference.history)
+    counts = {"round", "penetrating", "contacts", "empty_chi2_divisions"}
+    # With modes, "penetrating" counts depth > 0 exactly; a mutual pair moved onto one point has
+    # depth 0 or ~1e-16 by rounding alone, so that count is not comparable between engines.
+    exact = counts - {"penetrating"}
     for a, b in zip(reference.history, other.history, strict=True):
-        assert (b.round, b.penetrating, b.empty_chi2_divisions) == (
-            a.round, a.penetrating, a.empty_chi2_divisions)  # fmt: skip
+        for name in exact & {"round", *HISTORY_FIELDS}:
+            assert getattr(b, name) == getattr(a, name), name
         assert math.isnan(a.alpha) == math.isnan(b.alpha)
         if not math.isnan(a.alpha):
-            assert b.alpha == a.alpha
-        scale = {"max_penetration": scene.length}
-        for name in set(HISTORY_FIELDS) - {"penetrating", "empty_chi2_divisions", "alpha"}:
-            np.testing.assert_allclose(
-                getattr(b, name),
-                getattr(a, name),
-                rtol=RTOL,
-                atol=ATOL * scale.get(name, scene.force),
-                err_msg=name,
-            )
+            np.testing.assert_allclose(b.alpha, a.alpha, rtol=RTOL)
+        for name in set(HISTORY_FIELDS) - counts - {"alpha"}:
+            scale = length if name == "max_penetration" else force
+            np.testing.assert_allclose(getattr(b, name), getattr(a, name), rtol=RTOL,
+                                       atol=ATOL * scale, err_msg=name)  # fmt: skip
     assert other.status == reference.status
 
 
-def run_in_lockstep(scene: Scene, configs: list[dict], settings_: dict, rounds: int = 8):
-    """Run one Scheduler per config step by step; compare each to the first after every round."""
-    schedulers = [
-        Scheduler(scene.network(c.get("all_external_edges", False)), scene.detector,
-                  engine=c["engine"], max_rounds=rounds, eps1=1e-12, eps2=1e-12, **settings_)
-        for c in configs
-    ]  # fmt: skip
+def run_in_lockstep(schedulers: list[Scheduler], length: float, force: float, rounds: int):
+    """Initialise, then step every scheduler; compare each to the first after every round."""
     for s in schedulers:
         s.initialise()
     for s in schedulers[1:]:
-        assert_same_state(schedulers[0], s, scene)
+        assert_same_state(schedulers[0], s, length, force)
     for _ in range(rounds + 1):
         going = [s.step() for s in schedulers]
         assert len(set(going)) == 1, going
         for s in schedulers[1:]:
-            assert_same_state(schedulers[0], s, scene)
+            assert_same_state(schedulers[0], s, length, force)
         if not going[0]:
             break
     return schedulers
+
+
+def run_scene(scene: Scene, configs: list[dict], settings_: dict, rounds: int = 8):
+    """One paper-formalism Scheduler per config on ``scene``, run in lockstep."""
+    schedulers = [
+        make_scheduler(scene.network(c.get("all_external_edges", False)), scene.detector,
+                       c["engine"], settings_, rounds)
+        for c in configs
+    ]  # fmt: skip
+    return run_in_lockstep(schedulers, scene.length, scene.force, rounds)
 
 
 # --- tests --------------------------------------------------------------------------------------
 
 
 @SETTINGS
-@given(scene=scenes(), step=step_rules, correction=corrections)
-def test_vectorized_engine_runs_the_object_engines_rounds(scene, step, correction):
-    """Invariant: with any step rule (constant alpha or gamma/beta) and either correction rule,
-    the vectorised engine's state (chi1, chi2 with weights, chi3) and history equal the object
-    engine's after initialisation and after every round."""
-    run_in_lockstep(scene, [{"engine": "object"}, {"engine": "vectorized"}],
-                    {**step, "correction": correction})  # fmt: skip
+@given(scene=scenes(), step=step_rules, correction=corrections, split=splits,
+       weights=st.sampled_from(["paper", "newton"]))  # fmt: skip
+def test_vectorized_engine_runs_the_object_engines_rounds(scene, step, correction, split, weights):
+    """Invariant: with any step rule (constant alpha or gamma/beta), either correction rule,
+    either split of the transmitted force and either internal-edge factor, the vectorised
+    engine's state (chi1, chi2 with weights, chi3) and history equal the object engine's after
+    initialisation and after every round."""
+    options = {"correction": correction, "split": split, "internal_weights": weights}
+    run_scene(scene, [{"engine": "object"}, {"engine": "vectorized"}], {**step, **options})
 
 
 @settings(max_examples=25, deadline=None, derandomize=True)
@@ -221,7 +278,7 @@ def test_vectorized_engine_runs_the_object_engines_rounds(scene, step, correctio
 def test_materialising_all_external_edges_changes_nothing(scene, step, correction):
     """Invariant: a network built with all_external_edges=True (all 2 N1 N2 edges, omega = 0 on
     the inactive ones) runs the same rounds as one with only the active edges, in both engines."""
-    run_in_lockstep(
+    run_scene(
         scene,
         [
             {"engine": "object", "all_external_edges": False},
@@ -241,14 +298,14 @@ def test_vectorized_network_view_is_the_engine_state(scene, step, all_external):
     every node's chi1 is the engine's chi1 row, chi2 and its weights are the engine's
     Correspondences, chi3 the engine's counter, and network.graph holds exactly the external edges
     the object engine's network holds (the active ones, or all 2 N1 N2)."""
-    ref, vec = run_in_lockstep(
+    ref, vec = run_scene(
         scene,
         [{"engine": "object", "all_external_edges": all_external},
          {"engine": "vectorized", "all_external_edges": all_external}],
         step,
     )  # fmt: skip
     engine = vec.engine
-    chi1, chi2, chi3 = node_state(vec.network)
+    chi1, _, chi3, _, _ = node_state(vec.network)
     np.testing.assert_array_equal(chi1, engine.chi1)
     assert vec.network.correspondences().as_mapping() == engine.correspondences.as_mapping()
     assert chi3 == engine.chi3.tolist()
@@ -260,36 +317,44 @@ def test_vectorized_network_view_is_the_engine_state(scene, step, all_external):
 
 @SETTINGS
 @given(scene=scenes(), seed=st.integers(0, 2**32 - 1), alpha=st.floats(0.01, 1.0),
-       correction=corrections)  # fmt: skip
-def test_each_engine_call_agrees_on_an_arbitrary_state(scene, seed, alpha, correction):
+       mu=st.sampled_from([0.0, 0.5, 0.9]), correction=corrections, split=splits)  # fmt: skip
+def test_each_engine_call_agrees_on_an_arbitrary_state(scene, seed, alpha, mu, correction, split):
     """Invariant: from the same committed state (random displacements, random correspondences
     including corresponding vertices with an empty chi2 of their own), forces(), the count of
-    #chi2 = 0 divisions, depths(), transition() and correct() give the same arrays in both
-    engines."""
+    #chi2 = 0 divisions, depths(), transition() (with momentum) and the correction give the same
+    arrays in every engine."""
     rng = np.random.default_rng(seed)
     n = len(scene.object_index)
-    chi1 = scene.rest_positions + rng.normal(scale=0.3, size=(n, 3))
-    corr = scene.detector(chi1)
-    engines = [ObjectEngine(scene.network()), VectorizedEngine(scene.network())]
-    for e in engines:
-        e.commit(chi1, corr, 3)
+    engines = paper_engines(scene, correction, split)
+    first = scene.rest_positions + rng.normal(scale=0.3, size=(n, 3))
+    chi1 = first + rng.normal(scale=0.1, size=(n, 3))
+    for e in engines:  # two commits, so chi1_previous (momentum) is not P
+        commit(e, first, scene.detector(first), 2)
+        commit(e, chi1, scene.detector(chi1), 3)
         e.snapshot()
-    (f_a, empty_a), (f_b, empty_b) = (e.forces() for e in engines)
-    np.testing.assert_allclose(f_b, f_a, rtol=RTOL, atol=ATOL * scene.force)
-    assert empty_b == empty_a
-    np.testing.assert_allclose(engines[1].depths(), engines[0].depths(), rtol=RTOL,
-                               atol=ATOL * scene.length)  # fmt: skip
-    staged = [e.transition(f_a, alpha) for e in engines]
-    np.testing.assert_allclose(staged[1], staged[0], rtol=RTOL, atol=ATOL * scene.length)
+    length, force = scene.length, scene.force
+    (f_a, empty_a), *others = (e.forces() for e in engines)
+    for f_b, empty_b in others:
+        np.testing.assert_allclose(f_b, f_a, rtol=RTOL, atol=ATOL * force)
+        assert empty_b == empty_a
+    corr = engines[0].correspondences  # depths: the scheduler's measure, and the engine's own
+    for e in engines[1:]:
+        depth = vector_norm(e.depths()[corr.vertices])
+        np.testing.assert_allclose(depth, penetrations(engines[0].positions(), corr), rtol=RTOL,
+                                   atol=ATOL * length)  # fmt: skip
+    staged = [e.transition(f_a, alpha, mu) for e in engines]
+    for s in staged[1:]:
+        np.testing.assert_allclose(s, staged[0], rtol=RTOL, atol=ATOL * length)
     new_corr = scene.detector(staged[0])
     weights = correction_weights(engines[0].network, new_corr, correction)
-    corrected = [e.correct(staged[0], new_corr, weights) for e in engines]
-    np.testing.assert_allclose(corrected[1], corrected[0], rtol=RTOL, atol=ATOL * scene.length)
+    corrected = [e.move_toward(staged[0], new_corr, weights) for e in engines]
+    for c in corrected[1:]:
+        np.testing.assert_allclose(c, corrected[0], rtol=RTOL, atol=ATOL * length)
 
 
 def test_empty_chi2_division_is_counted_like_the_external_edge():
     """Invariant: an active edge v_m -> v_n whose source has #chi2(v_m) = 0 passes the source's
-    internal force whole (divisor 1) and is counted once, in both engines."""
+    internal force whole (divisor 1) and is counted once, in every engine."""
     scene = Scene(
         rest_positions=np.array([[0.0, 0, 0], [1.0, 0, 0], [0.2, 0, 0], [1.5, 0, 0]]),
         object_index=np.array([0, 0, 1, 1]),
@@ -306,14 +371,57 @@ def test_empty_chi2_division_is_counted_like_the_external_edge():
     corr = scene.detector(chi1)
     assert corr.as_mapping() == {0: frozenset({2})}
     results = []
-    for engine in (ObjectEngine(scene.network()), VectorizedEngine(scene.network())):
-        engine.commit(chi1, corr, 0)
+    for engine in paper_engines(scene, "stiffness"):
+        commit(engine, chi1, corr, 0)
         engine.snapshot()
         results.append(engine.forces())
-    (f_a, empty_a), (f_b, empty_b) = results
-    assert empty_a == empty_b == 1
-    np.testing.assert_allclose(f_b, f_a, rtol=RTOL, atol=1e-15)
-    internal_on = VectorizedEngine(scene.network())
-    internal_on.commit(chi1, corr, 0)
-    internal = internal_on.internal_forces()
-    np.testing.assert_allclose(f_b[0], internal[0] + internal[2])  # 2's force, divided by 1
+    for force, empty in results:
+        assert empty == 1
+        np.testing.assert_allclose(force, results[0][0], rtol=RTOL, atol=1e-15)
+    vectorized = VectorizedEngine(scene.network())
+    commit(vectorized, chi1, corr, 0)
+    internal = vectorized.internal_forces()
+    np.testing.assert_allclose(results[0][0][0], internal[0] + internal[2])  # 2's, divided by 1
+
+
+# --- the converging mode (contact forces as node state, surface correspondences) ---------------
+
+
+def box_pair(divisions: int, offset, overlap: float, k_ratio: float, h: float, rigid: bool):
+    """Two unit boxes, the upper one pushed ``overlap`` into the lower one, shifted ``offset``
+    sideways (generic, so no vertex sits over a triangle edge); the far halves fixed."""
+    lower = Body("lower", subdivided_box(1.0, divisions), Material(1.0, h),
+                 fixed="all" if rigid else "z <= -0.25")  # fmt: skip
+    top = 1.0 - overlap
+    upper = Body("upper", subdivided_box(1.0, divisions), Material(k_ratio, h),
+                 fixed=f"z >= {top + 0.25}", translation=(offset[0], offset[1], top))  # fmt: skip
+    return [lower, upper]
+
+
+@settings(max_examples=10, deadline=None, derandomize=True)
+@given(
+    seed=st.integers(0, 2**32 - 1),
+    divisions=st.integers(1, 3),
+    rigid=st.booleans(),
+    all_external=st.booleans(),
+)
+def test_converging_mode_runs_the_same_rounds(seed, divisions, rigid, all_external):
+    """Invariant: in the converging mode (contact forces carried as node state, surface-point
+    correspondences with band and hysteresis, momentum) the vectorised engine's state, contact
+    points and history equal the object engine's after every round.
+
+    The geometry comes from the seed (generic offsets: no vertex exactly over a triangle edge,
+    where the closest triangle is a tie that rounding decides). ``alpha`` is given: the mode's
+    own step comes from an iterative eigen-solve, not reproducible to 1e-9 between Schedulers."""
+    rng = np.random.default_rng(seed)
+    offset = rng.uniform(0.05, 0.3, size=2)
+    k_ratio, h = float(rng.uniform(0.3, 3.0)), float(rng.uniform(-0.5, 0.4))
+    bodies = box_pair(divisions, offset, float(rng.uniform(0.05, 0.2)), k_ratio, h, rigid)
+    alpha = float(rng.uniform(0.02, 0.15))
+    schedulers = [
+        Scheduler(DynamicNetwork.from_meshes(bodies, all_external_edges=all_external),
+                  mode="converging", alpha=alpha, engine=engine, max_rounds=8)
+        for engine in ("object", "vectorized")
+    ]  # fmt: skip
+    force = max(1.0, k_ratio) / (1 - h - 2 * h * h)
+    run_in_lockstep(schedulers, 2.0, force, rounds=8)

@@ -10,27 +10,31 @@ depth.
 
 This engine computes exactly what :class:`dynnet.engines.object.ObjectEngine` computes, by calling
 the *same* functions of :mod:`dynnet.formulas` (``internal_weight``, ``internal_signal``,
-``external_signal``, ``transition``, ``correspondence_target``, ``correction``,
-``penetration_depth``), once per round on arrays instead of once per node or edge:
+``external_signal``, ``transition``, ``momentum``, ``correspondence_target``, ``correction``,
+``penetration_depth``, ``contact_signal``), once per round on arrays instead of once per node or
+edge:
 
 * internal edges as ``edge_index`` arrays ``(source, target)`` holding both directions of every
   undirected edge, grouped by object so each group uses its object's ``K`` as a ``(3, 3)`` matrix;
   the forces on the nodes are gathered with a sparse ``(n, 2m)`` incidence matrix built once;
-* external edges only where ``omega = 1``: one per pair ``(v_n, v_m)`` with ``v_m in chi2(v_n)``,
-  read straight from the current :class:`~dynnet.collision.base.Correspondences` (``2 N1 N2`` edges
-  are never materialised: memory is O(n + internal edges + active contacts)).
+* external edges only where they carry a signal: with the paper's contact, one per pair
+  ``(v_n, v_m)`` with ``v_m in chi2(v_n)`` (``omega = 1``), read straight from the current
+  :class:`~dynnet.collision.base.Correspondences`; with a contact model
+  (:mod:`dynnet.contact`), the model's ``external_forces`` on the same arrays. ``2 N1 N2`` edges
+  are never materialised: memory is O(n + internal edges + active contacts).
 
-State is kept as arrays: ``chi1`` ``(n, 3)``, ``chi3`` ``(n,)`` and the current
-``Correspondences`` (``chi2`` with weights). ``chi4`` is not needed: every neighbour value is
-read from the committed arrays, which are what ``chi4`` would hold during a round.
+State is kept as arrays: ``chi1`` ``(n, 3)`` (and last round's, for momentum), ``chi3`` ``(n,)``,
+the current ``Correspondences`` (``chi2`` with weights) and the contact forces. ``chi4`` is not
+needed: every neighbour value is read from the committed arrays, which are what ``chi4`` would
+hold during a round.
 
 The networkx view is kept in step: :meth:`VectorizedEngine.commit` writes every node's
-``chi1``/``chi2``/``chi3`` and re-wires only the external edges whose ``omega`` changed, so after
-every round ``network.node(i)`` and ``network.graph`` show the engine's state (except ``chi4``,
-which this engine never builds: it is left empty). That costs about 0.5 ms a round on the paper's
-scene (``chi1`` rows are handed to the nodes as read-only views, ``chi2`` rebuilt only where it
-changed); ``Node._commit`` on every node would cost ~10 ms, twice the engine's whole round.
-``tests/test_engine_equivalence.py`` checks round by round that both engines agree, and
+``chi1``/``chi2``/``chi3`` (and contact point) and re-wires only the external edges that changed,
+so after every round ``network.node(i)`` and ``network.graph`` show the engine's state (except
+``chi4``, which this engine never builds: it is left empty). That costs about 0.5-1 ms a round on
+the paper's scene (``chi1`` rows are handed to the nodes as read-only views, ``chi2`` rebuilt only
+where it changed); ``Node._commit`` on every node would cost ~10 ms, twice the engine's whole
+round. ``tests/test_engine_equivalence.py`` checks round by round that both engines agree, and
 ``benchmarks/bench_engines.py`` times them.
 """
 
@@ -41,7 +45,13 @@ import scipy.sparse as sp
 
 from dynnet import formulas
 from dynnet.collision.base import Correspondences
+from dynnet.contact.force import contact_nodes
+from dynnet.errors import require
 from dynnet.network import DynamicNetwork
+from dynnet.nodes import ContactPoint, Node
+
+#: whether Node keeps last round's chi1 (``_commit`` sets ``_chi1_previous``) for momentum
+_NODE_KEEPS_PREVIOUS = "_chi1_previous" in getattr(Node, "__slots__", ())
 
 
 def _read_only(array: np.ndarray) -> np.ndarray:
@@ -97,6 +107,13 @@ def _same_rows(a: Correspondences, b: Correspondences) -> bool:
     )  # fmt: skip
 
 
+def _transmitted_pairs(correspondences: Correspondences) -> set[tuple[int, int]]:
+    """The paper's external edges with ``omega = 1``: ``v_m -> v_n`` for ``v_m in chi2(v_n)``."""
+    sources = correspondences.targets.tolist()
+    targets = correspondences.vertices[correspondences.rows].tolist()
+    return set(zip(sources, targets, strict=True))
+
+
 class VectorizedEngine:
     """Runs the per-node and per-edge steps of a round on arrays (same results as the object
     engine, to rounding).
@@ -109,6 +126,14 @@ class VectorizedEngine:
     ----------
     network : DynamicNetwork
         Its current node state (``chi1``, ``chi2`` with weights, ``chi3``) is the starting state.
+    model : contact model, optional
+        From :mod:`dynnet.contact`: its ``external_forces`` gives the external signals on every
+        node, its ``edge_pairs`` / ``make_edge`` the external edges of the graph view. Without
+        one, the paper's contact of section 2.11 (the internal force of ``v_m`` over
+        ``#chi2(v_m)``).
+    internal_weights : (m,) float, optional
+        The factor of every row of ``network.internal_edges`` (default: the paper's
+        ``(1/2)^(Status_n Status_m)``, :func:`dynnet.formulas.internal_weight`).
 
     Attributes
     ----------
@@ -116,13 +141,17 @@ class VectorizedEngine:
         Both directions of every internal edge; the edge ``source -> target`` carries the force on
         ``target``. Sorted by (object, target, source).
     edge_weight : (2m,) float
-        ``(1/2)^(Status_source Status_target)`` of each directed edge (section 2.11).
+        The factor of each directed edge (section 2.11).
     chi1 : (n, 3) float
         The committed positions (read-only; replaced, never modified, by :meth:`commit`).
+    chi1_previous : (n, 3) float
+        ``chi1`` one commit earlier (for momentum).
     chi3 : (n,) int
         The committed update counters.
     correspondences : Correspondences
         The committed ``chi2`` of every node.
+    contact_forces : (c,) float
+        The contact force of every row of ``correspondences`` (zeros for the paper's contact).
 
     Examples
     --------
@@ -137,7 +166,7 @@ class VectorizedEngine:
     >>> engine.source, engine.target
     (array([1, 0, 3, 2]), array([0, 1, 2, 3]))
     >>> moved = net.rest_positions + [[0, 0, 0], [0.1, 0, 0], [0, 0, 0], [0, 0, 0]]
-    >>> engine.commit(moved, Correspondences.from_mapping({1: [2]}), 1)
+    >>> engine.commit(moved, Correspondences.from_mapping({1: [2]}), np.zeros(1), 1)
     >>> force, empty = engine.forces()
     >>> force[:, 0], empty
     (array([ 0.1, -0.1,  0. ,  0. ]), 1)
@@ -147,8 +176,14 @@ class VectorizedEngine:
 
     name = "vectorized"
 
-    def __init__(self, network: DynamicNetwork):
+    def __init__(
+        self,
+        network: DynamicNetwork,
+        model=None,
+        internal_weights: np.ndarray | None = None,
+    ):
         self.network = network
+        self.model = model
         n = network.n_nodes
         obj = network.object_index
         status = network.status
@@ -158,12 +193,17 @@ class VectorizedEngine:
         edges = network.internal_edges.reshape(-1, 2)
         source = np.concatenate([edges[:, 0], edges[:, 1]]).astype(np.int64)
         target = np.concatenate([edges[:, 1], edges[:, 0]]).astype(np.int64)
+        if internal_weights is None:
+            weight = np.asarray(formulas.internal_weight(status[source], status[target]), float)
+        else:
+            given = np.asarray(internal_weights, dtype=float)
+            require(given.shape == (len(edges),), "internal_weights.shape", given.shape,
+                    f"must be ({len(edges)},), one per internal edge")  # fmt: skip
+            weight = np.concatenate([given, given])
         order = np.lexsort((source, target, obj[source]))  # object, then target, then source
         self.source = _read_only(source[order])
         self.target = _read_only(target[order])
-        self.edge_weight = _read_only(
-            np.asarray(formulas.internal_weight(status[self.source], status[self.target]), float)
-        )
+        self.edge_weight = _read_only(weight[order])
         # per object: a slice of the directed edges, its K; the object's nodes and their K_inv
         edge_object = obj[self.source]
         bounds = np.searchsorted(edge_object, np.arange(network.n_objects + 1))
@@ -176,6 +216,7 @@ class VectorizedEngine:
             (np.flatnonzero(obj == o), material.K_inv)
             for o, material in enumerate(network.materials)
         ]
+        self._object_K_inv = [material.K_inv for material in network.materials]
         # incidence: row v sums the signals of the edges directed toward v, in ascending source
         # order (columns are sorted that way within a row), as the object engine sums them
         n_directed = self.source.shape[0]
@@ -185,10 +226,22 @@ class VectorizedEngine:
         # the committed state, read from the network's nodes
         nodes = network.nodes
         self.chi1 = _read_only(np.array([node.chi1 for node in nodes], dtype=float).reshape(n, 3))
+        self.chi1_previous = _read_only(
+            np.array([getattr(node, "chi1_previous", node.chi1) for node in nodes], dtype=float)
+            .reshape(n, 3)
+        )  # fmt: skip
         self.chi3 = _read_only(np.array([node.chi3 for node in nodes], dtype=np.int64))
-        self.correspondences = network.correspondences()
-        self._chi2 = _chi2_rows(self.correspondences)
-        self._pairs = self._active_pairs(self.correspondences)
+        shown = network.correspondences()  # what the nodes show now
+        self._chi2 = _chi2_rows(shown)
+        self._contacts_shown = any(getattr(node, "contact", None) is not None for node in nodes)
+        if model is None:
+            self.correspondences = shown
+        else:  # as the object engine: the model wires its own external edges
+            self.correspondences = Correspondences.empty()
+            self._replace_external_edges()
+        #: the nodes' chi2 shows self.correspondences (False: rewrite every row at next commit)
+        self._nodes_in_step = _same_rows(shown, self.correspondences)
+        self.contact_forces = np.zeros(len(self.correspondences))
         for node in nodes:  # this engine never builds chi4: show none rather than a stale one
             node._snapshot({})
 
@@ -219,6 +272,23 @@ class VectorizedEngine:
             )
         return self._incoming @ signal
 
+    def _transmitted_forces(self, internal_on: np.ndarray) -> tuple[np.ndarray, int]:
+        """Section 2.11's external signals, ``(n, 3)``, and the ``#chi2 = 0`` divisions.
+
+        For every active edge ``v_m -> v_n`` (``v_m in chi2(v_n)``, ``omega = 1``):
+        ``formulas.external_signal(internal force on v_m, max(#chi2(v_m), 1), 1)``, as
+        :class:`~dynnet.edges.ExternalEdge` computes it.
+        """
+        corr = self.correspondences
+        out = np.zeros((self.network.n_nodes, 3))
+        target_node, source_node = corr.vertices[corr.rows], corr.targets
+        count = np.zeros(self.network.n_nodes, dtype=np.int64)
+        count[corr.vertices] = corr.counts
+        source_count = count[source_node]
+        signal = formulas.external_signal(internal_on[source_node], np.maximum(source_count, 1), 1)
+        np.add.at(out, target_node, signal)
+        return out, int(np.count_nonzero(source_count == 0))
+
     def forces(self) -> tuple[np.ndarray, int]:
         """Output functions of section 2.11 on the committed state.
 
@@ -227,21 +297,46 @@ class VectorizedEngine:
         total : (n, 3) float
             ``s(v,in) + sum of incoming signals`` (internal and external) on every node.
         empty_chi2_divisions : int
-            Active external edges ``v_m -> v_n`` whose source has ``#chi2(v_m) = 0`` (the
-            divisor is then 1, as in :class:`~dynnet.edges.ExternalEdge`).
+            External edges that met an empty ``chi2`` (with the paper's contact: active edges
+            ``v_m -> v_n`` whose source has ``#chi2(v_m) = 0``, divided by 1 instead, as in
+            :class:`~dynnet.edges.ExternalEdge`).
         """
         internal_on = self.internal_forces()
-        total = self._external_input + internal_on
-        target_node, source_node = self._pairs  # edge v_m -> v_n for each v_m in chi2(v_n)
-        count = np.zeros(self.network.n_nodes, dtype=np.int64)
-        count[self.correspondences.vertices] = self.correspondences.counts
-        source_count = count[source_node]
-        signal = formulas.external_signal(internal_on[source_node], np.maximum(source_count, 1), 1)
-        np.add.at(total, target_node, signal)
-        return total, int(np.count_nonzero(source_count == 0))
+        if self.model is None:
+            external, empty = self._transmitted_forces(internal_on)
+        else:
+            external, empty = self.model.external_forces(
+                self.network.n_nodes, self.correspondences, self.contact_forces, internal_on
+            )
+        return self._external_input + internal_on + external, int(empty)
 
     # -- section 2.9: transition and correction ------------------------------------------------
-    def transition(self, total_force: np.ndarray, alpha: float) -> np.ndarray:
+    def _transition_from(
+        self, start: np.ndarray, nodes: np.ndarray | None, total_force: np.ndarray, alpha
+    ) -> np.ndarray:
+        """``formulas.transition`` of the nodes ``nodes`` (all when None) from ``start``,
+        ``(len(nodes), 3)``; ``start`` and ``total_force`` are full ``(n, 3)`` arrays."""
+        if nodes is None:
+            staged = np.empty((self.network.n_nodes, 3))
+            for group, K_inv in self._node_groups:
+                staged[group] = formulas.transition(
+                    start[group], self._status[group], alpha, K_inv, total_force[group]
+                )
+            return staged
+        staged = np.empty((len(nodes), 3))
+        obj = self.network.object_index[nodes]
+        for o, K_inv in enumerate(self._object_K_inv):
+            rows = np.flatnonzero(obj == o)
+            if rows.size:
+                ids = nodes[rows]
+                staged[rows] = formulas.transition(
+                    start[ids], self._status[ids], alpha, K_inv, total_force[ids]
+                )
+        return staged
+
+    def transition(
+        self, total_force: np.ndarray, alpha: float, mu: float | None = None
+    ) -> np.ndarray:
         """``chi1(t')`` of every node, ``(n, 3)``, staged (section 2.9).
 
         Parameters
@@ -250,15 +345,16 @@ class VectorizedEngine:
             As returned by :meth:`forces`.
         alpha : float
             The step size of this round.
+        mu : float, optional
+            Heavy-ball momentum: ``formulas.momentum(chi1(t'), chi1, chi1_previous, mu)``.
+            None: no momentum term at all (the paper).
         """
-        staged = np.empty((self.network.n_nodes, 3))
-        for nodes, K_inv in self._node_groups:
-            staged[nodes] = formulas.transition(
-                self.chi1[nodes], self._status[nodes], alpha, K_inv, total_force[nodes]
-            )
-        return staged
+        staged = self._transition_from(self.chi1, None, total_force, alpha)
+        if mu is None:
+            return staged
+        return formulas.momentum(staged, self.chi1, self.chi1_previous, mu)
 
-    def correct(
+    def move_toward(
         self, chi1_prime: np.ndarray, correspondences: Correspondences, weights: np.ndarray
     ) -> np.ndarray:
         """``chi1(t+1)``, ``(n, 3)``: each penetrating node moves ``weights[row]`` of the way to
@@ -281,6 +377,38 @@ class VectorizedEngine:
             )
         return result
 
+    def push(
+        self, chi1_prime: np.ndarray, correspondences: Correspondences, change, alpha: float
+    ) -> np.ndarray:
+        """Move the nodes of every contact from ``chi1(t')`` by one transition under the change
+        of the contact forces (the force contact model's correction), ``(n, 3)``.
+
+        Each contact row puts ``formulas.contact_signal(coefficient, change, normal)`` on its four
+        nodes (vertex ``+1``, triangle corners ``-beta_m``); each touched node then takes
+        ``formulas.transition`` from its ``chi1(t')``.
+
+        Parameters
+        ----------
+        chi1_prime : (n, 3) float
+        correspondences : Correspondences
+            Surface correspondences (three targets per row, ``normals``), ``c`` rows.
+        change : (c,) float
+            New minus old contact force of every row.
+        alpha : float
+        """
+        result = np.array(chi1_prime, dtype=float)
+        if not len(correspondences):
+            return result
+        nodes, coefficients = contact_nodes(correspondences)
+        signals = formulas.contact_signal(
+            coefficients, np.asarray(change, float)[:, None], correspondences.normals[:, None, :]
+        )
+        on = np.zeros((self.network.n_nodes, 3))
+        np.add.at(on, nodes.ravel(), signals.reshape(-1, 3))
+        touched = np.unique(nodes)
+        result[touched] = self._transition_from(result, touched, on, alpha)
+        return result
+
     # -- section 2.12: depth -------------------------------------------------------------------
     def depths(self) -> np.ndarray:
         """The depth vector of section 2.12 of every node from the committed state, ``(n, 3)``;
@@ -293,71 +421,132 @@ class VectorizedEngine:
         return depth
 
     # -- commit --------------------------------------------------------------------------------
-    @staticmethod
-    def _active_pairs(correspondences: Correspondences) -> tuple[np.ndarray, np.ndarray]:
-        """``(v_n, v_m)`` of every active external edge ``v_m -> v_n`` (``v_m in chi2(v_n)``),
-        two ``(c_entries,)`` int arrays."""
-        return correspondences.vertices[correspondences.rows], correspondences.targets
-
-    def commit(self, chi1: np.ndarray, correspondences: Correspondences, chi3: int) -> None:
-        """Make ``(chi1, chi2, chi3)`` the committed state of every node at once.
+    def commit(
+        self,
+        chi1: np.ndarray,
+        correspondences: Correspondences,
+        contact_forces: np.ndarray | None,
+        chi3: int,
+    ) -> None:
+        """Make the new state of every node the committed state, at once.
 
         The arrays become the engine's state; the network's nodes are written too (only the
-        ``chi2`` of nodes whose row changed is rebuilt) and the external edges whose ``omega``
-        changed are re-wired, so ``network.node(i)`` and ``network.graph`` show this state.
+        ``chi2`` of nodes whose row changed is rebuilt) and the external edges that changed are
+        re-wired, so ``network.node(i)`` and ``network.graph`` show this state.
 
         Parameters
         ----------
         chi1 : (n, 3) float
         correspondences : Correspondences
-            ``chi2`` of every node.
+            ``chi2`` of every node, ``c`` rows.
+        contact_forces : (c,) float or None
+            The contact force of every row (None: zeros, the paper's contact has none).
         chi3 : int
             The counter of every node.
         """
         n = self.network.n_nodes
         new_chi1 = _read_only(np.array(chi1, dtype=float).reshape(n, 3))
         chi3 = int(chi3)
-        unchanged = _same_rows(self.correspondences, correspondences)
+        if contact_forces is None:
+            contact_forces = np.zeros(len(correspondences))
+        contact_forces = _read_only(np.array(contact_forces, dtype=float).reshape(-1))
+        contacts = correspondences.on_surface
+        unchanged = (
+            self._nodes_in_step
+            and not contacts
+            and not self._contacts_shown
+            and _same_rows(self.correspondences, correspondences)
+        )
         new_chi2 = self._chi2 if unchanged else _chi2_rows(correspondences)
-        self._write_nodes(new_chi1, None if unchanged else self._chi2, new_chi2, chi3)
+        self._write_nodes(
+            new_chi1,
+            None if unchanged else self._chi2,
+            new_chi2,
+            chi3,
+            self._contact_points(correspondences, contact_forces) if contacts else None,
+        )
+        self._contacts_shown = contacts
+        self._nodes_in_step = True
         if not unchanged:
             self._rewire(self.correspondences, correspondences)
+        self.chi1_previous = self.chi1
         self.chi1 = new_chi1
         self.chi3 = _read_only(np.full(n, chi3, dtype=np.int64))
         self.correspondences = correspondences
+        self.contact_forces = contact_forces
         self._chi2 = new_chi2
-        self._pairs = self._active_pairs(correspondences)
 
-    def _write_nodes(self, chi1, old_chi2, new_chi2, chi3: int) -> None:
+    @staticmethod
+    def _contact_points(correspondences: Correspondences, forces: np.ndarray) -> dict:
+        """``{vertex: ContactPoint}`` of every surface correspondence row."""
+        faces = correspondences.faces.tolist()
+        gaps = correspondences.gaps.tolist()
+        forces = forces.tolist()
+        normals = correspondences.normals
+        return {
+            v: ContactPoint(faces[r], normals[r].copy(), gaps[r], forces[r])
+            for r, v in enumerate(correspondences.vertices.tolist())
+        }
+
+    def _write_nodes(self, chi1, old_chi2, new_chi2, chi3: int, contacts=None) -> None:
         """Write the committed state into the network's :class:`~dynnet.nodes.Node` objects.
 
-        ``chi1`` rows are handed over as read-only views of the committed array (the array is
-        replaced, never modified); ``chi2`` is rebuilt only where a row changed (nowhere when
-        ``old_chi2`` is None).
+        Every node gets its new ``chi1`` (a read-only view of the committed array, which is
+        replaced, never modified) and ``chi3`` (and ``chi1_previous`` where the Node keeps one):
+        the part of ``Node._commit`` that changes every round. Nodes whose ``chi2`` row changed
+        (every row, with ``contacts``) then go through ``Node._commit`` itself. ``old_chi2``
+        None: no row changed.
         """
         nodes = self.network._nodes
+        previous = _NODE_KEEPS_PREVIOUS
         for node, row in zip(nodes, chi1, strict=True):
+            if previous:
+                node._chi1_previous = node._chi1
             node._chi1 = row
             node._chi3 = chi3
         if old_chi2 is None:
             return
-        empty: dict[int, float] = {}
-        for v in old_chi2.keys() - new_chi2.keys():
-            nodes[v]._commit(chi1[v], empty, chi3)
-        for v, row in new_chi2.items():
-            if old_chi2.get(v) != row:
-                nodes[v]._commit(chi1[v], row, chi3)
+        changed = {v: {} for v in old_chi2.keys() - new_chi2.keys()}
+        changed.update(
+            {v: row for v, row in new_chi2.items() if contacts or old_chi2.get(v) != row}
+        )
+        for v, row in changed.items():
+            node = nodes[v]
+            before = node._chi1_previous if previous else None
+            if contacts is None:
+                node._commit(chi1[v], row, chi3)
+            else:
+                node._commit(chi1[v], row, chi3, contacts.get(v))
+            if previous:
+                node._chi1_previous = before
+
+    def _replace_external_edges(self) -> None:
+        """Give the graph the model's external edges (as the object engine does): all ``2 N1 N2``
+        with the model's output function, or none (the model wires its own each commit)."""
+        net, model = self.network, self.model
+        graph, nodes = net.graph, net.nodes
+        for u, v, kind in list(graph.edges(data="kind")):
+            if kind != "external":
+                continue
+            if net.all_external_edges:
+                graph.edges[u, v]["edge"] = model.make_edge(nodes[u], nodes[v])
+            else:
+                graph.remove_edge(u, v)
 
     def _rewire(self, old: Correspondences, new: Correspondences) -> None:
-        """Materialise the external edges with ``omega = 1`` of ``new`` in ``network.graph``,
-        touching only the edges that changed (nothing when all ``2 N1 N2`` are materialised)."""
+        """Materialise the external edges ``new`` needs in ``network.graph``, touching only the
+        edges that changed (nothing when all ``2 N1 N2`` are materialised)."""
         net = self.network
         if net.all_external_edges:
             return
-        before = set(zip(old.targets.tolist(), old.vertices[old.rows].tolist(), strict=True))
-        after = set(zip(new.targets.tolist(), new.vertices[new.rows].tolist(), strict=True))
+        pairs = _transmitted_pairs if self.model is None else self.model.edge_pairs
+        before, after = pairs(old), pairs(new)
         graph = net.graph
-        gone = [e for e in before - after if graph.has_edge(*e)]
-        graph.remove_edges_from(gone)
+        graph.remove_edges_from([e for e in before - after if graph.has_edge(*e)])
+        nodes = net.nodes
         for source, target in sorted(after - before):
-            net._add_external(source, target)
+            if self.model is None:
+                net._add_external(source, target)
+            else:
+                edge = self.model.make_edge(nodes[source], nodes[target])
+                graph.add_edge(source, target, edge=edge, kind="external")

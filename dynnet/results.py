@@ -96,6 +96,13 @@ def state_arrays(result) -> dict[str, np.ndarray]:
         arrays["correspondence_faces"] = np.asarray(corr.faces, dtype=np.int64)
         arrays["correspondence_normals"] = np.asarray(corr.normals, dtype=np.float64)
         arrays["correspondence_gaps"] = np.asarray(corr.gaps, dtype=np.float64)
+        # the converging mode's contact forces, one per contact vertex (lambda >= 0)
+        nodes = [net.node(int(v)) for v in corr.vertices]
+        arrays["contact_vertices"] = np.asarray(corr.vertices, dtype=np.int64)
+        arrays["contact_forces"] = np.array(
+            [0.0 if n.contact is None else n.contact.force for n in nodes], dtype=np.float64
+        )
+        arrays["contact_normals"] = np.asarray(corr.normals, dtype=np.float64).reshape(-1, 3)
     arrays["history_round"] = np.array([r.round for r in result.history], dtype=np.int64)
     for name, values in result.history_arrays().items():
         arrays[f"history_{name}"] = np.asarray(values)

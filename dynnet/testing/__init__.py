@@ -1,11 +1,55 @@
-"""Public helpers for property-testing dynnet and your own detectors: hypothesis strategies.
+"""Public helpers for property-testing dynnet and your own detectors and variants.
 
->>> from dynnet.testing import small_networks
->>> from hypothesis import given
->>> @given(small_networks())
-... def test_fixed_nodes_unmoved(case): ...
+* hypothesis strategies: :func:`small_networks` (random networks from arrays),
+  :func:`penetrating_scenes` and :func:`meshes` (from :mod:`dynnet.testing.scenes`);
+* small fixed scenes: :func:`two_boxes`, :func:`sphere_into_box`, :func:`three_objects`;
+* invariant checks that recompute everything from a saved state, independently of the engines
+  (:mod:`dynnet.testing.checks`): fixed nodes unmoved, free nodes balanced, action = reaction,
+  contacts closed, no vertex inside another body, surface crossings; :func:`check_all`.
+
+docs/testing.md has an example property test to copy.
 """
 
+from dynnet.testing.checks import (
+    CheckResult,
+    Forces,
+    Report,
+    action_equals_reaction,
+    assert_action_equals_reaction,
+    assert_all,
+    assert_contacts_closed,
+    assert_fixed_nodes_unmoved,
+    assert_free_nodes_balanced,
+    assert_no_surface_crossings,
+    assert_no_vertex_inside,
+    check_all,
+    contacts_closed,
+    fixed_nodes_unmoved,
+    forces,
+    free_nodes_balanced,
+    load_state,
+    no_vertex_inside,
+    point_mesh_distance,
+    state_from_run,
+    surface_crossings,
+    winding_numbers,
+)
+from dynnet.testing.scenes import (
+    meshes,
+    penetrating_scenes,
+    sphere_into_box,
+    three_objects,
+    two_boxes,
+)
 from dynnet.testing.strategies import NetworkCase, ProximityDetector, small_networks
 
-__all__ = ["NetworkCase", "ProximityDetector", "small_networks"]
+__all__ = [
+    "CheckResult", "Forces", "NetworkCase", "ProximityDetector", "Report",
+    "action_equals_reaction", "assert_action_equals_reaction", "assert_all",
+    "assert_contacts_closed", "assert_fixed_nodes_unmoved", "assert_free_nodes_balanced",
+    "assert_no_surface_crossings", "assert_no_vertex_inside", "check_all", "contacts_closed",
+    "fixed_nodes_unmoved", "forces", "free_nodes_balanced", "load_state", "meshes",
+    "no_vertex_inside", "penetrating_scenes", "point_mesh_distance", "small_networks",
+    "sphere_into_box", "state_from_run", "surface_crossings", "three_objects", "two_boxes",
+    "winding_numbers",
+]  # fmt: skip

@@ -44,7 +44,7 @@ class ProximityDetector:
 
 @dataclass
 class NetworkCase:
-    """The arrays of a generated network, ready for ``DynamicNetwork.from_arrays(**case.arrays)``."""
+    """A generated network's arrays, ready for ``DynamicNetwork.from_arrays(**case.arrays)``."""
 
     rest_positions: np.ndarray
     object_index: np.ndarray

@@ -19,7 +19,7 @@ import numpy as np
 
 def _apply(matrix: np.ndarray, vectors: np.ndarray) -> np.ndarray:
     """``matrix @ vector`` for one or many matrices and vectors (broadcasting)."""
-    return np.einsum("...ij,...j->...i", matrix, vectors)
+    return np.einsum("...ij,...j->...i", matrix, vectors, optimize=True)
 
 
 def _per_row(scalars) -> np.ndarray:

@@ -326,6 +326,8 @@ class Scheduler:
         self.rounds = 0
         self.status: str | None = None
         self._detected = np.zeros(0)
+        #: depths below this count as touching, not penetrating (rounding of a closed gap)
+        self._depth_floor = 1e-9 * length
         positions = network.rest_positions
         self._blow_up = 1e3 * max(float(np.ptp(positions, axis=0).max()), length)
 
@@ -423,7 +425,7 @@ class Scheduler:
             max_penetration=float(depth.max(initial=0.0)),
             max_force=float(magnitude[mobile].max(initial=0.0)),
             max_force_all=float(magnitude.max(initial=0.0)),
-            penetrating=int(np.count_nonzero(depth > 0)),
+            penetrating=int(np.count_nonzero(depth > self._depth_floor)),
             contacts=len(correspondences),
             alpha=math.nan,
             empty_chi2_divisions=int(empty),

@@ -83,12 +83,14 @@ def spectrum(network: DynamicNetwork, weights: np.ndarray | None = None) -> Spec
         top, bottom = float(values[-1]), float(values[0])
     else:
         try:
-            top = float(eigsh(L, k=1, which="LA", return_eigenvectors=False, tol=1e-3)[0])
+            start = np.ones(size)  # a fixed start vector: the same alpha every run
+            top = float(eigsh(L, k=1, which="LA", return_eigenvectors=False, tol=1e-3,
+                              v0=start)[0])  # fmt: skip
         except ArpackNoConvergence as error:  # pragma: no cover - safety net
             top = float(np.max(error.eigenvalues))
         try:
             bottom = float(eigsh(L, k=1, sigma=-1e-6 * top, which="LM",
-                                 return_eigenvectors=False, tol=1e-3)[0])  # fmt: skip
+                                 return_eigenvectors=False, tol=1e-3, v0=start)[0])  # fmt: skip
         except (ArpackNoConvergence, RuntimeError):  # singular: a free object
             bottom = 0.0
     top = max(top, 1e-12)

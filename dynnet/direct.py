@@ -202,7 +202,7 @@ class _Model:
 class _Contacts:
     """The contacts of one detection: ``G``, the compliance ``C`` and the rest gaps."""
 
-    def __init__(self, model: _Model, found: Correspondences):
+    def __init__(self, model: _Model, found: Correspondences, margin: float = 0.0):
         self.found = found
         nodes, coefficients = contact_nodes(found)
         mobile = model.mobile[nodes]
@@ -213,9 +213,10 @@ class _Contacts:
         self.coefficients = np.where(mobile, coefficients, 0.0)[self.rows]
         self.normals = found.normals[self.rows]
         P = model.network.rest_positions
-        # g(d) = g_rest + G d with g_rest the gap at d = 0 (same n, beta)
+        # g(d) = g_rest + G d with g_rest the gap at d = 0 (same n, beta), less the margin the
+        # contacts are held at (options margin)
         self.g_rest = np.einsum("cj,cja,ca->c", coefficients[self.rows], P[nodes[self.rows]],
-                                self.normals)  # fmt: skip
+                                self.normals) - margin  # fmt: skip
         Dinv = model.A_diagonal_inverse()[self.nodes]  # (c, 4, 3, 3)
         jacobi = np.einsum("cj,ca,cjab,cb->c", self.coefficients**2, self.normals, Dinv,
                            self.normals)  # fmt: skip
@@ -449,6 +450,7 @@ def solve_equilibrium(
         require(isinstance(value, (int, float)) and math.isfinite(value) and value > 0,
                 name, value, "a termination threshold must be finite and > 0")  # fmt: skip
     detector = _detector(network, detector, opts, length)
+    margin = opts["margin"] * length
     weights = internal_weights(network, opts["internal_weights"])
     started = time.perf_counter()
     model = _Model(network, weights)
@@ -486,7 +488,7 @@ def solve_equilibrium(
     final_found, final_lam = found, np.zeros(len(found))
     iteration = 0
     for iteration in range(1, max_iterations + 1):
-        contacts = _Contacts(model, found)
+        contacts = _Contacts(model, found, margin)
         # warm start: contacts whose vertex was active last time, plus penetrating ones
         carried = carried_forces(previous_found, previous_lam, found)[contacts.rows]
         start = np.flatnonzero((carried > 0) | (contacts.gaps(d) < -tol))
@@ -527,7 +529,7 @@ def solve_equilibrium(
             status = "converged"
             break
     solve_time = time.perf_counter() - started
-    engine = ObjectEngine(network, ForceContact(), weights)
+    engine = ObjectEngine(network, ForceContact(margin=margin), weights)
     engine.commit(P + d, final_found, final_lam, chi3=iteration)
     return RunResult(
         network=network,

@@ -47,6 +47,9 @@ OPTIONS: dict[str, tuple] = {
     "step": ("schedule", "auto", "adaptive"),
     # heavy-ball momentum mu (0 = none; "auto" = from the spectrum)
     "momentum": (float, "auto"),
+    # force contact only: hold every contact vertex this many mean edge lengths outside the
+    # other surface, so that edges between contact vertices stop crossing faces
+    "margin": float,
 }
 
 MODES: dict[str, dict] = {
@@ -62,6 +65,7 @@ MODES: dict[str, dict] = {
         "balance_over": "all",
         "step": "schedule",
         "momentum": 0.0,
+        "margin": 0.0,
     },
     "converging": {
         "correspondence": "surface",
@@ -75,6 +79,7 @@ MODES: dict[str, dict] = {
         "balance_over": "mobile",
         "step": "auto",
         "momentum": 0.7,
+        "margin": 0.0,
     },
 }
 
@@ -116,5 +121,10 @@ def resolve(mode: str, options: Mapping | None = None) -> dict:
         raise InputError(
             "options.contact = 'force' needs options.correspondence = 'surface': a contact force "
             "acts along the normal of the triangle a vertex touches"
+        )
+    if resolved["margin"] > 0 and resolved["contact"] != "force":
+        raise InputError(
+            "options.margin > 0 needs options.contact = 'force': the margin is a target gap for "
+            "the contact forces"
         )
     return resolved

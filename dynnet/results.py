@@ -124,6 +124,19 @@ def _object_meshes(arrays: dict[str, np.ndarray], names) -> dict[str, tuple]:
     return out
 
 
+def _crossings(arrays: dict[str, np.ndarray]) -> dict:
+    """What vertex contact leaves: edges of one object's surface through another's faces, and the
+    intersection volume of the deformed solids (None without manifold3d)."""
+    from dynnet.testing.checks import surface_crossings
+
+    found = surface_crossings(arrays)
+    volume = found.details.get("volume")
+    return {
+        "edge_triangle_crossings": int(found.details.get("crossings", 0)),
+        "intersection_volume": None if volume is None else _finite_or_none(float(volume)),
+    }
+
+
 def _report(result, scenario, arrays, wall_time_s: float, setup_time_s: float | None) -> dict:
     import dynnet
 
@@ -167,6 +180,7 @@ def _report(result, scenario, arrays, wall_time_s: float, setup_time_s: float | 
         "external_edges_conceptual": int(net.external_edges_conceptual),
         "active_external_edges": int(net.active_external_edges),
         "objects": objects,
+        "surface_crossings": _crossings(arrays),
         "scenario": {
             "name": None if scenario is None else scenario.name,
             "text": None if scenario is None else scenario.source,

@@ -249,7 +249,8 @@ def _default_detector(options: dict, length: float):
 
     if options["correspondence"] == "surface":
         return SurfacePointDetector(
-            band=options["band"] * length, hysteresis=options["hysteresis"] * length
+            band=(options["band"] + options["margin"]) * length,
+            hysteresis=options["hysteresis"] * length,
         )
     return NearestVertexDetector()
 
@@ -315,7 +316,7 @@ class Scheduler:
         model_class = CONTACT_MODELS[opts["contact"]]
         self.model = (
             model_class(split=opts["split"], correction=opts["correction"])
-            if opts["contact"] == "transmitted" else model_class()
+            if opts["contact"] == "transmitted" else model_class(margin=opts["margin"] * length)
         )  # fmt: skip
         weights = internal_weights(network, opts["internal_weights"])
         self.engine = engines[engine](network, self.model, weights)

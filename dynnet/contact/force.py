@@ -122,13 +122,17 @@ class ForceContact:
     ----------
     omega : float
         Relaxation of the force update (1 closes a lone contact's gap in one step).
+    margin : float
+        The gap every contact is driven to (0: touching). A small margin keeps the edges between
+        contact vertices from crossing the other surface's faces.
     """
 
     name = "force"
     needs_surface = True
 
-    def __init__(self, omega: float = 1.0):
+    def __init__(self, omega: float = 1.0, margin: float = 0.0):
         self.omega = omega
+        self.margin = margin
 
     # -- the object engine's view ----------------------------------------------------------------
     @staticmethod
@@ -165,6 +169,7 @@ class ForceContact:
         movable = D > 0
         updated = np.zeros(len(correspondences))
         updated[movable] = formulas.contact_force_update(
-            carried[movable], correspondences.gaps[movable], alpha, D[movable], self.omega
+            carried[movable], correspondences.gaps[movable] - self.margin, alpha, D[movable],
+            self.omega,
         )
         return engine.push(chi1_prime, correspondences, updated - carried, alpha), updated

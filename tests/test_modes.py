@@ -1,0 +1,78 @@
+"""Modes and options: validation, and what single options change."""
+
+import numpy as np
+import pytest
+
+import dynnet
+from dynnet.errors import InputError
+from dynnet.meshes import paper_scene
+from dynnet.modes import MODES, OPTIONS, resolve
+from dynnet.testing import sphere_into_box, surface_crossings, two_boxes
+
+
+def test_every_mode_sets_every_option():
+    for mode, values in MODES.items():
+        assert set(values) == set(OPTIONS), mode
+        assert resolve(mode) == values
+
+
+@pytest.mark.parametrize(
+    "mode, options, words",
+    [
+        ("converge", None, "did you mean 'converging'"),
+        ("paper", {"splitt": "conserving"}, "did you mean 'split'"),
+        ("paper", {"split": "evenly"}, "options.split = 'evenly'"),
+        ("converging", {"band": -1.0}, "options.band = -1.0"),
+        ("converging", {"momentum": "fast"}, "options.momentum"),
+        ("paper", {"contact": "force"}, "needs options.correspondence = 'surface'"),
+        ("paper", {"margin": 0.1}, "options.margin > 0 needs"),
+    ],
+)
+def test_bad_modes_and_options_are_refused_with_the_rule(mode, options, words):
+    with pytest.raises(InputError, match=words):
+        resolve(mode, options)
+
+
+def test_momentum_of_one_is_refused():
+    net = dynnet.DynamicNetwork.from_meshes(two_boxes())
+    with pytest.raises(InputError, match="momentum must be < 1"):
+        dynnet.Scheduler(net, options={"momentum": 1.0})
+
+
+def test_force_contact_refuses_vertex_correspondences():
+    net = dynnet.DynamicNetwork.from_meshes(two_boxes())
+    with pytest.raises(InputError, match="surface normals"):
+        dynnet.run(net, lambda x: {}, max_rounds=2)
+
+
+def test_constant_alpha_above_the_stability_limit_warns():
+    net = dynnet.DynamicNetwork.from_meshes(two_boxes())
+    with pytest.warns(dynnet.scheduler.StabilityWarning, match="stability limit"):
+        dynnet.Scheduler(net, alpha=10.0)
+
+
+@pytest.mark.parametrize("scene, margin", [(sphere_into_box, 0.05), (two_boxes, 0.1)])
+def test_margin_holds_contacts_outside_and_removes_crossings(scene, margin):
+    """With a margin the contact vertices settle that far outside the other surface: no edge
+    crosses a face, while without it the converged contact leaves crossings."""
+    plain = dynnet.run(dynnet.DynamicNetwork.from_meshes(scene()), engine="vectorized")
+    net = dynnet.DynamicNetwork.from_meshes(scene())
+    held = dynnet.run(net, engine="vectorized", options={"margin": margin})
+    assert plain.converged and held.converged
+    assert surface_crossings(plain).value > 0
+    assert surface_crossings(held).value == 0
+    margin = margin * net.mean_edge_length()
+    gaps = [n.contact.gap for n in net.nodes if n.contact is not None and n.contact.force > 0]
+    assert gaps and np.allclose(gaps, margin, atol=0.1 * margin)
+
+
+def test_paper_mode_reports_divergence_honestly_on_the_paper_scene():
+    """alpha = 0.1 is past the stability limit of the paper's own scene (paper-findings 4):
+    the run stops as 'diverged', never with NaN in the state."""
+    net = dynnet.DynamicNetwork.from_meshes(paper_scene())
+    with pytest.warns(dynnet.scheduler.StabilityWarning):
+        result = dynnet.run(net, mode="paper", options={"step": "auto"}, alpha=0.1,
+                            engine="vectorized", max_rounds=400)
+    assert result.status == "diverged" and not result.converged
+    assert np.isfinite(net.positions()).all()
+    assert result.rounds < 400

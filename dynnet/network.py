@@ -8,6 +8,7 @@ from itertools import combinations
 import networkx as nx
 import numpy as np
 
+from dynnet import formulas
 from dynnet.collision.base import Correspondences, Topology
 from dynnet.edges import ExternalEdge, InternalEdge
 from dynnet.errors import InputError, require
@@ -89,18 +90,30 @@ class DynamicNetwork:
         surface.setflags(write=False)
         self.topology = Topology(object_index, faces, face_object, surface)
         self.graph = nx.DiGraph()
+        K_inv = [m.K_inv for m in materials]
         self._nodes = [
-            Node(i, object_index[i], rest_positions[i], status[i],
-                 materials[object_index[i]].K_inv, external_input[i])
+            Node(i, object_index[i], rest_positions[i], status[i], K_inv[object_index[i]],
+                 external_input[i])
             for i in range(len(rest_positions))
         ]  # fmt: skip
-        for node in self._nodes:
-            self.graph.add_node(node.id, node=node, object=node.object, status=node.status)
-        for i, j in internal_edges.tolist():
-            K = materials[object_index[i]].K
-            a, b = self._nodes[i], self._nodes[j]
-            self.graph.add_edge(i, j, edge=InternalEdge(a, b, K), kind="internal")
-            self.graph.add_edge(j, i, edge=InternalEdge(b, a, K), kind="internal")
+        self.graph.add_nodes_from(
+            (node.id, {"node": node, "object": node.object, "status": node.status})
+            for node in self._nodes
+        )
+        K = [m.K for m in materials]
+        i, j = internal_edges.T
+        weights = np.asarray(formulas.internal_weight(status[i], status[j]), dtype=float)
+        nodes = self._nodes
+        self.graph.add_edges_from(
+            edge
+            for a, b, w in zip(i.tolist(), j.tolist(), weights.tolist(), strict=True)
+            for edge in (
+                (a, b, {"edge": InternalEdge(nodes[a], nodes[b], K[object_index[a]], w),
+                        "kind": "internal"}),
+                (b, a, {"edge": InternalEdge(nodes[b], nodes[a], K[object_index[a]], w),
+                        "kind": "internal"}),
+            )
+        )  # fmt: skip
         if all_external_edges:
             for a, b in combinations(range(self.n_objects), 2):
                 for i in np.flatnonzero(object_index == a):

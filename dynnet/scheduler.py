@@ -87,9 +87,11 @@ class GammaBetaStep:
 
 @dataclass
 class AdaptiveStep:
-    """The paper's future work (section 4): ``alpha`` grows by ``grow`` while the largest mobile
-    force falls and shrinks by ``shrink`` when it rises by more than ``tolerance`` (the start of
-    positive feedback); kept within ``[minimum, maximum]``."""
+    """The paper's future work (section 4): ``alpha`` grows by ``grow`` each round up to
+    ``maximum`` and shrinks by ``shrink`` when positive feedback starts: the largest mobile force
+    rising by more than ``tolerance`` for two rounds in a row (a single rise is usually a contact
+    switching, not feedback). It never goes below ``minimum``: with contact forces a smaller step
+    is not safer (the contact correction does not scale with ``alpha``)."""
 
     alpha: float
     maximum: float
@@ -99,9 +101,10 @@ class AdaptiveStep:
     minimum: float = 1e-6
 
     def __call__(self, chi3: int, history: list) -> float:
-        if len(history) >= 2:
-            before, now = history[-2].max_force, history[-1].max_force
-            factor = self.shrink if now > self.tolerance * before else self.grow
+        if len(history) >= 3:
+            a, b, c = (r.max_force for r in history[-3:])
+            rising = b > self.tolerance * a and c > self.tolerance * b
+            factor = self.shrink if rising else self.grow
             self.alpha = min(self.maximum, max(self.minimum, self.alpha * factor))
         return self.alpha
 
@@ -362,7 +365,7 @@ class Scheduler:
         start = 0.85 * limit if alpha is None else alpha
         if rule == "auto":
             return ConstantStep(start)
-        return AdaptiveStep(alpha=0.5 * start, maximum=0.95 * limit)
+        return AdaptiveStep(alpha=0.5 * start, maximum=0.95 * limit, minimum=0.1 * start)
 
     def settings(self) -> dict:
         """The mode, options, step rule and momentum in force (written into report.json)."""

@@ -29,7 +29,9 @@ def transmission_shares(
         return np.ones(len(targets)), np.maximum(own, 1.0), own == 0
     total = np.zeros(n_nodes)
     np.add.at(total, targets, correspondences.weights)
-    return correspondences.weights, total[targets], np.zeros(len(targets), dtype=bool)
+    divisor = total[targets]  # 0 only where every weight on v_m is 0: its force goes nowhere
+    return correspondences.weights, np.where(divisor > 0, divisor, 1.0), np.zeros(len(targets),
+                                                                              dtype=bool)
 
 
 class TransmittedContact:

@@ -85,7 +85,7 @@ def transition(
 def correspondence_target(
     positions: np.ndarray, targets: np.ndarray, weights: np.ndarray
 ) -> np.ndarray:
-    """The point a node is pulled toward: ``(1 / #chi2) sum_{w in chi2} chi1(w)`` (sections 2.9, 2.10).
+    """The point a node is pulled toward: ``(1/#chi2) sum_{w in chi2} chi1(w)`` (2.9, 2.10).
 
     ``targets`` are node ids, ``weights`` their weights (``1 / #chi2`` each for the paper's mean).
     One node: ``targets`` and ``weights`` of shape ``(m,)``, result ``(3,)``.
@@ -160,8 +160,10 @@ def external_signal(
     """``omega * (sum of internal signals toward v_m) / #chi2(v_m)`` (section 2.11).
 
     The source ``v_m`` passes the internal force it carries to the target ``v_n``; ``omega`` is 1
-    when ``v_m`` is in ``chi2(v_n)``, else 0. ``correspondence_count`` is the divisor, ``#chi2(v_m)``
-    or the replacement the caller chose when it is 0 (see :mod:`dynnet.scheduler`); it must be > 0.
+    when ``v_m`` is in ``chi2(v_n)``, else 0. ``correspondence_count`` is the divisor,
+    ``#chi2(v_m)``, or 1 when that is 0 (see :class:`dynnet.edges.ExternalEdge`). The conserving
+    split passes the weight of ``v_m`` in ``chi2(v_n)`` as ``omega`` and the total weight on ``v_m``
+    as the divisor.
 
     >>> external_signal(np.array([0.0, 0.0, 3.0]), 3, 1)
     array([0., 0., 1.])

@@ -1,7 +1,8 @@
 """Section 2.9: the isotropic force-displacement relation of one object.
 
 The paper turns the stress-strain law into a relation between the displacement of a vertex and the
-force on it: ``Delta = K_inv F`` and ``F = K Delta`` with ``k = E A0 / L0`` and Poisson's ratio ``h``.
+force on it: ``Delta = K_inv F`` and ``F = K Delta`` with ``k = E A0 / L0`` and Poisson's ratio
+``h``.
 """
 
 from __future__ import annotations

@@ -24,7 +24,9 @@ def _array(value, name: str, dtype, shape: tuple) -> np.ndarray:
     try:
         array = np.asarray(value, dtype=dtype)
     except (TypeError, ValueError) as error:
-        raise InputError(f"{name}: cannot be read as an array of {np.dtype(dtype)}: {error}")
+        raise InputError(
+            f"{name}: cannot be read as an array of {np.dtype(dtype)}: {error}"
+        ) from None
     if dtype is np.int64:
         raw = np.asarray(value)
         require(
@@ -185,8 +187,10 @@ class DynamicNetwork:
         st = _array(status, "status", np.int64, (n,))
         require(bool(np.isin(st, (0, 1)).all()), "status", sorted(set(st.tolist())),
                 "Status must be 0 (fixed) or 1 (mobile) (section 2.5)")  # fmt: skip
-        edges = _array(internal_edges, "internal_edges", np.int64,
-                       (None, 2)) if len(internal_edges) else np.zeros((0, 2), np.int64)  # fmt: skip
+        edges = (
+            _array(internal_edges, "internal_edges", np.int64, (None, 2))
+            if len(internal_edges) else np.zeros((0, 2), np.int64)
+        )  # fmt: skip
         if edges.size:
             require(bool(((edges >= 0) & (edges < n)).all()), "internal_edges",
                     "ids out of range", f"node ids must be in 0 .. {n - 1}")  # fmt: skip
@@ -345,16 +349,6 @@ class DynamicNetwork:
     def _add_external(self, source: int, target: int) -> None:
         edge = ExternalEdge(self._nodes[source], self._nodes[target])
         self.graph.add_edge(source, target, edge=edge, kind="external")
-
-    def _update_external_edges(self) -> None:
-        """Materialise exactly the external edges with ``omega = 1`` (unless all are)."""
-        if self.all_external_edges:
-            return
-        wanted = {(m, node.id) for node in self._nodes for m in node.chi2}
-        present = {(u, v) for u, v, kind in self.graph.edges(data="kind") if kind == "external"}
-        self.graph.remove_edges_from(present - wanted)
-        for source, target in sorted(wanted - present):
-            self._add_external(source, target)
 
     def __repr__(self) -> str:
         return (

@@ -27,7 +27,6 @@ from dynnet import Correspondences, DynamicNetwork, Material, Scheduler
 from dynnet.contact import TransmittedContact
 from dynnet.engines.object import ObjectEngine
 from dynnet.engines.vectorized import VectorizedEngine
-from dynnet.formulas import vector_norm
 from dynnet.meshes import Body, subdivided_box
 from dynnet.scheduler import HISTORY_FIELDS, correction_weights, penetrations
 
@@ -337,10 +336,10 @@ def test_each_engine_call_agrees_on_an_arbitrary_state(scene, seed, alpha, mu, c
     for f_b, empty_b in others:
         np.testing.assert_allclose(f_b, f_a, rtol=RTOL, atol=ATOL * force)
         assert empty_b == empty_a
-    corr = engines[0].correspondences  # depths: the scheduler's measure, and the engine's own
+    corr = engines[0].correspondences  # the scheduler's depth measure on each engine's state
     for e in engines[1:]:
-        depth = vector_norm(e.depths()[corr.vertices])
-        np.testing.assert_allclose(depth, penetrations(engines[0].positions(), corr), rtol=RTOL,
+        np.testing.assert_allclose(penetrations(e.positions(), e.correspondences),
+                                   penetrations(engines[0].positions(), corr), rtol=RTOL,
                                    atol=ATOL * length)  # fmt: skip
     staged = [e.transition(f_a, alpha, mu) for e in engines]
     for s in staged[1:]:

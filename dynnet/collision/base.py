@@ -129,7 +129,7 @@ class Correspondences:
 
     @classmethod
     def from_mapping(cls, mapping: Mapping[int, Iterable[int]]) -> Correspondences:
-        """Rows from ``{vertex: corresponding vertices}``, equal weights ``1/#chi2`` (the paper's mean).
+        """Rows from ``{vertex: corresponding vertices}``, weights ``1/#chi2`` (the paper's mean).
 
         Vertices with no corresponding vertex are dropped (their ``Cv`` is empty).
         """

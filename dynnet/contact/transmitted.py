@@ -58,8 +58,9 @@ class TransmittedContact:
     @staticmethod
     def edge_pairs(correspondences: Correspondences) -> set[tuple[int, int]]:
         """The external edges with ``omega = 1``: ``v_m -> v_n`` for ``v_m`` in ``chi2(v_n)``."""
-        return set(zip(correspondences.targets.tolist(),
-                       correspondences.vertices[correspondences.rows].tolist(), strict=True))  # fmt: skip
+        sources = correspondences.targets.tolist()
+        targets = correspondences.vertices[correspondences.rows].tolist()
+        return set(zip(sources, targets, strict=True))
 
     def make_edge(self, source, target) -> ExternalEdge:
         return ExternalEdge(source, target, split=self.split)

@@ -27,9 +27,9 @@ class ExternalEdge:
     so it never happens silently. docs/formalism.md explains the choice.
 
     ``split="conserving"`` replaces ``omega / #chi2(v_m)`` by the weight of ``v_m`` in
-    ``chi2(v_n)`` over the total weight of ``v_m`` in all the ``chi2`` it belongs to, so the source's
-    force is passed on exactly once (paper-findings item 5); the source reads those weights from
-    its ``chi4``.
+    ``chi2(v_n)`` over the total weight of ``v_m`` in all the ``chi2`` it belongs to, so the
+    source's force is passed on exactly once (paper-findings item 5); the source reads those
+    weights from its ``chi4``.
     """
 
     kind = "external"

@@ -46,6 +46,7 @@ import scipy.sparse as sp
 from dynnet import formulas
 from dynnet.collision.base import Correspondences
 from dynnet.contact.force import contact_nodes
+from dynnet.contact.transmitted import TransmittedContact
 from dynnet.errors import require
 from dynnet.network import DynamicNetwork
 from dynnet.nodes import ContactPoint, Node
@@ -105,13 +106,6 @@ def _same_rows(a: Correspondences, b: Correspondences) -> bool:
         for x, y in ((a.vertices, b.vertices), (a.offsets, b.offsets), (a.targets, b.targets),
                      (a.weights, b.weights))
     )  # fmt: skip
-
-
-def _transmitted_pairs(correspondences: Correspondences) -> set[tuple[int, int]]:
-    """The paper's external edges with ``omega = 1``: ``v_m -> v_n`` for ``v_m in chi2(v_n)``."""
-    sources = correspondences.targets.tolist()
-    targets = correspondences.vertices[correspondences.rows].tolist()
-    return set(zip(sources, targets, strict=True))
 
 
 class VectorizedEngine:
@@ -183,7 +177,7 @@ class VectorizedEngine:
         internal_weights: np.ndarray | None = None,
     ):
         self.network = network
-        self.model = model
+        self.model = TransmittedContact() if model is None else model
         n = network.n_nodes
         obj = network.object_index
         status = network.status
@@ -234,11 +228,9 @@ class VectorizedEngine:
         shown = network.correspondences()  # what the nodes show now
         self._chi2 = _chi2_rows(shown)
         self._contacts_shown = any(getattr(node, "contact", None) is not None for node in nodes)
-        if model is None:
-            self.correspondences = shown
-        else:  # as the object engine: the model wires its own external edges
-            self.correspondences = Correspondences.empty()
-            self._replace_external_edges()
+        # as the object engine: the model wires its own external edges
+        self.correspondences = Correspondences.empty()
+        self._replace_external_edges()
         #: the nodes' chi2 shows self.correspondences (False: rewrite every row at next commit)
         self._nodes_in_step = _same_rows(shown, self.correspondences)
         self.contact_forces = np.zeros(len(self.correspondences))
@@ -272,23 +264,6 @@ class VectorizedEngine:
             )
         return self._incoming @ signal
 
-    def _transmitted_forces(self, internal_on: np.ndarray) -> tuple[np.ndarray, int]:
-        """Section 2.11's external signals, ``(n, 3)``, and the ``#chi2 = 0`` divisions.
-
-        For every active edge ``v_m -> v_n`` (``v_m in chi2(v_n)``, ``omega = 1``):
-        ``formulas.external_signal(internal force on v_m, max(#chi2(v_m), 1), 1)``, as
-        :class:`~dynnet.edges.ExternalEdge` computes it.
-        """
-        corr = self.correspondences
-        out = np.zeros((self.network.n_nodes, 3))
-        target_node, source_node = corr.vertices[corr.rows], corr.targets
-        count = np.zeros(self.network.n_nodes, dtype=np.int64)
-        count[corr.vertices] = corr.counts
-        source_count = count[source_node]
-        signal = formulas.external_signal(internal_on[source_node], np.maximum(source_count, 1), 1)
-        np.add.at(out, target_node, signal)
-        return out, int(np.count_nonzero(source_count == 0))
-
     def forces(self) -> tuple[np.ndarray, int]:
         """Output functions of section 2.11 on the committed state.
 
@@ -302,12 +277,9 @@ class VectorizedEngine:
             :class:`~dynnet.edges.ExternalEdge`).
         """
         internal_on = self.internal_forces()
-        if self.model is None:
-            external, empty = self._transmitted_forces(internal_on)
-        else:
-            external, empty = self.model.external_forces(
-                self.network.n_nodes, self.correspondences, self.contact_forces, internal_on
-            )
+        external, empty = self.model.external_forces(
+            self.network.n_nodes, self.correspondences, self.contact_forces, internal_on
+        )
         return self._external_input + internal_on + external, int(empty)
 
     # -- section 2.9: transition and correction ------------------------------------------------
@@ -408,17 +380,6 @@ class VectorizedEngine:
         touched = np.unique(nodes)
         result[touched] = self._transition_from(result, touched, on, alpha)
         return result
-
-    # -- section 2.12: depth -------------------------------------------------------------------
-    def depths(self) -> np.ndarray:
-        """The depth vector of section 2.12 of every node from the committed state, ``(n, 3)``;
-        zero where ``chi2`` is empty."""
-        depth = np.zeros((self.network.n_nodes, 3))
-        corr = self.correspondences
-        if len(corr):
-            target = _row_targets(self.chi1, corr)
-            depth[corr.vertices] = formulas.penetration_depth(self.chi1[corr.vertices], target)
-        return depth
 
     # -- commit --------------------------------------------------------------------------------
     def commit(
@@ -539,14 +500,10 @@ class VectorizedEngine:
         net = self.network
         if net.all_external_edges:
             return
-        pairs = _transmitted_pairs if self.model is None else self.model.edge_pairs
-        before, after = pairs(old), pairs(new)
+        before, after = self.model.edge_pairs(old), self.model.edge_pairs(new)
         graph = net.graph
         graph.remove_edges_from([e for e in before - after if graph.has_edge(*e)])
         nodes = net.nodes
         for source, target in sorted(after - before):
-            if self.model is None:
-                net._add_external(source, target)
-            else:
-                edge = self.model.make_edge(nodes[source], nodes[target])
-                graph.add_edge(source, target, edge=edge, kind="external")
+            edge = self.model.make_edge(nodes[source], nodes[target])
+            graph.add_edge(source, target, edge=edge, kind="external")

@@ -13,15 +13,156 @@ Two more fixes live here, each a parameter:
   (paper-findings item 7). ``band = 0`` is the paper: only penetrating vertices correspond.
 * ``hysteresis``: a vertex keeps last round's triangle while that triangle is within
   ``hysteresis`` of the closest one (without it the contact set can cycle).
+
+The answer
+----------
+:meth:`SurfacePointDetector.reference` (``fast=False``) is its plain definition. For each object
+``B`` and each surface vertex ``x`` of the other objects within ``band`` of ``B``'s bounding box:
+the closest triangle of ``B`` (every triangle tried; on ties, which are common where the closest
+point lies on an edge or a vertex shared by several triangles, the smallest face index among the
+triangles within a relative :data:`TIE_TOLERANCE` of the closest distance); last round's triangle
+instead while it is within ``hysteresis``; in contact when inside ``B``
+(:func:`~dynnet.collision.geometry.inside`) or closer than ``band``; one row per vertex, the
+object with the smallest gap.
+
+How the default is fast (it runs once a round)
+----------------------------------------------
+Contacts move little between rounds, so it keeps *neighbour lists with a skin* (Verlet lists),
+certified by how far the vertices moved, and gives the reference's rows (the same vertices and
+faces; weights, normals and gaps within rounding):
+
+* At a *build* (positions ``X0``), every vertex near ``B`` gets its closest distance ``d0`` and the
+  list of ``B``'s triangles within ``d0 + skin`` of it, found with a KD-tree of the triangles'
+  centroids and conservative point-triangle bounds. Vertices farther than ``band + skin / 2`` and
+  outside ``B`` get no list.
+* A later call measures every vertex's displacement since the build; ``D`` is the largest. A
+  triangle's points move at most as far as its corners, so a distance changes by at most the
+  vertex's plus the triangle's displacement. While ``4 D <= skin`` the triangle closest now is in
+  the list (those outside it are farther than ``d0 + skin - 2 D``, the old closest one nearer than
+  ``d0 + 2 D``) and list vertices without a list stay out of contact; beyond, the lists are built
+  again. Within a list only the triangles whose lower bound (the build's, or the last call's,
+  minus the displacements since) is below the closest's upper bound are measured: one or two per
+  vertex.
+* Inside or not: the winding number of a closed mesh cannot change while the vertex stays off the
+  surface, so a vertex that was farther from ``B`` than the displacements keeps its status
+  (computed once with the exact ``"crossings"`` or ``"numpy"`` backend, carried from build to
+  build). The inside test runs only for the few vertices that came close to ``B`` and then moved
+  beyond the band. With a backend that is not exact (``"igl"``, ``"embree"``) or an open mesh
+  nothing is carried and the test runs at every call for the vertices outside the band.
+
+The cache belongs to the detector instance (one topology at a time); any positions may be passed,
+a big move only costs a build.
 """
 
 from __future__ import annotations
 
+import itertools
+from dataclasses import dataclass
+
 import numpy as np
+from scipy.spatial import cKDTree
 
 from dynnet.collision import geometry
 from dynnet.collision.base import Correspondences, Topology
 from dynnet.errors import require
+
+#: Two triangles tie when their distances to a vertex differ by less than this, relative to the
+#: distance plus the vertex's largest coordinate (far above rounding, far below any real gap).
+TIE_TOLERANCE = 1e-9
+
+#: Default skin, as a fraction of the median surface edge length.
+SKIN_FRACTION = 0.2
+
+#: Slack of every certified bound, relative to the scene's size plus its largest coordinate:
+#: covers the rounding of the distances (and is far above :data:`TIE_TOLERANCE`).
+_SLACK = 1e-6
+
+#: Inside status of a tracked vertex.
+_UNKNOWN, _OUTSIDE, _INSIDE = -1, 0, 1
+
+#: Inside backends whose answer is the exact winding number of a closed mesh, so it can be carried
+#: while a vertex stays off the surface.
+_EXACT_BACKENDS = ("crossings", "numpy")
+
+#: Point-triangle pairs measured at once by the reference (bounds memory).
+_CHUNK_PAIRS = 1 << 17
+
+
+@dataclass(frozen=True, eq=False)
+class _Body:
+    """What never changes about one object ``B`` as the other surface."""
+
+    index: int
+    face_ids: np.ndarray  # (F,) its faces in the topology, sorted
+    faces: np.ndarray  # (F, 3) node ids
+    nodes: np.ndarray  # sorted node ids its faces use
+    local: np.ndarray  # (F, 3) faces renumbered into ``nodes``
+    others: np.ndarray  # sorted surface nodes of the other objects (the queries)
+    backend: str  # the resolved inside backend
+    carry: bool  # inside status may be carried (exact backend on a closed mesh)
+
+
+@dataclass(frozen=True, eq=False)
+class _Static:
+    """Per-topology arrays, cached across calls."""
+
+    topology: Topology
+    bodies: tuple[_Body, ...]
+    watched: np.ndarray  # nodes whose displacement bounds everything (surface and face nodes)
+    face_body: np.ndarray  # (f,) each face's index into ``bodies``
+    columns: tuple[np.ndarray, np.ndarray, np.ndarray]  # the faces' corners, contiguous
+    skin: float  # the default skin (from the first positions)
+    unique: bool  # no vertex can have rows against two objects
+
+
+@dataclass(frozen=True, eq=False)
+class _Lists:
+    """One object's tracked vertices at a build (see the module notes)."""
+
+    tracked: np.ndarray  # (T,) node ids near B (sorted)
+    lower: np.ndarray  # (T,) a lower bound of each one's distance to B at the build
+    status: np.ndarray  # (T,) int8 inside status at the build, or _UNKNOWN
+    near: np.ndarray  # (N,) index into tracked of the vertices with lists
+    d0: np.ndarray  # (N,) their closest distance
+    f0: np.ndarray  # (N,) their closest face (index into the body's faces)
+    row: np.ndarray  # (E,) list entries: the near vertex (sorted)
+    face: np.ndarray  # (E,) the face (index into the body's faces; sorted within a row)
+    dist: np.ndarray  # (E,) its distance at the build
+
+
+@dataclass(frozen=True, eq=False)
+class _Merged:
+    """All objects' lists as one set of rows (one per near vertex and object)."""
+
+    vertex: np.ndarray  # (N,) node ids, sorted within each object
+    body: np.ndarray  # (N,) index into the static bodies
+    status: np.ndarray  # (N,) int8
+    d0: np.ndarray  # (N,)
+    f0: np.ndarray  # (N,) global face ids
+    row: np.ndarray  # (E,) sorted
+    face: np.ndarray  # (E,) global face ids, sorted within each row
+    dist: np.ndarray  # (E,)
+
+
+@dataclass(eq=False)
+class _Chain:
+    """Bounds at the last call, refreshed every call (tighter than the build's as ``D`` grows)."""
+
+    positions: np.ndarray  # the last call's positions
+    lower: np.ndarray  # (E,) a lower bound of each entry's distance then
+    upper: np.ndarray  # (N,) an upper bound of each row's closest distance then (or inf)
+    face: np.ndarray  # (N,) the face it is the distance to (global id)
+
+
+@dataclass(frozen=True, eq=False)
+class _Epoch:
+    static: _Static
+    positions: np.ndarray  # X0, a copy
+    skin: float
+    slack: float
+    lists: tuple[_Lists, ...]
+    merged: _Merged
+    chain: _Chain
 
 
 class SurfacePointDetector:
@@ -36,9 +177,16 @@ class SurfacePointDetector:
         Keep last round's triangle while it is within this distance of the closest (>= 0).
     backend : str
         The inside-test backend of :func:`dynnet.collision.geometry.inside`.
+    fast : bool
+        ``True``: the certified neighbour lists of the module notes (same answer). ``False``: the
+        plain :meth:`reference` (every vertex against every triangle).
+    skin : float, optional
+        The neighbour lists' skin (a distance > 0): longer lists, built less often. Default:
+        :data:`SKIN_FRACTION` of the median surface edge length.
 
     Only surface vertices are tested, each against every other object's surface; a vertex near
-    two objects corresponds to the one with the smaller gap.
+    two objects corresponds to the one with the smaller gap. ``builds`` counts the neighbour
+    lists' builds.
 
     Examples
     --------
@@ -57,15 +205,31 @@ class SurfacePointDetector:
 
     wants_previous = True
 
-    def __init__(self, band: float = 0.0, hysteresis: float = 0.0, backend: str = "auto"):
+    def __init__(
+        self,
+        band: float = 0.0,
+        hysteresis: float = 0.0,
+        backend: str = "auto",
+        *,
+        fast: bool = True,
+        skin: float | None = None,
+    ):
         for name, value in (("band", band), ("hysteresis", hysteresis)):
             require(isinstance(value, (int, float)) and np.isfinite(value) and value >= 0,
                     name, value, "must be a finite distance >= 0")  # fmt: skip
         require(backend in ("auto",) + geometry.INSIDE_BACKENDS, "backend", backend,
                 f"one of {('auto',) + geometry.INSIDE_BACKENDS}")  # fmt: skip
+        require(isinstance(fast, bool), "fast", fast, "must be a bool")
+        require(skin is None or (isinstance(skin, (int, float)) and np.isfinite(skin) and skin > 0),
+                "skin", skin, "must be None or a finite distance > 0")  # fmt: skip
         self.band = float(band)
         self.hysteresis = float(hysteresis)
         self.backend = backend
+        self.fast = fast
+        self.skin = None if skin is None else float(skin)
+        self._static: _Static | None = None
+        self._epoch: _Epoch | None = None
+        self.builds = 0
 
     def __call__(
         self,
@@ -73,13 +237,48 @@ class SurfacePointDetector:
         topology: Topology,
         previous: Correspondences | None = None,
     ) -> Correspondences:
-        faces_all = topology.faces
-        if faces_all is None:
+        if topology.faces is None or topology.face_object is None:
             topology.object_faces(0)  # raises the "needs faces" error
-        best: dict[str, list[np.ndarray]] = {k: [] for k in ("v", "f", "bary", "n", "g")}
-        keep_previous = (
-            self.hysteresis > 0 and previous is not None and previous.on_surface and len(previous)
-        )
+        if not self.fast:
+            return self.reference(positions, topology, previous)
+        positions = np.asarray(positions, dtype=float)
+        static = self._static_for(topology, positions)
+        epoch = self._epoch
+        if epoch is None or epoch.static is not static or epoch.positions.shape != positions.shape:
+            epoch = self._build(static, positions, None)
+        moved = positions - epoch.positions
+        moved = np.sqrt(np.einsum("ij,ij->i", moved, moved))
+        if not 4.0 * float(moved[static.watched].max(initial=0.0)) + epoch.slack <= epoch.skin:
+            epoch = self._build(static, positions, epoch)
+            moved = np.zeros(positions.shape[0])
+        previous = previous if self._keeps(previous) else None
+        return self._evaluate(static, epoch, positions, moved, previous)
+
+    # --- the reference ------------------------------------------------------------------------
+
+    def reference(
+        self,
+        positions: np.ndarray,
+        topology: Topology,
+        previous: Correspondences | None = None,
+        closest: str = "brute",
+    ) -> Correspondences:
+        """The plain definition of the answer (``fast=False``), object by object.
+
+        ``closest``: ``"brute"`` tries every triangle (the definition, with its tie rule);
+        ``"auto"``, ``"igl"`` or ``"numpy"`` use
+        :func:`~dynnet.collision.geometry.closest_points_on_triangles` instead, whose ties are
+        broken otherwise (exactly equal distances only, or by libigl): equally close faces may
+        differ. ``"auto"`` is this detector before it had a fast path.
+        """
+        require(closest in ("brute", "auto", "igl", "numpy"), "closest", closest,
+                "one of 'brute', 'auto', 'igl', 'numpy'")  # fmt: skip
+        faces_all = topology.faces
+        if faces_all is None or topology.face_object is None:
+            topology.object_faces(0)  # raises the "needs faces" error
+        positions = np.asarray(positions, dtype=float)
+        keep_previous = self._keeps(previous)
+        found = []
         for other in range(topology.n_objects):
             face_ids = np.flatnonzero(topology.face_object == other)
             faces = faces_all[face_ids]
@@ -92,39 +291,24 @@ class SurfacePointDetector:
             if candidates.size == 0:
                 continue
             points = positions[candidates]
-            local, bary, closest, d2 = geometry.closest_points_on_triangles(
-                points, positions, faces
-            )
+            if closest == "brute":
+                hit = _closest_brute_force(points, positions, faces)
+            else:
+                hit = geometry.closest_points_on_triangles(points, positions, faces,
+                                                           backend=closest)  # fmt: skip
             if keep_previous:
-                local, bary, closest, d2 = self._keep_previous(
-                    candidates, points, positions, faces, face_ids, previous,
-                    (local, bary, closest, d2),
-                )  # fmt: skip
+                hit = self._keep_previous(candidates, points, positions, faces, face_ids,
+                                          previous, hit)  # fmt: skip
+            local, bary, near, d2 = hit
             within = d2 < self.band**2 if self.band > 0 else np.zeros(len(points), dtype=bool)
             inner = geometry.inside(points, positions, faces, backend=self.backend)
-            contact = inner | within
-            if not contact.any():
-                continue
-            tri = positions[faces[local[contact]]]
-            normal = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
-            normal /= np.linalg.norm(normal, axis=1, keepdims=True)
-            gap = np.einsum("ij,ij->i", normal, points[contact] - closest[contact])
-            best["v"].append(candidates[contact])
-            best["f"].append(face_ids[local[contact]])
-            best["bary"].append(bary[contact])
-            best["n"].append(normal)
-            best["g"].append(gap)
-        if not best["v"]:
-            z = np.zeros((0, 3))
-            return Correspondences.on_triangles(
-                np.zeros(0, np.int64), z.astype(np.int64), z, np.zeros(0, np.int64), z, np.zeros(0)
-            )
-        v, f, bary, n, g = (np.concatenate(best[k]) for k in ("v", "f", "bary", "n", "g"))
-        # one row per vertex: the object with the smallest gap (ties: lowest face id)
-        order = np.lexsort((f, g, v))
-        keep = order[np.r_[True, v[order][1:] != v[order][:-1]]]
-        return Correspondences.on_triangles(
-            v[keep], faces_all[f[keep]], bary[keep], f[keep], n[keep], g[keep]
+            found.append(_rows(candidates, points, positions, faces, face_ids, local, bary, near,
+                               inner | within))  # fmt: skip
+        return _combine(found, faces_all)
+
+    def _keeps(self, previous) -> bool:
+        return bool(
+            self.hysteresis > 0 and previous is not None and previous.on_surface and len(previous)
         )
 
     def _keep_previous(self, candidates, points, positions, faces, face_ids, previous, found):
@@ -152,5 +336,451 @@ class SurfacePointDetector:
         d2[r] = old_d[keep] ** 2
         return local, bary, closest, d2
 
+    # --- the fast path ------------------------------------------------------------------------
+
+    def _static_for(self, topology: Topology, positions: np.ndarray) -> _Static:
+        static = self._static
+        if static is not None and static.topology is topology:
+            return static
+        faces_all = np.asarray(topology.faces, dtype=np.int64)
+        face_object = np.asarray(topology.face_object)
+        surface = np.asarray(topology.surface, dtype=bool)
+        objects = np.asarray(topology.object_index)
+        bodies = []
+        for other in range(topology.n_objects):
+            face_ids = np.flatnonzero(face_object == other)
+            if face_ids.size == 0:
+                continue
+            faces = faces_all[face_ids]
+            nodes = np.unique(faces)
+            closed = geometry.is_closed(faces)
+            backend = geometry.resolve_backend(self.backend, closed=closed)
+            bodies.append(_Body(
+                index=other, face_ids=face_ids, faces=faces, nodes=nodes,
+                local=np.searchsorted(nodes, faces),
+                others=np.flatnonzero(surface & (objects != other)), backend=backend,
+                carry=closed and backend in _EXACT_BACKENDS,
+            ))  # fmt: skip
+        watched = np.union1d(np.flatnonzero(surface), faces_all.reshape(-1))
+        face_body = np.full(faces_all.shape[0], -1, dtype=np.int64)
+        for i, body in enumerate(bodies):
+            face_body[body.face_ids] = i
+        columns = tuple(np.ascontiguousarray(faces_all[:, k]) for k in range(3))
+        edges = positions[faces_all] - positions[faces_all[:, [1, 2, 0]]]
+        edge = float(np.median(np.sqrt(np.einsum("fcx,fcx->fc", edges, edges)))) if len(
+            faces_all) else 0.0  # fmt: skip
+        skin = SKIN_FRACTION * edge if edge > 0 else 1.0
+        unique = len(bodies) <= 1 or (len(bodies) == 2 and topology.n_objects == 2)
+        static = _Static(topology, tuple(bodies), watched, face_body, columns, skin, unique)
+        self._static, self._epoch = static, None
+        return static
+
+    def _build(self, static: _Static, positions: np.ndarray, old: _Epoch | None) -> _Epoch:
+        """New neighbour lists at ``positions`` (carrying inside statuses from ``old``)."""
+        self.builds += 1
+        watched = positions[static.watched]
+        scale = float(np.ptp(watched, axis=0).max() + np.abs(watched).max()) if watched.size else 1.0
+        slack = _SLACK * scale
+        skin = static.skin if self.skin is None else self.skin
+        lists = tuple(
+            self._build_lists(body, positions, skin, slack,
+                              None if old is None else (old.lists[i], old.positions))
+            for i, body in enumerate(static.bodies)
+        )  # fmt: skip
+        merged = _merge(static, lists)
+        x0 = positions.copy()
+        chain = _Chain(x0, merged.dist, merged.d0, merged.f0)
+        self._epoch = _Epoch(static, x0, skin, slack, lists, merged, chain)
+        return self._epoch
+
+    def _build_lists(self, body: _Body, X, skin, slack, old) -> _Lists:
+        band, half = self.band, skin / 2.0
+        vertices = X[body.nodes]
+        lo, hi = vertices.min(axis=0), vertices.max(axis=0)
+        queries = X[body.others]
+        tracked = body.others[geometry.in_box(queries, lo - (band + half), hi + (band + half))]
+        t = tracked.size
+        none = np.zeros(0, np.int64)
+        if t == 0:
+            return _Lists(tracked, np.zeros(0), np.zeros(0, np.int8), none, np.zeros(0), none,
+                          none, none, np.zeros(0))  # fmt: skip
+        points = X[tracked]
+        a, b, c = X[body.faces[:, 0]], X[body.faces[:, 1]], X[body.faces[:, 2]]
+        centre = (a + b + c) / 3.0
+        radius = np.sqrt(np.maximum(np.maximum(_norm2(a - centre), _norm2(b - centre)),
+                                    _norm2(c - centre)))  # fmt: skip
+        widest = float(radius.max())
+        unit = _cross(b - a, c - a)
+        length = np.sqrt(_norm2(unit))
+        unit /= np.where(length > 0, length, 1.0)[:, None]
+        tree = None
+
+        # Bounds of each distance, inside statuses: from the last build where it tracked the
+        # vertex (carried by how far things moved since), else from the nearest centroid (it
+        # lies on its triangle: an upper bound; minus the widest triangle: a lower bound).
+        status = np.full(t, _UNKNOWN, dtype=np.int8)
+        if body.carry:
+            status[~geometry.in_box(points, lo, hi)] = _OUTSIDE
+        lower = np.full(t, -np.inf)
+        upper = np.full(t, np.inf)
+        same = np.zeros(t, dtype=bool)
+        if old is not None and old[0].tracked.size:
+            lists, x0 = old
+            j = np.minimum(np.searchsorted(lists.tracked, tracked), lists.tracked.size - 1)
+            same = lists.tracked[j] == tracked
+            step = np.sqrt(_norm2(points - x0[tracked]))
+            reach = float(np.sqrt(_norm2(vertices - x0[body.nodes])).max())
+            lower = np.where(same, lists.lower[j] - step - reach, -np.inf)
+            if body.carry:
+                carry = (same & (status == _UNKNOWN) & (lists.status[j] != _UNKNOWN)
+                         & (lower > slack))  # fmt: skip
+                status[carry] = lists.status[j[carry]]
+            if lists.near.size:
+                k = np.minimum(np.searchsorted(lists.near, j), lists.near.size - 1)
+                has = np.flatnonzero(same & (lists.near[k] == j))
+                f0 = body.faces[lists.f0[k[has]]]
+                moved = np.sqrt(np.maximum(np.maximum(
+                    _norm2(X[f0[:, 0]] - x0[f0[:, 0]]), _norm2(X[f0[:, 1]] - x0[f0[:, 1]])),
+                    _norm2(X[f0[:, 2]] - x0[f0[:, 2]])))  # fmt: skip
+                upper[has] = lists.d0[k[has]] + step[has] + moved
+
+        def nearest(which):
+            nonlocal tree
+            if tree is None:
+                tree = cKDTree(centre, balanced_tree=False, compact_nodes=False)
+            if which.size:
+                dc, _ = tree.query(points[which], k=1)
+                upper[which] = np.minimum(upper[which], dc)
+                lower[which] = np.maximum(lower[which], dc - widest)
+
+        nearest(np.flatnonzero(~same))
+        far = (lower > band + half + slack) if body.carry else np.zeros(t, dtype=bool)
+
+        def search(which, cap):
+            """Closest distances ``d0`` and lists (all faces within ``d0 + skin``) of ``which``
+            where ``d0 <= cap``; elsewhere ``d0 = inf`` and the lower bound rises above ``cap``."""
+            nearest(which[np.isinf(upper[which])])
+            p = points[which]
+            reach = np.minimum(upper[which], cap) + skin + slack  # every face within reach
+            balls = tree.query_ball_point(p, reach + widest, return_sorted=False)
+            counts = np.fromiter(map(len, balls), dtype=np.int64, count=len(balls))
+            face = np.fromiter(itertools.chain.from_iterable(balls), dtype=np.int64,
+                               count=int(counts.sum()))  # fmt: skip
+            row = np.repeat(np.arange(which.size), counts)
+            # A lower bound: the height over the face's plane, and the distance in the plane to
+            # the disc of radius ``radius`` around its centroid that holds it.
+            diff = p[row] - centre[face]
+            height2 = np.einsum("ij,ij->i", diff, unit[face]) ** 2
+            planar = np.sqrt(np.maximum(_norm2(diff) - height2, 0.0)) - radius[face]
+            ok = height2 + np.maximum(planar, 0.0) ** 2 <= reach[row] ** 2
+            row, face = row[ok], face[ok]
+            dist = np.sqrt(_closest_points(p[row], a[face], b[face], c[face]))
+            d0 = np.full(which.size, np.inf)
+            f0 = np.full(which.size, -1, dtype=np.int64)
+            if row.size:
+                present = row[np.r_[True, row[1:] != row[:-1]]]
+                dense = np.cumsum(np.r_[False, row[1:] != row[:-1]])  # rows renumbered 0 ..
+                pick = _pick(dense, face, dist, np.zeros(present.size))
+                d0[present], f0[present] = dist[pick], face[pick]
+            bound = np.minimum(d0, reach - slack)
+            exact = d0 <= cap
+            d0[~exact] = np.inf
+            keep = exact[row] & (dist <= d0[row] + skin + slack)
+            lower[which] = np.where(exact, d0, np.maximum(lower[which], bound))
+            return d0, f0, which[row[keep]], face[keep], dist[keep]
+
+        def test(which):
+            if which.size:
+                inner = geometry.inside_compact(points[which], vertices, body.local, body.backend)
+                status[which] = np.where(inner, _INSIDE, _OUTSIDE)
+
+        # 1. The vertices not certainly far: the closest distance where it is below the far
+        #    limit (else they are far too, if outside).
+        limit = band + half + slack
+        d0 = np.full(t, np.inf)
+        f0 = np.full(t, -1, dtype=np.int64)
+        parts = []
+        searched = np.flatnonzero(~far)
+        if searched.size:
+            d, f, r, fc, dist = search(searched, limit if body.carry else np.inf)
+            d0[searched], f0[searched] = d, f
+            parts.append((r, fc, dist))
+        # 2. Inside tests where the status is needed and unknown: the far vertices (to be skipped
+        #    they must be outside) and those with lists farther than min(skin / 2, band) from the
+        #    surface (so that their status carries through the lists' lifetime).
+        if body.carry:
+            far = np.isinf(d0)
+            test(np.flatnonzero((status == _UNKNOWN) & (d0 > min(half, band) + slack)))
+            # 3. Far vertices inside need lists too.
+            deep = np.flatnonzero(far & (status == _INSIDE))
+            if deep.size:
+                d, f, r, fc, dist = search(deep, np.inf)
+                d0[deep], f0[deep] = d, f
+                parts.append((r, fc, dist))
+                far[deep] = False
+        near_mask = ~far & ~((d0 > limit) & (status == _OUTSIDE))
+        near = np.flatnonzero(near_mask)
+        row = np.concatenate([part[0] for part in parts]) if parts else none
+        face = np.concatenate([part[1] for part in parts]) if parts else none
+        dist = np.concatenate([part[2] for part in parts]) if parts else np.zeros(0)
+        keep = near_mask[row]
+        row, face, dist = row[keep], face[keep], dist[keep]
+        order = np.argsort(row * body.faces.shape[0] + face)
+        # rows renumbered 0 .. N - 1 in the order of ``near``; faces sorted within a row
+        row, face, dist = (np.cumsum(near_mask) - 1)[row[order]], face[order], dist[order]
+        return _Lists(tracked, lower, status, near, d0[near], f0[near], row, face, dist)
+
+    def _evaluate(self, static: _Static, epoch: _Epoch, X, moved, previous) -> Correspondences:
+        """This call's rows: per near vertex, the list entries that can still be the closest."""
+        m, slack, faces_all = epoch.merged, epoch.slack, static.topology.faces
+        if m.vertex.size == 0:
+            return _combine([], faces_all)
+        columns = static.columns
+        face_step = np.maximum(np.maximum(moved[columns[0]], moved[columns[1]]), moved[columns[2]])
+        reach = np.array([moved[body.nodes].max() for body in static.bodies])[m.body]
+        step = moved[m.vertex]
+        active = ~((m.status == _OUTSIDE) & (m.d0 - step - reach > self.band + slack))
+        which = np.flatnonzero(active)
+        if which.size == 0:
+            return _combine([], faces_all)
+
+        # Each entry's distance now is at least its build distance minus both displacements since
+        # the build, and at least its last-call bound minus both displacements since then; the
+        # closest distance is at most that to the build's (or the last call's) closest face plus
+        # the displacements.
+        chain = epoch.chain
+        if chain.positions is epoch.positions:
+            step1, face_step1 = step, face_step
+        else:
+            moved1 = X - chain.positions
+            moved1 = np.sqrt(np.einsum("ij,ij->i", moved1, moved1))
+            face_step1 = np.maximum(np.maximum(moved1[columns[0]], moved1[columns[1]]),
+                                    moved1[columns[2]])  # fmt: skip
+            step1 = moved1[m.vertex]
+        lower = np.maximum(m.dist - step[m.row] - face_step[m.face],
+                           chain.lower - step1[m.row] - face_step1[m.face])  # fmt: skip
+        upper = np.minimum(m.d0 + step + face_step[m.f0],
+                           chain.upper + step1 + face_step1[chain.face])  # fmt: skip
+        entry = np.flatnonzero(active[m.row] & (lower <= upper[m.row] + slack))
+        row = (np.cumsum(active) - 1)[m.row[entry]]
+        face = m.face[entry]
+        candidates, body, points = m.vertex[which], m.body[which], X[m.vertex[which]]
+
+        # Last round's triangles (hysteresis), where in the same object: found among the pairs,
+        # else measured as extra pairs.
+        n_pairs = row.size
+        p = points[row]
+        face_all = face
+        if previous is not None:
+            j = np.minimum(np.searchsorted(previous.vertices, candidates), len(previous) - 1)
+            old = np.asarray(previous.faces)[j]
+            valid = (previous.vertices[j] == candidates) & (old >= 0) & (old < faces_all.shape[0])
+            rows = np.flatnonzero(valid)
+            rows = rows[static.face_body[old[rows]] == body[rows]]
+            old_face = old[rows]
+            n_faces = faces_all.shape[0]
+            key, wanted = row * n_faces + face, rows * n_faces + old_face
+            at = np.minimum(np.searchsorted(key, wanted), max(n_pairs - 1, 0))
+            found = key[at] == wanted if n_pairs else np.zeros(wanted.size, dtype=bool)
+            missing = np.flatnonzero(~found)
+            if missing.size:
+                at[missing] = n_pairs + np.arange(missing.size)
+                p = np.concatenate([p, points[rows[missing]]])
+                face_all = np.concatenate([face, old_face[missing]])
+
+        # Distances of the pairs; per row the closest (the tie rule of the reference).
+        d2_all, bary_all = _closest_points(p, X[columns[0][face_all]], X[columns[1][face_all]],
+                                           X[columns[2][face_all]], barycentric=True)  # fmt: skip
+        dist = np.sqrt(d2_all[:n_pairs])
+        lower[entry] = dist
+        pick = _pick(row, face, dist, _tie_tolerance(points), sorted_faces=True)
+        gface, d2, bary = face[pick], d2_all[pick], bary_all[pick]
+        best = np.full(m.vertex.size, np.inf)
+        best[which] = dist[pick]
+        best_face = m.f0.copy()
+        best_face[which] = gface
+        chain.positions, chain.lower, chain.upper, chain.face = X.copy(), lower, best, best_face
+        if previous is not None and rows.size:
+            old_d2 = d2_all[at]
+            keep = (old_face != gface[rows]) & (np.sqrt(old_d2) <= np.sqrt(d2[rows]) + self.hysteresis)
+            r = rows[keep]
+            gface[r], bary[r], d2[r] = old_face[keep], bary_all[at[keep]], old_d2[keep]
+        tri = [X[col[gface]] for col in columns]
+        closest = bary[:, 0:1] * tri[0] + bary[:, 1:2] * tri[1] + bary[:, 2:3] * tri[2]
+
+        # In contact: within the band, or inside (carried, else tested).
+        within = d2 < self.band**2 if self.band > 0 else np.zeros(which.size, dtype=bool)
+        inner = np.zeros(which.size, dtype=bool)
+        need = np.flatnonzero(~within)
+        if need.size:
+            w = which[need]
+            s = m.status[w]
+            known = (s != _UNKNOWN) & (m.d0[w] - step[w] - reach[w] > slack)
+            inner[need[known]] = s[known] == _INSIDE
+            test = need[~known]
+            for k in np.unique(body[test]):
+                rows_k = test[body[test] == k]
+                one = static.bodies[k]
+                inner[rows_k] = geometry.inside_compact(points[rows_k], X[one.nodes], one.local,
+                                                        one.backend)  # fmt: skip
+        rows = _rows(candidates, points, X, faces_all, None, gface, bary, closest, inner | within)
+        return _combine([rows], faces_all, unique=static.unique)
+
     def __repr__(self) -> str:
         return f"SurfacePointDetector(band={self.band:g}, hysteresis={self.hysteresis:g})"
+
+
+def _rows(candidates, points, positions, faces, face_ids, local, bary, closest, contact):
+    """The rows (vertex, face, weights, normal, gap) of the candidates in ``contact``."""
+    if not contact.any():
+        return _empty_rows()
+    corners = faces[local[contact]]
+    a, b, c = positions[corners[:, 0]], positions[corners[:, 1]], positions[corners[:, 2]]
+    normal = _cross(b - a, c - a)
+    normal /= np.sqrt(_norm2(normal))[:, None]
+    gap = np.einsum("ij,ij->i", normal, points[contact] - closest[contact])
+    face = local[contact] if face_ids is None else face_ids[local[contact]]
+    return candidates[contact], face, bary[contact], normal, gap
+
+
+def _empty_rows():
+    return (np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros((0, 3)), np.zeros((0, 3)),
+            np.zeros(0))  # fmt: skip
+
+
+def _combine(found, faces_all, unique: bool = False) -> Correspondences:
+    """One row per vertex: the object with the smallest gap (ties: lowest face id).
+
+    ``unique``: no vertex has two rows (only two objects, each with faces).
+    """
+    found = [f for f in found if len(f[0])]
+    if not found:
+        z = np.zeros((0, 3))
+        return Correspondences.on_triangles(
+            np.zeros(0, np.int64), z.astype(np.int64), z, np.zeros(0, np.int64), z, np.zeros(0)
+        )
+    v, f, bary, n, g = (np.concatenate([x[k] for x in found]) for k in range(5))
+    if not unique:
+        order = np.lexsort((f, g, v))
+        keep = order[np.r_[True, v[order][1:] != v[order][:-1]]]
+        v, f, bary, n, g = v[keep], f[keep], bary[keep], n[keep], g[keep]
+    return Correspondences.on_triangles(v, faces_all[f], bary, f, n, g)
+
+
+def _merge(static: _Static, lists: tuple[_Lists, ...]) -> _Merged:
+    """The objects' lists as one set of rows (global face ids)."""
+    parts, offset = [], 0
+    for i, (body, one) in enumerate(zip(static.bodies, lists, strict=True)):
+        n = one.near.size
+        parts.append((one.tracked[one.near], np.full(n, i, dtype=np.int64), one.status[one.near],
+                      one.d0, body.face_ids[one.f0], one.row + offset, body.face_ids[one.face],
+                      one.dist))  # fmt: skip
+        offset += n
+    if not parts:
+        z, zi = np.zeros(0), np.zeros(0, np.int64)
+        return _Merged(zi, zi, np.zeros(0, np.int8), z, zi, zi, zi, z)
+    return _Merged(*(np.concatenate([p[k] for p in parts]) for k in range(8)))
+
+
+# --- point-triangle kernels -----------------------------------------------------------------
+
+
+def _norm2(x: np.ndarray) -> np.ndarray:
+    return np.einsum("ij,ij->i", x, x)
+
+
+def _cross(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    out = np.empty_like(x)
+    out[:, 0] = x[:, 1] * y[:, 2] - x[:, 2] * y[:, 1]
+    out[:, 1] = x[:, 2] * y[:, 0] - x[:, 0] * y[:, 2]
+    out[:, 2] = x[:, 0] * y[:, 1] - x[:, 1] * y[:, 0]
+    return out
+
+
+def _closest_points(p, a, b, c, barycentric: bool = False):
+    """Squared distances of the points to the triangles ``abc``, row by row (and barycentrics).
+
+    The projection on the triangle's plane when it falls inside the triangle, else the nearest
+    point of its three edges (first of ``ab``, ``ac``, ``bc`` on ties); triangles with ``sin`` of
+    the angle at ``a`` below ``1e-5`` count by their edges (the sliver rule of
+    :func:`~dynnet.collision.geometry.point_triangle_closest`, which this matches within
+    rounding with a third of its numpy operations). Returns ``d2`` or ``(d2, barycentric)``.
+    """
+    ab, ac, ap = b - a, c - a, p - a
+    d00, d01, d11 = _norm2(ab), np.einsum("ij,ij->i", ab, ac), _norm2(ac)
+    d20, d21 = np.einsum("ij,ij->i", ap, ab), np.einsum("ij,ij->i", ap, ac)
+    denom = _norm2(_cross(ab, ac))  # = d00 d11 - d01^2, without its cancellation on slivers
+    ok = denom > 1e-10 * d00 * d11
+    inv = 1.0 / np.where(ok, denom, 1.0)
+    v = (d11 * d20 - d01 * d21) * inv
+    w = (d00 * d21 - d01 * d20) * inv
+    inside = ok & (v >= 0) & (w >= 0) & (v + w <= 1)
+    diff = ap - v[:, None] * ab - w[:, None] * ac
+    face = np.where(inside, _norm2(diff), np.inf)
+    start, edge = np.stack([a, a, b]), np.stack([ab, ac, c - b])
+    rel = p[None] - start
+    length2 = np.einsum("kij,kij->ki", edge, edge)
+    along = np.einsum("kij,kij->ki", rel, edge) / np.where(length2 > 0, length2, 1.0)
+    np.clip(along, 0.0, 1.0, out=along)
+    rel -= along[..., None] * edge
+    to_edge = np.einsum("kij,kij->ki", rel, rel)
+    nearest = to_edge.argmin(axis=0)
+    d2 = np.where(inside, face, to_edge[nearest, np.arange(p.shape[0])])
+    if not barycentric:
+        return d2
+    t = along[nearest, np.arange(p.shape[0])]
+    # edges ab, ac, bc (nearest 0, 1, 2): weights (1 - t, t, 0), (1 - t, 0, t), (0, 1 - t, t)
+    bary = np.empty((p.shape[0], 3))
+    bary[:, 0] = np.where(inside, 1.0 - v - w, np.where(nearest == 2, 0.0, 1.0 - t))
+    bary[:, 1] = np.where(inside, v, np.where(nearest == 0, t, np.where(nearest == 2, 1.0 - t, 0.0)))
+    bary[:, 2] = np.where(inside, w, np.where(nearest == 0, 0.0, t))
+    return d2, bary
+
+
+def _tie_tolerance(points: np.ndarray) -> np.ndarray:
+    """Per point, the coordinate part of the tie tolerance (see :data:`TIE_TOLERANCE`)."""
+    return TIE_TOLERANCE * np.abs(points).max(axis=1)
+
+
+def _pick(row, face, dist, scale, sorted_faces: bool = False) -> np.ndarray:
+    """Per row (``row`` sorted, every row present), the index of its closest pair.
+
+    Among the pairs within ``TIE_TOLERANCE * dist + scale[row]`` of the row's smallest distance,
+    the one with the smallest face index (``sorted_faces``: faces already increase within a row).
+    """
+    if row.size == scale.size:  # one pair per row
+        return np.arange(row.size)
+    starts = np.flatnonzero(np.r_[True, row[1:] != row[:-1]])
+    least = np.minimum.reduceat(dist, starts)[row]
+    tied = np.flatnonzero(dist <= least * (1.0 + TIE_TOLERANCE) + scale[row])
+    if not sorted_faces:
+        tied = tied[np.lexsort((face[tied], row[tied]))]
+    return tied[np.r_[True, row[tied][1:] != row[tied][:-1]]]
+
+
+def _closest_brute_force(points, positions, faces):
+    """The reference's closest triangles: every point against every face, the tie rule.
+
+    Returns ``(local face, barycentric, closest point, squared distance)`` per point, with
+    :func:`~dynnet.collision.geometry.point_triangle_closest` for every pair.
+    """
+    triangles = positions[faces]
+    q, f = points.shape[0], faces.shape[0]
+    scale = _tie_tolerance(points)
+    local = np.empty(q, dtype=np.int64)
+    bary = np.empty((q, 3))
+    closest = np.empty((q, 3))
+    d2 = np.empty(q)
+    step = max(1, _CHUNK_PAIRS // f)
+    for start in range(0, q, step):
+        stop = min(q, start + step)
+        rows = np.repeat(np.arange(stop - start), f)
+        ids = np.tile(np.arange(f), stop - start)
+        p = points[start:stop][rows]
+        tri = triangles[ids]
+        pb, pc = geometry.point_triangle_closest(p, tri[:, 0], tri[:, 1], tri[:, 2])
+        pd2 = _norm2(p - pc)
+        pick = _pick(rows, ids, np.sqrt(pd2), scale[start:stop], sorted_faces=True)
+        local[start:stop], bary[start:stop] = ids[pick], pb[pick]
+        closest[start:stop], d2[start:stop] = pc[pick], pd2[pick]
+    return local, bary, closest, d2

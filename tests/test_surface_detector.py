@@ -1,0 +1,416 @@
+"""SurfacePointDetector: the fast path equals the reference, and the detector's semantics.
+
+The fast path (certified neighbour lists, carried inside statuses) must give the rows of the plain
+reference (every vertex against every triangle) on random deformed scenes, over sequences of calls
+with ``previous`` the last answer. The semantics are checked against independent oracles from
+:mod:`dynnet.testing.checks` (exact winding numbers, brute-force point-mesh distances).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from dynnet.collision import geometry
+from dynnet.collision.base import Correspondences, Topology
+from dynnet.collision.surface import SurfacePointDetector
+from dynnet.meshes import subdivided_box, uv_sphere
+from dynnet.testing.checks import point_mesh_distance, winding_numbers
+
+# --- scenes -------------------------------------------------------------------------------------
+
+
+def scene(meshes, interior=()):
+    """Positions and topology of ``[(vertices, faces), ...]``, then interior points (surface off).
+
+    ``interior``: ``[(object, points), ...]``, appended after every surface vertex so that the
+    surface vertices keep their ids.
+    """
+    positions, objects, faces, face_object = [], [], [], []
+    start = 0
+    for i, (vertices, tri) in enumerate(meshes):
+        positions.append(np.asarray(vertices, dtype=float))
+        objects.append(np.full(len(vertices), i))
+        faces.append(np.asarray(tri) + start)
+        face_object.append(np.full(len(tri), i))
+        start += len(vertices)
+    n_surface = start
+    for i, points in interior:
+        positions.append(np.asarray(points, dtype=float))
+        objects.append(np.full(len(points), i))
+    x = np.vstack(positions)
+    surface = np.arange(len(x)) < n_surface
+    topology = Topology(np.concatenate(objects), np.vstack(faces), np.concatenate(face_object),
+                        surface)  # fmt: skip
+    return x, topology
+
+
+def _rotation(rng) -> np.ndarray:
+    q, r = np.linalg.qr(rng.normal(size=(3, 3)))
+    q *= np.sign(np.diag(r))
+    return q if np.linalg.det(q) > 0 else -q
+
+
+def random_mesh(rng, kind: str, size: float):
+    """A box or a UV sphere of about ``size``, rotated, its vertices perturbed a little."""
+    if kind == "box":
+        mesh = subdivided_box(size, int(rng.integers(1, 4)))
+    else:
+        mesh = uv_sphere(size / 2, int(rng.integers(6, 13)), int(rng.integers(4, 9)))
+    vertices = np.array(mesh.vertices) @ _rotation(rng).T
+    vertices += rng.normal(scale=0.01 * size, size=vertices.shape)
+    return vertices, np.array(mesh.faces)
+
+
+def random_scene(seed: int, n_objects: int = 2):
+    """Overlapping random meshes: each next one placed at a random direction from the first."""
+    rng = np.random.default_rng(seed)
+    meshes = []
+    for i in range(n_objects):
+        size = rng.uniform(0.6, 1.4)
+        vertices, faces = random_mesh(rng, str(rng.choice(["box", "sphere"])), size)
+        if i:
+            direction = rng.normal(size=3)
+            vertices += direction / np.linalg.norm(direction) * rng.uniform(0.2, 0.9)
+        meshes.append((vertices, faces))
+    return rng, meshes
+
+
+def assert_same(found: Correspondences, expected: Correspondences):
+    np.testing.assert_array_equal(found.vertices, expected.vertices)
+    np.testing.assert_array_equal(found.faces, expected.faces)
+    np.testing.assert_array_equal(found.targets, expected.targets)
+    for name in ("weights", "normals", "gaps"):
+        np.testing.assert_allclose(getattr(found, name), getattr(expected, name), rtol=0,
+                                   atol=1e-9, err_msg=name)  # fmt: skip
+
+
+def run_both(x, topology, steps, band, hysteresis, **kwargs):
+    """Call a fast and a reference detector along ``steps`` (displacements), comparing each."""
+    fast = SurfacePointDetector(band, hysteresis, **kwargs)
+    reference = SurfacePointDetector(band, hysteresis, fast=False,
+                                     **{k: v for k, v in kwargs.items() if k != "skin"})
+    previous = None
+    answers = []
+    for step in steps:
+        x = x + step
+        found = fast(x, topology, previous)
+        assert_same(found, reference(x, topology, previous))
+        found.validate(topology)
+        previous = found
+        answers.append(found)
+    return fast, answers
+
+
+def walk(rng, shape, calls, scale):
+    """Per call, a small random move of every node, and now and then a big one."""
+    steps = []
+    for _ in range(calls):
+        big = rng.random() < 0.25
+        steps.append(rng.normal(scale=scale * (30.0 if big else 1.0), size=shape))
+    return steps
+
+
+# --- the fast path equals the reference ---------------------------------------------------------
+
+
+@given(seed=st.integers(0, 2**32 - 1), band=st.sampled_from([0.0, 0.03, 0.15]),
+       hysteresis=st.sampled_from([0.0, 0.02, 0.2]))  # fmt: skip
+def test_fast_equals_reference_on_random_deformed_scenes(seed, band, hysteresis):
+    rng, meshes = random_scene(seed)
+    x, topology = scene(meshes)
+    steps = [np.zeros_like(x)] + walk(rng, x.shape, 4, 0.004)
+    fast, answers = run_both(x, topology, steps, band, hysteresis)
+    assert fast.builds >= 1
+
+
+@settings(max_examples=10)
+@given(seed=st.integers(0, 2**32 - 1))
+def test_fast_equals_reference_with_three_objects_and_interior_points(seed):
+    rng, meshes = random_scene(seed, n_objects=3)
+    centre = meshes[0][0].mean(axis=0)
+    interior = [(0, centre + rng.normal(scale=0.05, size=(5, 3)))]
+    x, topology = scene(meshes, interior)
+    run_both(x, topology, [np.zeros_like(x)] + walk(rng, x.shape, 3, 0.004), 0.1, 0.05)
+
+
+@pytest.mark.parametrize("backend", ["numpy", "igl", "crossings"])
+def test_fast_equals_reference_with_other_inside_backends(backend):
+    if backend not in geometry.available_backends():
+        pytest.skip(f"{backend} not installed")
+    rng, meshes = random_scene(7)
+    x, topology = scene(meshes)
+    run_both(x, topology, [np.zeros_like(x)] + walk(rng, x.shape, 3, 0.004), 0.1, 0.05,
+             backend=backend)  # fmt: skip
+
+
+def test_fast_equals_reference_on_an_open_mesh():
+    """An open mesh: no crossings backend, no carried inside status (tested every call)."""
+    rng, meshes = random_scene(11)
+    (v0, f0), (v1, f1) = meshes
+    x, topology = scene([(v0, f0[2:]), (v1, f1)])
+    fast, _ = run_both(x, topology, [np.zeros_like(x)] + walk(rng, x.shape, 3, 0.004), 0.1,
+                       0.05)  # fmt: skip
+    assert not fast._static.bodies[0].carry and fast._static.bodies[1].carry
+
+
+@pytest.mark.parametrize("skin", [1e-3, 0.05, 1.0])
+def test_fast_equals_reference_whatever_the_skin(skin):
+    rng, meshes = random_scene(3)
+    x, topology = scene(meshes)
+    fast, _ = run_both(x, topology, [np.zeros_like(x)] + walk(rng, x.shape, 4, 0.004), 0.1, 0.05,
+                       skin=skin)  # fmt: skip
+    assert fast.builds >= (4 if skin == 1e-3 else 1)
+
+
+def test_small_moves_reuse_the_lists_and_big_ones_rebuild_them():
+    rng, meshes = random_scene(5)
+    x, topology = scene(meshes)
+    steps = [np.zeros_like(x)] + [rng.normal(scale=1e-4, size=x.shape) for _ in range(3)]
+    fast, _ = run_both(x, topology, steps, 0.1, 0.05)
+    assert fast.builds == 1
+    fast_more, _ = run_both(x, topology, steps + [rng.normal(scale=0.2, size=x.shape)], 0.1, 0.05)
+    assert fast_more.builds == 2
+
+
+def test_one_detector_on_two_topologies_in_turn():
+    _, first = random_scene(21)
+    _, second = random_scene(22)
+    scenes = [scene(first), scene(second)]
+    fast = SurfacePointDetector(0.1, 0.0)
+    reference = SurfacePointDetector(0.1, 0.0, fast=False)
+    for x, topology in scenes + scenes:
+        assert_same(fast(x, topology), reference(x, topology))
+
+
+def test_paper_scene_fast_equals_reference():
+    """The scene of section 3 at rest (15.3 deep), moved a little, then a lot."""
+    from dynnet.meshes import assemble, paper_scene
+
+    a = assemble(paper_scene(interior=False, edge_rule="faces"))
+    topology = Topology(a.object_index, a.faces, a.face_object, a.surface)
+    rng = np.random.default_rng(0)
+    x = np.array(a.rest_positions)
+    steps = [np.zeros_like(x), rng.normal(scale=0.01, size=x.shape),
+             rng.normal(scale=0.5, size=x.shape)]  # fmt: skip
+    fast, answers = run_both(x, topology, steps, 0.75, 0.19)
+    assert len(answers[0]) > 300 and fast.builds == 2
+
+
+# --- the reference ------------------------------------------------------------------------------
+
+
+def test_reference_distances_equal_the_brute_force_oracle():
+    _, meshes = random_scene(2)
+    x, topology = scene(meshes)
+    found = SurfacePointDetector(0.2, fast=False)(x, topology)
+    targets, weights = found.padded()
+    points = np.einsum("rk,rkx->rx", weights, x[targets])
+    b = topology.object_index[targets[:, 0]]
+    for other in (0, 1):
+        rows = b == other
+        faces = topology.object_faces(other)
+        d, _, _ = point_mesh_distance(x[found.vertices[rows]], x, faces)
+        np.testing.assert_allclose(np.linalg.norm(x[found.vertices[rows]] - points[rows], axis=1),
+                                   d, rtol=0, atol=1e-9)  # fmt: skip
+        # the gap is the normal part of that distance (all of it off the triangle's edges)
+        assert np.all(np.abs(found.gaps[rows]) <= d + 1e-12)
+
+
+def test_ties_go_to_the_smallest_face_index():
+    """A vertex right above a grid vertex of a flat face: six triangles are equally close."""
+    box = subdivided_box(2.0, 2)  # the top face's centre (0, 0, 1) is a vertex of six triangles
+    point = np.array([[0.0, 0.0, 0.9]])
+    x, topology = scene([(box.vertices, box.faces), (point, np.zeros((0, 3), dtype=np.int64))])
+    d, _, _ = point_mesh_distance(point, box.vertices, box.faces)
+    tied = np.flatnonzero(
+        [point_mesh_distance(point, box.vertices, box.faces[[f]])[0][0] < d[0] + 1e-12
+         for f in range(len(box.faces))]
+    )  # fmt: skip
+    assert len(tied) >= 2
+    for fast in (True, False):
+        found = SurfacePointDetector(0.0, fast=fast)(x, topology)
+        assert found.vertices.tolist() == [len(box.vertices)]
+        assert found.faces.tolist() == [tied.min()]
+
+
+# --- semantics ----------------------------------------------------------------------------------
+
+
+def _inside_other(x, topology, vertices):
+    """For each vertex, whether it is inside some other object (exact winding numbers)."""
+    inside = np.zeros(len(vertices), dtype=bool)
+    for other in range(topology.n_objects):
+        mine = topology.object_index[vertices] != other
+        w = winding_numbers(x[vertices], x, topology.object_faces(other))
+        inside |= mine & (w > 0.5)
+    return inside
+
+
+def _distance_other(x, topology, vertices):
+    """For each vertex, its distance to the nearest other object's surface."""
+    best = np.full(len(vertices), np.inf)
+    for other in range(topology.n_objects):
+        mine = topology.object_index[vertices] != other
+        d, _, _ = point_mesh_distance(x[vertices], x, topology.object_faces(other))
+        best = np.where(mine, np.minimum(best, d), best)
+    return best
+
+
+@pytest.mark.parametrize("fast", [True, False])
+@pytest.mark.parametrize("seed", [0, 1, 2, 3])
+def test_band_zero_gives_exactly_the_inside_vertices(seed, fast):
+    _, meshes = random_scene(seed)
+    x, topology = scene(meshes)
+    surface = np.flatnonzero(topology.surface)
+    inside = surface[_inside_other(x, topology, surface)]
+    found = SurfacePointDetector(0.0, fast=fast)(x, topology)
+    assert len(inside) > 0
+    np.testing.assert_array_equal(found.vertices, inside)
+
+
+@pytest.mark.parametrize("fast", [True, False])
+@pytest.mark.parametrize("seed", [0, 1, 2, 3])
+def test_band_adds_the_outside_vertices_within_it(seed, fast):
+    _, meshes = random_scene(seed)
+    x, topology = scene(meshes)
+    surface = np.flatnonzero(topology.surface)
+    inside = _inside_other(x, topology, surface)
+    distance = _distance_other(x, topology, surface)
+    band = 0.1
+    expected = surface[inside | (distance < band)]
+    found = SurfacePointDetector(band, fast=fast)(x, topology)
+    assert np.any(~inside & (distance < band))  # the band adds some
+    np.testing.assert_array_equal(found.vertices, expected)
+
+
+@pytest.mark.parametrize("fast", [True, False])
+def test_gaps_are_negative_exactly_for_the_inside_vertices(fast):
+    for seed in range(4):
+        _, meshes = random_scene(seed)
+        x, topology = scene(meshes)
+        found = SurfacePointDetector(0.15, fast=fast)(x, topology)
+        inside = _inside_other(x, topology, found.vertices)
+        assert inside.any() and (~inside).any()
+        np.testing.assert_array_equal(found.gaps < 0, inside)
+
+
+@pytest.mark.parametrize("fast", [True, False])
+def test_normals_are_unit_and_outward(fast):
+    for seed in range(4):
+        _, meshes = random_scene(seed)
+        x, topology = scene(meshes)
+        found = SurfacePointDetector(0.15, fast=fast)(x, topology)
+        np.testing.assert_allclose(np.linalg.norm(found.normals, axis=1), 1.0, atol=1e-12)
+        # the meshes are (nearly) convex: outward = away from the body's centre
+        corners = x[topology.faces[found.faces]]
+        body = topology.face_object[found.faces]
+        centres = np.array([x[topology.object_index == b].mean(axis=0) for b in body])
+        away = np.einsum("ij,ij->i", found.normals, corners.mean(axis=1) - centres)
+        assert np.all(away > 0)
+        # and the normal is the triangle's: perpendicular to its edges
+        for k in (1, 2):
+            edge = corners[:, k] - corners[:, 0]
+            np.testing.assert_allclose(np.einsum("ij,ij->i", found.normals, edge), 0, atol=1e-9)
+
+
+@pytest.mark.parametrize("fast", [True, False])
+def test_interior_points_never_appear(fast):
+    rng, meshes = random_scene(4)
+    # interior points of object 0, placed inside object 1 (where surface vertices would penetrate)
+    x_plain, _ = scene(meshes)
+    inner = meshes[1][0].mean(axis=0) + rng.normal(scale=0.02, size=(6, 3))
+    x, topology = scene(meshes, [(0, inner)])
+    assert np.all(winding_numbers(inner, x, topology.object_faces(1)) > 0.5)
+    interior = np.flatnonzero(~topology.surface)
+    found = SurfacePointDetector(0.1, fast=fast)(x, topology)
+    assert not np.isin(found.vertices, interior).any()
+    assert not np.isin(found.targets, interior).any()
+    plain = SurfacePointDetector(0.1, fast=fast)(x_plain, scene(meshes)[1])
+    assert_same(found, plain)
+
+
+@pytest.mark.parametrize("fast", [True, False])
+def test_three_objects_one_row_per_vertex_the_smaller_gap_wins(fast):
+    hits = 0
+    for seed in range(6):
+        _, meshes = random_scene(seed, n_objects=3)
+        x, topology = scene(meshes)
+        found = SurfacePointDetector(0.2, fast=fast)(x, topology)
+        assert np.all(np.diff(found.vertices) > 0)  # one row per vertex
+        # each other object alone: the same vertex's row against it
+        alone = {}
+        for other in range(3):
+            keep = topology.face_object == other
+            only = Topology(topology.object_index, topology.faces[keep],
+                            topology.face_object[keep], topology.surface)  # fmt: skip
+            alone[other] = SurfacePointDetector(0.2, fast=fast)(x, only)
+        for r, v in enumerate(found.vertices):
+            gaps = {}
+            for other, rows in alone.items():
+                i = np.searchsorted(rows.vertices, v)
+                if i < len(rows) and rows.vertices[i] == v:
+                    gaps[other] = rows.gaps[i]
+            assert found.gaps[r] == pytest.approx(min(gaps.values()), abs=1e-12)
+            hits += len(gaps) > 1
+    assert hits > 0  # some vertex was near two objects
+
+
+@pytest.mark.parametrize("fast", [True, False])
+def test_hysteresis_keeps_the_old_triangle_within_it_and_switches_beyond(fast):
+    """A vertex 0.1 below a flat grid face: last round's triangle was a neighbour of the closest."""
+    box = subdivided_box(2.0, 4)  # spacing 0.5
+    point = np.array([[0.1, 0.2, 0.9]])
+    x, topology = scene([(box.vertices, box.faces), (point, np.zeros((0, 3), dtype=np.int64))])
+    v = len(box.vertices)
+    d, closest_face, _ = point_mesh_distance(point, box.vertices, box.faces)
+    single = np.array([point_mesh_distance(point, box.vertices, box.faces[[f]])[0][0]
+                       for f in range(len(box.faces))])  # fmt: skip
+    # a neighbouring triangle of the same (top) face, farther than the closest
+    top = np.flatnonzero(np.all(np.isclose(box.vertices[box.faces][:, :, 2], 1.0), axis=1))
+    others = top[(single[top] > d[0] + 0.05) & (single[top] < d[0] + 0.4)]
+    old = int(others[0])
+    extra = single[old] - d[0]
+    previous = Correspondences.on_triangles([v], box.faces[[old]], [[1 / 3, 1 / 3, 1 / 3]], [old],
+                                            [[0.0, 0.0, 1.0]], [-0.1])  # fmt: skip
+    for h, expected in ((extra * 1.01, old), (extra * 0.99, int(closest_face[0]))):
+        found = SurfacePointDetector(0.0, h, fast=fast)(x, topology, previous)
+        assert found.faces.tolist() == [expected]
+        assert found.gaps[0] == pytest.approx(-0.1, abs=1e-12)  # both in the plane z = 1
+    # without previous the closest triangle
+    found = SurfacePointDetector(0.0, extra * 1.01, fast=fast)(x, topology)
+    assert found.faces.tolist() == [int(closest_face[0])]
+
+
+def test_reference_with_library_closest_points_agrees_up_to_ties():
+    """``closest="numpy"`` (geometry's search): same vertices and distances; faces up to ties."""
+    _, meshes = random_scene(9)
+    x, topology = scene(meshes)
+    det = SurfacePointDetector(0.15, fast=False)
+    brute, library = det(x, topology), det.reference(x, topology, closest="numpy")
+    np.testing.assert_array_equal(brute.vertices, library.vertices)
+
+    def distances(found):
+        targets, weights = found.padded()
+        return np.linalg.norm(x[found.vertices] - np.einsum("rk,rkx->rx", weights, x[targets]),
+                              axis=1)  # fmt: skip
+
+    np.testing.assert_allclose(distances(brute), distances(library), rtol=0, atol=1e-9)
+    differ = brute.faces != library.faces  # ties (an edge or a vertex shared by both triangles)
+    assert np.all(brute.faces[differ] < library.faces[differ])
+    same = ~differ
+    np.testing.assert_allclose(brute.gaps[same], library.gaps[same], rtol=0, atol=1e-9)
+
+
+def test_invalid_arguments():
+    from dynnet.errors import InputError
+
+    with pytest.raises(InputError):
+        SurfacePointDetector(0.1, skin=0.0)
+    with pytest.raises(InputError):
+        SurfacePointDetector(0.1, fast="yes")
+    x, topology = scene(random_scene(0)[1])
+    with pytest.raises(InputError):
+        SurfacePointDetector(0.1).reference(x, topology, closest="kd")

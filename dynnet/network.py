@@ -308,12 +308,23 @@ class DynamicNetwork:
         return np.array([node.chi1 for node in self._nodes])
 
     def correspondences(self) -> Correspondences:
-        """Current ``chi2`` of every node, with weights."""
-        return Correspondences.from_rows(
-            np.array([n.id for n in self._nodes if n.chi2], dtype=np.int64),
-            [np.array(sorted(n.chi2)) for n in self._nodes if n.chi2],
-            [np.array([n.chi2_weights[t] for t in sorted(n.chi2)]) for n in self._nodes if n.chi2],
-        )
+        """Current ``chi2`` of every node, with weights (and, in the converging mode, each contact
+        vertex's triangle, normal and gap)."""
+        rows = [n for n in self._nodes if n.chi2]
+        targets = [np.array(sorted(n.chi2)) for n in rows]
+        weights = [np.array([n.chi2_weights[t] for t in sorted(n.chi2)]) for n in rows]
+        vertices = np.array([n.id for n in rows], dtype=np.int64)
+        if rows and all(n.contact is not None and len(n.chi2) == 3 for n in rows):
+            faces = np.array([n.contact.face for n in rows], dtype=np.int64)
+            corners = self.faces[faces]  # the triangle's corners in its own order
+            barycentric = np.array([[n.chi2_weights[int(m)] for m in corner]
+                                    for n, corner in zip(rows, corners, strict=True)])  # fmt: skip
+            return Correspondences.on_triangles(
+                vertices, corners, barycentric, faces,
+                np.array([n.contact.normal for n in rows]),
+                np.array([n.contact.gap for n in rows]),
+            )  # fmt: skip
+        return Correspondences.from_rows(vertices, targets, weights)
 
     def internal_weights(self) -> np.ndarray:
         """The factor ``(1/2)^(Status_i Status_j)`` of each row of ``internal_edges``."""

@@ -477,7 +477,12 @@ class Scheduler:
             finish()
 
     def run(self, callback: Callable[[RoundRecord], None] | None = None) -> RunResult:
-        """Initialise, then step until termination; ``callback`` sees every record."""
+        """Initialise, then step until termination; ``callback`` sees every record.
+
+        Engines that keep arrays write the network's nodes once, at the end, not every round.
+        """
+        if hasattr(self.engine, "live"):
+            self.engine.live = False
         self.initialise()
         while True:
             going = self.step()

@@ -49,10 +49,7 @@ from dynnet.contact.force import contact_nodes
 from dynnet.contact.transmitted import TransmittedContact
 from dynnet.errors import require
 from dynnet.network import DynamicNetwork
-from dynnet.nodes import ContactPoint, Node
-
-#: whether Node keeps last round's chi1 (``_commit`` sets ``_chi1_previous``) for momentum
-_NODE_KEEPS_PREVIOUS = "_chi1_previous" in getattr(Node, "__slots__", ())
+from dynnet.nodes import ContactPoint
 
 
 def _read_only(array: np.ndarray) -> np.ndarray:
@@ -97,15 +94,6 @@ def _chi2_rows(correspondences: Correspondences) -> dict[int, dict[int, float]]:
         for v, a, b in zip(correspondences.vertices.tolist(), offsets[:-1], offsets[1:],
                            strict=True)
     }  # fmt: skip
-
-
-def _same_rows(a: Correspondences, b: Correspondences) -> bool:
-    """True when ``a`` and ``b`` hold the same rows (same vertices, targets and weights)."""
-    return a is b or all(
-        np.array_equal(x, y)
-        for x, y in ((a.vertices, b.vertices), (a.offsets, b.offsets), (a.targets, b.targets),
-                     (a.weights, b.weights))
-    )  # fmt: skip
 
 
 class VectorizedEngine:
@@ -225,15 +213,15 @@ class VectorizedEngine:
             .reshape(n, 3)
         )  # fmt: skip
         self.chi3 = _read_only(np.array([node.chi3 for node in nodes], dtype=np.int64))
-        shown = network.correspondences()  # what the nodes show now
-        self._chi2 = _chi2_rows(shown)
-        self._contacts_shown = any(getattr(node, "contact", None) is not None for node in nodes)
+        #: write every commit into the network's nodes and graph (see :meth:`sync`)
+        self.live = True
+        # what the nodes show now: rewritten at the first sync
+        self._shown = {node.id: {} for node in nodes if node.chi2 or node.contact is not None}
         # as the object engine: the model wires its own external edges
         self.correspondences = Correspondences.empty()
+        self._wired = self.correspondences
         self._replace_external_edges()
-        #: the nodes' chi2 shows self.correspondences (False: rewrite every row at next commit)
-        self._nodes_in_step = _same_rows(shown, self.correspondences)
-        self.contact_forces = np.zeros(len(self.correspondences))
+        self.contact_forces = np.zeros(0)
         for node in nodes:  # this engine never builds chi4: show none rather than a stale one
             node._snapshot({})
 
@@ -391,9 +379,9 @@ class VectorizedEngine:
     ) -> None:
         """Make the new state of every node the committed state, at once.
 
-        The arrays become the engine's state; the network's nodes are written too (only the
-        ``chi2`` of nodes whose row changed is rebuilt) and the external edges that changed are
-        re-wired, so ``network.node(i)`` and ``network.graph`` show this state.
+        The arrays become the engine's state. With :attr:`live` (the default) the network's nodes
+        and graph are brought up to date too (:meth:`sync`); ``Scheduler.run`` turns that off for
+        the rounds and syncs once at the end.
 
         Parameters
         ----------
@@ -406,36 +394,38 @@ class VectorizedEngine:
             The counter of every node.
         """
         n = self.network.n_nodes
-        new_chi1 = _read_only(np.array(chi1, dtype=float).reshape(n, 3))
-        chi3 = int(chi3)
         if contact_forces is None:
             contact_forces = np.zeros(len(correspondences))
-        contact_forces = _read_only(np.array(contact_forces, dtype=float).reshape(-1))
-        contacts = correspondences.on_surface
-        unchanged = (
-            self._nodes_in_step
-            and not contacts
-            and not self._contacts_shown
-            and _same_rows(self.correspondences, correspondences)
-        )
-        new_chi2 = self._chi2 if unchanged else _chi2_rows(correspondences)
-        self._write_nodes(
-            new_chi1,
-            None if unchanged else self._chi2,
-            new_chi2,
-            chi3,
-            self._contact_points(correspondences, contact_forces) if contacts else None,
-        )
-        self._contacts_shown = contacts
-        self._nodes_in_step = True
-        if not unchanged:
-            self._rewire(self.correspondences, correspondences)
         self.chi1_previous = self.chi1
-        self.chi1 = new_chi1
-        self.chi3 = _read_only(np.full(n, chi3, dtype=np.int64))
+        self.chi1 = _read_only(np.array(chi1, dtype=float).reshape(n, 3))
+        self.chi3 = _read_only(np.full(n, int(chi3), dtype=np.int64))
         self.correspondences = correspondences
-        self.contact_forces = contact_forces
-        self._chi2 = new_chi2
+        self.contact_forces = _read_only(np.array(contact_forces, dtype=float).reshape(-1))
+        if self.live:
+            self.sync()
+
+    def sync(self) -> None:
+        """Write the committed state into the network's :class:`~dynnet.nodes.Node` objects and
+        re-wire the graph's external edges, so ``network.node(i)`` and ``network.graph`` show it.
+
+        Every node gets its ``chi1`` (a read-only view of the committed array), ``chi1_previous``
+        and ``chi3``; only nodes whose ``chi2`` row exists now or existed at the last sync get
+        their ``chi2`` and contact point rewritten.
+        """
+        nodes = self.network._nodes
+        chi3 = int(self.chi3[0]) if len(self.chi3) else 0
+        for node, row, previous in zip(nodes, self.chi1, self.chi1_previous, strict=True):
+            node._advance(row, previous, chi3)
+        corr = self.correspondences
+        rows = _chi2_rows(corr)
+        contacts = self._contact_points(corr, self.contact_forces) if corr.on_surface else {}
+        for v in sorted(self._shown.keys() | rows.keys()):
+            nodes[v]._correspond(rows.get(v, {}), contacts.get(v))
+        self._shown = rows
+        self._rewire(self._wired, corr)
+        self._wired = corr
+
+    finish = sync
 
     @staticmethod
     def _contact_points(correspondences: Correspondences, forces: np.ndarray) -> dict:
@@ -448,38 +438,6 @@ class VectorizedEngine:
             v: ContactPoint(faces[r], normals[r].copy(), gaps[r], forces[r])
             for r, v in enumerate(correspondences.vertices.tolist())
         }
-
-    def _write_nodes(self, chi1, old_chi2, new_chi2, chi3: int, contacts=None) -> None:
-        """Write the committed state into the network's :class:`~dynnet.nodes.Node` objects.
-
-        Every node gets its new ``chi1`` (a read-only view of the committed array, which is
-        replaced, never modified) and ``chi3`` (and ``chi1_previous`` where the Node keeps one):
-        the part of ``Node._commit`` that changes every round. Nodes whose ``chi2`` row changed
-        (every row, with ``contacts``) then go through ``Node._commit`` itself. ``old_chi2``
-        None: no row changed.
-        """
-        nodes = self.network._nodes
-        previous = _NODE_KEEPS_PREVIOUS
-        for node, row in zip(nodes, chi1, strict=True):
-            if previous:
-                node._chi1_previous = node._chi1
-            node._chi1 = row
-            node._chi3 = chi3
-        if old_chi2 is None:
-            return
-        changed = {v: {} for v in old_chi2.keys() - new_chi2.keys()}
-        changed.update(
-            {v: row for v, row in new_chi2.items() if contacts or old_chi2.get(v) != row}
-        )
-        for v, row in changed.items():
-            node = nodes[v]
-            before = node._chi1_previous if previous else None
-            if contacts is None:
-                node._commit(chi1[v], row, chi3)
-            else:
-                node._commit(chi1[v], row, chi3, contacts.get(v))
-            if previous:
-                node._chi1_previous = before
 
     def _replace_external_edges(self) -> None:
         """Give the graph the model's external edges (as the object engine does): all ``2 N1 N2``

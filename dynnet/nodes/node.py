@@ -207,6 +207,18 @@ class Node:
         self._chi3 = int(chi3)
         self._contact = contact
 
+    def _advance(self, chi1: np.ndarray, chi1_previous: np.ndarray, chi3: int) -> None:
+        """Set the position part of the state from read-only arrays (the vectorised engine)."""
+        self._chi1_previous = chi1_previous
+        self._chi1 = chi1
+        self._chi3 = int(chi3)
+
+    def _correspond(self, chi2: Mapping[int, float], contact: ContactPoint | None) -> None:
+        """Set ``chi2`` (with weights) and the contact point (the vectorised engine)."""
+        self._chi2 = frozenset(chi2)
+        self._chi2_weights = MappingProxyType(dict(chi2))
+        self._contact = contact
+
     def _state(self) -> NeighbourState:
         """What a neighbour records of this node in its ``chi4``."""
         return NeighbourState(self._chi1, self._chi2, self._chi2_weights, self._contact)

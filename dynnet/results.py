@@ -173,7 +173,7 @@ def _report(result, scenario, arrays, wall_time_s: float, setup_time_s: float | 
         "mode": settings.get("mode", "paper"),
         "options": _jsonable(settings.get("options", {})),
         "settings": _jsonable(settings),
-        "wall_time_s": float(wall_time_s),
+        "wall_time_s": _finite_or_none(float(wall_time_s)),
         "setup_time_s": None if setup_time_s is None else float(setup_time_s),
         "nodes": int(net.n_nodes),
         "internal_edges": int(len(net.internal_edges)),

@@ -155,5 +155,122 @@ def main() -> None:
         print(f"{what:<{width[0]}}  {backend:<{width[1]}}  {ms:8.2f}  {note}")
 
 
+# --- SurfacePointDetector: a loop of calls like a run ---------------------------------------------
+#
+# The converging mode's detector (closest surface points, a contact band, triangle hysteresis) on
+# the paper's scene with its interior points, band 0.75 and hysteresis 0.19 (the defaults of
+# ``dynnet.run`` in the scene's units). A run calls it once a round with ``previous`` = last
+# round's answer, and contacts move little between rounds, so it is timed in loops of calls: from
+# the rest positions (the sphere 15.3 deep in the cube), every node moves by a random step each call
+# (N(0, sigma^2) per coordinate), ``previous`` is the last answer. "before" is the detector as it
+# was (libigl closest points and the inside test at every call, now ``reference(closest="auto")``);
+# "reference" its plain definition (``fast=False``: every vertex against every triangle), timed on
+# fewer calls; the fast path is checked against it on those calls. Run with ``--surface-only`` to
+# skip the tables above.
+
+SURFACE_BAND, SURFACE_HYSTERESIS = 0.75, 0.19
+
+
+def surface_scene():
+    """The paper's scene as in ``dynnet.run``: sphere and cube with their interior points."""
+    from dynnet.meshes import assemble
+    from dynnet.meshes import paper_scene as bodies
+
+    scene = assemble(bodies())
+    topology = Topology(scene.object_index, scene.faces, scene.face_object, scene.surface)
+    return np.array(scene.rest_positions), topology
+
+
+def surface_walk(positions: np.ndarray, calls: int, sigma: float, seed: int = 0) -> list:
+    rng = np.random.default_rng(seed)
+    steps = rng.normal(scale=sigma, size=(calls,) + positions.shape)
+    steps[0] = 0.0
+    return list(positions + np.cumsum(steps, axis=0))
+
+
+def surface_loop(make, walk, topology) -> tuple[np.ndarray, object, list]:
+    """Per-call times (ms) of a fresh detector along ``walk``, the detector and its answers."""
+    detector, previous, times, answers = make(), None, [], []
+    for x in walk:
+        start = time.perf_counter()
+        previous = detector(x, topology, previous)
+        times.append(time.perf_counter() - start)
+        answers.append(previous)
+    return np.array(times) * 1e3, detector, answers
+
+
+def surface_same(a, b) -> bool:
+    return bool(
+        np.array_equal(a.vertices, b.vertices) and np.array_equal(a.faces, b.faces)
+        and np.allclose(a.weights, b.weights, rtol=0, atol=1e-9)
+        and np.allclose(a.gaps, b.gaps, rtol=0, atol=1e-9)
+    )  # fmt: skip
+
+
+def surface_main() -> None:
+    from dynnet.collision.surface import SKIN_FRACTION, SurfacePointDetector
+
+    parser = argparse.ArgumentParser(description="SurfacePointDetector in a loop of calls")
+    parser.add_argument("--repeat", type=int, default=5, help="loops per timing (best is kept)")
+    parser.add_argument("--calls", type=int, default=100, help="calls per loop")
+    args, _ = parser.parse_known_args()
+
+    positions, topology = surface_scene()
+    band, hysteresis = SURFACE_BAND, SURFACE_HYSTERESIS
+    print(f"\nSurfacePointDetector(band={band}, hysteresis={hysteresis}) on the paper's scene "
+          f"({topology.n_nodes} nodes, {int(topology.surface.sum())} surface vertices, "
+          f"{len(topology.faces)} faces), loops of {args.calls} calls, best of {args.repeat}; "
+          f"load {' '.join(f'{x:.1f}' for x in os.getloadavg())}")  # fmt: skip
+
+    def fast(**kw):
+        return lambda: SurfacePointDetector(band, hysteresis, **kw)
+
+    def before():
+        detector = SurfacePointDetector(band, hysteresis, fast=False)
+        return lambda x, t, p=None: detector.reference(x, t, p, closest="auto")
+
+    edge = SurfacePointDetector(band)._static_for(topology, positions).skin / SKIN_FRACTION
+    loops = [
+        ("before (libigl closest points)", before, 0.01, args.calls),
+        ("reference (fast=False)", fast(fast=False), 0.01, 3),
+        (f"fast, skin {SKIN_FRACTION:g} x edge (default)", fast(), 0.01, args.calls),
+        ("fast, skin 0.1 x edge", fast(skin=0.1 * edge), 0.01, args.calls),
+        ("fast, skin 0.4 x edge", fast(skin=0.4 * edge), 0.01, args.calls),
+        ("fast, big moves (sigma 0.2)", fast(), 0.2, args.calls),
+        ("before, big moves (sigma 0.2)", before, 0.2, args.calls),
+    ]
+    rows, answers = [], {}
+    for name, make, sigma, calls in loops:
+        walk = surface_walk(positions, calls, sigma)
+        best = None
+        for _ in range(1 if calls < 10 else args.repeat):
+            times, detector, found = surface_loop(make, walk, topology)
+            if best is None or times.mean() < best.mean():
+                best = times
+        answers[name] = found
+        builds = getattr(detector, "builds", None)
+        note = f"{len(found[-1])} rows at the end"
+        if builds is not None and not name.startswith("reference"):
+            note += f", {builds} builds"
+        rows.append((name, sigma, best, note))
+    reference = answers["reference (fast=False)"]
+    default = answers[loops[2][0]]
+    agree = all(surface_same(a, b) for a, b in zip(default, reference, strict=False))
+    print(f"fast == reference on the {len(reference)} reference calls: {agree}")
+    width = max(len(r[0]) for r in rows)
+    print(f"\n{'loop':<{width}}  {'sigma':>5}  {'mean':>7}  {'median':>7}  {'first':>7}  "
+          f"{'max':>7}  notes (ms/call)")  # fmt: skip
+    print(f"{'-' * width}  {'-' * 5}  {'-' * 7}  {'-' * 7}  {'-' * 7}  {'-' * 7}  {'-' * 24}")
+    for name, sigma, t, note in rows:
+        print(f"{name:<{width}}  {sigma:5.2f}  {t.mean():7.2f}  {np.median(t):7.2f}  {t[0]:7.2f}  "
+              f"{t.max():7.2f}  {note}")  # fmt: skip
+
+
 if __name__ == "__main__":
-    main()
+    import sys
+
+    if "--surface-only" in sys.argv:
+        sys.argv.remove("--surface-only")
+    else:
+        main()
+    surface_main()

@@ -90,8 +90,9 @@ def assert_same(found: Correspondences, expected: Correspondences):
 def run_both(x, topology, steps, band, hysteresis, **kwargs):
     """Call a fast and a reference detector along ``steps`` (displacements), comparing each."""
     fast = SurfacePointDetector(band, hysteresis, **kwargs)
-    reference = SurfacePointDetector(band, hysteresis, fast=False,
-                                     **{k: v for k, v in kwargs.items() if k != "skin"})
+    reference = SurfacePointDetector(
+        band, hysteresis, fast=False, **{k: v for k, v in kwargs.items() if k != "skin"}
+    )
     previous = None
     answers = []
     for step in steps:
@@ -414,3 +415,24 @@ def test_invalid_arguments():
     x, topology = scene(random_scene(0)[1])
     with pytest.raises(InputError):
         SurfacePointDetector(0.1).reference(x, topology, closest="kd")
+
+
+def test_a_converging_run_is_the_same_with_the_fast_path():
+    """dynnet.run with the fast detector and with the reference: the same rounds and states."""
+    from dynnet import DynamicNetwork, Material, run
+    from dynnet.meshes import Body
+
+    lower = Body("lower", subdivided_box(1.0, 3), Material(1.0), fixed="z <= -0.25")
+    upper = Body("upper", uv_sphere(0.45, 12, 8), Material(2.0), fixed="z >= 1.0",
+                 translation=(0.07, 0.04, 0.85))  # fmt: skip
+    results = []
+    for fast in (True, False):
+        network = DynamicNetwork.from_meshes([lower, upper])
+        detector = SurfacePointDetector(0.08, 0.02, fast=fast)
+        results.append(run(network, detector, alpha=0.05, max_rounds=25, engine="vectorized"))
+    fast, reference = results
+    assert fast.rounds == reference.rounds >= 10
+    np.testing.assert_allclose(fast.network.positions(), reference.network.positions(), rtol=0,
+                               atol=1e-9)  # fmt: skip
+    assert [r.contacts for r in fast.history] == [r.contacts for r in reference.history]
+    assert max(r.contacts for r in fast.history) > 0

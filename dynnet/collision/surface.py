@@ -28,27 +28,28 @@ object with the smallest gap.
 How the default is fast (it runs once a round)
 ----------------------------------------------
 Contacts move little between rounds, so it keeps *neighbour lists with a skin* (Verlet lists),
-certified by how far the vertices moved, and gives the reference's rows (the same vertices and
-faces; weights, normals and gaps within rounding):
+certified by how far the vertices moved since they were built, and gives the reference's rows
+(the same vertices and faces; weights, normals and gaps within rounding):
 
-* At a *build* (positions ``X0``), every vertex near ``B`` gets its closest distance ``d0`` and the
-  list of ``B``'s triangles within ``d0 + skin`` of it, found with a KD-tree of the triangles'
-  centroids and conservative point-triangle bounds. Vertices farther than ``band + skin / 2`` and
-  outside ``B`` get no list.
-* A later call measures every vertex's displacement since the build; ``D`` is the largest. A
-  triangle's points move at most as far as its corners, so a distance changes by at most the
-  vertex's plus the triangle's displacement. While ``4 D <= skin`` the triangle closest now is in
-  the list (those outside it are farther than ``d0 + skin - 2 D``, the old closest one nearer than
-  ``d0 + 2 D``) and list vertices without a list stay out of contact; beyond, the lists are built
-  again. Within a list only the triangles whose lower bound (the build's, or the last call's,
-  minus the displacements since) is below the closest's upper bound are measured: one or two per
-  vertex.
+* At a *build* (positions ``X0``), every vertex within ``band + skin`` of ``B``'s box gets its
+  closest distance ``d0`` and the list of ``B``'s triangles within ``d0 + skin`` of it (a KD-tree
+  of the triangles' centroids, conservative point-triangle bounds, then distances). Those outside
+  ``B`` and farther than ``band + skin`` get no list.
+* A later call measures the displacement ``D_p`` of every vertex since the build (``D`` the
+  largest, ``D_B`` the largest of ``B``'s). A triangle's points move at most as far as its
+  corners, so a distance changes by at most the vertex's plus the triangle's displacement: the
+  triangles outside a list are still farther than ``d0 + skin - D_p - D_B``. The closest one found
+  in the list is therefore the closest while it is nearer than that (always while ``4 D <= skin``;
+  beyond, checked vertex by vertex, as are the vertices without lists: still out of contact).
+  Otherwise the lists are built again. Within a list only the triangles whose lower bound (the
+  build's distance, or the last call's, minus the displacements since) is below the closest one's
+  upper bound are measured: one or two per vertex.
 * Inside or not: the winding number of a closed mesh cannot change while the vertex stays off the
-  surface, so a vertex that was farther from ``B`` than the displacements keeps its status
-  (computed once with the exact ``"crossings"`` or ``"numpy"`` backend, carried from build to
-  build). The inside test runs only for the few vertices that came close to ``B`` and then moved
-  beyond the band. With a backend that is not exact (``"igl"``, ``"embree"``) or an open mesh
-  nothing is carried and the test runs at every call for the vertices outside the band.
+  surface, so a vertex that was farther from ``B`` than ``D_p + D_B`` keeps its status, tested once
+  (at a build, with the exact ``"crossings"`` or ``"numpy"`` backend) and carried from build to
+  build. At a call the test runs only for vertices beyond the band that were on the surface at the
+  build. With a backend that is not exact (``"igl"``, ``"embree"``) or an open mesh nothing is
+  carried: the test runs at every call for the vertices beyond the band.
 
 The cache belongs to the detector instance (one topology at a time); any positions may be passed,
 a big move only costs a build.
@@ -128,6 +129,9 @@ class _Lists:
     row: np.ndarray  # (E,) list entries: the near vertex (sorted)
     face: np.ndarray  # (E,) the face (index into the body's faces; sorted within a row)
     dist: np.ndarray  # (E,) its distance at the build
+    untracked: np.ndarray  # node ids of the other surface vertices not tracked
+    far: np.ndarray  # node ids of the tracked vertices without lists (outside, far)
+    far_lower: np.ndarray  # a lower bound of their distances at the build
 
 
 @dataclass(frozen=True, eq=False)
@@ -248,11 +252,36 @@ class SurfacePointDetector:
             epoch = self._build(static, positions, None)
         moved = positions - epoch.positions
         moved = np.sqrt(np.einsum("ij,ij->i", moved, moved))
-        if not 4.0 * float(moved[static.watched].max(initial=0.0)) + epoch.slack <= epoch.skin:
-            epoch = self._build(static, positions, epoch)
-            moved = np.zeros(positions.shape[0])
+        # While 4 D <= skin everything is certified; beyond, vertex by vertex (and a posteriori
+        # for the closest triangles), else the lists are built again.
+        certain = 4.0 * float(moved[static.watched].max(initial=0.0)) + epoch.slack <= epoch.skin
+        if not certain and not self._still_valid(static, epoch, moved):
+            epoch, moved, certain = self._build(static, positions, epoch), None, True
         previous = previous if self._keeps(previous) else None
-        return self._evaluate(static, epoch, positions, moved, previous)
+        if moved is None:
+            moved = np.zeros(positions.shape[0])
+        found = self._evaluate(static, epoch, positions, moved, previous, certain)
+        if found is None:  # a closest triangle may lie outside its list
+            epoch = self._build(static, positions, epoch)
+            found = self._evaluate(static, epoch, positions, np.zeros(positions.shape[0]),
+                                   previous, True)  # fmt: skip
+        return found
+
+    def _still_valid(self, static: _Static, epoch: _Epoch, moved: np.ndarray) -> bool:
+        """Whether the vertices without lists are still certainly out of contact."""
+        for body, lists in zip(static.bodies, epoch.lists, strict=True):
+            reach = float(moved[body.nodes].max())
+            # untracked: were farther than band + skin from B's box
+            if lists.untracked.size and not (
+                float(moved[lists.untracked].max()) + reach + epoch.slack < epoch.skin
+            ):
+                return False
+            # far: outside and farther than the band
+            if lists.far.size and not np.all(
+                lists.far_lower - moved[lists.far] - reach > self.band + epoch.slack
+            ):
+                return False
+        return True
 
     # --- the reference ------------------------------------------------------------------------
 
@@ -379,7 +408,9 @@ class SurfacePointDetector:
         """New neighbour lists at ``positions`` (carrying inside statuses from ``old``)."""
         self.builds += 1
         watched = positions[static.watched]
-        scale = float(np.ptp(watched, axis=0).max() + np.abs(watched).max()) if watched.size else 1.0
+        scale = (
+            float(np.ptp(watched, axis=0).max() + np.abs(watched).max()) if len(watched) else 1.0
+        )
         slack = _SLACK * scale
         skin = static.skin if self.skin is None else self.skin
         lists = tuple(
@@ -394,16 +425,18 @@ class SurfacePointDetector:
         return self._epoch
 
     def _build_lists(self, body: _Body, X, skin, slack, old) -> _Lists:
-        band, half = self.band, skin / 2.0
+        band = self.band
+        limit = band + skin + slack  # farther (and outside): no list
         vertices = X[body.nodes]
         lo, hi = vertices.min(axis=0), vertices.max(axis=0)
         queries = X[body.others]
-        tracked = body.others[geometry.in_box(queries, lo - (band + half), hi + (band + half))]
+        box = geometry.in_box(queries, lo - (band + skin), hi + (band + skin))
+        tracked, untracked = body.others[box], body.others[~box]
         t = tracked.size
         none = np.zeros(0, np.int64)
         if t == 0:
             return _Lists(tracked, np.zeros(0), np.zeros(0, np.int8), none, np.zeros(0), none,
-                          none, none, np.zeros(0))  # fmt: skip
+                          none, none, np.zeros(0), untracked, none, np.zeros(0))  # fmt: skip
         points = X[tracked]
         a, b, c = X[body.faces[:, 0]], X[body.faces[:, 1]], X[body.faces[:, 2]]
         centre = (a + b + c) / 3.0
@@ -438,11 +471,8 @@ class SurfacePointDetector:
             if lists.near.size:
                 k = np.minimum(np.searchsorted(lists.near, j), lists.near.size - 1)
                 has = np.flatnonzero(same & (lists.near[k] == j))
-                f0 = body.faces[lists.f0[k[has]]]
-                moved = np.sqrt(np.maximum(np.maximum(
-                    _norm2(X[f0[:, 0]] - x0[f0[:, 0]]), _norm2(X[f0[:, 1]] - x0[f0[:, 1]])),
-                    _norm2(X[f0[:, 2]] - x0[f0[:, 2]])))  # fmt: skip
-                upper[has] = lists.d0[k[has]] + step[has] + moved
+                f0 = lists.f0[k[has]]  # last build's closest face: its distance now
+                upper[has] = np.sqrt(_closest_points(points[has], a[f0], b[f0], c[f0]))
 
         def nearest(which):
             nonlocal tree
@@ -454,7 +484,7 @@ class SurfacePointDetector:
                 lower[which] = np.maximum(lower[which], dc - widest)
 
         nearest(np.flatnonzero(~same))
-        far = (lower > band + half + slack) if body.carry else np.zeros(t, dtype=bool)
+        far = (lower > limit) if body.carry else np.zeros(t, dtype=bool)
 
         def search(which, cap):
             """Closest distances ``d0`` and lists (all faces within ``d0 + skin``) of ``which``
@@ -496,7 +526,6 @@ class SurfacePointDetector:
 
         # 1. The vertices not certainly far: the closest distance where it is below the far
         #    limit (else they are far too, if outside).
-        limit = band + half + slack
         d0 = np.full(t, np.inf)
         f0 = np.full(t, -1, dtype=np.int64)
         parts = []
@@ -505,12 +534,12 @@ class SurfacePointDetector:
             d, f, r, fc, dist = search(searched, limit if body.carry else np.inf)
             d0[searched], f0[searched] = d, f
             parts.append((r, fc, dist))
-        # 2. Inside tests where the status is needed and unknown: the far vertices (to be skipped
-        #    they must be outside) and those with lists farther than min(skin / 2, band) from the
-        #    surface (so that their status carries through the lists' lifetime).
+        # 2. Inside tests where the status is unknown (one call: its cost is the faces'): the far
+        #    vertices must be outside to be skipped, and a vertex with a list keeps its status
+        #    while it stays off the surface.
         if body.carry:
             far = np.isinf(d0)
-            test(np.flatnonzero((status == _UNKNOWN) & (d0 > min(half, band) + slack)))
+            test(np.flatnonzero((status == _UNKNOWN) & (d0 > slack)))
             # 3. Far vertices inside need lists too.
             deep = np.flatnonzero(far & (status == _INSIDE))
             if deep.size:
@@ -528,10 +557,14 @@ class SurfacePointDetector:
         order = np.argsort(row * body.faces.shape[0] + face)
         # rows renumbered 0 .. N - 1 in the order of ``near``; faces sorted within a row
         row, face, dist = (np.cumsum(near_mask) - 1)[row[order]], face[order], dist[order]
-        return _Lists(tracked, lower, status, near, d0[near], f0[near], row, face, dist)
+        return _Lists(tracked, lower, status, near, d0[near], f0[near], row, face, dist,
+                      untracked, tracked[~near_mask], lower[~near_mask])  # fmt: skip
 
-    def _evaluate(self, static: _Static, epoch: _Epoch, X, moved, previous) -> Correspondences:
-        """This call's rows: per near vertex, the list entries that can still be the closest."""
+    def _evaluate(self, static: _Static, epoch: _Epoch, X, moved, previous, certain):
+        """This call's rows: per near vertex, the list entries that can still be the closest.
+
+        Unless ``certain``, None when some closest triangle may lie outside its list.
+        """
         m, slack, faces_all = epoch.merged, epoch.slack, static.topology.faces
         if m.vertex.size == 0:
             return _combine([], faces_all)
@@ -594,6 +627,11 @@ class SurfacePointDetector:
         dist = np.sqrt(d2_all[:n_pairs])
         lower[entry] = dist
         pick = _pick(row, face, dist, _tie_tolerance(points), sorted_faces=True)
+        # the faces outside a list are farther than d0 + skin - D_p - D_B
+        if not certain and np.any(
+            dist[pick] > m.d0[which] + epoch.skin - step[which] - reach[which] - slack
+        ):
+            return None
         gface, d2, bary = face[pick], d2_all[pick], bary_all[pick]
         best = np.full(m.vertex.size, np.inf)
         best[which] = dist[pick]
@@ -602,7 +640,8 @@ class SurfacePointDetector:
         chain.positions, chain.lower, chain.upper, chain.face = X.copy(), lower, best, best_face
         if previous is not None and rows.size:
             old_d2 = d2_all[at]
-            keep = (old_face != gface[rows]) & (np.sqrt(old_d2) <= np.sqrt(d2[rows]) + self.hysteresis)
+            near = np.sqrt(old_d2) <= np.sqrt(d2[rows]) + self.hysteresis
+            keep = (old_face != gface[rows]) & near
             r = rows[keep]
             gface[r], bary[r], d2[r] = old_face[keep], bary_all[at[keep]], old_d2[keep]
         tri = [X[col[gface]] for col in columns]
@@ -732,7 +771,8 @@ def _closest_points(p, a, b, c, barycentric: bool = False):
     # edges ab, ac, bc (nearest 0, 1, 2): weights (1 - t, t, 0), (1 - t, 0, t), (0, 1 - t, t)
     bary = np.empty((p.shape[0], 3))
     bary[:, 0] = np.where(inside, 1.0 - v - w, np.where(nearest == 2, 0.0, 1.0 - t))
-    bary[:, 1] = np.where(inside, v, np.where(nearest == 0, t, np.where(nearest == 2, 1.0 - t, 0.0)))
+    on_ab_bc = np.where(nearest == 0, t, np.where(nearest == 2, 1.0 - t, 0.0))
+    bary[:, 1] = np.where(inside, v, on_ab_bc)
     bary[:, 2] = np.where(inside, w, np.where(nearest == 0, 0.0, t))
     return d2, bary
 

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from dynnet.collision import geometry
@@ -135,6 +135,30 @@ def test_fast_equals_reference_with_three_objects_and_interior_points(seed):
     interior = [(0, centre + rng.normal(scale=0.05, size=(5, 3)))]
     x, topology = scene(meshes, interior)
     run_both(x, topology, [np.zeros_like(x)] + walk(rng, x.shape, 3, 0.004), 0.1, 0.05)
+
+
+@settings(max_examples=25)
+@given(seed=st.integers(0, 2**32 - 1))
+@example(seed=32)  # a distance exactly the band (the kernels must agree to the last bit)
+@example(seed=155)  # vertices exactly on the other surface: the inside test's batch matters
+@example(seed=189)
+def test_fast_equals_reference_on_exact_grids(seed):
+    """Boxes and spheres on a grid of 1/8, moved on a grid of 1/64: vertices exactly on the other
+    surface, distances exactly equal to the band, many tied triangles."""
+    rng = np.random.default_rng(seed)
+    meshes = []
+    for i in range(2):
+        if rng.random() < 0.7:
+            mesh = subdivided_box(1.0, int(rng.integers(1, 5)))
+        else:
+            mesh = uv_sphere(0.5, 8, 6)
+        vertices = np.array(mesh.vertices) + (rng.integers(-6, 7, size=3) / 8.0 if i else 0)
+        meshes.append((vertices, np.array(mesh.faces)))
+    x, topology = scene(meshes)
+    band = float(rng.choice([0.0, 0.125, 0.25]))
+    hysteresis = float(rng.choice([0.0, 0.125]))
+    steps = [np.zeros_like(x)] + [rng.integers(-2, 3, size=x.shape) / 64.0 for _ in range(3)]
+    run_both(x, topology, steps, band, hysteresis)
 
 
 @pytest.mark.parametrize("backend", ["numpy", "igl", "crossings"])

@@ -23,13 +23,16 @@ point lies on an edge or a vertex shared by several triangles, the smallest face
 triangles within a relative :data:`TIE_TOLERANCE` of the closest distance); last round's triangle
 instead while it is within ``hysteresis``; in contact when inside ``B``
 (:func:`~dynnet.collision.geometry.inside`) or closer than ``band``; one row per vertex, the
-object with the smallest gap.
+object with the smallest gap. Both paths measure with one point-triangle kernel
+(:func:`_closest_points`, row by row, so a distance is the same number whichever pairs it is
+computed with) and give the ``"crossings"`` inside test the same query points (its answer for a
+vertex exactly on the surface depends on them): ties, the band and the hysteresis are decided
+alike, and the rows agree to the last bit in practice (the tests ask 1e-9).
 
 How the default is fast (it runs once a round)
 ----------------------------------------------
 Contacts move little between rounds, so it keeps *neighbour lists with a skin* (Verlet lists),
-certified by how far the vertices moved since they were built, and gives the reference's rows
-(the same vertices and faces; weights, normals and gaps within rounding):
+certified by how far the vertices moved since they were built:
 
 * At a *build* (positions ``X0``), every vertex within ``band + skin`` of ``B``'s box gets its
   closest distance ``d0`` and the list of ``B``'s triangles within ``d0 + skin`` of it (a KD-tree
@@ -295,7 +298,7 @@ class SurfacePointDetector:
         """The plain definition of the answer (``fast=False``), object by object.
 
         ``closest``: ``"brute"`` tries every triangle (the definition, with its tie rule);
-        ``"auto"``, ``"igl"`` or ``"numpy"`` use
+        ``"auto"``, ``"igl"`` or ``"numpy"`` take the closest triangle from
         :func:`~dynnet.collision.geometry.closest_points_on_triangles` instead, whose ties are
         broken otherwise (exactly equal distances only, or by libigl): equally close faces may
         differ. ``"auto"`` is this detector before it had a fast path.
@@ -321,14 +324,16 @@ class SurfacePointDetector:
                 continue
             points = positions[candidates]
             if closest == "brute":
-                hit = _closest_brute_force(points, positions, faces)
+                local, bary, d2 = _closest_brute_force(points, positions, faces)
             else:
-                hit = geometry.closest_points_on_triangles(points, positions, faces,
-                                                           backend=closest)  # fmt: skip
+                local = geometry.closest_points_on_triangles(points, positions, faces,
+                                                             backend=closest)[0]  # fmt: skip
+                d2, bary = _closest_points(points, *_corners(positions, faces, local), True)
             if keep_previous:
-                hit = self._keep_previous(candidates, points, positions, faces, face_ids,
-                                          previous, hit)  # fmt: skip
-            local, bary, near, d2 = hit
+                local, bary, d2 = self._keep_previous(candidates, points, positions, face_ids,
+                                                      previous, faces, local, bary, d2)  # fmt: skip
+            a, b, c = _corners(positions, faces, local)
+            near = bary[:, 0:1] * a + bary[:, 1:2] * b + bary[:, 2:3] * c
             within = d2 < self.band**2 if self.band > 0 else np.zeros(len(points), dtype=bool)
             inner = geometry.inside(points, positions, faces, backend=self.backend)
             found.append(_rows(candidates, points, positions, faces, face_ids, local, bary, near,
@@ -340,9 +345,10 @@ class SurfacePointDetector:
             self.hysteresis > 0 and previous is not None and previous.on_surface and len(previous)
         )
 
-    def _keep_previous(self, candidates, points, positions, faces, face_ids, previous, found):
+    def _keep_previous(self, candidates, points, positions, face_ids, previous, faces, local,
+                       bary, d2):  # fmt: skip
         """Where last round's triangle is within ``hysteresis`` of the closest, keep it."""
-        local, bary, closest, d2 = (np.array(a) for a in found)
+        local, bary, d2 = local.copy(), bary.copy(), d2.copy()
         row = np.searchsorted(previous.vertices, candidates)
         row = np.minimum(row, max(len(previous) - 1, 0))
         had = (previous.vertices[row] == candidates) if len(previous) else row < 0
@@ -352,18 +358,13 @@ class SurfacePointDetector:
         same_object = face_ids[slot] == old_face
         rows = np.flatnonzero(had)[same_object]
         if rows.size == 0:
-            return local, bary, closest, d2
+            return local, bary, d2
         old = slot[same_object]
-        tri = positions[faces[old]]
-        old_bary, old_closest = geometry.point_triangle_closest(
-            points[rows], tri[:, 0], tri[:, 1], tri[:, 2]
-        )
-        old_d = np.linalg.norm(points[rows] - old_closest, axis=1)
-        keep = old_d <= np.sqrt(d2[rows]) + self.hysteresis
+        old_d2, old_bary = _closest_points(points[rows], *_corners(positions, faces, old), True)
+        keep = np.sqrt(old_d2) <= np.sqrt(d2[rows]) + self.hysteresis
         r = rows[keep]
-        local[r], bary[r], closest[r] = old[keep], old_bary[keep], old_closest[keep]
-        d2[r] = old_d[keep] ** 2
-        return local, bary, closest, d2
+        local[r], bary[r], d2[r] = old[keep], old_bary[keep], old_d2[keep]
+        return local, bary, d2
 
     # --- the fast path ------------------------------------------------------------------------
 
@@ -659,14 +660,32 @@ class SurfacePointDetector:
             test = need[~known]
             for k in np.unique(body[test]):
                 rows_k = test[body[test] == k]
-                one = static.bodies[k]
-                inner[rows_k] = geometry.inside_compact(points[rows_k], X[one.nodes], one.local,
-                                                        one.backend)  # fmt: skip
+                inner[rows_k] = _inside(static.bodies[k], X, candidates[rows_k])
         rows = _rows(candidates, points, X, faces_all, None, gface, bary, closest, inner | within)
         return _combine([rows], faces_all, unique=static.unique)
 
     def __repr__(self) -> str:
         return f"SurfacePointDetector(band={self.band:g}, hysteresis={self.hysteresis:g})"
+
+
+def _inside(body: _Body, X: np.ndarray, vertices: np.ndarray) -> np.ndarray:
+    """Inside ``body`` or not, for the given (sorted) vertices, as the reference tests them.
+
+    The ``"crossings"`` count may go either way for a vertex exactly on the surface, depending on
+    the other query points, so it gets the reference's: every other vertex in the body's box.
+    """
+    nodes = X[body.nodes]
+    if body.backend != "crossings":
+        return geometry.inside_compact(X[vertices], nodes, body.local, body.backend)
+    lo, hi = nodes.min(axis=0), nodes.max(axis=0)
+    batch = body.others[geometry.in_box(X[body.others], lo, hi)]
+    where = np.minimum(np.searchsorted(batch, vertices), max(batch.size - 1, 0))
+    hit = batch.size > 0 and batch[where] == vertices
+    result = np.zeros(vertices.size, dtype=bool)
+    if batch.size:
+        inner = geometry.inside_compact(X[batch], nodes, body.local, body.backend)
+        result[hit] = inner[where[hit]]
+    return result
 
 
 def _rows(candidates, points, positions, faces, face_ids, local, bary, closest, contact):
@@ -798,29 +817,27 @@ def _pick(row, face, dist, scale, sorted_faces: bool = False) -> np.ndarray:
     return tied[np.r_[True, row[tied][1:] != row[tied][:-1]]]
 
 
+def _corners(positions, faces, which) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The corners ``a, b, c`` of the faces ``faces[which]``, each a contiguous ``(m, 3)``."""
+    return tuple(positions[faces[which, k]] for k in range(3))
+
+
 def _closest_brute_force(points, positions, faces):
     """The reference's closest triangles: every point against every face, the tie rule.
 
-    Returns ``(local face, barycentric, closest point, squared distance)`` per point, with
-    :func:`~dynnet.collision.geometry.point_triangle_closest` for every pair.
+    Returns ``(local face, barycentric, squared distance)`` per point.
     """
-    triangles = positions[faces]
     q, f = points.shape[0], faces.shape[0]
     scale = _tie_tolerance(points)
     local = np.empty(q, dtype=np.int64)
     bary = np.empty((q, 3))
-    closest = np.empty((q, 3))
     d2 = np.empty(q)
     step = max(1, _CHUNK_PAIRS // f)
     for start in range(0, q, step):
         stop = min(q, start + step)
         rows = np.repeat(np.arange(stop - start), f)
         ids = np.tile(np.arange(f), stop - start)
-        p = points[start:stop][rows]
-        tri = triangles[ids]
-        pb, pc = geometry.point_triangle_closest(p, tri[:, 0], tri[:, 1], tri[:, 2])
-        pd2 = _norm2(p - pc)
+        pd2, pb = _closest_points(points[start:stop][rows], *_corners(positions, faces, ids), True)
         pick = _pick(rows, ids, np.sqrt(pd2), scale[start:stop], sorted_faces=True)
-        local[start:stop], bary[start:stop] = ids[pick], pb[pick]
-        closest[start:stop], d2[start:stop] = pc[pick], pd2[pick]
-    return local, bary, closest, d2
+        local[start:stop], bary[start:stop], d2[start:stop] = ids[pick], pb[pick], pd2[pick]
+    return local, bary, d2

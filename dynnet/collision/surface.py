@@ -159,6 +159,7 @@ class _Chain:
     lower: np.ndarray  # (E,) a lower bound of each entry's distance then
     upper: np.ndarray  # (N,) an upper bound of each row's closest distance then (or inf)
     face: np.ndarray  # (N,) the face it is the distance to (global id)
+    status: np.ndarray  # (N,) int8 inside status then, or _UNKNOWN
 
 
 @dataclass(frozen=True, eq=False)
@@ -416,12 +417,13 @@ class SurfacePointDetector:
         skin = static.skin if self.skin is None else self.skin
         lists = tuple(
             self._build_lists(body, positions, skin, slack,
-                              None if old is None else (old.lists[i], old.positions))
+                              None if old is None else (old.lists[i], old.positions, old.skin,
+                                                        _chain_part(old, i)))
             for i, body in enumerate(static.bodies)
         )  # fmt: skip
         merged = _merge(static, lists)
         x0 = positions.copy()
-        chain = _Chain(x0, merged.dist, merged.d0, merged.f0)
+        chain = _Chain(x0, merged.dist, merged.d0, merged.f0, merged.status.copy())
         self._epoch = _Epoch(static, x0, skin, slack, lists, merged, chain)
         return self._epoch
 
@@ -459,7 +461,7 @@ class SurfacePointDetector:
         upper = np.full(t, np.inf)
         same = np.zeros(t, dtype=bool)
         if old is not None and old[0].tracked.size:
-            lists, x0 = old
+            lists, x0, old_skin, (chain_x, chain_status, chain_upper) = old
             j = np.minimum(np.searchsorted(lists.tracked, tracked), lists.tracked.size - 1)
             same = lists.tracked[j] == tracked
             step = np.sqrt(_norm2(points - x0[tracked]))
@@ -520,10 +522,10 @@ class SurfacePointDetector:
             lower[which] = np.where(exact, d0, np.maximum(lower[which], bound))
             return d0, f0, which[row[keep]], face[keep], dist[keep]
 
-        def test(which):
-            if which.size:
-                inner = geometry.inside_compact(points[which], vertices, body.local, body.backend)
-                status[which] = np.where(inner, _INSIDE, _OUTSIDE)
+        def test():
+            """Every status, with the reference's batch (one call: its cost is the faces')."""
+            inner = _inside(body, X, tracked)
+            status[:] = np.where(inner, _INSIDE, _OUTSIDE)
 
         # 1. The vertices not certainly far: the closest distance where it is below the far
         #    limit (else they are far too, if outside).
@@ -535,12 +537,34 @@ class SurfacePointDetector:
             d, f, r, fc, dist = search(searched, limit if body.carry else np.inf)
             d0[searched], f0[searched] = d, f
             parts.append((r, fc, dist))
-        # 2. Inside tests where the status is unknown (one call: its cost is the faces'): the far
-        #    vertices must be outside to be skipped, and a vertex with a list keeps its status
-        #    while it stays off the surface.
+        # 2. Inside statuses, carried (the vertex stayed off the surface since the last call or
+        #    build) or tested: the far vertices must be outside to be skipped.
         if body.carry:
             far = np.isinf(d0)
-            test(np.flatnonzero((status == _UNKNOWN) & (d0 > slack)))
+            if old is not None and old[0].tracked.size:
+                now = np.where(np.isinf(d0), lower, d0)  # a lower bound of the distance now
+                # the last call's status, if the vertex stayed off the surface since
+                if lists.near.size:
+                    k = np.minimum(np.searchsorted(lists.near, j), lists.near.size - 1)
+                    has = np.flatnonzero(same & (lists.near[k] == j) & (status == _UNKNOWN))
+                    last, known = chain_upper[k[has]], chain_status[k[has]]
+                    step = np.sqrt(_norm2(points[has] - chain_x[tracked[has]]))
+                    reach = float(np.sqrt(_norm2(vertices - chain_x[body.nodes])).max())
+                    stayed = ((known != _UNKNOWN) & (last > slack) & (now[has] > slack)
+                              & (last + now[has] > step + reach + slack)
+                              & np.isfinite(last))  # fmt: skip
+                    status[has[stayed]] = known[stayed]
+                # else the last build's (as _stayed_off, the distances now bounded below by the
+                # closest one, or the lower bound)
+                maybe = np.flatnonzero(same & (status == _UNKNOWN) & (lists.status[j] != _UNKNOWN)
+                                       & (now > slack))  # fmt: skip
+                if maybe.size:
+                    stayed = _stayed_off_since(lists, x0, old_skin, X, body, tracked[maybe],
+                                               j[maybe], now[maybe], slack)  # fmt: skip
+                    status[maybe[stayed]] = lists.status[j[maybe[stayed]]]
+            # the far ones must be known; the others ride along (else tested when needed)
+            if np.any(far & (status == _UNKNOWN)):
+                test()
             # 3. Far vertices inside need lists too.
             deep = np.flatnonzero(far & (status == _INSIDE))
             if deep.size:
@@ -638,7 +662,6 @@ class SurfacePointDetector:
         best[which] = dist[pick]
         best_face = m.f0.copy()
         best_face[which] = gface
-        chain.positions, chain.lower, chain.upper, chain.face = X.copy(), lower, best, best_face
         if previous is not None and rows.size:
             old_d2 = d2_all[at]
             near = np.sqrt(old_d2) <= np.sqrt(d2[rows]) + self.hysteresis
@@ -648,24 +671,109 @@ class SurfacePointDetector:
         tri = [X[col[gface]] for col in columns]
         closest = bary[:, 0:1] * tri[0] + bary[:, 1:2] * tri[1] + bary[:, 2:3] * tri[2]
 
-        # In contact: within the band, or inside (carried, else tested).
+        # Inside statuses: the last call's where the vertex stayed off the surface since (its
+        # distances then and now add up to more than the displacements), else the build's (as
+        # _stayed_off), else tested, where needed: beyond the band.
+        if chain.positions is epoch.positions:
+            reach1 = reach
+        else:
+            reach1 = np.array([moved1[b.nodes].max() for b in static.bodies])[m.body]
+        stayed = ((chain.status != _UNKNOWN) & (chain.upper > slack) & (best > slack)
+                  & (chain.upper + best > step1 + reach1 + slack) & np.isfinite(chain.upper)
+                  & np.isfinite(best))  # fmt: skip
+        status = np.where(stayed, chain.status, _UNKNOWN).astype(np.int8)
         within = d2 < self.band**2 if self.band > 0 else np.zeros(which.size, dtype=bool)
-        inner = np.zeros(which.size, dtype=bool)
         need = np.flatnonzero(~within)
         if need.size:
             w = which[need]
-            s = m.status[w]
-            known = (s != _UNKNOWN) & (m.d0[w] - step[w] - reach[w] > slack)
-            inner[need[known]] = s[known] == _INSIDE
-            test = need[~known]
+            s = status[w]
+            built = np.flatnonzero((s == _UNKNOWN) & (m.status[w] != _UNKNOWN))
+            if built.size:
+                wb = w[built]
+                ok = m.d0[wb] - step[wb] - reach[wb] > slack
+                if not ok.all():
+                    ok[~ok] = _stayed_off(epoch, X, wb[~ok], best, lower, step, reach)
+                s[built[ok]] = m.status[wb[ok]]
+            test = need[s == _UNKNOWN]
             for k in np.unique(body[test]):
                 rows_k = test[body[test] == k]
-                inner[rows_k] = _inside(static.bodies[k], X, candidates[rows_k])
+                inner_k = _inside(static.bodies[k], X, candidates[rows_k])
+                s[np.searchsorted(need, rows_k)] = np.where(inner_k, _INSIDE, _OUTSIDE)
+            status[w] = s
+        chain.positions, chain.lower, chain.upper, chain.face = X.copy(), lower, best, best_face
+        chain.status = status
+        inner = status[which] == _INSIDE
         rows = _rows(candidates, points, X, faces_all, None, gface, bary, closest, inner | within)
         return _combine([rows], faces_all, unique=static.unique)
 
     def __repr__(self) -> str:
         return f"SurfacePointDetector(band={self.band:g}, hysteresis={self.hysteresis:g})"
+
+
+def _chain_part(epoch: _Epoch, i: int):
+    """The last call's positions, statuses and closest distances of body ``i``'s rows."""
+    start = int(sum(lists.near.size for lists in epoch.lists[:i]))
+    rows = slice(start, start + epoch.lists[i].near.size)
+    return epoch.chain.positions, epoch.chain.status[rows], epoch.chain.upper[rows]
+
+
+def _stayed_off(epoch: _Epoch, X, rows, best, lower, step, reach) -> np.ndarray:
+    """Whether each merged row's vertex stayed off the surface on the way from the build's
+    positions to these (moving every node along a straight line): then its inside status is the
+    build's (the winding number changes only through the surface).
+
+    Along the way its distance to a triangle ``f`` is at least ``dist0 - t R`` and at least
+    ``dist1 - (1 - t) R``, ``R`` the largest displacement of the vertex relative to one of ``f``'s
+    corners (``t`` from 0 to 1): it stays positive when ``dist0 + dist1 > R`` (both positive).
+    ``dist0``: the list's distances (outside the list: more than ``d0 + skin``); ``dist1``: the
+    entries' bounds now (the distance itself where measured; outside the list at least the
+    closest distance ``best``), ``R``: per entry, else ``D_p + D_B``.
+    """
+    m, slack, x0 = epoch.merged, epoch.slack, epoch.positions
+    d1 = best[rows]
+    ok = (d1 > slack) & (m.d0[rows] + epoch.skin + d1 > step[rows] + reach[rows] + slack)
+    start, stop = np.searchsorted(m.row, rows), np.searchsorted(m.row, rows, side="right")
+    count = stop - start
+    entry = np.repeat(start - np.cumsum(count) + count, count) + np.arange(count.sum())
+    owner = np.repeat(np.arange(rows.size), count)
+    vertex = m.vertex[m.row[entry]]
+    relative = X[vertex] - x0[vertex]
+    corners = m.face[entry]
+    faces = epoch.static.topology.faces
+    spread = np.zeros(entry.size)
+    for k in range(3):
+        corner = faces[corners, k]
+        spread = np.maximum(spread, _norm2(relative - (X[corner] - x0[corner])))
+    a, b = m.dist[entry], lower[entry]
+    fine = (a > slack) & (b > slack) & (a + b > np.sqrt(spread) + slack)
+    ok &= np.bincount(owner[~fine], minlength=rows.size) == 0
+    return ok
+
+
+def _stayed_off_since(lists: _Lists, x0, skin, X, body: _Body, vertices, j, now, slack):
+    """:func:`_stayed_off` at a build, for the vertices ``tracked[j]`` of the last build's
+    ``lists`` (positions ``x0``), ``now`` a lower bound of their distances to ``B`` at ``X``."""
+    step = np.sqrt(_norm2(X[vertices] - x0[vertices]))
+    reach = float(np.sqrt(_norm2(X[body.nodes] - x0[body.nodes])).max())
+    ok = lists.lower[j] + now > step + reach + slack  # every face, absolute displacements
+    k = np.minimum(np.searchsorted(lists.near, j), max(lists.near.size - 1, 0))
+    listed = np.flatnonzero(lists.near[k] == j) if lists.near.size else np.zeros(0, np.int64)
+    if listed.size:
+        rows = k[listed]
+        # outside the list: farther than d0 + skin at the build
+        ok[listed] = lists.d0[rows] + skin + now[listed] > step[listed] + reach + slack
+        start = np.searchsorted(lists.row, rows)
+        count = np.searchsorted(lists.row, rows, side="right") - start
+        entry = np.repeat(start - np.cumsum(count) + count, count) + np.arange(count.sum())
+        owner = np.repeat(listed, count)
+        relative = X[vertices[owner]] - x0[vertices[owner]]
+        spread = np.zeros(entry.size)
+        for c in range(3):
+            corner = body.faces[lists.face[entry], c]
+            spread = np.maximum(spread, _norm2(relative - (X[corner] - x0[corner])))
+        fine = lists.dist[entry] + now[owner] > np.sqrt(spread) + slack
+        ok &= np.bincount(owner[~fine], minlength=vertices.size) == 0
+    return ok & (now > slack)
 
 
 def _inside(body: _Body, X: np.ndarray, vertices: np.ndarray) -> np.ndarray:

@@ -460,3 +460,20 @@ def test_a_converging_run_is_the_same_with_the_fast_path():
                                atol=1e-9)  # fmt: skip
     assert [r.contacts for r in fast.history] == [r.contacts for r in reference.history]
     assert max(r.contacts for r in fast.history) > 0
+
+
+def test_open_mesh_winding_changes_off_the_surface():
+    """Through the hole of an open box the (generalised) winding number goes from ~0 to ~1
+    without touching the surface: nothing may be carried, the test runs every call."""
+    if "igl" not in geometry.available_backends():
+        pytest.skip("libigl not installed")
+    box = subdivided_box(2.0, 2)
+    top = np.all(np.isclose(np.array(box.vertices)[box.faces][:, :, 2], 1.0), axis=1)
+    probe = subdivided_box(0.05, 1)
+    probe_vertices = np.array(probe.vertices) + [0.0, 0.0, 1.6]
+    x, topology = scene([(box.vertices, box.faces[~top]), (probe_vertices, probe.faces)])
+    down = np.zeros_like(x)
+    down[len(box.vertices) :, 2] = -0.1
+    fast, answers = run_both(x, topology, [np.zeros_like(x)] + [down] * 12, 0.3, 0.0)
+    counts = [len(found) for found in answers]
+    assert counts[0] == 0 and counts[-1] == len(probe_vertices)  # outside, then inside

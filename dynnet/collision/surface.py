@@ -47,12 +47,15 @@ certified by how far the vertices moved since they were built:
   Otherwise the lists are built again. Within a list only the triangles whose lower bound (the
   build's distance, or the last call's, minus the displacements since) is below the closest one's
   upper bound are measured: one or two per vertex.
-* Inside or not: the winding number of a closed mesh cannot change while the vertex stays off the
-  surface, so a vertex that was farther from ``B`` than ``D_p + D_B`` keeps its status, tested once
-  (at a build, with the exact ``"crossings"`` or ``"numpy"`` backend) and carried from build to
-  build. At a call the test runs only for vertices beyond the band that were on the surface at the
-  build. With a backend that is not exact (``"igl"``, ``"embree"``) or an open mesh nothing is
-  carried: the test runs at every call for the vertices beyond the band.
+* Inside or not (needed beyond the band only): the winding number of a closed mesh changes only
+  through the surface. Moving every node along a straight line from one set of positions to
+  the next, a vertex's distance to a triangle stays above ``dist_before - t R`` and
+  ``dist_after - (1 - t) R`` (``R`` its largest displacement relative to the triangle's corners),
+  so it never touches the surface when the two distances add up to more than ``R``: it keeps its
+  status. Statuses are tested (``"crossings"``, with the reference's query points) when needed
+  and unknown, and carried from call to call and from build to build. With a backend that is
+  not exact (``"igl"``, ``"embree"``) or an open mesh nothing is carried: the test runs at every
+  call for the vertices beyond the band.
 
 The cache belongs to the detector instance (one topology at a time); any positions may be passed,
 a big move only costs a build.
@@ -678,7 +681,8 @@ class SurfacePointDetector:
             reach1 = reach
         else:
             reach1 = np.array([moved1[b.nodes].max() for b in static.bodies])[m.body]
-        stayed = ((chain.status != _UNKNOWN) & (chain.upper > slack) & (best > slack)
+        carry = np.array([b.carry for b in static.bodies])[m.body]
+        stayed = (carry & (chain.status != _UNKNOWN) & (chain.upper > slack) & (best > slack)
                   & (chain.upper + best > step1 + reach1 + slack) & np.isfinite(chain.upper)
                   & np.isfinite(best))  # fmt: skip
         status = np.where(stayed, chain.status, _UNKNOWN).astype(np.int8)

@@ -525,10 +525,10 @@ class SurfacePointDetector:
             lower[which] = np.where(exact, d0, np.maximum(lower[which], bound))
             return d0, f0, which[row[keep]], face[keep], dist[keep]
 
-        def test():
-            """Every status, with the reference's batch (one call: its cost is the faces')."""
-            inner = _inside(body, X, tracked)
-            status[:] = np.where(inner, _INSIDE, _OUTSIDE)
+        def test(which):
+            """The statuses of ``which`` (off the surface: any batch gives the reference's)."""
+            inner = geometry.inside_compact(points[which], vertices, body.local, body.backend)
+            status[which] = np.where(inner, _INSIDE, _OUTSIDE)
 
         # 1. The vertices not certainly far: the closest distance where it is below the far
         #    limit (else they are far too, if outside).
@@ -567,7 +567,7 @@ class SurfacePointDetector:
                     status[maybe[stayed]] = lists.status[j[maybe[stayed]]]
             # the far ones must be known; the others ride along (else tested when needed)
             if np.any(far & (status == _UNKNOWN)):
-                test()
+                test(np.flatnonzero((status == _UNKNOWN) & (d0 > slack)))
             # 3. Far vertices inside need lists too.
             deep = np.flatnonzero(far & (status == _INSIDE))
             if deep.size:
@@ -701,7 +701,9 @@ class SurfacePointDetector:
             test = need[s == _UNKNOWN]
             for k in np.unique(body[test]):
                 rows_k = test[body[test] == k]
-                inner_k = _inside(static.bodies[k], X, candidates[rows_k])
+                inner_k = _inside(
+                    static.bodies[k], X, candidates[rows_k], best[which[rows_k]], slack
+                )
                 s[np.searchsorted(need, rows_k)] = np.where(inner_k, _INSIDE, _OUTSIDE)
             status[w] = s
         chain.positions, chain.lower, chain.upper, chain.face = X.copy(), lower, best, best_face
@@ -780,14 +782,15 @@ def _stayed_off_since(lists: _Lists, x0, skin, X, body: _Body, vertices, j, now,
     return ok & (now > slack)
 
 
-def _inside(body: _Body, X: np.ndarray, vertices: np.ndarray) -> np.ndarray:
+def _inside(body: _Body, X, vertices, distances, slack) -> np.ndarray:
     """Inside ``body`` or not, for the given (sorted) vertices, as the reference tests them.
 
-    The ``"crossings"`` count may go either way for a vertex exactly on the surface, depending on
-    the other query points, so it gets the reference's: every other vertex in the body's box.
+    The ``"crossings"`` count may go either way for a vertex exactly on the surface (``distances``
+    to it not above ``slack``), depending on the other query points: then it gets the
+    reference's, every other vertex in the body's box.
     """
     nodes = X[body.nodes]
-    if body.backend != "crossings":
+    if body.backend != "crossings" or np.all(distances > slack):
         return geometry.inside_compact(X[vertices], nodes, body.local, body.backend)
     lo, hi = nodes.min(axis=0), nodes.max(axis=0)
     batch = body.others[geometry.in_box(X[body.others], lo, hi)]

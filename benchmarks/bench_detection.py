@@ -165,8 +165,9 @@ def main() -> None:
 # (N(0, sigma^2) per coordinate), ``previous`` is the last answer. "before" is the detector as it
 # was (libigl closest points and the inside test at every call, now ``reference(closest="auto")``);
 # "reference" its plain definition (``fast=False``: every vertex against every triangle), timed on
-# fewer calls; the fast path is checked against it on those calls. Run with ``--surface-only`` to
-# skip the tables above.
+# fewer calls; the fast path is checked against it on those calls. Last, a real converging run of
+# the scene (``dynnet.run``) is recorded and its detector calls replayed ("sigma" = run). Run with
+# ``--surface-only`` to skip the tables above.
 
 SURFACE_BAND, SURFACE_HYSTERESIS = 0.75, 0.19
 
@@ -186,6 +187,49 @@ def surface_walk(positions: np.ndarray, calls: int, sigma: float, seed: int = 0)
     steps = rng.normal(scale=sigma, size=(calls,) + positions.shape)
     steps[0] = 0.0
     return list(positions + np.cumsum(steps, axis=0))
+
+
+class _Recording:
+    """A detector that records the positions it is called with (for replaying a run)."""
+
+    wants_previous = True
+
+    def __init__(self, inner):
+        self.inner, self.positions, self.seconds = inner, [], 0.0
+
+    def __call__(self, positions, topology, previous=None):
+        self.positions.append(np.array(positions))
+        start = time.perf_counter()
+        found = self.inner(positions, topology, previous)
+        self.seconds += time.perf_counter() - start
+        return found
+
+
+def surface_run(detector, label: str):
+    """The converging run of the paper's scene (``dynnet.run``, vectorised engine) with
+    ``detector``: the positions it saw, and a line about the run; None, message if it cannot run
+    here."""
+    from dynnet import DynamicNetwork, run
+    from dynnet.meshes import assemble
+    from dynnet.meshes import paper_scene as bodies
+
+    scene = assemble(bodies())
+    network = DynamicNetwork.from_arrays(
+        scene.rest_positions, scene.object_index, scene.status, scene.internal_edges,
+        scene.materials, faces=scene.faces, names=scene.names,
+    )  # fmt: skip
+    recording = _Recording(detector)
+    try:
+        start = time.perf_counter()
+        result = run(network, recording, engine="vectorized")
+        seconds = time.perf_counter() - start
+    except Exception as error:  # the engines are not this benchmark's business
+        return None, f"the run failed here ({type(error).__name__}: {error})"
+    return recording.positions, (
+        f"dynnet.run (vectorised engine), {label}: {result.status} in {result.rounds} rounds, "
+        f"{seconds:.3f} s, of which the detector {recording.seconds:.3f} s "
+        f"({len(recording.positions)} calls)"
+    )
 
 
 def surface_loop(make, walk, topology) -> tuple[np.ndarray, object, list]:
@@ -225,9 +269,16 @@ def surface_main() -> None:
     def fast(**kw):
         return lambda: SurfacePointDetector(band, hysteresis, **kw)
 
-    def before():
-        detector = SurfacePointDetector(band, hysteresis, fast=False)
-        return lambda x, t, p=None: detector.reference(x, t, p, closest="auto")
+    class Before:  # the detector as it was: libigl closest points, the inside test every call
+        wants_previous = True
+
+        def __init__(self):
+            self.detector = SurfacePointDetector(band, hysteresis, fast=False)
+
+        def __call__(self, x, topology, previous=None):
+            return self.detector.reference(x, topology, previous, closest="auto")
+
+    before = Before
 
     edge = SurfacePointDetector(band)._static_for(topology, positions).skin / SKIN_FRACTION
     loops = [
@@ -239,9 +290,17 @@ def surface_main() -> None:
         ("fast, big moves (sigma 0.2)", fast(), 0.2, args.calls),
         ("before, big moves (sigma 0.2)", before, 0.2, args.calls),
     ]
+    print(surface_run(before(), "detector before")[1])
+    recorded, about = surface_run(fast()(), "detector now")
+    print(about)
+    if recorded is not None:
+        loops += [
+            ("fast, the run's positions", fast(), "run", len(recorded)),
+            ("before, the run's positions", before, "run", len(recorded)),
+        ]
     rows, answers = [], {}
     for name, make, sigma, calls in loops:
-        walk = surface_walk(positions, calls, sigma)
+        walk = recorded if sigma == "run" else surface_walk(positions, calls, sigma)
         best = None
         for _ in range(1 if calls < 10 else args.repeat):
             times, detector, found = surface_loop(make, walk, topology)
@@ -262,7 +321,8 @@ def surface_main() -> None:
           f"{'max':>7}  notes (ms/call)")  # fmt: skip
     print(f"{'-' * width}  {'-' * 5}  {'-' * 7}  {'-' * 7}  {'-' * 7}  {'-' * 7}  {'-' * 24}")
     for name, sigma, t, note in rows:
-        print(f"{name:<{width}}  {sigma:5.2f}  {t.mean():7.2f}  {np.median(t):7.2f}  {t[0]:7.2f}  "
+        sigma = f"{sigma:5.2f}" if isinstance(sigma, float) else f"{sigma:>5}"
+        print(f"{name:<{width}}  {sigma}  {t.mean():7.2f}  {np.median(t):7.2f}  {t[0]:7.2f}  "
               f"{t.max():7.2f}  {note}")  # fmt: skip
 
 

@@ -183,13 +183,12 @@ def main(argv=None) -> None:
                         choices=("surface", "tets"))  # fmt: skip
     parser.add_argument("--rigid", action="store_true", help="the rigid-sphere scene (Figure 7)")
     args = parser.parse_args(argv)
-
-    import igl
+    from importlib.metadata import version
 
     from dynnet.modes import OPTIONS
     from dynnet.testing.checks import surface_crossings
 
-    print(f"python {platform.python_version()}, libigl {getattr(igl, '__version__', '?')}, "
+    print(f"python {platform.python_version()}, libigl {version('libigl')}, "
           f"{os.cpu_count()} cpus, load {' '.join(f'{x:.1f}' for x in os.getloadavg())}",
           flush=True)  # fmt: skip
     assembly = scene(args.rigid)
@@ -219,8 +218,9 @@ def main(argv=None) -> None:
         for passes in args.passes:
             for gap in args.gaps:
                 baseline = ArapBaseline(assembly, mesh, gap, passes)
-                measure(f"ARAP ({mesh}), up to {passes} pass(es), gap {gap:g}", lambda: None,
-                        baseline)
+                measure(
+                    f"ARAP ({mesh}), up to {passes} pass(es), gap {gap:g}", lambda: None, baseline
+                )
                 rows[-1] = rows[-1][:-1] + (f"{baseline.used} ARAP solve(s)",)
     variants = [("dynnet converging (default)", None)]
     if "margin" in OPTIONS:
@@ -232,16 +232,22 @@ def main(argv=None) -> None:
         rows[-1] = rows[-1][:-1] + (f"{r.status}, {r.rounds} rounds",)
 
     scene_name = "paper-rigid-sphere" if args.rigid else "paper"
-    print(f"\nscene {scene_name}: before: deepest vertex {before[0]:.3f} inside, {before[1]} "
-          f"vertices inside; L = {length:.3f}; wall = median of {args.repeat} (min)\n")
-    print("| solver | wall s (min) | max penetration | / L | vertices inside | edge-triangle "
-          "crossings | intersection volume | / L^3 | note |")
+    print(
+        f"\nscene {scene_name}: before: deepest vertex {before[0]:.3f} inside, {before[1]} "
+        f"vertices inside; L = {length:.3f}; wall = median of {args.repeat} (min)\n"
+    )
+    print(
+        "| solver | wall s (min) | max penetration | / L | vertices inside | edge-triangle "
+        "crossings | intersection volume | / L^3 | note |"
+    )
     print("|---|---:|---:|---:|---:|---:|---:|---:|---|")
     for label, wall, best, deepest, count, crossings, volume, note in rows:
         vol = "n/a" if volume is None else f"{volume:.4g}"
         vol_l = "n/a" if volume is None else f"{volume / length**3:.3g}"
-        print(f"| {label} | {wall:.3f} ({best:.3f}) | {deepest:.4f} | {deepest / length:.2%} | "
-              f"{count} | {crossings} | {vol} | {vol_l} | {note} |")
+        print(
+            f"| {label} | {wall:.3f} ({best:.3f}) | {deepest:.4f} | {deepest / length:.2%} | "
+            f"{count} | {crossings} | {vol} | {vol_l} | {note} |"
+        )
 
 
 if __name__ == "__main__":

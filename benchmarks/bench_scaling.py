@@ -24,17 +24,23 @@ network, runs ``--warmup`` untimed rounds (default 0) and then ``--rounds`` time
 default converging mode on the vectorised engine (``dynnet.Scheduler(..., engine="vectorized")``
 with eps1 = eps2 = 1e-12, so that no resolution stops early: convergence is not the point), and
 times every round's phases exactly where the scheduler calls them (the wrappers of
-``bench_engines.py``), in wall time and in CPU time (``time.process_time``):
+``bench_engines.py``), in wall time and in CPU time (``time.process_time``). BLAS runs on one
+thread in the children (``--threads`` leaves it alone): OpenBLAS otherwise spreads the forces'
+matrix products over both cores, and CPU time stops being the work done:
 
 * detect: the collision detector (``SurfacePointDetector``);
 * rest: everything else of the round: forces (internal + contact), the transition, the contact
   model's correction and the commit (also listed separately), and the scheduler's own measures.
 
 Resolutions are run in turn ``--repeat`` times (interleaved, so a noisy minute hits all of them);
-the table gives medians over repeats of the per-round medians. Memory: ``ru_maxrss`` after the
-imports, the build (meshes + network) and the rounds, and the tracemalloc peak of 3 extra rounds
-(what one round allocates), next to what a dense ``N1 x N2`` float64 array would take: the
-working set of a round grows as ``N + edges + contacts``, never as ``N1 N2``.
+the tables give medians over repeats of each run's mean per round (``--statistic median``: of
+its median round; the detector rebuilds its neighbour lists only in some rounds, so the median
+round flips between the two kinds and the mean is the amortised cost).
+
+Memory: ``ru_maxrss`` after the imports, the build (meshes + network), the scheduler (its
+eigen-solves) and the rounds, and the tracemalloc peak of 3 extra rounds (what one round
+allocates), next to what a dense ``N1 x N2`` float64 array would take: the working set of a round
+grows as ``N + edges + contacts``, never as ``N1 N2``.
 
 Ratios: for consecutive resolutions, the vertex ratio, the per-round time ratio and the exponent
 ``p`` of ``time ~ vertices^p``; "10x vertices costs 10^p x" is checked against the target of
@@ -58,6 +64,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 PHASES = ("snapshot", "forces", "transition", "correction", "commit", "detect")
 TARGET_EXPONENT = math.log(15) / math.log(10)  # 10x vertices <= 15x time
+STAT = ["mean"]  # per-round statistic in the tables: "mean" (amortised) or "median"
 
 
 # --- the child: one resolution ----------------------------------------------------------------
@@ -201,6 +208,7 @@ def child(scale: float, interior: str, rounds: int, warmup: int = 0) -> dict:
     out["status"] = sched.status or "running"
     out["rss_rounds_mb"] = _maxrss_mb()
     out["median"] = {key: statistics.median(values) for key, values in samples.items()}
+    out["mean"] = {key: statistics.fmean(values) for key, values in samples.items()}
     out["contacts_max"] = int(max(samples["contacts"], default=0))
     out["contacts_median"] = float(statistics.median(samples["contacts"] or [0]))
     out["contacts_initial"] = int(sched.history[0].contacts)
@@ -224,8 +232,14 @@ def child(scale: float, interior: str, rounds: int, warmup: int = 0) -> dict:
 # --- the parent: run, collect, print -------------------------------------------------------------
 
 
-def run_child(scale: float, interior: str, rounds: int, warmup: int = 0) -> dict:
+THREAD_VARIABLES = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
+
+
+def run_child(scale: float, interior: str, rounds: int, warmup: int = 0,
+              threads: bool = False) -> dict:  # fmt: skip
     env = dict(os.environ)
+    if not threads:  # one BLAS thread: CPU time = the work, whatever else runs on the machine
+        env.update({name: "1" for name in THREAD_VARIABLES})
     env["PYTHONPATH"] = os.pathsep.join(filter(None, [str(ROOT), env.get("PYTHONPATH")]))
     proc = subprocess.run(
         [sys.executable, __file__, "--child", str(scale), "--interior", interior,
@@ -257,8 +271,10 @@ def _time_table(results, scales, first, clock: str) -> list[str]:
     ]
     for s in scales:
         r, runs = first[s], results[s]
-        med = {k: _median(runs, "median", c + k) for k in ("detect", "rest", "step", "forces",
-                                                             "transition", "correction", "commit")}
+        med = {
+            k: _median(runs, STAT[0], c + k)
+            for k in ("detect", "rest", "step", "forces", "transition", "correction", "commit")
+        }
         lines.append(
             f"| {s:g} | {r['nodes']:,} | {r['surface']:,} ({r['surface_per_object'][0]:,} + "
             f"{r['surface_per_object'][1]:,}) | {r['edges']:,} | {r['contacts_initial']:,} / "
@@ -279,7 +295,7 @@ def _ratio_lines(results, scales, first, clock: str) -> list[str]:
         va, vb = first[a]["surface"], first[b]["surface"]
         out = []
         for key in ("step", "detect", "rest"):
-            ta, tb = (_median(results[x], "median", c + key) for x in (a, b))
+            ta, tb = (_median(results[x], STAT[0], c + key) for x in (a, b))
             out.append((tb / ta, math.log(tb / ta) / math.log(vb / va)))
         return va, vb, out
 
@@ -296,8 +312,12 @@ def _ratio_lines(results, scales, first, clock: str) -> list[str]:
         )
     if len(scales) >= 2:
         pairs = [(a, b) for i, a in enumerate(scales) for b in scales[i + 1 :]]
-        a, b = min(pairs, key=lambda ab: abs(math.log(first[ab[1]]["surface"]
-                                                       / first[ab[0]]["surface"]) - math.log(10)))
+        a, b = min(
+            pairs,
+            key=lambda ab: abs(
+                math.log(first[ab[1]]["surface"] / first[ab[0]]["surface"]) - math.log(10)
+            ),
+        )
         va, vb, ((tr, p), _, _) = row(a, b)
         lo, hi = scales[0], scales[-1]
         _, _, ((_, p_all), _, _) = row(lo, hi)
@@ -317,14 +337,15 @@ def report(results: dict[float, list[dict]], args) -> str:
     lines = [
         f"vectorised engine, mode 'converging' (defaults), {args.rounds} rounds per resolution "
         f"after {args.warmup} untimed, interior {args.interior!r}; medians over {args.repeat} "
-        "run(s) of the per-round medians",
+        f"run(s) of the per-round {STAT[0]}s",
         "",
         "wall time per round:",
         "",
         *_time_table(results, scales, first, "wall"),
         "",
-        "CPU time per round (process_time: what the process itself spent; less sensitive to "
-        "other work on a shared machine):",
+        "CPU time per round (process_time, all threads of the process: with one BLAS thread, "
+        "the work itself, whatever else runs on the machine; wall < CPU means a second "
+        "thread, wall > CPU waiting for a core):",
         "",
         *_time_table(results, scales, first, "cpu"),
         "",
@@ -337,8 +358,10 @@ def report(results: dict[float, list[dict]], args) -> str:
     for s in scales:
         runs = results[s]
         a, n = _median(runs, "assemble_s"), _median(runs, "network_s")
-        lines.append(f"| {s:g} | {a:.2f} | {n:.2f} | {a + n:.2f} | "
-                     f"{_median(runs, 'scheduler_s'):.2f} | {_median(runs, 'initialise_s'):.2f} |")
+        lines.append(
+            f"| {s:g} | {a:.2f} | {n:.2f} | {a + n:.2f} | "
+            f"{_median(runs, 'scheduler_s'):.2f} | {_median(runs, 'initialise_s'):.2f} |"
+        )
     lines += [
         "",
         "memory (MB; maxrss is the process's peak so far, round peak = tracemalloc peak of 3 "
@@ -380,25 +403,41 @@ def main(argv=None) -> None:
                         help="untimed rounds before the timed ones (default 0)")  # fmt: skip
     parser.add_argument("--interior", default="proportional",
                         choices=("proportional", "volume", "paper", "none"))  # fmt: skip
+    parser.add_argument("--statistic", default="mean", choices=("mean", "median"),
+                        help="per-round statistic of a run: mean (amortised: the detector "
+                        "rebuilds its neighbour lists only some rounds) or median")  # fmt: skip
+    parser.add_argument(
+        "--threads",
+        action="store_true",
+        help="leave BLAS threading alone (default: one thread per child)",
+    )
     parser.add_argument("--child", type=float, help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
+    STAT[0] = args.statistic
     if args.child is not None:
         print(json.dumps(child(args.child, args.interior, args.rounds, args.warmup)))
         return
 
+    blas = "default" if args.threads else "1 (OPENBLAS/OMP/MKL_NUM_THREADS=1)"
     print(f"python {platform.python_version()}, {platform.machine()}, {os.cpu_count()} cpus, "
-          f"load {' '.join(f'{x:.1f}' for x in os.getloadavg())}", flush=True)  # fmt: skip
+          f"load {' '.join(f'{x:.1f}' for x in os.getloadavg())}, BLAS threads {blas}",
+          flush=True)  # fmt: skip
     results: dict[float, list[dict]] = {s: [] for s in args.scales}
     started = time.perf_counter()
     for repeat in range(args.repeat):
         for s in args.scales:
-            r = run_child(s, args.interior, args.rounds, args.warmup)
+            r = run_child(s, args.interior, args.rounds, args.warmup, args.threads)
             results[s].append(r)
-            print(f"  run {repeat + 1}/{args.repeat} f={s:g}: {r['surface']:,} vertices, "
-                  f"{r['nodes']:,} nodes, {1e3 * r['median']['step']:.1f} ms/round "
-                  f"({r['rounds']} rounds, {r['status']}), build "
-                  f"{r['assemble_s'] + r['network_s']:.1f} s, "
-                  f"{time.perf_counter() - started:.0f} s so far", file=sys.stderr, flush=True)
+            print(
+                f"  run {repeat + 1}/{args.repeat} f={s:g}: {r['surface']:,} vertices, "
+                f"{r['nodes']:,} nodes, {1e3 * r['mean']['step']:.1f} ms/round (mean; cpu "
+                f"{1e3 * r['mean']['cpu step']:.1f}) "
+                f"({r['rounds']} rounds, {r['status']}), build "
+                f"{r['assemble_s'] + r['network_s']:.1f} s, "
+                f"{time.perf_counter() - started:.0f} s so far",
+                file=sys.stderr,
+                flush=True,
+            )
     print(report(results, args))
 
 

@@ -27,6 +27,10 @@ max penetration / eps1 and max mobile force / eps2 (both < 1 when converged), th
 of the best constant alpha's rounds to the row's (the target is >= 5x, stretch 10x). A run that
 hits ``--max-rounds`` gives a lower bound (">=").
 
+``--one-thread`` runs BLAS on one thread (here and in part 2's subprocesses): on a shared 2-core
+machine OpenBLAS's second thread mostly waits for a core, and a direct solve that takes 0.3 s
+can take seconds.
+
 Part 2: ``python -m dynnet run paper --out DIR`` as a subprocess (start-up, network, run, results
 and figures included; target <= 3 s), with and without ``--no-figures``, median of ``--repeat``;
 then where its time goes: the interpreter, importing ``dynnet.cli`` and what the command imports
@@ -37,13 +41,19 @@ crossings, the figures) and the functions that take longest (cProfile).
 
 from __future__ import annotations
 
-import argparse
 import os
+import sys
+
+if "--one-thread" in sys.argv:  # before numpy loads
+    for _name in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+        os.environ[_name] = "1"
+
+import argparse
+import json
 import platform
 import re
 import statistics
 import subprocess
-import sys
 import tempfile
 import time
 from pathlib import Path
@@ -202,7 +212,7 @@ def _time_command(argv: list[str]) -> float:
 
 
 PHASES_SCRIPT = r"""
-import cProfile, io, json, pstats, sys, time
+import cProfile, io, json, os, pstats, sys, time
 t0 = time.perf_counter()
 import dynnet.cli
 t_import = time.perf_counter() - t0
@@ -222,23 +232,38 @@ timed(dynnet.scenarios, "load_scenario", "load scenario")
 timed(loader.Scenario, "network", "build network")
 timed(loader.Scenario, "run", "run (solve)")
 timed(results, "write_results", "write results (all)")
-timed(results, "_crossings", "  report: surface crossings")
 timed(results, "state_arrays", "  state arrays")
+timed(results, "_crossings", "  report: surface crossings")
 timed(drawing, "write_figures", "  figures")
-t_late = time.perf_counter() - t0 - t_import
+timed(drawing, "_new_axes", "    figure axes (the first imports matplotlib)")
 argv = ["run", "paper", "--out", sys.argv[1], "--quiet"] + sys.argv[2:]
-profile = cProfile.Profile()
+profile = cProfile.Profile() if os.environ.get("BENCH_PROFILE") else None
 start = time.perf_counter()
-profile.enable()
+if profile:
+    profile.enable()
 code = dynnet.cli.main(argv)
-profile.disable()
+if profile:
+    profile.disable()
 t_main = time.perf_counter() - start
-stream = io.StringIO()
-pstats.Stats(profile, stream=stream).sort_stats("cumulative").print_stats(400)
-print(json.dumps({"import dynnet.cli": t_import, "patching (bench only)": t_late,
-                  "cli.main": t_main, "code": code, "phases": clock,
-                  "profile": stream.getvalue()}))
+text = ""
+if profile:
+    stream = io.StringIO()
+    pstats.Stats(profile, stream=stream).sort_stats("cumulative").print_stats(400)
+    text = stream.getvalue()
+print(json.dumps({"import dynnet.cli": t_import, "cli.main": t_main, "code": code,
+                  "phases": clock, "profile": text}))
 """
+
+
+def _phases(out: str, extra: list[str], profile: bool = False) -> dict:
+    env = _env()
+    if profile:
+        env["BENCH_PROFILE"] = "1"
+    proc = subprocess.run(
+        [sys.executable, "-c", PHASES_SCRIPT, out, *extra],
+        env=env, capture_output=True, text=True, check=True,
+    )  # fmt: skip
+    return json.loads(proc.stdout.strip().splitlines()[-1])
 
 
 def _importtime(argv: list[str]) -> list[tuple[float, str]]:
@@ -302,30 +327,37 @@ def cli_table(args) -> str:
             lines.append(f"| `{label}` | {statistics.median(times):.2f} | "
                          f"{', '.join(f'{t:.2f}' for t in times)} | {target} |")  # fmt: skip
 
-        # where the time goes, in one fresh process
-        import json
+        # where the time goes: fresh processes, phases timed where the command calls them
+        flags = (("with figures", []), ("--no-figures", ["--no-figures"]))
+        runs = {flag: [_phases(out, extra) for _ in range(args.repeat)] for flag, extra in flags}
+        keys = ["import dynnet.cli", "load scenario", "build network", "run (solve)",
+                "write results (all)", "  state arrays", "  report: surface crossings",
+                "  figures", "    figure axes (the first imports matplotlib)", "cli.main total",
+                "cli.main outside the phases above"]  # fmt: skip
 
-        for extra in ([], ["--no-figures"]):
-            proc = subprocess.run(
-                [sys.executable, "-c", PHASES_SCRIPT, out, *extra],
-                env=_env(), capture_output=True, text=True, check=True,
-            )  # fmt: skip
-            data = json.loads(proc.stdout.strip().splitlines()[-1])
-            flag = " ".join(extra) or "(with figures)"
-            lines += ["", f"phases of `dynnet.cli.main(['run', 'paper', ...{' ' + flag}])` in a "
-                      "fresh process (s; cProfile on, so a little slower than without):", "",
-                      "| phase | s |", "|---|---:|",
-                      f"| import dynnet.cli | {data['import dynnet.cli']:.3f} |"]  # fmt: skip
-            for key, value in data["phases"].items():
-                lines.append(f"| {key} | {value:.3f} |")
-            accounted = sum(v for k, v in data["phases"].items() if not k.startswith(" ")
-                            and k != "load scenario")  # fmt: skip
-            lines.append(f"| cli.main total | {data['cli.main']:.3f} |")
-            outside = data["cli.main"] - accounted - data["phases"].get("load scenario", 0.0)
-            lines.append(f"| cli.main outside the phases above (parser, imports inside main) | "
-                         f"{outside:.3f} |")  # fmt: skip
-            if not extra:
-                profile = data["profile"]
+        def value(data, key):
+            phases = data["phases"]
+            if key == "import dynnet.cli":
+                return data[key]
+            if key == "cli.main total":
+                return data["cli.main"]
+            if key == "cli.main outside the phases above":
+                top = sum(v for k, v in phases.items() if not k.startswith(" "))
+                return data["cli.main"] - top
+            return phases.get(key)
+
+        lines += ["", "where the time of `dynnet.cli.main(['run', 'paper', '--out', DIR])` goes, "
+                  f"in fresh processes (s, median of {args.repeat}; indented rows are parts of the "
+                  "row above; the interpreter's own start is the `python -c pass` row):", "",
+                  "| phase | with figures | --no-figures |", "|---|---:|---:|"]  # fmt: skip
+        for key in keys:
+            cells = []
+            for batch in runs.values():
+                values = [value(d, key) for d in batch]
+                values = [v for v in values if v is not None]
+                cells.append(f"{statistics.median(values):.3f}" if values else "-")
+            lines.append(f"| {key} | {cells[0]} | {cells[1]} |")
+        profile = _phases(out, [], profile=True)["profile"]
         lines += ["", "largest imports of `python -m dynnet run paper --out DIR --no-figures` "
                   "(-X importtime, cumulative s, where each is first imported; packages and "
                   "dynnet's modules; nested rows overlap):", "",
@@ -333,8 +365,9 @@ def cli_table(args) -> str:
         argv = ["-m", "dynnet", "run", "paper", "--out", out, "--no-figures"]
         for t, name in _importtime(argv)[:25]:
             lines.append(f"| {t:.3f} | {name} |")
-        lines += ["", "cProfile of `dynnet.cli.main` with figures (cumulative s, own s, calls, "
-                  "function; dynnet's functions >= 0.05 s cumulative, others >= 0.03 s own):",
+        lines += ["", "cProfile of `dynnet.cli.main` with figures, one more process (cumulative s, "
+                  "own s, calls, function; dynnet's functions >= 0.05 s cumulative, others >= "
+                  "0.03 s own; profiling slows it):",
                   "", "| cum s | own s | calls | function |",
                   "|---:|---:|---:|---|", *_profile_lines(profile)]  # fmt: skip
     return "\n".join(lines)
@@ -348,14 +381,20 @@ def main(argv=None) -> None:
                         choices=("paper", "rigid"))  # fmt: skip
     parser.add_argument("--fractions", type=float, nargs="+",
                         default=[1.02, 0.999, 0.99, 0.95, 0.9, 0.8])  # fmt: skip
+    parser.add_argument("--one-thread", action="store_true",
+                        help="one BLAS thread (OPENBLAS/OMP/MKL_NUM_THREADS=1, also for the "
+                        "commands of part 2); default: as the environment has it")  # fmt: skip
     parser.add_argument("--no-steps", action="store_true", help="skip part 1")
     parser.add_argument("--no-cli", action="store_true", help="skip part 2")
     args = parser.parse_args(argv)
     import numpy
 
-    print(f"python {platform.python_version()}, numpy {numpy.__version__}, {os.cpu_count()} "
-          f"cpus, load {' '.join(f'{x:.1f}' for x in os.getloadavg())}, "
-          f"OPENBLAS_NUM_THREADS={os.environ.get('OPENBLAS_NUM_THREADS', '(unset)')}", flush=True)
+    print(
+        f"python {platform.python_version()}, numpy {numpy.__version__}, {os.cpu_count()} "
+        f"cpus, load {' '.join(f'{x:.1f}' for x in os.getloadavg())}, "
+        f"OPENBLAS_NUM_THREADS={os.environ.get('OPENBLAS_NUM_THREADS', '(unset)')}",
+        flush=True,
+    )
     if not args.no_steps:
         print(steps_table(args), flush=True)
     if not args.no_cli:

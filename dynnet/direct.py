@@ -199,6 +199,20 @@ class _Model:
 # --- the contact block -------------------------------------------------------------------------
 
 
+def _change_active_set(active, negative, violated, lam, g, careful: bool) -> None:
+    """One active-set step, in place: drop contacts pulling (lambda < 0), add violated ones.
+    ``careful`` (a set seen before: cycling) changes one at a time: the most negative force,
+    else the deepest gap."""
+    if careful:
+        if negative.any():
+            active[np.flatnonzero(negative)[np.argmin(lam[negative])]] = False
+        else:
+            active[np.flatnonzero(violated)[np.argmin(g[violated])]] = True
+    else:
+        active[negative] = False
+        active[violated] = True
+
+
 class _Contacts:
     """The contacts of one detection: ``G``, the compliance ``C`` and the rest gaps."""
 
@@ -306,14 +320,7 @@ def _active_set(S, C, q, start, tol, max_steps=200):
         if key in seen:
             careful = True
         seen.add(key)
-        if careful:  # one change at a time: the most negative force, else the deepest gap
-            if negative.any():
-                active[np.flatnonzero(negative)[np.argmin(lam[negative])]] = False
-            else:
-                active[np.flatnonzero(violated)[np.argmin(g[violated])]] = True
-        else:
-            active[negative] = False
-            active[violated] = True
+        _change_active_set(active, negative, violated, lam, g, careful)
     lam = np.maximum(lam, 0.0)
     return lam, max_steps
 
@@ -348,14 +355,7 @@ def _kkt_active_set(model, contacts, C, s_in, start, tol, max_steps=200):
         key = active.tobytes()
         careful = careful or key in seen
         seen.add(key)
-        if careful:
-            if negative.any():
-                active[np.flatnonzero(negative)[np.argmin(lam[negative])]] = False
-            else:
-                active[np.flatnonzero(violated)[np.argmin(g[violated])]] = True
-        else:
-            active[negative] = False
-            active[violated] = True
+        _change_active_set(active, negative, violated, lam, g, careful)
     return np.maximum(lam, 0.0), d, max_steps
 
 

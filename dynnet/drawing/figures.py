@@ -1,0 +1,114 @@
+"""The figure files of a run: the five that ``dynnet run`` writes, and the fuller set of
+``dynnet plot`` (network graph, a node's neighbourhood, the animation of the rounds)."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+
+from dynnet.drawing._canvas import DPI, as_results, new_axes, new_figure
+
+__all__ = ["FIGURE_FILES", "PLOT_FILES", "default_node", "plot_run", "write_figures"]
+
+FIGURE_FILES = ("scene_before.png", "scene_after.png", "section.png", "displacement.png",
+                "convergence.png")  # fmt: skip
+#: what :func:`plot_run` adds (``rounds.gif`` only with ``animate=True``)
+PLOT_FILES = ("network.png", "neighbourhood.png", "rounds.gif")
+#: opacity of the objects in the scene figures: translucent, so the part of one object inside
+#: another shows before and its absence after
+SCENE_ALPHA = 0.35
+
+
+def _save(figure, path: Path) -> Path:
+    figure.savefig(path, dpi=DPI)
+    return path
+
+
+def write_figures(data, out_dir: str | os.PathLike) -> dict[str, Path]:
+    """Write the five figures of :data:`FIGURE_FILES` into ``out_dir`` (created if needed).
+
+    ``scene_before.png`` / ``scene_after.png``: 3D views of the rest and deformed surfaces,
+    translucent; ``section.png``: the x-z section through the contact, before dashed and after
+    solid; ``displacement.png``: the deformed surfaces coloured by ``|chi1 - P|``, one panel per
+    object (up to three), each seen from the side of its contact; ``convergence.png``: the
+    per-round curves. Each is :data:`~dynnet.drawing.FIGURE_SIZE` at :data:`~dynnet.drawing.DPI`.
+
+    Returns
+    -------
+    dict of str -> Path
+        File name -> path written.
+    """
+    from dynnet.drawing.convergence import draw_convergence
+    from dynnet.drawing.meshes import draw_displacement_panels, draw_scene, draw_section
+
+    res = as_results(data)
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    written = {}
+    for which in ("before", "after"):
+        figure, ax = new_axes("3d")
+        draw_scene(res, which, ax, alpha=SCENE_ALPHA, axis=False)
+        figure.subplots_adjust(left=0, right=1, bottom=0, top=0.92)
+        written[f"scene_{which}.png"] = _save(figure, out / f"scene_{which}.png")
+    figure, ax = new_axes()
+    draw_section(res, ax)
+    written["section.png"] = _save(figure, out / "section.png")
+    figure = new_figure()
+    draw_displacement_panels(res, figure)
+    written["displacement.png"] = _save(figure, out / "displacement.png")
+    figure = new_figure()
+    draw_convergence(res)["max_penetration"][0].figure.savefig(out / "convergence.png", dpi=DPI)
+    written["convergence.png"] = out / "convergence.png"
+    return written
+
+
+def default_node(data) -> int:
+    """The node whose neighbourhood ``dynnet plot`` draws without ``--node``: the contact vertex
+    with the largest contact force, else the first vertex with a non-empty ``chi2``, else 0."""
+    res = as_results(data)
+    if "contact_forces" in res.arrays and len(res["contact_forces"]):
+        return int(res["contact_vertices"][int(np.argmax(res["contact_forces"]))])
+    pairs = res["correspondences"].reshape(-1, 2)
+    return int(pairs[0, 0]) if len(pairs) else 0
+
+
+def plot_run(directory, out=None, *, node: int | None = None, depth: int = 1,
+             animate: bool = False) -> dict[str, Path]:  # fmt: skip
+    """All the figures of a saved run: :data:`FIGURE_FILES`, the whole network projected onto
+    the x-z plane (``network.png``), the neighbourhood of ``node`` to ``depth`` laid out by
+    networkx's Kamada-Kawai with the nodes' ids (``neighbourhood.png``), and with
+    ``animate=True`` the rounds of the trace (``rounds.gif``, needs ``trace.npz``).
+
+    Parameters
+    ----------
+    directory : path
+        A results directory (``dynnet run ... --out DIR``).
+    out : path, optional
+        Where to write (default ``directory``).
+    node : int, optional
+        Default :func:`default_node`.
+
+    Returns
+    -------
+    dict of str -> Path
+    """
+    from dynnet.drawing.network import draw_network
+    from dynnet.drawing.rounds import animate_rounds
+
+    res = as_results(directory)
+    out = Path(directory if out is None else out)
+    written = write_figures(res, out)
+    figure, ax = new_axes()
+    draw_network(res, ax, layout="xz")
+    figure.subplots_adjust(left=0.08, right=0.75)
+    written["network.png"] = _save(figure, out / "network.png")
+    node = default_node(res) if node is None else int(node)
+    figure, ax = new_axes()
+    draw_network(res, ax, layout="kamada_kawai", node=node, depth=depth, labels="id")
+    figure.subplots_adjust(left=0.03, right=0.75)
+    written["neighbourhood.png"] = _save(figure, out / "neighbourhood.png")
+    if animate:
+        written["rounds.gif"] = animate_rounds(res, Path(directory), out / "rounds.gif").path
+    return written

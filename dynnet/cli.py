@@ -6,6 +6,8 @@
                                   [--alpha A] [--quiet] [--debug]
     dynnet scenario list
     dynnet scenario show NAME
+    dynnet plot DIR [--out FIGDIR] [--node I] [--depth D] [--animate]
+    dynnet view DIR [--out FILE.html]
 
 ``SCENARIO`` is a built-in name (``dynnet scenario list``) or a TOML file
 (docs/scenario-format.md); ``DIR`` receives the results (docs/results-format.md). Exit status: 0
@@ -86,6 +88,20 @@ def build_parser() -> argparse.ArgumentParser:
     actions.add_parser("list", help="the built-in scenarios, one per line")
     show = actions.add_parser("show", help="print a scenario's TOML (copy it, edit it, run it)")
     show.add_argument("name", metavar="NAME", help="a built-in name or a .toml file")
+
+    plot = commands.add_parser("plot", help="all the figures of a saved run (docs/plotting.md)")
+    plot.add_argument("directory", metavar="DIR", help="a results directory")
+    plot.add_argument("--out", metavar="FIGDIR", help="where to write (default DIR)")
+    plot.add_argument("--node", type=int, metavar="I", help="the node whose neighbourhood to "
+                      "draw (default: the contact vertex with the largest force)")  # fmt: skip
+    plot.add_argument("--depth", type=int, default=1, metavar="D",
+                      help="neighbourhood depth in edges (default 1)")  # fmt: skip
+    plot.add_argument("--animate", action="store_true",
+                      help="also rounds.gif from DIR/trace.npz")  # fmt: skip
+
+    view = commands.add_parser("view", help="one self-contained HTML viewer of a saved run")
+    view.add_argument("directory", metavar="DIR", help="a results directory")
+    view.add_argument("--out", metavar="FILE.html", help="default DIR/view.html")
     return parser
 
 
@@ -185,6 +201,25 @@ def _command_run(args, stdout, stderr) -> int:
     return EXIT_OK
 
 
+def _command_plot(args, stdout) -> int:
+    from dynnet.drawing import plot_run
+
+    if args.depth < 0:
+        raise _UsageError(f"--depth {args.depth}: must be >= 0")
+    written = plot_run(args.directory, args.out, node=args.node, depth=args.depth,
+                       animate=args.animate)  # fmt: skip
+    for path in written.values():
+        print(path, file=stdout)
+    return EXIT_OK
+
+
+def _command_view(args, stdout) -> int:
+    from dynnet.viewer import write_viewer
+
+    print(write_viewer(args.directory, args.out), file=stdout)
+    return EXIT_OK
+
+
 def _command_scenario(args, stdout) -> int:
     from dynnet.scenarios import builtin_scenarios, builtin_source, load_scenario
 
@@ -214,6 +249,10 @@ def main(argv: Sequence[str] | None = None, *, stdout=None, stderr=None) -> int:
         debug = args.debug
         if args.command == "run":
             return _command_run(args, stdout, stderr)
+        if args.command == "plot":
+            return _command_plot(args, stdout)
+        if args.command == "view":
+            return _command_view(args, stdout)
         return _command_scenario(args, stdout)
     except KeyboardInterrupt:
         print(f"{PROG}: interrupted", file=stderr)

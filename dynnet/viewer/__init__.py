@@ -1,0 +1,148 @@
+"""An interactive viewer of a saved run: one self-contained HTML file (``dynnet view DIR``).
+
+The page holds everything inline (its script, its style and the data: no network access when it
+is opened): the objects' surfaces before and after and, with a trace (``trace.npz``), at every
+recorded round, drawn by a small software renderer (z-buffer on a 2D canvas) in ``viewer.js``.
+A slider runs over the rounds; a click on a vertex shows its state (id, object, status,
+``chi1``, ``#chi2``, ``chi3``, depth, contact force, force). The arrays are float32 / int
+little-endian, gzip-compressed and base64-encoded (decoded in the page by the browser's own
+``DecompressionStream``).
+
+``window.dynnetViewer`` in the page: ``ready`` (a Promise), ``project(i)`` (page coordinates of
+node ``i`` in the current view), ``visible(i)``, ``select(i)``, ``setFrame(k)``, ``frames``.
+"""
+
+from __future__ import annotations
+
+import base64
+import gzip
+import json
+import os
+import tempfile
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+
+from dynnet.errors import InputError
+
+__all__ = ["VIEWER_FILE", "viewer_data", "viewer_html", "write_viewer"]
+
+VIEWER_FILE = "view.html"
+
+
+def _packed(array: np.ndarray, dtype: str) -> dict:
+    """An array as ``{"dtype", "shape", "data"}``, data base64(gzip(little-endian bytes))."""
+    array = np.ascontiguousarray(np.asarray(array).astype(np.dtype(dtype).newbyteorder("<")))
+    raw = gzip.compress(array.tobytes(), compresslevel=6, mtime=0)
+    return {"dtype": dtype, "shape": list(array.shape), "data": base64.b64encode(raw).decode()}
+
+
+def _final_state(res) -> dict:
+    """The state of every node after the run, from ``state.npz`` (NaN where not saved)."""
+    n = len(res["status"])
+    chi2 = np.bincount(res["correspondences"].reshape(-1, 2)[:, 0], minlength=n)
+    depth = np.full(n, np.nan)
+    contact = np.zeros(n)
+    if "contact_vertices" in res.arrays:
+        vertices = res["contact_vertices"]
+        depth[:] = 0.0
+        depth[vertices] = np.maximum(-res["correspondence_gaps"], 0.0)
+        contact[vertices] = res["contact_forces"]
+    return {"chi1": res.positions, "chi2_count": chi2, "depth": depth, "contact_force": contact,
+            "force": np.full((n, 3), np.nan), "chi3": int(res["chi3"].max(initial=0))}  # fmt: skip
+
+
+def viewer_data(directory) -> dict:
+    """The data the page embeds, as a JSON-ready dict: surface vertices (node ids), faces in
+    those local ids, objects, status, and per frame (the trace's rounds, else before / after)
+    the positions and states of the surface vertices, node-major (``[vertex, frame]``)."""
+    from dynnet.drawing import trace_arrays
+    from dynnet.drawing._canvas import as_results
+    from dynnet.drawing.rounds import full_positions
+
+    res = as_results(directory)
+    faces = res["faces"].reshape(-1, 3)
+    if not len(faces):
+        raise InputError(f"{str(directory)!r}: the run has no surface faces to show")
+    ids = np.unique(faces)
+    local = np.searchsorted(ids, faces)
+    n = len(res["status"])
+    trace_file = Path(directory) / "trace.npz"
+    note = ""
+    if trace_file.is_file():
+        trace = trace_arrays(trace_file)
+        try:
+            chi1 = full_positions(trace, n)
+        except InputError as error:
+            trace, note = None, f"The trace is not shown: {error}."
+    else:
+        trace = None
+        note = ("No trace in this directory: before and after only (dynnet run records one "
+                "unless --trace none).")  # fmt: skip
+    if trace is not None:
+        frames = [{"label": f"round {int(t)}", "round": int(t)} for t in trace["rounds"]]
+        frames[0]["label"] += " (before: chi1 = P)"
+        frames[-1]["label"] += " (after)"
+        states = {"chi1": chi1, "chi2_count": trace["chi2_count"], "depth": trace["depth"],
+                  "contact_force": trace["contact_force"], "force": trace["force"]}  # fmt: skip
+        chi3 = np.asarray(trace["chi3"])
+    else:
+        final = _final_state(res)
+        before = {"chi1": res.rest_positions, "chi2_count": np.full(n, -1),
+                  "depth": np.full(n, np.nan), "contact_force": np.full(n, np.nan),
+                  "force": np.full((n, 3), np.nan)}  # fmt: skip
+        frames = [{"label": "before (P)", "round": None},
+                  {"label": f"after (round {res.report.get('rounds')})", "round": None}]
+        states = {k: np.stack((before[k], final[k])) for k in before}
+        chi3 = np.array([0, final["chi3"]])
+    by_vertex = {k: np.swapaxes(np.asarray(v)[:, ids], 0, 1) for k, v in states.items()}
+    return {
+        "names": list(res.names),
+        "status_of_run": res.report.get("status"),
+        "rounds_of_run": res.report.get("rounds"),
+        "note": note,
+        "has_trace": trace is not None,
+        "frames": frames,
+        "ids": _packed(ids, "int32"),
+        "faces": _packed(local, "int32"),
+        "object": _packed(res["object_index"][ids], "int32"),
+        "status": _packed(res["status"][ids], "int32"),
+        "rest": _packed(res.rest_positions[ids], "float32"),
+        "chi1": _packed(by_vertex["chi1"], "float32"),
+        "force": _packed(by_vertex["force"], "float32"),
+        "depth": _packed(by_vertex["depth"], "float32"),
+        "contact_force": _packed(by_vertex["contact_force"], "float32"),
+        "chi2_count": _packed(by_vertex["chi2_count"], "int32"),
+        "chi3": _packed(chi3, "int32"),
+    }
+
+
+def viewer_html(directory) -> str:
+    """The whole page for a results directory (see :func:`viewer_data`)."""
+    assets = resources.files("dynnet.viewer")
+    page = (assets / "viewer.html").read_text(encoding="utf-8")
+    script = (assets / "viewer.js").read_text(encoding="utf-8")
+    data = json.dumps(viewer_data(directory), separators=(",", ":"), allow_nan=False)
+    title = Path(directory).absolute().name
+    return (page.replace("{{TITLE}}", title.replace("<", "&lt;"))
+            .replace("{{DATA}}", data.replace("</", "<\\/"))
+            .replace("{{SCRIPT}}", script))  # fmt: skip
+
+
+def write_viewer(directory, out=None) -> Path:
+    """Write the viewer of a results directory to ``out`` (default ``DIR/view.html``),
+    atomically. Returns the path."""
+    out = Path(directory) / VIEWER_FILE if out is None else Path(out)
+    html = viewer_html(directory)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    handle, tmp = tempfile.mkstemp(prefix=f".{out.name}.", dir=out.parent)
+    try:
+        with os.fdopen(handle, "w", encoding="utf-8") as stream:
+            stream.write(html)
+        os.chmod(tmp, 0o644)
+        os.replace(tmp, out)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return out

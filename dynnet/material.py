@@ -14,10 +14,11 @@ import numpy as np
 
 from dynnet import formulas
 from dynnet.errors import require
+from dynnet.inspection import Inspectable, fields
 
 
 @dataclass(frozen=True)
-class Material:
+class Material(Inspectable):
     """Stiffness ``k`` and Poisson's ratio ``h`` of one object (section 2.9).
 
     Parameters
@@ -71,3 +72,6 @@ class Material:
     def K_inv(self) -> np.ndarray:
         """The 3x3 compliance matrix ``K_inv`` of section 2.9 (displacement = K_inv @ force)."""
         return formulas.compliance_matrix(self.k, self.h)
+
+    def _tables(self):
+        return [fields("Material", [("k", self.k), ("h", self.h), ("K_inv", self.K_inv.tolist())])]

@@ -12,6 +12,7 @@ from dynnet import formulas
 from dynnet.collision.base import Correspondences, Topology
 from dynnet.edges import ExternalEdge, InternalEdge
 from dynnet.errors import InputError, require
+from dynnet.inspection import Inspectable, Table, fields
 from dynnet.material import Material
 from dynnet.nodes import Node
 
@@ -43,7 +44,7 @@ def _array(value, name: str, dtype, shape: tuple) -> np.ndarray:
     return array
 
 
-class DynamicNetwork:
+class DynamicNetwork(Inspectable):
     """The network of section 2: one :class:`~dynnet.nodes.Node` per vertex, internal edges
     between vertices of one object, external edges between objects.
 
@@ -360,6 +361,24 @@ class DynamicNetwork:
     def _add_external(self, source: int, target: int) -> None:
         edge = ExternalEdge(self._nodes[source], self._nodes[target])
         self.graph.add_edge(source, target, edge=edge, kind="external")
+
+    def _tables(self):
+        obj, status = self.object_index, self.status
+        surface = self.topology.surface
+        faces = np.bincount(self.face_object, minlength=self.n_objects) if self.faces is not None \
+            else np.zeros(self.n_objects, dtype=int)
+        rows = [[b, name, int((obj == b).sum()), int((surface & (obj == b)).sum()),
+                 int(((status == 0) & (obj == b)).sum()), int(faces[b]), m.k, m.h]
+                for b, (name, m) in enumerate(zip(self.names, self.materials, strict=True))]
+        summary = fields("DynamicNetwork", [
+            ("nodes", self.n_nodes), ("objects", self.n_objects),
+            ("internal edges", len(self.internal_edges)),
+            ("external edges (conceptual, 2 N1 N2)", self.external_edges_conceptual),
+            ("active external edges", self.active_external_edges),
+            ("graph edges (materialised)", self.graph.number_of_edges()),
+        ])  # fmt: skip
+        return [summary, Table("objects", ("object", "name", "nodes", "surface", "fixed",
+                                           "faces", "k", "h"), rows)]  # fmt: skip
 
     def __repr__(self) -> str:
         return (

@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 
 from dynnet.errors import InputError
+from dynnet.inspection import Inspectable, Table, fields, history_table
 
 __all__ = [
     "FORMAT_NAME",
@@ -287,7 +288,7 @@ def _swap_into_place(tmp: Path, out: Path) -> None:
 
 
 @dataclass
-class Results:
+class Results(Inspectable):
     """A results directory loaded back (or a run held in memory in the same shape).
 
     Attributes
@@ -330,6 +331,19 @@ class Results:
     def history(self) -> dict[str, np.ndarray]:
         """The ``history_*`` arrays without the prefix."""
         return {k[len("history_") :]: v for k, v in self.arrays.items() if k.startswith("history_")}
+
+    def _tables(self):
+        r = self.report
+        summary = fields("Results", [(key, r.get(key)) for key in (
+            "status", "rounds", "engine", "mode", "nodes", "max_penetration",
+            "max_residual_force", "wall_time_s")] + [("directory", str(self.directory))])
+        objects = Table("objects", ("name", "nodes", "surface", "fixed", "faces", "k", "h"), [
+            [o.get(k) for k in ("name", "nodes", "surface_vertices", "fixed_nodes", "faces", "k",
+                                "h")] for o in r.get("objects", [])])  # fmt: skip
+        tables = [summary, objects]
+        if "history_round" in self.arrays:
+            tables.append(history_table(self.history))
+        return tables
 
     def __repr__(self) -> str:
         r = self.report

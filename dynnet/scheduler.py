@@ -33,6 +33,7 @@ from dynnet.collision.base import Correspondences, Detector, FunctionDetector
 from dynnet.contact import CONTACT_MODELS
 from dynnet.engines.object import ObjectEngine
 from dynnet.errors import InputError, require
+from dynnet.inspection import Inspectable, fields, history_table
 from dynnet.modes import resolve
 from dynnet.network import DynamicNetwork
 from dynnet.stability import spectrum
@@ -118,7 +119,7 @@ HISTORY_FIELDS = (
 
 
 @dataclass
-class RoundRecord:
+class RoundRecord(Inspectable):
     """The measures of one state (section 2.12), and the step taken from it.
 
     ``max_penetration`` is the deepest vertex (measured as the mode says: before or after the
@@ -136,9 +137,13 @@ class RoundRecord:
     alpha: float
     empty_chi2_divisions: int
 
+    def _tables(self):
+        return [fields(f"round {self.round}", [(name, getattr(self, name))
+                                               for name in HISTORY_FIELDS])]  # fmt: skip
+
 
 @dataclass
-class RunResult:
+class RunResult(Inspectable):
     """What :func:`run` returns.
 
     ``status`` is ``"converged"``, ``"max_rounds"`` or ``"diverged"``; ``rounds`` the number of
@@ -155,6 +160,8 @@ class RunResult:
     eps2: float
     engine: str
     settings: dict = field(default_factory=dict)
+    #: the :class:`dynnet.trace.Trace` recorded, if one was passed to :func:`run`
+    trace: object = None
 
     @property
     def converged(self) -> bool:
@@ -181,6 +188,17 @@ class RunResult:
         return {
             name: np.array([getattr(r, name) for r in self.history]) for name in HISTORY_FIELDS
         }
+
+    def _tables(self):
+        summary = fields("RunResult", [
+            ("status", self.status), ("rounds", self.rounds), ("engine", self.engine),
+            ("mode", self.mode), ("max penetration", self.max_penetration),
+            ("max residual force", self.max_residual_force), ("eps1", self.eps1),
+            ("eps2", self.eps2), ("network", repr(self.network)),
+        ])  # fmt: skip
+        history = self.history_arrays()
+        history["round"] = [r.round for r in self.history]
+        return [summary, history_table(history)]
 
     def __repr__(self) -> str:
         return (
@@ -290,6 +308,7 @@ class Scheduler:
         eps2: float | None = None,
         max_rounds: int = 1000,
         engine: str = "object",
+        trace=None,
     ):
         if not isinstance(network, DynamicNetwork):
             raise TypeError(f"network: {type(network).__name__} is not a DynamicNetwork")
@@ -314,6 +333,8 @@ class Scheduler:
         require(isinstance(max_rounds, int) and not isinstance(max_rounds, bool)
                 and max_rounds >= 0, "max_rounds", max_rounds, "must be an int >= 0")  # fmt: skip
         self.max_rounds = max_rounds
+        #: a :class:`dynnet.trace.Trace` recording every evaluated state, or None
+        self.trace = trace
         engines = _engine_classes()
         require(engine in engines, "engine", engine, f"one of {tuple(engines)}")
         model_class = CONTACT_MODELS[opts["contact"]]
@@ -414,8 +435,10 @@ class Scheduler:
         ``P``, ``chi3(0) = 0``."""
         self.history, self.rounds, self.status = [], 0, None
         self._settle(self.network.rest_positions, 0, self.step_rule(0, []))
+        if self.trace is not None:
+            self.trace.begin(self.network)
 
-    def _measure(self, force: np.ndarray, empty: int) -> RoundRecord:
+    def _measure(self, force: np.ndarray, empty: int) -> tuple[RoundRecord, np.ndarray, ...]:
         engine, opts = self.engine, self.options
         correspondences = engine.correspondences
         if opts["depth"] == "before":
@@ -433,15 +456,17 @@ class Scheduler:
             contacts=len(correspondences),
             alpha=math.nan,
             empty_chi2_divisions=int(empty),
-        ), magnitude
+        ), magnitude, depth
 
     def step(self) -> bool:
         """Evaluate the current state and, unless it terminates, run one round. False when done."""
         engine = self.engine
         engine.snapshot()
         force, empty = engine.forces()
-        record, magnitude = self._measure(force, empty)
+        record, magnitude, depth = self._measure(force, empty)
         self.history.append(record)
+        if self.trace is not None:
+            self.trace.record(record, engine, force, depth)
         over = self.options["balance_over"]
         if over == "all":
             checked = record.max_force_all
@@ -471,7 +496,10 @@ class Scheduler:
         return True
 
     def finish(self) -> None:
-        """Bring the network's node objects up to date (engines that keep arrays need it)."""
+        """Bring the network's node objects up to date (engines that keep arrays need it) and
+        complete the trace with the final state."""
+        if self.trace is not None:
+            self.trace.finish(self.engine)
         finish = getattr(self.engine, "finish", None)
         if finish is not None:
             finish()
@@ -500,6 +528,7 @@ class Scheduler:
             eps2=self.eps2,
             engine=self.engine.name,
             settings=self.settings(),
+            trace=self.trace,
         )
 
 
@@ -517,6 +546,7 @@ def run(
     max_rounds: int = 1000,
     engine: str = "object",
     callback: Callable[[RoundRecord], None] | None = None,
+    trace=None,
 ) -> RunResult:
     """Run the dynamic network until it terminates (sections 2.9-2.12).
 
@@ -547,6 +577,8 @@ def run(
         equilibrium solved directly (a sparse factorisation with an active set of contacts).
     callback : callable, optional
         Called with each :class:`RoundRecord` (progress reporting).
+    trace : dynnet.trace.Trace, optional
+        Records the state of chosen nodes every round (``result.trace``); not with "direct".
 
     The final state is in ``network`` (``network.node(i)``) and ``result.network``.
     ``engine="direct"`` solves the converging mode's equilibrium directly instead of running
@@ -557,10 +589,11 @@ def run(
 
         require(mode == "converging", "mode", mode,
                 "engine='direct' solves the converging mode's equilibrium")  # fmt: skip
+        require(trace is None, "trace", trace, "engine='direct' runs no rounds to trace")
         return solve_equilibrium(network, detector, options=options, eps1=eps1, eps2=eps2,
                                  max_iterations=max(1, max_rounds), callback=callback)  # fmt: skip
     scheduler = Scheduler(
         network, detector, mode=mode, options=options, alpha=alpha, gamma=gamma, beta=beta,
-        eps1=eps1, eps2=eps2, max_rounds=max_rounds, engine=engine,
+        eps1=eps1, eps2=eps2, max_rounds=max_rounds, engine=engine, trace=trace,
     )  # fmt: skip
     return scheduler.run(callback)

@@ -23,6 +23,7 @@ import numpy as np
 from dynnet import formulas
 from dynnet.collision.base import Correspondences
 from dynnet.errors import InputError
+from dynnet.inspection import Inspectable, fields
 from dynnet.nodes import Node
 
 
@@ -76,7 +77,7 @@ def forces_on_nodes(n_nodes: int, correspondences: Correspondences, magnitudes) 
     return out
 
 
-class ForceEdge:
+class ForceEdge(Inspectable):
     """An external edge of the converging mode, ``source -> target``, between a contact vertex
     and a corner of the triangle it touches (either way round).
 
@@ -110,6 +111,10 @@ class ForceEdge:
                                                       source.contact.normal)  # fmt: skip
         self.signal = signal
         return signal
+
+    def _tables(self):
+        return [fields(f"{type(self).__name__} {self.source} -> {self.target}",
+                       [("kind", self.kind), ("signal (force on target)", self.signal)])]
 
     def __repr__(self) -> str:
         return f"ForceEdge({self.source} -> {self.target})"

@@ -5,10 +5,11 @@ from __future__ import annotations
 import numpy as np
 
 from dynnet import formulas
+from dynnet.inspection import Inspectable, fields
 from dynnet.nodes import Node
 
 
-class ExternalEdge:
+class ExternalEdge(Inspectable):
     """An edge between vertices of different objects (section 2.4.2).
 
     Conceptually every vertex of one object is joined to every vertex of the other in both
@@ -66,6 +67,11 @@ class ExternalEdge:
         self.divided_by_empty = bool(omega and count == 0)
         self.signal = formulas.external_signal(internal_force_on_source, max(count, 1), omega)
         return self.signal
+
+    def _tables(self):
+        return [fields(f"{type(self).__name__} {self.source} -> {self.target}",
+                       [("kind", self.kind), ("split", self.split),
+                        ("signal (force on target)", self.signal)])]
 
     def __repr__(self) -> str:
         return f"ExternalEdge({self.source} -> {self.target})"

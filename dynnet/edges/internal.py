@@ -5,10 +5,11 @@ from __future__ import annotations
 import numpy as np
 
 from dynnet import formulas
+from dynnet.inspection import Inspectable, fields
 from dynnet.nodes import Node
 
 
-class InternalEdge:
+class InternalEdge(Inspectable):
     """An edge between two vertices of the same object (section 2.4.1).
 
     Direction convention: the edge ``source -> target`` carries the force *on the target*
@@ -55,6 +56,11 @@ class InternalEdge:
             self.K, self.weight, source.chi1 - source.P, target_chi1 - self.target_P
         )
         return self.signal
+
+    def _tables(self):
+        return [fields(f"{type(self).__name__} {self.source} -> {self.target}",
+                       [("kind", self.kind), ("weight", self.weight),
+                        ("signal (force on target)", self.signal)])]
 
     def __repr__(self) -> str:
         return f"InternalEdge({self.source} -> {self.target}, weight={self.weight:g})"

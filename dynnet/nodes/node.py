@@ -21,6 +21,7 @@ from typing import NamedTuple
 import numpy as np
 
 from dynnet import formulas
+from dynnet.inspection import Inspectable, fields
 
 
 def _frozen(vector: np.ndarray) -> np.ndarray:
@@ -53,7 +54,7 @@ class NeighbourState(NamedTuple):
     contact: ContactPoint | None = None
 
 
-class Node:
+class Node(Inspectable):
     """One network vertex ``v`` (sections 2.3, 2.5, 2.6).
 
     Parameters
@@ -225,6 +226,22 @@ class Node:
 
     def _snapshot(self, chi4: dict[int, NeighbourState]) -> None:
         self._chi4 = MappingProxyType(chi4)
+
+    def _tables(self):
+        contact = self._contact
+        rows = [
+            ("object", self._object), ("status", "mobile" if self._status else "fixed"),
+            ("P", self._P), ("chi1", self._chi1), ("chi1 - P", self.displacement),
+            ("chi2", {t: round(w, 6) for t, w in sorted(self._chi2_weights.items())} or "{}"),
+            ("chi3", self._chi3),
+            ("chi4", f"{len(self._chi4)} neighbours"
+                     + (f" {sorted(self._chi4)}" if 0 < len(self._chi4) <= 12 else "")),
+            ("s(v,in)", self._external_input),
+        ]  # fmt: skip
+        if contact is not None:
+            rows += [("contact face", contact.face), ("contact normal", contact.normal),
+                     ("contact gap", contact.gap), ("contact force", contact.force)]  # fmt: skip
+        return [fields(f"Node {self._id}", rows)]
 
     def __repr__(self) -> str:
         x = ", ".join(f"{c:.6g}" for c in self._chi1)

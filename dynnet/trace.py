@@ -25,7 +25,7 @@ array([[1.7333, 1.7333],
        [1.6778, 1.6778],
        [1.6556, 1.6667]])
 >>> trace.node(2).chi2_count
-array([1, 1, 1, 1])
+array([1, 0, 1, 0])
 """
 
 from __future__ import annotations

@@ -77,6 +77,10 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--quiet", action="store_true",
                      help="no progress display and no summary line")  # fmt: skip
     run.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    run.add_argument("--trace", default="all", metavar="all|none|I,J,...",
+                     help="record these nodes' state every round into trace.npz (default: all; "
+                     "thinned above 20,000 nodes; none with --engine direct)")  # fmt: skip
+    run.add_argument("--trace-every", type=int, metavar="K", help="record every K-th round")
     run.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
                      help="show tracebacks on errors")  # fmt: skip
 
@@ -163,12 +167,13 @@ def _command_run(args, stdout, stderr) -> int:
     start = time.perf_counter()
     network = scenario.network()
     setup = time.perf_counter() - start
+    trace = _trace(args, network, settings)
     progress = None
     if not args.quiet and stderr.isatty():
         progress = _Progress(stderr, settings.get("max_rounds"))
     start = time.perf_counter()
     try:
-        result = scenario.run(callback=progress, network=network, **overrides)
+        result = scenario.run(callback=progress, network=network, trace=trace, **overrides)
     finally:
         if progress is not None:
             progress.close()
@@ -183,6 +188,32 @@ def _command_run(args, stdout, stderr) -> int:
             file=stdout,
         )
     return EXIT_OK
+
+
+def _trace(args, network, settings):
+    """The :class:`dynnet.trace.Trace` that ``--trace`` / ``--trace-every`` ask for, or None."""
+    from dynnet.trace import Trace, default_every
+
+    every = args.trace_every
+    if every is not None and every < 1:
+        raise _UsageError(f"--trace-every {every}: must be >= 1")
+    choice = args.trace.strip().lower()
+    if choice == "none" or (choice == "all" and settings.get("engine") == "direct"):
+        return None
+    nodes = "all"
+    if choice != "all":
+        try:
+            nodes = [int(x) for x in choice.split(",")]
+        except ValueError:
+            raise _UsageError(f"--trace {args.trace!r}: must be all, none or node ids like "
+                              "1,5,9") from None  # fmt: skip
+        bad = [i for i in nodes if not 0 <= i < network.n_nodes]
+        if bad:
+            raise _UsageError(f"--trace {args.trace!r}: node ids {bad} are not in 0 .. "
+                              f"{network.n_nodes - 1}")  # fmt: skip
+    if every is None:
+        every = default_every(network.n_nodes, settings.get("max_rounds", 1000))
+    return Trace(nodes, every)
 
 
 def _command_scenario(args, stdout) -> int:

@@ -37,6 +37,8 @@ FORMAT_NAME = "dynnet-results"
 FORMAT_VERSION = 1
 REPORT = "report.json"
 STATE = "state.npz"
+#: the trace of ``dynnet run --trace`` (dynnet.trace.TRACE_FILE)
+TRACE_FILE = "trace.npz"
 
 
 def mesh_file_name(name: str) -> str:
@@ -246,6 +248,8 @@ def write_results(
         os.chmod(tmp, 0o777 & ~umask)  # mkdtemp makes it private; results are ordinary files
         arrays = state_arrays(result)
         np.savez_compressed(tmp / STATE, **arrays)
+        if getattr(result, "trace", None) is not None:
+            np.savez(tmp / TRACE_FILE, **result.trace.arrays())
         report = _report(result, scenario, arrays, wall_time_s, setup_time_s)
         (tmp / REPORT).write_text(
             json.dumps(report, indent=2, allow_nan=False) + "\n", encoding="utf-8"
@@ -309,6 +313,15 @@ class Results(Inspectable):
 
     def __getitem__(self, key: str) -> np.ndarray:
         return self.arrays[key]
+
+    @property
+    def trace(self):
+        """The run's :class:`dynnet.trace.Trace` (``trace.npz``); InputError when not saved."""
+        from dynnet.trace import Trace
+
+        if self.directory is None:
+            raise InputError("results held in memory have no trace file")
+        return Trace.load(self.directory / TRACE_FILE)
 
     @property
     def names(self) -> tuple[str, ...]:

@@ -333,6 +333,7 @@ class Scheduler:
         require(isinstance(max_rounds, int) and not isinstance(max_rounds, bool)
                 and max_rounds >= 0, "max_rounds", max_rounds, "must be an int >= 0")  # fmt: skip
         self.max_rounds = max_rounds
+        self._step_arguments = {"alpha": alpha, "gamma": gamma, "beta": beta}
         #: a :class:`dynnet.trace.Trace` recording every evaluated state, or None
         self.trace = trace
         engines = _engine_classes()
@@ -394,6 +395,7 @@ class Scheduler:
             "mode": self.mode,
             "options": dict(self.options),
             "step": repr(self.step_rule),
+            **self._step_arguments,
             "momentum": self.momentum,
             "max_rounds": self.max_rounds,
             "detector": repr(self.detector),

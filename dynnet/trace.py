@@ -44,11 +44,10 @@ import numpy as np
 from dynnet.atomic import write_atomically
 from dynnet.errors import InputError, require
 from dynnet.inspection import Inspectable, Table, elide, fields
+from dynnet.results import TRACE_FILE, _jsonable
 
 __all__ = ["TRACE_FILE", "NodeHistory", "Trace", "default_every"]
 
-#: the trace's file name inside a results directory
-TRACE_FILE = "trace.npz"
 #: the arrays of a trace file and their dtypes (the contract)
 ARRAYS = {
     "rounds": np.int64, "nodes": np.int64, "objects": np.int64, "status": np.int8,
@@ -309,8 +308,6 @@ class Trace(Inspectable):
 
     def to_json(self, path: str | os.PathLike) -> Path:
         """Write the trace's arrays as JSON lists (NaN as null), atomically."""
-        from dynnet.results import _jsonable
-
         text = json.dumps(_jsonable(self.arrays()), allow_nan=False)
         return write_atomically(path, lambda p: p.write_text(text + "\n", encoding="utf-8"))
 

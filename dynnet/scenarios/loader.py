@@ -156,7 +156,7 @@ def solver_keys() -> dict[str, inspect.Parameter]:
     return {
         name: p
         for name, p in inspect.signature(run).parameters.items()
-        if p.kind is inspect.Parameter.KEYWORD_ONLY and name != "callback"
+        if p.kind is inspect.Parameter.KEYWORD_ONLY and name not in ("callback", "trace")
     }
 
 
@@ -646,13 +646,16 @@ class Scenario:
         _check_solver({k: v for k, v in settings.items()}, "solver")
         return settings
 
-    def run(self, callback: Callable | None = None, network=None, **overrides):
-        """Build the network and the detector and :func:`dynnet.run` them."""
+    def run(self, callback: Callable | None = None, network=None, trace=None, **overrides):
+        """Build the network and the detector and :func:`dynnet.run` them (with ``trace``, a
+        :class:`dynnet.trace.Trace`, if given)."""
         from dynnet.scheduler import run
 
         network = self.network() if network is None else network
         settings = self.run_settings(**overrides)
         detector = self.detector(self.mode(settings))
+        if trace is not None:
+            settings["trace"] = trace
         return run(network, detector, callback=callback, **settings)
 
 

@@ -322,13 +322,21 @@ class Trace(Inspectable):
         rows = elide(rows)
         summary = fields("trace", [("nodes traced", len(a["nodes"])), ("records", len(a["rounds"])),
                                    ("every", self.every)])  # fmt: skip
-        return [summary, Table("records (over the traced nodes)",
-                               ("round", "alpha", "max depth", "max |force|", "with chi2"), rows)]
+        return [
+            summary,
+            Table(
+                "records (over the traced nodes)",
+                ("round", "alpha", "max depth", "max |force|", "with chi2"),
+                rows,
+            ),
+        ]
 
     def __repr__(self) -> str:
         if not self._static:
-            return f"Trace(nodes={'all' if self._wanted is None else self._wanted.tolist()}, " \
-                   f"every={self.every}, not started)"
+            return (
+                f"Trace(nodes={'all' if self._wanted is None else self._wanted.tolist()}, "
+                f"every={self.every}, not started)"
+            )
         rounds = self.arrays()["rounds"]
         span = f"rounds {rounds[0]}..{rounds[-1]}" if len(rounds) else "no rounds"
         return (f"Trace({len(self._static['nodes'])} nodes, {len(rounds)} records: {span}, "

@@ -190,9 +190,9 @@ def test_solver_keys_follow_runs_signature(monkeypatch):
     expected = {
         name
         for name, p in inspect.signature(dynnet.run).parameters.items()
-        if p.kind is p.KEYWORD_ONLY and name != "callback"
+        if p.kind is p.KEYWORD_ONLY and name not in ("callback", "trace")
     }
-    assert set(solver_keys()) == expected
+    assert set(solver_keys()) == expected and "trace" not in expected
     monkeypatch.setattr("dynnet.scheduler.run", run)
     assert set(solver_keys()) == {"alpha", "mode", "options"}
     scenario = parse_scenario(SMALL.replace("max_rounds = 3", 'mode = "paper"\n'

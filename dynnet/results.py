@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 
 from dynnet.errors import InputError
+from dynnet.inspection import Inspectable, Table, fields, history_table
 
 __all__ = [
     "FORMAT_NAME",
@@ -36,6 +37,8 @@ FORMAT_NAME = "dynnet-results"
 FORMAT_VERSION = 1
 REPORT = "report.json"
 STATE = "state.npz"
+#: the trace of ``dynnet run --trace`` (dynnet.trace.TRACE_FILE)
+TRACE_FILE = "trace.npz"
 
 
 def mesh_file_name(name: str) -> str:
@@ -245,6 +248,8 @@ def write_results(
         os.chmod(tmp, 0o777 & ~umask)  # mkdtemp makes it private; results are ordinary files
         arrays = state_arrays(result)
         np.savez_compressed(tmp / STATE, **arrays)
+        if getattr(result, "trace", None) is not None:
+            np.savez(tmp / TRACE_FILE, **result.trace.arrays())
         report = _report(result, scenario, arrays, wall_time_s, setup_time_s)
         (tmp / REPORT).write_text(
             json.dumps(report, indent=2, allow_nan=False) + "\n", encoding="utf-8"
@@ -287,7 +292,7 @@ def _swap_into_place(tmp: Path, out: Path) -> None:
 
 
 @dataclass
-class Results:
+class Results(Inspectable):
     """A results directory loaded back (or a run held in memory in the same shape).
 
     Attributes
@@ -310,6 +315,15 @@ class Results:
         return self.arrays[key]
 
     @property
+    def trace(self):
+        """The run's :class:`dynnet.trace.Trace` (``trace.npz``); InputError when not saved."""
+        from dynnet.trace import Trace
+
+        if self.directory is None:
+            raise InputError("results held in memory have no trace file")
+        return Trace.load(self.directory / TRACE_FILE)
+
+    @property
     def names(self) -> tuple[str, ...]:
         return tuple(str(x) for x in self.arrays["object_names"])
 
@@ -330,6 +344,19 @@ class Results:
     def history(self) -> dict[str, np.ndarray]:
         """The ``history_*`` arrays without the prefix."""
         return {k[len("history_") :]: v for k, v in self.arrays.items() if k.startswith("history_")}
+
+    def _tables(self):
+        r = self.report
+        summary = fields("Results", [(key, r.get(key)) for key in (
+            "status", "rounds", "engine", "mode", "nodes", "max_penetration",
+            "max_residual_force", "wall_time_s")] + [("directory", str(self.directory))])
+        objects = Table("objects", ("name", "nodes", "surface", "fixed", "faces", "k", "h"), [
+            [o.get(k) for k in ("name", "nodes", "surface_vertices", "fixed_nodes", "faces", "k",
+                                "h")] for o in r.get("objects", [])])  # fmt: skip
+        tables = [summary, objects]
+        if "history_round" in self.arrays:
+            tables.append(history_table(self.history))
+        return tables
 
     def __repr__(self) -> str:
         r = self.report

@@ -26,11 +26,11 @@ from dynnet.drawing.meshes import (
     section_segments,
 )
 from dynnet.drawing.network import NetworkDrawing, draw_network, network_graph, project
-from dynnet.drawing.rounds import Animation, animate_rounds, trace_arrays
+from dynnet.drawing.rounds import Animation, animate_rounds, load_trace
 
 __all__ = [
     "DPI", "FIGURE_FILES", "FIGURE_SIZE", "PLOT_FILES", "VIEW", "Animation", "NetworkDrawing",
     "animate_rounds", "contact_view", "default_node", "draw_convergence", "draw_displacement",
-    "draw_displacement_panels", "draw_network", "draw_scene", "draw_section", "network_graph",
-    "plot_run", "project", "section_segments", "trace_arrays", "write_figures",
+    "draw_displacement_panels", "draw_network", "draw_scene", "draw_section", "load_trace",
+    "network_graph", "plot_run", "project", "section_segments", "write_figures",
 ]  # fmt: skip

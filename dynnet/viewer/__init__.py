@@ -17,13 +17,12 @@ from __future__ import annotations
 import base64
 import gzip
 import json
-import os
-import tempfile
 from importlib import resources
 from pathlib import Path
 
 import numpy as np
 
+from dynnet.atomic import write_atomically
 from dynnet.errors import InputError
 
 __all__ = ["VIEWER_FILE", "viewer_data", "viewer_html", "write_viewer"]
@@ -57,9 +56,9 @@ def viewer_data(directory) -> dict:
     """The data the page embeds, as a JSON-ready dict: surface vertices (node ids), faces in
     those local ids, objects, status, and per frame (the trace's rounds, else before / after)
     the positions and states of the surface vertices, node-major (``[vertex, frame]``)."""
-    from dynnet.drawing import trace_arrays
     from dynnet.drawing._canvas import as_results
-    from dynnet.drawing.rounds import full_positions
+    from dynnet.drawing.rounds import full_positions, load_trace
+    from dynnet.results import TRACE_FILE
 
     res = as_results(directory)
     faces = res["faces"].reshape(-1, 3)
@@ -68,10 +67,10 @@ def viewer_data(directory) -> dict:
     ids = np.unique(faces)
     local = np.searchsorted(ids, faces)
     n = len(res["status"])
-    trace_file = Path(directory) / "trace.npz"
+    trace_file = Path(directory) / TRACE_FILE
     note = ""
     if trace_file.is_file():
-        trace = trace_arrays(trace_file)
+        trace = load_trace(trace_file)
         try:
             chi1 = full_positions(trace, n)
         except InputError as error:
@@ -81,12 +80,12 @@ def viewer_data(directory) -> dict:
         note = ("No trace in this directory: before and after only (dynnet run records one "
                 "unless --trace none).")  # fmt: skip
     if trace is not None:
-        frames = [{"label": f"round {int(t)}", "round": int(t)} for t in trace["rounds"]]
+        frames = [{"label": f"round {int(t)}", "round": int(t)} for t in trace.rounds]
         frames[0]["label"] += " (before: chi1 = P)"
         frames[-1]["label"] += " (after)"
-        states = {"chi1": chi1, "chi2_count": trace["chi2_count"], "depth": trace["depth"],
-                  "contact_force": trace["contact_force"], "force": trace["force"]}  # fmt: skip
-        chi3 = np.asarray(trace["chi3"])
+        states = {"chi1": chi1, "chi2_count": trace.chi2_count, "depth": trace.depth,
+                  "contact_force": trace.contact_force, "force": trace.force}  # fmt: skip
+        chi3 = np.asarray(trace.chi3)
     else:
         final = _final_state(res)
         before = {"chi1": res.rest_positions, "chi2_count": np.full(n, -1),
@@ -135,14 +134,5 @@ def write_viewer(directory, out=None) -> Path:
     atomically. Returns the path."""
     out = Path(directory) / VIEWER_FILE if out is None else Path(out)
     html = viewer_html(directory)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    handle, tmp = tempfile.mkstemp(prefix=f".{out.name}.", dir=out.parent)
-    try:
-        with os.fdopen(handle, "w", encoding="utf-8") as stream:
-            stream.write(html)
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, out)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    write_atomically(out, lambda tmp: tmp.write_text(html, encoding="utf-8"))
     return out

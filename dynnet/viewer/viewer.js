@@ -7,6 +7,7 @@
   const COLOURS = ["#d95f02", "#1b9e77", "#7570b3", "#e7298a", "#66a61e", "#e6ab02"];
   const VIRIDIS = [[68, 1, 84], [59, 82, 139], [33, 145, 140], [94, 201, 98], [253, 231, 37]];
   const PICK_RADIUS = 10; // pixels
+  const LIGHT = [-0.35, 0.5, 0.79]; // unit vector in screen coordinates (x right, y down, depth)
 
   async function unpack(packed) {
     const text = atob(packed.data);
@@ -97,6 +98,7 @@
       pix[i + 3] = 255;
     }
     const faces = A.faces, nf = faces.length / 3;
+    const scale = (view.zoom * 0.45 * Math.min(W, H)) / radius;
     const objectRGB = DATA.names.map((_, b) => hexColour(COLOURS[b % COLOURS.length]));
     for (let f = 0; f < nf; f++) {
       const a = faces[3 * f], b = faces[3 * f + 1], c = faces[3 * f + 2];
@@ -106,11 +108,15 @@
       const xc = screen[3 * c], yc = screen[3 * c + 1], zc = screen[3 * c + 2];
       const area = (xb - xa) * (yc - ya) - (xc - xa) * (yb - ya);
       if (Math.abs(area) < 1e-9) continue;
-      // shading: how squarely the face looks at the camera (normal in screen coordinates)
+      // shading: a light from the upper left of the camera, both sides lit; edges darkened
       const ux = xb - xa, uy = yb - ya, uz = zb - za, vx = xc - xa, vy = yc - ya, vz = zc - za;
-      const scale = (view.zoom * 0.45 * Math.min(W, H)) / radius;
       const nx = (uy * vz - uz * vy) / scale, ny = (uz * vx - ux * vz) / scale, nz = area;
-      const shade = 0.35 + 0.65 * Math.abs(nz) / (Math.hypot(nx, ny, nz) || 1);
+      const shade = 0.3 + 0.7 * Math.abs(LIGHT[0] * nx + LIGHT[1] * ny + LIGHT[2] * nz) /
+        (Math.hypot(nx, ny, nz) || 1);
+      // the heights of the triangle over its sides, in pixels: w_i * h_i is a pixel's distance
+      const ha = Math.abs(area) / (Math.hypot(xc - xb, yc - yb) || 1);
+      const hb = Math.abs(area) / (Math.hypot(xa - xc, ya - yc) || 1);
+      const hc = Math.abs(area) / (Math.hypot(xb - xa, yb - ya) || 1);
       let rgb;
       if (colourMode === "object") rgb = objectRGB[A.object[a]];
       else {
@@ -134,13 +140,16 @@
           if (z >= zbuf[k]) continue;
           zbuf[k] = z;
           idbuf[k] = f;
-          pix[4 * k] = r;
-          pix[4 * k + 1] = g;
-          pix[4 * k + 2] = bl;
+          const edge = Math.min(w0 * ha, w1 * hb, w2 * hc) < 0.6 ? 0.8 : 1.0;
+          pix[4 * k] = r * edge;
+          pix[4 * k + 1] = g * edge;
+          pix[4 * k + 2] = bl * edge;
         }
       }
     }
     ctx.putImageData(image, 0, 0);
+    document.getElementById("scale").textContent = colourMode === "object" ? "" :
+      `dark blue 0 to yellow ${format(scaleTop[colourMode])} (the largest over all frames)`;
     if (selected >= 0) {
       ctx.beginPath();
       ctx.arc(screen[3 * selected], screen[3 * selected + 1], 6, 0, 2 * Math.PI);

@@ -1,0 +1,377 @@
+"""Figures, the network graph, the animation and the HTML viewer of a saved run (issue 5).
+
+Every check reads back what was written or drawn: images non-blank and of the right size, as
+many GIF frames as trace records, as many segments as edges, the viewer's state panel equal to
+the trace."""
+
+from __future__ import annotations
+
+import io
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import dynnet
+from dynnet.cli import main
+from dynnet.errors import InputError
+from dynnet.trace import Trace
+
+matplotlib = pytest.importorskip("matplotlib")
+
+from dynnet import drawing  # noqa: E402
+from dynnet.drawing import DPI, FIGURE_FILES, FIGURE_SIZE  # noqa: E402
+from dynnet.results import read_results  # noqa: E402
+from dynnet.viewer import viewer_data, viewer_html, write_viewer  # noqa: E402
+
+SCENARIO = """
+name = "two-boxes"
+description = "two small boxes pressed together"
+edge_rule = "faces"
+
+[solver]
+max_rounds = 6
+
+[[objects]]
+name = "lower"
+mesh = { primitive = "box", edge = 2.0, divisions = 3 }
+material = { k = 1.0 }
+fixed = "z <= -0.5"
+
+[[objects]]
+name = "upper"
+mesh = { primitive = "box", edge = 2.0, divisions = 3 }
+translation = [0.3, 0.2, 1.7]
+material = { k = 2.0 }
+fixed = "z >= 2.5"
+"""
+
+
+def call(*argv: str) -> tuple[int, str, str]:
+    out, err = io.StringIO(), io.StringIO()
+    return main(list(argv), stdout=out, stderr=err), out.getvalue(), err.getvalue()
+
+
+@pytest.fixture(scope="module")
+def run_dir(tmp_path_factory) -> Path:
+    """A saved run with its trace of all nodes (the default of ``dynnet run``), no figures."""
+    folder = tmp_path_factory.mktemp("plotting")
+    (folder / "boxes.toml").write_text(SCENARIO)
+    code, _, err = call("run", str(folder / "boxes.toml"), "--out", str(folder / "run"),
+                        "--no-figures", "--quiet")  # fmt: skip
+    assert code == 0, err
+    return folder / "run"
+
+
+@pytest.fixture(scope="module")
+def results(run_dir):
+    return read_results(run_dir)
+
+
+@pytest.fixture(scope="module")
+def plotted(run_dir, tmp_path_factory) -> tuple[int, str, Path]:
+    out = tmp_path_factory.mktemp("figures")
+    code, stdout, err = call("plot", str(run_dir), "--out", str(out), "--node", "3", "--depth",
+                             "1", "--animate")  # fmt: skip
+    assert code == 0, err
+    return code, stdout, out
+
+
+def _pixels(path: Path) -> np.ndarray:
+    from matplotlib.image import imread
+
+    return imread(path)
+
+
+def test_import_dynnet_does_not_import_matplotlib():
+    code = ("import sys, dynnet, dynnet.drawing, dynnet.viewer, dynnet.cli; "
+            "print('matplotlib' in sys.modules)")  # fmt: skip
+    env = dict(os.environ, PYTHONPATH=str(Path(dynnet.__file__).parents[1]))
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env,
+                         check=True)  # fmt: skip
+    assert out.stdout.strip() == "False"
+
+
+def test_plot_writes_every_figure_non_blank_and_of_the_documented_size(plotted):
+    _, stdout, out = plotted
+    names = [*FIGURE_FILES, "network.png", "neighbourhood.png", "rounds.gif"]
+    assert stdout.split() == [str(out / name) for name in names]
+    width, height = round(FIGURE_SIZE[0] * DPI), round(FIGURE_SIZE[1] * DPI)
+    for name in names[:-1]:
+        image = _pixels(out / name)
+        assert image.shape[:2] == (height, width), name
+        assert image[..., :3].std() > 0.05, f"{name} is (nearly) blank"
+
+
+def test_gif_has_one_frame_per_trace_record(plotted, run_dir):
+    from PIL import Image
+
+    records = len(Trace.load(run_dir / "trace.npz").rounds)
+    with Image.open(plotted[2] / "rounds.gif") as gif:
+        assert gif.n_frames == records == 7  # rounds 0..6
+        gif.seek(gif.n_frames - 1)
+        last = np.asarray(gif.convert("RGB"), dtype=float)
+    assert last.std() > 5.0
+
+
+def _edge_pairs(res) -> tuple[set, set]:
+    internal = {tuple(sorted(map(int, p))) for p in res["internal_edges"]}
+    external = {tuple(sorted(map(int, p))) for p in res["correspondences"]}
+    return internal, external
+
+
+def test_network_draws_one_segment_per_edge_and_one_point_per_node(results):
+    drawn = drawing.draw_network(results, layout="xz")
+    internal, external = _edge_pairs(results)
+    assert len(external) > 0, "the scene must have contacts for this test"
+    assert len(drawn.internal.get_segments()) == len(internal)
+    assert len(drawn.external.get_segments()) == len(external)
+    chi2 = set(results["correspondences"][:, 0].tolist())
+    status = results["status"]
+    n = len(status)
+    expected = {
+        "penetrating": len(chi2),
+        "fixed": sum(1 for i in range(n) if status[i] == 0 and i not in chi2),
+        "mobile": sum(1 for i in range(n) if status[i] == 1 and i not in chi2),
+    }
+    assert {k: len(c.get_offsets()) for k, c in drawn.nodes.items()} == expected
+    # the xz projection puts each node at its (x, z)
+    i = max(chi2)
+    assert np.allclose(drawn.positions[i], results.positions[i][[0, 2]])
+    assert [t.get_text() for t in drawn.legend.get_texts()][-3:] == list(drawing.network.NODE_STYLES)
+
+
+def _within(res, node: int, depth: int) -> set[int]:
+    """Breadth-first search over internal edges and correspondences (the test's own)."""
+    internal, external = _edge_pairs(res)
+    neighbours: dict[int, set[int]] = {}
+    for a, b in internal | external:
+        neighbours.setdefault(a, set()).add(b)
+        neighbours.setdefault(b, set()).add(a)
+    seen, frontier = {node}, {node}
+    for _ in range(depth):
+        frontier = {m for v in frontier for m in neighbours.get(v, ())} - seen
+        seen |= frontier
+    return seen
+
+
+@pytest.mark.parametrize("depth", [0, 1, 2])
+def test_neighbourhood_holds_the_nodes_within_depth_and_their_edges(results, depth):
+    node = drawing.default_node(results)
+    drawn = drawing.draw_network(results, node=node, depth=depth, layout="spring")
+    inside = _within(results, node, depth)
+    assert set(drawn.graph.nodes) == inside
+    internal, external = _edge_pairs(results)
+    among = lambda pairs: [p for p in pairs if p[0] in inside and p[1] in inside]  # noqa: E731
+    assert len(drawn.internal.get_segments()) == len(among(internal))
+    assert len(drawn.external.get_segments()) == len(among(external))
+    assert sum(len(c.get_offsets()) for c in drawn.nodes.values()) == len(inside)
+
+
+def test_chi_labels_show_each_nodes_state(results):
+    node = drawing.default_node(results)
+    drawn = drawing.draw_network(results, node=node, depth=1, labels="chi", layout="xz")
+    assert len(drawn.labels) == len(drawn.graph)
+    text = next(t.get_text() for t in drawn.labels if t.get_text().startswith(f"{node}\n"))
+    chi2 = sorted(results["correspondences"][results["correspondences"][:, 0] == node, 1])
+    assert "chi2={" + ", ".join(map(str, chi2)) + "}" in text
+    assert f"chi3={results['chi3'][node]}" in text
+
+
+def test_spring_layout_is_seeded_and_bad_arguments_are_named(results):
+    first = drawing.draw_network(results, node=0, depth=1, layout="spring", seed=3).positions
+    again = drawing.draw_network(results, node=0, depth=1, layout="spring", seed=3).positions
+    assert all(np.array_equal(first[i], again[i]) for i in first)
+    with pytest.raises(InputError, match="layout = 'sideways'"):
+        drawing.draw_network(results, layout="sideways")
+    with pytest.raises(InputError, match="node = 10000"):
+        drawing.draw_network(results, node=10_000)
+    with pytest.raises(InputError, match="labels"):
+        drawing.draw_network(results, labels="yes")
+
+
+def test_network_of_a_live_network_before_a_run():
+    """A DynamicNetwork is drawn too: no external edges before any correspondence."""
+    P = np.zeros((5, 3))
+    P[:, 0] = [0.0, 1.0, 2.0, 1.6, 2.6]
+    net = dynnet.DynamicNetwork.from_arrays(P, [0, 0, 0, 1, 1], [0, 1, 1, 1, 0],
+                                            [[0, 1], [1, 2], [3, 4]], dynnet.Material(1.0))  # fmt: skip
+    drawn = drawing.draw_network(net, layout="xy", labels="id")
+    assert len(drawn.internal.get_segments()) == 3 and len(drawn.external.get_segments()) == 0
+    assert len(drawn.nodes["fixed"].get_offsets()) == 2
+    assert sorted(t.get_text() for t in drawn.labels) == ["0", "1", "2", "3", "4"]
+
+
+def test_convergence_marks_the_rounds_where_a_log_value_is_zero(results):
+    lines = drawing.draw_convergence(results)
+    history = results.history
+    for panel in ("max_penetration", "max_force"):
+        zeros = [line for line in lines[panel] if line.get_marker() == "v"]
+        count = int((history[panel] == 0).sum())
+        assert sum(len(line.get_xdata()) for line in zeros) == count
+    curve = lines["penetrating"][0]
+    assert np.array_equal(curve.get_ydata(), history["penetrating"])
+
+
+def test_section_after_is_the_cut_of_the_final_surface(results):
+    drawn = drawing.draw_section(results)
+    assert len(drawn) == 2 * len(results.names)
+    faces = results["faces"][results["face_object"] == 1]
+    y = drawing.meshes.contact_y(results)
+    expected = drawing.section_segments(results.positions, faces, y)[:, :, [0, 2]]
+    assert np.allclose(np.array(drawn[3].get_segments()), expected)
+
+
+def test_scene_and_displacement_return_one_collection_per_object(results):
+    assert len(drawing.draw_scene(results, "before", axis=False)) == 2
+    (collections, bar) = drawing.draw_displacement(results, objects=[1])
+    assert len(collections) == 1 and bar is not None
+    assert bar.mappable.norm.vmax == pytest.approx(
+        results.displacement[results["object_index"] == 1].max())
+
+
+def test_animation_formats_and_traces_are_checked(results, run_dir, tmp_path):
+    with pytest.raises(InputError, match="unknown animation format '.avi'"):
+        drawing.animate_rounds(results, run_dir, tmp_path / "rounds.avi")
+    if shutil.which("ffmpeg") is None:
+        with pytest.raises(InputError, match="needs ffmpeg"):
+            drawing.animate_rounds(results, run_dir, tmp_path / "rounds.mp4")
+    some = Trace.load(run_dir / "trace.npz")
+    part = {k: v for k, v in some.arrays().items()}
+    keep = [0, 5]
+    for name in ("nodes", "objects", "status"):
+        part[name] = part[name][keep]
+    for name in ("chi1", "force", "depth", "chi2_count", "contact_force"):
+        part[name] = part[name][:, keep]
+    np.savez(tmp_path / "part.npz", **part)
+    with pytest.raises(InputError, match="holds 2 of the"):
+        drawing.animate_rounds(results, tmp_path / "part.npz", tmp_path / "rounds.gif")
+    assert not list(tmp_path.glob("*.gif")) and not list(tmp_path.glob(".*"))
+
+
+def test_plot_command_reports_bad_input_on_one_line(tmp_path, run_dir):
+    code, _, err = call("plot", str(tmp_path))
+    assert code == 2 and "not a dynnet results directory" in err and err.count("\n") == 1
+    code, _, err = call("plot", str(run_dir), "--depth", "-1", "--out", str(tmp_path / "f"))
+    assert code == 2 and "--depth -1" in err
+
+
+# -- the viewer -----------------------------------------------------------------------------
+
+
+def test_viewer_page_is_self_contained(run_dir):
+    page = viewer_html(run_dir)
+    lowered = page.lower()
+    for outside in ("http://", "https://", "<script src", "<link rel=\"stylesheet\"", "@import"):
+        assert outside not in lowered, outside
+    assert "DecompressionStream" in page and "dynnetViewer" in page
+
+
+def test_viewer_without_a_trace_shows_before_and_after_and_says_so(run_dir, tmp_path):
+    bare = tmp_path / "bare"
+    shutil.copytree(run_dir, bare)
+    (bare / "trace.npz").unlink()
+    data = viewer_data(bare)
+    assert not data["has_trace"] and "No trace" in data["note"]
+    assert [f["label"].split()[0] for f in data["frames"]] == ["before", "after"]
+    with_trace = viewer_data(run_dir)
+    assert with_trace["has_trace"] and len(with_trace["frames"]) == 7
+
+
+BROWSER = "/usr/bin/chromium"
+BROWSER_ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+                "--disable-background-networking", "--disable-component-update",
+                "--disable-sync"]  # fmt: skip
+
+
+@pytest.fixture(scope="module")
+def browser_page(tmp_path_factory):
+    """A headless Chromium page (Playwright); skips without one unless DYNNET_REQUIRE_BROWSER."""
+    required = os.environ.get("DYNNET_REQUIRE_BROWSER") == "1"
+    try:
+        from playwright.sync_api import sync_playwright
+    except ImportError:
+        if required:
+            raise
+        pytest.skip("playwright is not installed")
+    if not Path(BROWSER).is_file():
+        if required:
+            pytest.fail(f"DYNNET_REQUIRE_BROWSER=1 but {BROWSER} is missing")
+        pytest.skip(f"{BROWSER} is missing")
+    with sync_playwright() as playwright:
+        context = playwright.chromium.launch_persistent_context(
+            str(tmp_path_factory.mktemp("chromium-profile")), executable_path=BROWSER,
+            headless=True, args=BROWSER_ARGS, viewport={"width": 1280, "height": 800},
+        )  # fmt: skip
+        page = context.new_page()
+        page.errors = []
+        page.on("console", lambda m: page.errors.append(m.text) if m.type == "error" else None)
+        page.on("pageerror", lambda e: page.errors.append(str(e)))
+        yield page
+        context.close()
+
+
+def _open(page, html: Path) -> None:
+    page.errors.clear()
+    page.goto(html.as_uri())
+    page.evaluate("window.dynnetViewer.ready")
+
+
+def _canvas_variance(page) -> float:
+    from PIL import Image
+
+    shot = page.locator("#view").screenshot()
+    return float(np.asarray(Image.open(io.BytesIO(shot)).convert("RGB"), dtype=float).std())
+
+
+def _number(text: str) -> float:
+    return float(text.strip())
+
+
+def test_viewer_shows_the_traced_state_of_a_clicked_vertex(browser_page, run_dir, tmp_path):
+    page = browser_page
+    html = write_viewer(run_dir, tmp_path / "view.html")
+    _open(page, html)
+    assert page.errors == []
+    assert _canvas_variance(page) > 10.0
+    trace = Trace.load(run_dir / "trace.npz")
+    last = len(trace.rounds) - 1
+    assert page.evaluate("window.dynnetViewer.frame") == last
+    contacts = np.flatnonzero(trace.chi2_count[last] > 0).tolist()
+    visible = page.evaluate(f"{contacts}.filter(i => window.dynnetViewer.visible(i))")
+    assert visible, "no contact vertex is in view"
+    node = visible[0]
+    x, y = page.evaluate(f"window.dynnetViewer.project({node})")
+    page.mouse.click(x, y)
+    assert page.evaluate("window.dynnetViewer.selected") == node
+    text = lambda name: page.inner_text(f"#state-{name}")  # noqa: E731
+    assert _number(text("id")) == node
+    assert _number(text("chi2")) == trace.chi2_count[last, node]
+    assert _number(text("chi3")) == trace.chi3[last]
+    assert _number(text("depth")) == pytest.approx(trace.depth[last, node], rel=1e-5, abs=1e-6)
+    assert _number(text("contact")) == pytest.approx(trace.contact_force[last, node], rel=1e-5,
+                                                     abs=1e-6)  # fmt: skip
+    chi1 = [float(v) for v in text("chi1").strip("()").split(",")]
+    assert chi1 == pytest.approx(trace.chi1[last, node], rel=1e-5, abs=1e-6)
+    assert text("object") == "lower upper".split()[trace.objects[node]]
+    # the slider to round 0: the same vertex at its rest position
+    page.locator("#frame").fill("0")
+    assert "round 0" in page.inner_text("#frame-label")
+    chi1 = [float(v) for v in text("chi1").strip("()").split(",")]
+    assert chi1 == pytest.approx(trace.chi1[0, node], rel=1e-5, abs=1e-6)
+    assert page.errors == []
+
+
+def test_viewer_without_trace_in_the_browser(browser_page, run_dir, tmp_path):
+    page = browser_page
+    bare = tmp_path / "bare"
+    shutil.copytree(run_dir, bare)
+    (bare / "trace.npz").unlink()
+    _open(page, write_viewer(bare))
+    assert "No trace" in page.inner_text("#note")
+    assert page.evaluate("window.dynnetViewer.frames.length") == 2
+    assert _canvas_variance(page) > 10.0 and page.errors == []

@@ -57,7 +57,7 @@ def draw_convergence(data, axes=None):
         By panel: ``"max_penetration"``, ``"max_force"``, ``"penetrating"``, ``"alpha"``; the
         first lines of each are the curves, in the order of :data:`PANELS`.
     """
-    from matplotlib.ticker import NullLocator
+    from matplotlib.ticker import LogFormatter, NullLocator
 
     res = as_results(data)
     history = res.history
@@ -85,6 +85,7 @@ def draw_convergence(data, axes=None):
         if log:
             ax.set_yscale("log")
             ax.yaxis.set_minor_locator(NullLocator())  # a tick costs ~3 ms to lay out
+            ax.yaxis.set_major_formatter(LogFormatter())  # plain "0.01", no mathtext to parse
         value = res.report.get(threshold) if threshold else None
         if value is not None:
             lines.append(ax.axhline(value, color="grey", linestyle=":",

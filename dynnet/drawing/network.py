@@ -19,11 +19,12 @@ PLANES = {"xz": (0, 2), "xy": (0, 1), "yz": (1, 2)}
 #: networkx layouts by name (``networkx.<name>_layout``); ``spring`` is seeded
 NX_LAYOUTS = ("spring", "kamada_kawai", "spectral", "circular", "shell")
 LAYOUTS = (*PLANES, "view", *NX_LAYOUTS)
-#: node kinds in drawing order: marker, size factor, face colour (None: the object's colour)
+#: node kinds in drawing order: marker, size factor, face colour (None: the object's colour),
+#: edge colour
 NODE_STYLES = {
-    "fixed": ("s", 1.0, "#9a9a9a"),
-    "mobile": ("o", 1.0, None),
-    "penetrating": ("^", 2.2, "#e41a1c"),
+    "fixed": ("s", 1.0, "#9a9a9a", "none"),
+    "mobile": ("o", 1.0, None, "none"),
+    "penetrating": ("^", 2.5, None, "#e41a1c"),
 }
 
 
@@ -163,7 +164,7 @@ def draw_network(
 ):  # fmt: skip
     """The network as a graph: internal edges in the object's colour, active external edges in
     black, fixed nodes grey squares, mobile nodes dots in the object's colour, penetrating nodes
-    (``chi2`` non-empty) red triangles.
+    (``chi2`` non-empty) triangles in the object's colour edged red.
 
     Parameters
     ----------
@@ -220,13 +221,13 @@ def draw_network(
         setattr(drawing, kind, lines)
     size = node_size if node_size is not None else float(np.clip(3000.0 / max(len(graph), 1),
                                                                  6.0, 60.0))  # fmt: skip
-    for kind, (marker, factor, colour) in NODE_STYLES.items():
+    for kind, (marker, factor, colour, edge) in NODE_STYLES.items():
         chosen = [i for i, a in graph.nodes(data=True) if _kind(a) == kind]
         xy = np.array([where[i] for i in chosen]).reshape(-1, 2)
         face = colour or [object_colour(graph.nodes[i]["object"]) for i in chosen] or "black"
         drawing.nodes[kind] = ax.scatter(xy[:, 0], xy[:, 1], s=size * factor, marker=marker,
-                                         c=face, edgecolors="black" if kind == "penetrating"
-                                         else "none", linewidths=0.4, zorder=3)  # fmt: skip
+                                         c=face, edgecolors=edge, linewidths=1.0,
+                                         zorder=3)  # fmt: skip
     if labels:
         drawing.labels = [ax.annotate(_label(graph.nodes[i], i, labels), where[i], fontsize=6,
                                       xytext=(3, 3), textcoords="offset points", zorder=4)
@@ -254,8 +255,9 @@ def draw_network(
                    for b, name in enumerate(names)]  # fmt: skip
         handles.append(Line2D([], [], color="black", lw=1.5, label="external (omega = 1)"))
         handles += [Line2D([], [], linestyle="none", marker=m, markersize=6,
-                           markerfacecolor=c or "white", markeredgecolor="black", label=kind)
-                    for kind, (m, _, c) in NODE_STYLES.items()]  # fmt: skip
+                           markerfacecolor=c or "white",
+                           markeredgecolor="black" if e == "none" else e, label=kind)
+                    for kind, (m, _, c, e) in NODE_STYLES.items()]  # fmt: skip
         drawing.legend = ax.legend(handles=handles, loc="upper left", fontsize="small",
                                    bbox_to_anchor=(1.01, 1.0))  # fmt: skip
     return drawing

@@ -33,6 +33,10 @@ def _draw_zeros(ax, rounds, values, colour):
                    label="0 (below the log scale)")  # fmt: skip
 
 
+def _plain(value: float, _position) -> str:
+    return f"{value:g}"
+
+
 def _spans_decades(series) -> bool:
     """A log scale is worth it when the positive values span more than a factor of 10."""
     positive = np.concatenate([v[v > 0] for v in series] or [np.zeros(0)])
@@ -57,7 +61,7 @@ def draw_convergence(data, axes=None):
         By panel: ``"max_penetration"``, ``"max_force"``, ``"penetrating"``, ``"alpha"``; the
         first lines of each are the curves, in the order of :data:`PANELS`.
     """
-    from matplotlib.ticker import LogFormatter, NullLocator
+    from matplotlib.ticker import FuncFormatter, NullLocator
 
     res = as_results(data)
     history = res.history
@@ -85,7 +89,7 @@ def draw_convergence(data, axes=None):
         if log:
             ax.set_yscale("log")
             ax.yaxis.set_minor_locator(NullLocator())  # a tick costs ~3 ms to lay out
-            ax.yaxis.set_major_formatter(LogFormatter())  # plain "0.01", no mathtext to parse
+            ax.yaxis.set_major_formatter(FuncFormatter(_plain))  # "0.01": no mathtext to parse
         value = res.report.get(threshold) if threshold else None
         if value is not None:
             lines.append(ax.axhline(value, color="grey", linestyle=":",

@@ -11,12 +11,14 @@ from dynnet.material import Material
 from dynnet.network import DynamicNetwork
 from dynnet.nodes import NeighbourState, Node
 from dynnet.scheduler import ConstantStep, GammaBetaStep, RoundRecord, RunResult, Scheduler, run
+from dynnet.explain import Explanation, explain  # noqa: E402 - needs the scheduler
+from dynnet.trace import Trace
 
 __version__ = "0.1.0"
 
 __all__ = [
     "ConstantStep", "Correspondences", "Detector", "DetectorError", "DynamicNetwork",
-    "DynnetError", "ExternalEdge", "FunctionDetector", "GammaBetaStep", "InputError",
+    "DynnetError", "Explanation", "ExternalEdge", "FunctionDetector", "GammaBetaStep", "InputError",
     "InternalEdge", "Material", "NeighbourState", "Node", "RoundRecord", "RunResult",
-    "Scheduler", "Topology", "run",
+    "Scheduler", "Topology", "Trace", "explain", "run",
 ]  # fmt: skip

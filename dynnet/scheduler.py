@@ -460,6 +460,30 @@ class Scheduler:
             empty_chi2_divisions=int(empty),
         ), magnitude, depth
 
+    def verdict(self, record: RoundRecord, magnitude: np.ndarray) -> str | None:
+        """Section 2.12's test on an evaluated state: "converged", "max_rounds", "diverged", or
+        None to go on. ``magnitude`` is ``|force|`` of every node."""
+        over = self.options["balance_over"]
+        if over == "all":
+            checked = record.max_force_all
+        elif over == "mobile":
+            checked = record.max_force
+        else:
+            free = ~held_nodes(self.network, self.engine.correspondences)
+            checked = float(magnitude[free].max(initial=0.0))
+        if not (math.isfinite(checked) and math.isfinite(record.max_penetration)):
+            return "diverged"
+        if record.max_penetration < self.eps1 and checked < self.eps2:
+            return "converged"
+        if self.rounds >= self.max_rounds:
+            return "max_rounds"
+        return None
+
+    def blown_up(self, chi1_prime: np.ndarray) -> bool:
+        """True when a transition left the finite numbers or went 1000 scene sizes away."""
+        excursion = np.abs(chi1_prime - self.network.rest_positions).max(initial=0.0)
+        return not (np.isfinite(chi1_prime).all() and excursion < self._blow_up)
+
     def step(self) -> bool:
         """Evaluate the current state and, unless it terminates, run one round. False when done."""
         engine = self.engine
@@ -469,28 +493,13 @@ class Scheduler:
         self.history.append(record)
         if self.trace is not None:
             self.trace.record(record, engine, force, depth)
-        over = self.options["balance_over"]
-        if over == "all":
-            checked = record.max_force_all
-        elif over == "mobile":
-            checked = record.max_force
-        else:
-            free = ~held_nodes(self.network, engine.correspondences)
-            checked = float(magnitude[free].max(initial=0.0))
-        if not (math.isfinite(checked) and math.isfinite(record.max_penetration)):
-            self.status = "diverged"
-            return False
-        if record.max_penetration < self.eps1 and checked < self.eps2:
-            self.status = "converged"
-            return False
-        if self.rounds >= self.max_rounds:
-            self.status = "max_rounds"
+        self.status = self.verdict(record, magnitude)
+        if self.status is not None:
             return False
         chi3 = self.rounds
         record.alpha = self.step_rule(chi3, self.history)
         chi1_prime = engine.transition(force, record.alpha, self.momentum)
-        excursion = np.abs(chi1_prime - self.network.rest_positions).max(initial=0.0)
-        if not (np.isfinite(chi1_prime).all() and excursion < self._blow_up):
+        if self.blown_up(chi1_prime):
             self.status = "diverged"
             return False
         self._settle(chi1_prime, chi3 + 1, record.alpha)

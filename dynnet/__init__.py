@@ -7,11 +7,11 @@ Objects". See docs/formalism.md for the map from the paper's sections to this pa
 from dynnet.collision.base import Correspondences, Detector, FunctionDetector, Topology
 from dynnet.edges import ExternalEdge, InternalEdge
 from dynnet.errors import DetectorError, DynnetError, InputError
+from dynnet.explain import Explanation, explain
 from dynnet.material import Material
 from dynnet.network import DynamicNetwork
 from dynnet.nodes import NeighbourState, Node
 from dynnet.scheduler import ConstantStep, GammaBetaStep, RoundRecord, RunResult, Scheduler, run
-from dynnet.explain import Explanation, explain  # noqa: E402 - needs the scheduler
 from dynnet.trace import Trace
 
 __version__ = "0.1.0"

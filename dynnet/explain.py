@@ -120,7 +120,8 @@ class Explanation(Inspectable):
         tables = [fields(head, [("verdict", self.verdict or "go on (a round is run)")]), signals]
         if self.after is not None:
             rows = [
-                ("alpha", self.alpha), ("K_inv", self.K_inv.tolist()), ("K_inv F", self.K_inv_total),
+                ("alpha", self.alpha), ("K_inv", self.K_inv.tolist()),
+                ("K_inv F", self.K_inv_total),
                 ("Status alpha K_inv F", self.transition_term), ("mu", self.momentum),
                 ("mu (chi1 - chi1_previous)", self.momentum_term),
                 ("chi1(t') = chi1 + the two terms", self.chi1_prime),

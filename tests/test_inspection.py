@@ -1,0 +1,152 @@
+"""Inspection (dynnet.inspection, dynnet.explain): tables of every object, and explain() agrees
+with what the engines actually do."""
+
+from __future__ import annotations
+
+import io
+
+import numpy as np
+import pytest
+
+import dynnet
+from dynnet.errors import InputError
+from dynnet.explain import explain, replay
+from dynnet.results import read_results
+from dynnet.testing.scenes import sphere_into_box
+
+
+def scheduler_at(round, mode, engine):
+    net = dynnet.DynamicNetwork.from_meshes(sphere_into_box())
+    scheduler = dynnet.Scheduler(net, mode=mode, engine=engine)
+    scheduler.initialise()
+    for _ in range(round):
+        assert scheduler.step()
+    return scheduler
+
+
+def watched_nodes(scheduler):
+    """A contact vertex, a corner of its triangle (or its corresponding vertex), a fixed node and
+    a mobile node far from the contact."""
+    corr = scheduler.engine.correspondences
+    status = scheduler.network.status
+    mobile_far = int(np.flatnonzero(status == 1)[0])
+    return sorted({int(corr.vertices[0]), int(corr.targets[0]), int(np.argmin(status)),
+                   mobile_far})  # fmt: skip
+
+
+@pytest.mark.parametrize("engine", ["object", "vectorized"])
+@pytest.mark.parametrize("mode", ["paper", "converging"])
+def test_explained_round_is_the_round_the_engine_runs(mode, engine):
+    """explain's sum of signals is the engine's total force, and its "after" chi1, chi2, chi3
+    and contact force are the state the next real round starts from."""
+    scheduler = scheduler_at(2, mode, engine)
+    nodes = watched_nodes(scheduler)
+    explained = {i: explain(scheduler, i) for i in nodes}
+    scheduler.engine.snapshot()
+    force, _ = scheduler.engine.forces()
+    assert scheduler.step()
+    positions = scheduler.engine.positions()
+    corr, lam = scheduler.engine.correspondences, scheduler.engine.contact_forces
+    kinds = set()
+    for i, e in explained.items():
+        kinds |= {s.kind for s in e.signals}
+        np.testing.assert_allclose(e.total, force[i], rtol=1e-12, atol=1e-15)
+        np.testing.assert_allclose(e.after.chi1, positions[i], rtol=1e-12, atol=1e-15)
+        assert e.after.chi3 == e.before.chi3 + 1 == scheduler.rounds
+        row = np.flatnonzero(corr.vertices == i)
+        if row.size:
+            a, b = corr.offsets[row[0]], corr.offsets[row[0] + 1]
+            assert e.after.chi2 == dict(zip(corr.targets[a:b].tolist(),
+                                            corr.weights[a:b].tolist(), strict=True))  # fmt: skip
+            if mode == "converging":
+                assert e.after.contact_force == lam[row[0]]
+        else:
+            assert e.after.chi2 == {}
+        np.testing.assert_allclose(e.chi1_prime + e.correction_term, e.after.chi1)
+    assert {"internal", "input", "external" if mode == "paper" else "contact"} <= kinds
+
+
+def test_explain_a_network_leaves_it_untouched():
+    net = dynnet.DynamicNetwork.from_meshes(sphere_into_box())
+    e = explain(net, 5, round=1, engine="vectorized")
+    assert e.round == 1 and e.before.chi3 == 1
+    assert all(node.chi3 == 0 for node in net.nodes)
+    np.testing.assert_array_equal(net.positions(), net.rest_positions)
+    with pytest.raises(InputError, match="node = 9999"):
+        explain(net, 9999)
+    with pytest.raises(InputError, match="round = 50: the run ends at round"):
+        explain(net, 5, round=50, engine="vectorized", max_rounds=3)
+
+
+def test_explain_a_saved_run_matches_its_trace(saved_run):
+    """Round r of a saved run, replayed from report.json: the "before" is the trace's round r,
+    the "after" its round r + 1."""
+    trace = read_results(saved_run).trace
+    node = int(trace.nodes[np.argmax(trace.chi2_count[1])])
+    e = explain(saved_run, node, round=1)
+    np.testing.assert_allclose(e.before.chi1, trace.chi1[1, node], rtol=1e-12)
+    np.testing.assert_allclose(e.after.chi1, trace.chi1[2, node], rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(e.total, trace.force[1, node], rtol=1e-12, atol=1e-15)
+    assert e.alpha == trace.alpha[1]
+    last = int(trace.rounds[-1])
+    final = explain(saved_run, node, round=last)
+    assert final.after is None and final.verdict == read_results(saved_run).report["status"]
+    assert replay(saved_run, 0).rounds == 0
+
+
+def test_explanation_shows_the_numbers_it_holds():
+    scheduler = scheduler_at(1, "converging", "vectorized")
+    node = int(scheduler.engine.correspondences.vertices[0])
+    e = explain(scheduler, node)
+    text = str(e)
+    for part in ("incoming signals (section 2.11)", "transition (section 2.9)", "correction",
+                 f"{e.alpha:.6g}", "contact"):  # fmt: skip
+        assert part in text, part
+    assert repr(e).startswith(f"Explanation(node={node}, round=1")
+    assert e._repr_html_().count("<table>") == 5
+
+
+def test_every_object_has_a_repr_a_table_and_html():
+    net = dynnet.DynamicNetwork.from_meshes(sphere_into_box())
+    result = dynnet.run(net, engine="vectorized", max_rounds=4, trace=dynnet.Trace(every=2))
+    edge = next(e for _, _, e in net.graph.edges(data="edge") if e.kind == "external")
+    internal = net.graph.edges[0, next(iter(net.graph.successors(0)))]["edge"]
+    node = net.node(int(net.correspondences().vertices[0]))
+    shown = {
+        "Node": (node, [f"Node {node.id}", "contact force", str(node.chi3)]),
+        "ForceEdge": (edge, ["signal (force on target)"]),
+        "InternalEdge": (internal, [f"weight  {internal.weight:g}"]),
+        "DynamicNetwork": (net, [f"nodes                                 {net.n_nodes}",
+                                 "sphere", "box"]),
+        "RunResult": (result, [result.status, "max penetration", "round"]),
+        "RoundRecord": (result.history[0], ["max_penetration", "empty_chi2_divisions"]),
+        "Material": (net.materials[0], ["K_inv"]),
+        "Trace": (result.trace, ["records", "every"]),
+    }  # fmt: skip
+    for name, (obj, parts) in shown.items():
+        text = str(obj)
+        assert text != repr(obj) and "\n" in text, name
+        for part in parts:
+            assert part in text, (name, part)
+        assert obj._repr_html_().startswith("<div><table>"), name
+        assert "\n" not in repr(obj), name
+
+
+def test_rich_renders_the_same_cells_and_text_needs_no_rich(monkeypatch):
+    rich_console = pytest.importorskip("rich.console")
+    node = dynnet.DynamicNetwork.from_meshes(sphere_into_box()).node(3)
+    console = rich_console.Console(file=io.StringIO(), width=120, record=True)
+    console.print(node)
+    shown = console.export_text()
+    assert "chi1" in shown and "mobile" in shown and "┃" in shown
+    monkeypatch.setitem(__import__("sys").modules, "rich", None)
+    monkeypatch.setitem(__import__("sys").modules, "rich.table", None)
+    assert "chi1" in str(node)
+    with pytest.raises(ImportError):
+        node.__rich__()
+
+
+def test_saved_results_have_a_table(saved_run):
+    results = read_results(saved_run)
+    text = str(results)
+    assert "lower" in text and "upper" in text and str(results.report["rounds"]) in text

@@ -75,7 +75,8 @@ def test_run_end_to_end(finished):
     code, out, err, directory = finished
     assert code == 0, err
     names = {p.name for p in directory.iterdir()}
-    assert {"report.json", "state.npz", "trace.npz", "lower.ply", "upper.ply", *FIGURE_FILES} == names
+    expected = {"report.json", "state.npz", "trace.npz", "lower.ply", "upper.ply", *FIGURE_FILES}
+    assert expected == names
     report = json.loads((directory / "report.json").read_text())
     assert report["rounds"] == 2 and report["scenario"]["text"] == SCENARIO
     assert report["engine"] == ("vectorized" if "vectorized" in _engines() else "object")

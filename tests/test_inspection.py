@@ -115,7 +115,7 @@ def test_every_object_has_a_repr_a_table_and_html():
     shown = {
         "Node": (node, [f"Node {node.id}", "contact force", str(node.chi3)]),
         "ForceEdge": (edge, ["signal (force on target)"]),
-        "InternalEdge": (internal, [f"weight  {internal.weight:g}"]),
+        "InternalEdge": (internal, [f"weight                    {internal.weight:g}"]),
         "DynamicNetwork": (net, [f"nodes                                 {net.n_nodes}",
                                  "sphere", "box"]),
         "RunResult": (result, [result.status, "max penetration", "round"]),

@@ -6,6 +6,8 @@
                                   [--alpha A] [--quiet] [--debug]
     dynnet scenario list
     dynnet scenario show NAME
+    dynnet inspect DIR --node I [--round R] [--csv FILE | --json FILE]
+    dynnet export DIR --format graphml|gexf|ply|obj|glb|csv [--out PATH]
 
 ``SCENARIO`` is a built-in name (``dynnet scenario list``) or a TOML file
 (docs/scenario-format.md); ``DIR`` receives the results (docs/results-format.md). Exit status: 0
@@ -83,6 +85,28 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--trace-every", type=int, metavar="K", help="record every K-th round")
     run.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
                      help="show tracebacks on errors")  # fmt: skip
+
+    inspect_ = commands.add_parser("inspect", help="one node's traced state, or one round "
+                                   "explained (the paper's equations with numbers)")  # fmt: skip
+    inspect_.add_argument("directory", metavar="DIR", help="a results directory (dynnet run)")
+    inspect_.add_argument("--node", type=int, required=True, metavar="I", help="the node id")
+    inspect_.add_argument("--round", type=int, metavar="R",
+                          help="explain round R of the node (replays the run to R)")  # fmt: skip
+    written = inspect_.add_mutually_exclusive_group()
+    written.add_argument("--csv", metavar="FILE", help="also write it as CSV")
+    written.add_argument("--json", metavar="FILE", help="also write it as JSON")
+
+    from dynnet.export import FORMATS
+
+    export = commands.add_parser("export", help="export a results directory (graph, meshes, "
+                                 "trace)")  # fmt: skip
+    export.add_argument("directory", metavar="DIR", help="a results directory (dynnet run)")
+    export.add_argument("--format", required=True, choices=FORMATS)
+    export.add_argument("--out", metavar="PATH", help="the file (graphml, gexf, csv) or directory "
+                        "(ply, obj, glb); default: inside DIR")  # fmt: skip
+    for command in (inspect_, export):
+        command.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
+                             help="show tracebacks on errors")  # fmt: skip
 
     scenario = commands.add_parser("scenario", help="list or show the built-in scenarios")
     actions = scenario.add_subparsers(dest="action", metavar="ACTION", parser_class=_Parser)
@@ -216,6 +240,62 @@ def _trace(args, network, settings):
     return Trace(nodes, every)
 
 
+def _show(shown, stdout) -> None:
+    """Print an inspectable object: a rich table on a terminal when rich is installed, else
+    plain text."""
+    if stdout.isatty() and importlib.util.find_spec("rich") is not None:
+        from rich.console import Console
+
+        Console(file=stdout).print(shown)
+    else:
+        stdout.write(f"{shown}\n")
+
+
+def _command_inspect(args, stdout) -> int:
+    import csv
+    import json
+
+    from dynnet.atomic import write_atomically
+    from dynnet.explain import explain
+    from dynnet.results import read_results
+
+    trace = read_results(args.directory).trace
+    if args.round is None:
+        _show(trace.node(args.node), stdout)
+        single = trace.subset([args.node])
+        if args.csv:
+            print(f"wrote {single.to_csv(args.csv)}", file=stdout)
+        if args.json:
+            print(f"wrote {single.to_json(args.json)}", file=stdout)
+        return EXIT_OK
+    trace.index_of(args.node)
+    explained = explain(args.directory, args.node, round=args.round)
+    _show(explained, stdout)
+    if args.json:
+        text = json.dumps(explained.as_dict(), indent=1, allow_nan=False) + "\n"
+        path = write_atomically(args.json, lambda p: p.write_text(text, encoding="utf-8"))
+        print(f"wrote {path}", file=stdout)
+    if args.csv:
+        def write(path):
+            with open(path, "w", newline="", encoding="utf-8") as file:
+                rows = csv.writer(file)
+                rows.writerow(("kind", "source", "fx", "fy", "fz", "how"))
+                for s in explained.signals:
+                    rows.writerow((s.kind, "" if s.source is None else s.source,
+                                   *(repr(float(c)) for c in s.vector), s.detail))  # fmt: skip
+
+        print(f"wrote {write_atomically(args.csv, write)}", file=stdout)
+    return EXIT_OK
+
+
+def _command_export(args, stdout) -> int:
+    from dynnet.export import export
+
+    for path in export(args.directory, args.format, args.out):
+        print(f"wrote {path}", file=stdout)
+    return EXIT_OK
+
+
 def _command_scenario(args, stdout) -> int:
     from dynnet.scenarios import builtin_scenarios, builtin_source, load_scenario
 
@@ -245,6 +325,10 @@ def main(argv: Sequence[str] | None = None, *, stdout=None, stderr=None) -> int:
         debug = args.debug
         if args.command == "run":
             return _command_run(args, stdout, stderr)
+        if args.command == "inspect":
+            return _command_inspect(args, stdout)
+        if args.command == "export":
+            return _command_export(args, stdout)
         return _command_scenario(args, stdout)
     except KeyboardInterrupt:
         print(f"{PROG}: interrupted", file=stderr)

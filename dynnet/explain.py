@@ -144,6 +144,14 @@ class Explanation(Inspectable):
         tables.append(Table("state", ("", "before", "after"), state))
         return tables
 
+    def as_dict(self) -> dict:
+        """The fields as plain lists and numbers (JSON-ready; NaN and None as None)."""
+        from dataclasses import asdict
+
+        from dynnet.results import _jsonable
+
+        return _jsonable(asdict(self))
+
     def __repr__(self) -> str:
         after = "terminates" if self.after is None else f"chi1 -> {_v(self.after.chi1)}"
         return (f"Explanation(node={self.node}, round={self.round}, {len(self.signals)} signals, "
@@ -159,7 +167,7 @@ def _chi2(chi2: dict) -> str:
 
 
 def _ids(ids: tuple) -> str:
-    return f"{len(ids)}: {list(ids)}" if len(ids) <= 12 else f"{len(ids)} nodes"
+    return f"{len(ids)}: {list(ids)}" if len(ids) <= 6 else f"{len(ids)} nodes"
 
 
 # --- the parts of the round, for one node ------------------------------------------------------

@@ -26,6 +26,7 @@ __all__ = [
     "FORMAT_VERSION",
     "Results",
     "mesh_file_name",
+    "network_arrays",
     "read_results",
     "results_from_run",
     "state_arrays",
@@ -72,7 +73,18 @@ def _jsonable(value: Any) -> Any:
 
 def state_arrays(result) -> dict[str, np.ndarray]:
     """The arrays of ``state.npz`` for a :class:`dynnet.RunResult` (no object arrays)."""
-    net = result.network
+    arrays = network_arrays(result.network)
+    arrays["history_round"] = np.array([r.round for r in result.history], dtype=np.int64)
+    for name, values in result.history_arrays().items():
+        arrays[f"history_{name}"] = np.asarray(values)
+    for name, value in arrays.items():
+        if value.dtype == object:
+            raise TypeError(f"state array {name!r} has dtype object; state.npz holds no pickles")
+    return arrays
+
+
+def network_arrays(net) -> dict[str, np.ndarray]:
+    """The arrays of ``state.npz`` that describe a network's current state (no history)."""
     n = net.n_nodes
     corr = net.correspondences()
     faces = net.faces if net.faces is not None else np.zeros((0, 3), dtype=np.int64)
@@ -106,12 +118,6 @@ def state_arrays(result) -> dict[str, np.ndarray]:
             [0.0 if n.contact is None else n.contact.force for n in nodes], dtype=np.float64
         )
         arrays["contact_normals"] = np.asarray(corr.normals, dtype=np.float64).reshape(-1, 3)
-    arrays["history_round"] = np.array([r.round for r in result.history], dtype=np.int64)
-    for name, values in result.history_arrays().items():
-        arrays[f"history_{name}"] = np.asarray(values)
-    for name, value in arrays.items():
-        if value.dtype == object:
-            raise TypeError(f"state array {name!r} has dtype object; state.npz holds no pickles")
     return arrays
 
 

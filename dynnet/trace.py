@@ -256,6 +256,19 @@ class Trace(Inspectable):
             a["alpha"], a["chi3"],
         )  # fmt: skip
 
+    def subset(self, nodes: Sequence[int]) -> Trace:
+        """A trace of some of the traced nodes only (same records)."""
+        a = self.arrays()
+        columns = [self.index_of(int(i)) for i in sorted(set(nodes))]
+        out = Trace([int(a["nodes"][k]) for k in columns], self.every)
+        out._static = {k: a[k][columns] for k in ("nodes", "objects", "status")}
+        out._stacked = {
+            name: (value[:, columns] if value.ndim >= 2 else
+                   value[columns] if name in out._static else value)
+            for name, value in a.items()
+        }  # fmt: skip
+        return out
+
     # -- files ---------------------------------------------------------------------------------
     def save(self, path: str | os.PathLike) -> Path:
         """Write the trace file (an ``.npz`` readable with ``allow_pickle=False``), atomically."""

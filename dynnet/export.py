@@ -1,0 +1,156 @@
+"""Exports: the network as GraphML / GEXF, the meshes as PLY / OBJ / GLB, the trace as CSV.
+
+The graph is the paper's directed network (section 2.4) in its current state: one node per vertex
+with its state as attributes, internal edges in both directions (2.4.1) and the external edges
+``v_m -> v_n`` for every ``v_m`` in ``chi2(v_n)`` (2.4.2, the edges with ``omega = 1``). Attribute
+values are plain ``int`` / ``float`` / ``str`` (never numpy types or None), so networkx reads them
+back unchanged and Gephi opens the files.
+
+Examples
+--------
+>>> import networkx as nx, dynnet
+>>> from dynnet.testing.scenes import two_boxes
+>>> net = dynnet.DynamicNetwork.from_meshes(two_boxes())
+>>> graph = network_graph(net)
+>>> sorted(graph.nodes[0])
+['chi2_count', 'chi3', 'contact_force', 'depth', 'object', 'object_name', 'rest_x', 'rest_y', \
+'rest_z', 'status', 'x', 'y', 'z']
+>>> graph.edges[0, 1]
+{'kind': 'internal', 'weight': 1.0}
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import networkx as nx
+import numpy as np
+
+from dynnet import formulas
+from dynnet.atomic import write_atomically
+from dynnet.errors import InputError
+
+__all__ = ["FORMATS", "MESH_FORMATS", "export", "node_state", "network_graph", "write_meshes"]
+
+#: the graph formats and their writers' file suffixes
+GRAPH_FORMATS = {"graphml": ".graphml", "gexf": ".gexf"}
+#: the mesh formats (trimesh's exporters)
+MESH_FORMATS = ("ply", "obj", "glb")
+FORMATS = (*GRAPH_FORMATS, *MESH_FORMATS, "csv")
+
+
+def _arrays(source) -> dict[str, np.ndarray]:
+    """The state arrays (``state.npz``'s names) of a network, a Results or a results directory."""
+    from dynnet.network import DynamicNetwork
+    from dynnet.results import Results, network_arrays, read_results
+
+    if isinstance(source, DynamicNetwork):
+        return network_arrays(source)
+    if isinstance(source, Results):
+        return source.arrays
+    if isinstance(source, (str, os.PathLike)):
+        return read_results(source).arrays
+    raise TypeError(f"source: {type(source).__name__} is not a DynamicNetwork, Results or a "
+                    "results directory")  # fmt: skip
+
+
+def node_state(arrays: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """Per node, ``(n,)`` each: ``chi2_count``, ``depth`` (section 2.12, at the current
+    positions, 0 where not penetrating) and ``contact_force`` (0 without a contact)."""
+    n = len(arrays["positions"])
+    positions = arrays["positions"]
+    pairs = arrays["correspondences"]
+    vertices, rows = np.unique(pairs[:, 0], return_inverse=True)
+    count = np.zeros(n, dtype=np.int64)
+    np.add.at(count, pairs[:, 0], 1)
+    target = np.zeros((len(vertices), 3))
+    np.add.at(target, rows, arrays["correspondence_weights"][:, None] * positions[pairs[:, 1]])
+    depth = np.zeros(n)
+    if len(vertices):
+        vector = formulas.penetration_depth(positions[vertices], target)
+        depth[vertices] = formulas.penetration(vector, arrays.get("correspondence_normals"))
+    force = np.zeros(n)
+    if "contact_forces" in arrays:
+        force[arrays["contact_vertices"]] = arrays["contact_forces"]
+    return {"chi2_count": count, "depth": depth, "contact_force": force}
+
+
+def network_graph(source, *, gephi: bool = False) -> nx.DiGraph:
+    """The network as a :class:`networkx.DiGraph` with plain attributes (see the module notes).
+
+    ``source`` is a :class:`~dynnet.DynamicNetwork` (its current state), a
+    :class:`~dynnet.results.Results` or a results directory (the saved final state). ``gephi``
+    adds Gephi's ``viz`` position (GEXF only: GraphML has no nested attributes).
+    """
+    a = _arrays(source)
+    state = node_state(a)
+    names = [str(x) for x in a["object_names"]]
+    graph = nx.DiGraph()
+    columns = {
+        "x": a["positions"][:, 0], "y": a["positions"][:, 1], "z": a["positions"][:, 2],
+        "rest_x": a["rest_positions"][:, 0], "rest_y": a["rest_positions"][:, 1],
+        "rest_z": a["rest_positions"][:, 2], "status": a["status"], "object": a["object_index"],
+        "chi2_count": state["chi2_count"], "chi3": a["chi3"], "depth": state["depth"],
+        "contact_force": state["contact_force"],
+    }  # fmt: skip
+    plain = {name: values.tolist() for name, values in columns.items()}
+    for i in range(len(a["positions"])):
+        attributes = {name: values[i] for name, values in plain.items()}
+        attributes["object_name"] = names[attributes["object"]]
+        if gephi:
+            attributes["viz"] = {"position": {"x": attributes["x"], "y": attributes["y"],
+                                              "z": attributes["z"]}}  # fmt: skip
+        graph.add_node(i, **attributes)
+    for (u, v), w in zip(a["internal_edges"].tolist(), a["internal_weights"].tolist(),
+                         strict=True):  # fmt: skip
+        graph.add_edge(u, v, kind="internal", weight=w)
+        graph.add_edge(v, u, kind="internal", weight=w)
+    for (v, m), w in zip(a["correspondences"].tolist(), a["correspondence_weights"].tolist(),
+                         strict=True):  # fmt: skip
+        graph.add_edge(m, v, kind="external", weight=w)
+    return graph
+
+
+def write_meshes(source, directory: str | os.PathLike, format: str = "ply") -> list[Path]:
+    """Each object's surface at rest and deformed, ``<name>-before.<format>`` and
+    ``<name>-after.<format>`` (trimesh's exporters), each file written atomically."""
+    import trimesh
+
+    from dynnet.results import _object_meshes, mesh_file_name
+
+    if format not in MESH_FORMATS:
+        raise InputError(f"format = {format!r}: a mesh format is one of {MESH_FORMATS}")
+    a = _arrays(source)
+    written = []
+    for name, (ids, local) in _object_meshes(a, [str(x) for x in a["object_names"]]).items():
+        if not len(local):
+            continue
+        stem = mesh_file_name(name)[: -len(".ply")]
+        for when, key in (("before", "rest_positions"), ("after", "positions")):
+            mesh = trimesh.Trimesh(a[key][ids], local, process=False)
+            path = Path(directory) / f"{stem}-{when}.{format}"
+            written.append(write_atomically(path, lambda p, m=mesh: m.export(p)))
+    return written
+
+
+def export(directory: str | os.PathLike, format: str, out: str | os.PathLike | None = None):
+    """Export a results directory: ``graphml`` / ``gexf`` (one file, default
+    ``DIR/network.<format>``), ``ply`` / ``obj`` / ``glb`` (two files per object into ``out``,
+    default ``DIR/meshes``) or ``csv`` (the trace, default ``DIR/trace.csv``). Returns the paths
+    written."""
+    from dynnet.results import read_results
+
+    if format not in FORMATS:
+        raise InputError(f"format = {format!r}: must be one of {', '.join(FORMATS)}")
+    directory = Path(directory)
+    results = read_results(directory)
+    if format in GRAPH_FORMATS:
+        path = Path(out) if out is not None else directory / f"network{GRAPH_FORMATS[format]}"
+        graph = network_graph(results, gephi=format == "gexf")
+        writer = nx.write_graphml if format == "graphml" else nx.write_gexf
+        return [write_atomically(path, lambda p: writer(graph, p))]
+    if format == "csv":
+        path = Path(out) if out is not None else directory / "trace.csv"
+        return [results.trace.to_csv(path)]
+    return write_meshes(results, Path(out) if out is not None else directory / "meshes", format)

@@ -89,7 +89,8 @@ def test_saved_run_exports_every_format(saved_run, tmp_path):
     for fmt in ("ply", "obj", "glb"):
         written = export(saved_run, fmt, tmp_path / fmt)
         assert sorted(p.name for p in written) == sorted(
-            f"{name}-{when}.{fmt}" for name in results.names for when in ("before", "after"))
+            f"{name}-{when}.{fmt}" for name in results.names for when in ("before", "after")
+        )
         mesh = trimesh.load(tmp_path / fmt / f"upper-after.{fmt}", force="mesh", process=False)
         np.testing.assert_allclose(np.sort(mesh.vertices, axis=0),
                                    np.sort(results.meshes["upper"].vertices, axis=0),

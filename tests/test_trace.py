@@ -72,7 +72,8 @@ def test_save_load_csv_json_round_trip(tmp_path):
     path = trace.save(tmp_path / "t.npz")
     with np.load(path, allow_pickle=False) as data:
         assert {name: data[name].dtype for name in data.files} == {
-            name: np.dtype(dtype) for name, dtype in ARRAYS.items()}
+            name: np.dtype(dtype) for name, dtype in ARRAYS.items()
+        }
     loaded = Trace.load(path)
     for name in ARRAYS:
         np.testing.assert_array_equal(getattr(loaded, name), getattr(trace, name))

@@ -47,7 +47,7 @@ def format_value(value) -> str:
     if isinstance(value, (int, np.integer)):
         return str(int(value))
     if isinstance(value, (float, np.floating)):
-        value = float(value)
+        value = float(value) + 0.0  # no "-0"
         if math.isnan(value):
             return "nan"
         return f"{value:.6g}"

@@ -75,7 +75,7 @@ def main(argv=None) -> None:
                 f"differ) | {distance.max():.4f} | {distance.mean():.5f} | "
                 f"{distance.max() / length:.2%} | {distance.mean() / length:.3%} |"
             )
-        print(f"# {scene}: {net}, mean edge length L = {length:.3f}", flush=True)
+        print(f"# {scene}: {net!r}, mean edge length L = {length:.3f}", flush=True)
     print()
     print("\n".join(lines))
     print("\ndistances are to the direct (schur) solution; 'pressed' counts vertices with a "

@@ -17,26 +17,29 @@ settings.register_profile("dev", deadline=None, max_examples=200)
 settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci"))
 
 
-#: a small two-object scenario (two boxes pressed together, 64 nodes) for command-line tests
+#: a small scenario for command-line tests: a coarse ball pressed into a box (about 100 nodes)
 SMALL_SCENARIO = """
-name = "two-boxes"
+name = "ball-on-box"
 edge_rule = "faces"
-
-[solver]
-max_rounds = 6
+solver.max_rounds = 6
 
 [[objects]]
-name = "lower"
-mesh = { primitive = "box", edge = 2.0, divisions = 2 }
-material = { k = 1.0 }
+name = "box"
+mesh.primitive = "box"
+mesh.edge = 1.5
+mesh.divisions = 3
+material.k = 1.0
 fixed = "z <= -0.5"
 
 [[objects]]
-name = "upper"
-mesh = { primitive = "box", edge = 2.0, divisions = 3 }
-translation = [0.3, 0.2, 1.7]
-material = { k = 2.0 }
-fixed = "z >= 2.5"
+name = "ball"
+mesh.primitive = "uv-sphere"
+mesh.radius = 0.5
+mesh.segments = 10
+mesh.rings = 6
+translation = [0.05, 0.0, 1.15]
+material.k = 3.0
+fixed = "z >= 1.3"
 """
 
 

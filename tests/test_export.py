@@ -91,12 +91,12 @@ def test_saved_run_exports_every_format(saved_run, tmp_path):
         assert sorted(p.name for p in written) == sorted(
             f"{name}-{when}.{fmt}" for name in results.names for when in ("before", "after")
         )
-        mesh = trimesh.load(tmp_path / fmt / f"upper-after.{fmt}", force="mesh", process=False)
+        mesh = trimesh.load(tmp_path / fmt / f"ball-after.{fmt}", force="mesh", process=False)
         np.testing.assert_allclose(np.sort(mesh.vertices, axis=0),
-                                   np.sort(results.meshes["upper"].vertices, axis=0),
+                                   np.sort(results.meshes["ball"].vertices, axis=0),
                                    rtol=1e-6)  # fmt: skip
-    rest = trimesh.load(tmp_path / "ply" / "lower-before.ply", process=False)
-    lower = results["object_index"] == 0
+    rest = trimesh.load(tmp_path / "ply" / "box-before.ply", process=False)
+    lower = results["object_index"] == 0  # the box
     np.testing.assert_allclose(np.sort(rest.vertices, axis=0),
                                np.sort(results.rest_positions[lower], axis=0))  # fmt: skip
     (path,) = export(saved_run, "csv", tmp_path / "t.csv")

@@ -149,4 +149,4 @@ def test_rich_renders_the_same_cells_and_text_needs_no_rich(monkeypatch):
 def test_saved_results_have_a_table(saved_run):
     results = read_results(saved_run)
     text = str(results)
-    assert "lower" in text and "upper" in text and str(results.report["rounds"]) in text
+    assert "box" in text and "ball" in text and str(results.report["rounds"]) in text

@@ -92,9 +92,11 @@ def test_saved_run_exports_every_format(saved_run, tmp_path):
             f"{name}-{when}.{fmt}" for name in results.names for when in ("before", "after")
         )
         mesh = trimesh.load(tmp_path / fmt / f"ball-after.{fmt}", force="mesh", process=False)
-        np.testing.assert_allclose(np.sort(mesh.vertices, axis=0),
-                                   np.sort(results.meshes["ball"].vertices, axis=0),
-                                   atol=1e-7)  # OBJ keeps 8 decimals
+        np.testing.assert_allclose(
+            np.sort(mesh.vertices, axis=0),
+            np.sort(results.meshes["ball"].vertices, axis=0),
+            atol=1e-7,
+        )  # OBJ keeps 8 decimals
     rest = trimesh.load(tmp_path / "ply" / "box-before.ply", process=False)
     lower = results["object_index"] == 0  # the box
     np.testing.assert_allclose(np.sort(rest.vertices, axis=0),

@@ -28,43 +28,15 @@ from dynnet.drawing import DPI, FIGURE_FILES, FIGURE_SIZE  # noqa: E402
 from dynnet.results import read_results  # noqa: E402
 from dynnet.viewer import viewer_data, viewer_html, write_viewer  # noqa: E402
 
-SCENARIO = """
-name = "two-boxes"
-description = "two small boxes pressed together"
-edge_rule = "faces"
-
-[solver]
-max_rounds = 6
-
-[[objects]]
-name = "lower"
-mesh = { primitive = "box", edge = 2.0, divisions = 3 }
-material = { k = 1.0 }
-fixed = "z <= -0.5"
-
-[[objects]]
-name = "upper"
-mesh = { primitive = "box", edge = 2.0, divisions = 3 }
-translation = [0.3, 0.2, 1.7]
-material = { k = 2.0 }
-fixed = "z >= 2.5"
-"""
-
-
 def call(*argv: str) -> tuple[int, str, str]:
     out, err = io.StringIO(), io.StringIO()
     return main(list(argv), stdout=out, stderr=err), out.getvalue(), err.getvalue()
 
 
 @pytest.fixture(scope="module")
-def run_dir(tmp_path_factory) -> Path:
-    """A saved run with its trace of all nodes (the default of ``dynnet run``), no figures."""
-    folder = tmp_path_factory.mktemp("plotting")
-    (folder / "boxes.toml").write_text(SCENARIO)
-    code, _, err = call("run", str(folder / "boxes.toml"), "--out", str(folder / "run"),
-                        "--no-figures", "--quiet")  # fmt: skip
-    assert code == 0, err
-    return folder / "run"
+def run_dir(saved_run) -> Path:
+    """A saved run (conftest's small scenario) with its trace of all nodes, no figures."""
+    return saved_run
 
 
 @pytest.fixture(scope="module")
@@ -112,7 +84,7 @@ def test_gif_has_one_frame_per_trace_record(plotted, run_dir):
 
     records = len(Trace.load(run_dir / "trace.npz").rounds)
     with Image.open(plotted[2] / "rounds.gif") as gif:
-        assert gif.n_frames == records == 7  # rounds 0..6
+        assert gif.n_frames == records > 2
         gif.seek(gif.n_frames - 1)
         last = np.asarray(gif.convert("RGB"), dtype=float)
     assert last.std() > 5.0
@@ -206,15 +178,37 @@ def test_network_of_a_live_network_before_a_run():
     assert sorted(t.get_text() for t in drawn.labels) == ["0", "1", "2", "3", "4"]
 
 
-def test_convergence_marks_the_rounds_where_a_log_value_is_zero(results):
+def test_convergence_curves_hold_the_history_with_log_zeros_marked(results):
     lines = drawing.draw_convergence(results)
     history = results.history
     for panel in ("max_penetration", "max_force"):
+        curve = lines[panel][0]
         zeros = [line for line in lines[panel] if line.get_marker() == "v"]
-        count = int((history[panel] == 0).sum())
-        assert sum(len(line.get_xdata()) for line in zeros) == count
+        marked = sum(len(line.get_xdata()) for line in zeros)
+        if curve.axes.get_yscale() == "log":  # zeros are not on the curve but marked
+            assert marked == int((history[panel] == 0).sum())
+            assert np.isnan(curve.get_ydata()).sum() == int((history[panel] <= 0).sum())
+        else:  # values within a factor of 10: a linear scale, zeros on the curve
+            assert marked == 0 and np.array_equal(curve.get_ydata(), history[panel])
     curve = lines["penetrating"][0]
     assert np.array_equal(curve.get_ydata(), history["penetrating"])
+
+
+def test_convergence_log_panels_mark_zeros_along_the_bottom():
+    """A history like the paper run's: depth 15.3, then 0 for two rounds, then small."""
+    from dynnet.results import Results
+
+    depth = np.array([15.3, 0.0, 0.0, 0.9, 0.05, 0.01])
+    history = {"history_round": np.arange(6), "history_max_penetration": depth,
+               "history_alpha": np.full(6, 0.12)}  # fmt: skip
+    lines = drawing.draw_convergence(Results(report={"eps1": 0.06}, arrays=history))
+    curve, zeros, threshold = lines["max_penetration"]
+    assert curve.axes.get_yscale() == "log"
+    assert np.array_equal(zeros.get_xdata(), [1, 2]) and zeros.get_marker() == "v"
+    assert np.array_equal(np.isnan(curve.get_ydata()), depth == 0)
+    assert threshold.get_ydata()[0] == 0.06 and threshold.get_label() == "eps1 = 0.06"
+    assert lines["alpha"][0].axes.get_yscale() == "linear"  # constant: no log scale
+    assert lines["max_force"] == [] and lines["penetrating"] == []
 
 
 def test_section_after_is_the_cut_of_the_final_surface(results):
@@ -279,7 +273,8 @@ def test_viewer_without_a_trace_shows_before_and_after_and_says_so(run_dir, tmp_
     assert not data["has_trace"] and "No trace" in data["note"]
     assert [f["label"].split()[0] for f in data["frames"]] == ["before", "after"]
     with_trace = viewer_data(run_dir)
-    assert with_trace["has_trace"] and len(with_trace["frames"]) == 7
+    records = len(Trace.load(run_dir / "trace.npz").rounds)
+    assert with_trace["has_trace"] and len(with_trace["frames"]) == records
 
 
 BROWSER = "/usr/bin/chromium"
@@ -357,7 +352,7 @@ def test_viewer_shows_the_traced_state_of_a_clicked_vertex(browser_page, run_dir
                                                      abs=1e-6)  # fmt: skip
     chi1 = [float(v) for v in text("chi1").strip("()").split(",")]
     assert chi1 == pytest.approx(trace.chi1[last, node], rel=1e-5, abs=1e-6)
-    assert text("object") == "lower upper".split()[trace.objects[node]]
+    assert text("object") == read_results(run_dir).names[trace.objects[node]]
     # the slider to round 0: the same vertex at its rest position
     page.locator("#frame").fill("0")
     assert "round 0" in page.inner_text("#frame-label")

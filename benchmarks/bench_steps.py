@@ -227,7 +227,7 @@ def timed(owner, name, key):
             clock[key] = clock.get(key, 0.0) + time.perf_counter() - start
     setattr(owner, name, wrapper)
 import dynnet.scenarios, dynnet.scenarios.loader as loader, dynnet.results as results
-import dynnet.drawing as drawing
+import dynnet.drawing as drawing, dynnet.drawing.figures as figures
 timed(dynnet.scenarios, "load_scenario", "load scenario")
 timed(loader.Scenario, "network", "build network")
 timed(loader.Scenario, "run", "run (solve)")
@@ -235,7 +235,7 @@ timed(results, "write_results", "write results (all)")
 timed(results, "state_arrays", "  state arrays")
 timed(results, "_crossings", "  report: surface crossings")
 timed(drawing, "write_figures", "  figures")
-timed(drawing, "_new_axes", "    figure axes (the first imports matplotlib)")
+timed(figures, "new_axes", "    figure axes (the first imports matplotlib)")
 argv = ["run", "paper", "--out", sys.argv[1], "--quiet"] + sys.argv[2:]
 profile = cProfile.Profile() if os.environ.get("BENCH_PROFILE") else None
 start = time.perf_counter()

@@ -28,6 +28,7 @@ from dynnet.drawing import DPI, FIGURE_FILES, FIGURE_SIZE  # noqa: E402
 from dynnet.results import read_results  # noqa: E402
 from dynnet.viewer import viewer_data, viewer_html, write_viewer  # noqa: E402
 
+
 def call(*argv: str) -> tuple[int, str, str]:
     out, err = io.StringIO(), io.StringIO()
     return main(list(argv), stdout=out, stderr=err), out.getvalue(), err.getvalue()
@@ -114,7 +115,8 @@ def test_network_draws_one_segment_per_edge_and_one_point_per_node(results):
     # the xz projection puts each node at its (x, z)
     i = max(chi2)
     assert np.allclose(drawn.positions[i], results.positions[i][[0, 2]])
-    assert [t.get_text() for t in drawn.legend.get_texts()][-3:] == list(drawing.network.NODE_STYLES)
+    legend = [t.get_text() for t in drawn.legend.get_texts()]
+    assert legend[-3:] == list(drawing.network.NODE_STYLES)
 
 
 def _within(res, node: int, depth: int) -> set[int]:
@@ -170,8 +172,9 @@ def test_network_of_a_live_network_before_a_run():
     """A DynamicNetwork is drawn too: no external edges before any correspondence."""
     P = np.zeros((5, 3))
     P[:, 0] = [0.0, 1.0, 2.0, 1.6, 2.6]
-    net = dynnet.DynamicNetwork.from_arrays(P, [0, 0, 0, 1, 1], [0, 1, 1, 1, 0],
-                                            [[0, 1], [1, 2], [3, 4]], dynnet.Material(1.0))  # fmt: skip
+    net = dynnet.DynamicNetwork.from_arrays(
+        P, [0, 0, 0, 1, 1], [0, 1, 1, 1, 0], [[0, 1], [1, 2], [3, 4]], dynnet.Material(1.0)
+    )
     drawn = drawing.draw_network(net, layout="xy", labels="id")
     assert len(drawn.internal.get_segments()) == 3 and len(drawn.external.get_segments()) == 0
     assert len(drawn.nodes["fixed"].get_offsets()) == 2
@@ -370,3 +373,12 @@ def test_viewer_without_trace_in_the_browser(browser_page, run_dir, tmp_path):
     assert "No trace" in page.inner_text("#note")
     assert page.evaluate("window.dynnetViewer.frames.length") == 2
     assert _canvas_variance(page) > 10.0 and page.errors == []
+
+
+def test_view_command_writes_the_page(run_dir, tmp_path):
+    code, out, err = call("view", str(run_dir), "--out", str(tmp_path / "v.html"))
+    assert code == 0, err
+    assert out.strip() == str(tmp_path / "v.html")
+    assert (tmp_path / "v.html").read_text().startswith("<!DOCTYPE html>")
+    code, _, err = call("view", str(tmp_path))
+    assert code == 2 and "not a dynnet results directory" in err

@@ -277,7 +277,8 @@ def test_viewer_without_a_trace_shows_before_and_after_and_says_so(run_dir, tmp_
     assert [f["label"].split()[0] for f in data["frames"]] == ["before", "after"]
     with_trace = viewer_data(run_dir)
     records = len(Trace.load(run_dir / "trace.npz").rounds)
-    assert with_trace["has_trace"] and len(with_trace["frames"]) == records
+    assert with_trace["has_trace"] and len(with_trace["frames"]) == 1 + records
+    assert with_trace["frames"][0]["label"].startswith("before")
 
 
 BROWSER = "/usr/bin/chromium"
@@ -337,8 +338,8 @@ def test_viewer_shows_the_traced_state_of_a_clicked_vertex(browser_page, run_dir
     assert page.errors == []
     assert _canvas_variance(page) > 10.0
     trace = Trace.load(run_dir / "trace.npz")
-    last = len(trace.rounds) - 1
-    assert page.evaluate("window.dynnetViewer.frame") == last
+    last = len(trace.rounds) - 1  # the trace's last record, the page's last frame
+    assert page.evaluate("window.dynnetViewer.frame") == last + 1
     contacts = np.flatnonzero(trace.chi2_count[last] > 0).tolist()
     visible = page.evaluate(f"{contacts}.filter(i => window.dynnetViewer.visible(i))")
     assert visible, "no contact vertex is in view"
@@ -356,11 +357,18 @@ def test_viewer_shows_the_traced_state_of_a_clicked_vertex(browser_page, run_dir
     chi1 = [float(v) for v in text("chi1").strip("()").split(",")]
     assert chi1 == pytest.approx(trace.chi1[last, node], rel=1e-5, abs=1e-6)
     assert text("object") == read_results(run_dir).names[trace.objects[node]]
-    # the slider to round 0: the same vertex at its rest position
-    page.locator("#frame").fill("0")
+    # the slider to round 0 (frame 1): the state after the initialisation
+    page.locator("#frame").fill("1")
     assert "round 0" in page.inner_text("#frame-label")
     chi1 = [float(v) for v in text("chi1").strip("()").split(",")]
     assert chi1 == pytest.approx(trace.chi1[0, node], rel=1e-5, abs=1e-6)
+    assert _number(text("chi2")) == trace.chi2_count[0, node]
+    # frame 0: the rest positions P, nothing else recorded
+    page.locator("#frame").fill("0")
+    assert "before" in page.inner_text("#frame-label")
+    chi1 = [float(v) for v in text("chi1").strip("()").split(",")]
+    assert chi1 == pytest.approx(read_results(run_dir).rest_positions[node], rel=1e-5, abs=1e-6)
+    assert text("chi2") == text("chi3") == text("force") == "not recorded"
     assert page.errors == []
 
 

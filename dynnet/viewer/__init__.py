@@ -54,8 +54,9 @@ def _final_state(res) -> dict:
 
 def viewer_data(directory) -> dict:
     """The data the page embeds, as a JSON-ready dict: surface vertices (node ids), faces in
-    those local ids, objects, status, and per frame (the trace's rounds, else before / after)
-    the positions and states of the surface vertices, node-major (``[vertex, frame]``)."""
+    those local ids, objects, status, and per frame (the rest positions, then the trace's
+    rounds, or without a trace the final state) the positions and states of the surface
+    vertices, node-major (``[vertex, frame]``); -1 and NaN where a value was not recorded."""
     from dynnet.drawing._canvas import as_results
     from dynnet.drawing.rounds import full_positions, load_trace
     from dynnet.results import TRACE_FILE
@@ -79,22 +80,23 @@ def viewer_data(directory) -> dict:
         trace = None
         note = ("No trace in this directory: before and after only (dynnet run records one "
                 "unless --trace none).")  # fmt: skip
+    # the first frame: the rest positions P, before the initialisation (2.10) corrects them
+    before = {"chi1": res.rest_positions, "chi2_count": np.full(n, -1),
+              "depth": np.full(n, np.nan), "contact_force": np.full(n, np.nan),
+              "force": np.full((n, 3), np.nan)}  # fmt: skip
+    frames = [{"label": "before (rest positions P)", "round": None}]
     if trace is not None:
-        frames = [{"label": f"round {int(t)}", "round": int(t)} for t in trace.rounds]
-        frames[0]["label"] += " (before: chi1 = P)"
+        frames += [{"label": f"round {int(t)}", "round": int(t)} for t in trace.rounds]
         frames[-1]["label"] += " (after)"
-        states = {"chi1": chi1, "chi2_count": trace.chi2_count, "depth": trace.depth,
-                  "contact_force": trace.contact_force, "force": trace.force}  # fmt: skip
-        chi3 = np.asarray(trace.chi3)
+        recorded = {"chi1": chi1, "chi2_count": trace.chi2_count, "depth": trace.depth,
+                    "contact_force": trace.contact_force, "force": trace.force}  # fmt: skip
+        states = {k: np.concatenate((before[k][None], recorded[k])) for k in before}
+        chi3 = np.concatenate(([-1], trace.chi3))
     else:
         final = _final_state(res)
-        before = {"chi1": res.rest_positions, "chi2_count": np.full(n, -1),
-                  "depth": np.full(n, np.nan), "contact_force": np.full(n, np.nan),
-                  "force": np.full((n, 3), np.nan)}  # fmt: skip
-        frames = [{"label": "before (P)", "round": None},
-                  {"label": f"after (round {res.report.get('rounds')})", "round": None}]
+        frames.append({"label": f"after (round {res.report.get('rounds')})", "round": None})
         states = {k: np.stack((before[k], final[k])) for k in before}
-        chi3 = np.array([0, final["chi3"]])
+        chi3 = np.array([-1, final["chi3"]])
     by_vertex = {k: np.swapaxes(np.asarray(v)[:, ids], 0, 1) for k, v in states.items()}
     return {
         "names": list(res.names),

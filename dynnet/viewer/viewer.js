@@ -193,7 +193,7 @@
     set("status", A.status[s] ? "mobile (1)" : "fixed (0)");
     set("chi1", "(" + [0, 1, 2].map((j) => format(position(s, frame, j))).join(", ") + ")");
     set("chi2", A.chi2_count[k] >= 0 ? String(A.chi2_count[k]) : "not recorded");
-    set("chi3", String(A.chi3[frame]));
+    set("chi3", A.chi3[frame] >= 0 ? String(A.chi3[frame]) : "not recorded");
     set("depth", format(A.depth[k]));
     set("contact", format(A.contact_force[k]));
     const force = [0, 1, 2].map((j) => A.force[3 * k + j]);

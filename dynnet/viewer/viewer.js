@@ -41,7 +41,7 @@
   const hidden = new Set();
   let A = null; // the unpacked arrays
   let S = 0, F = 0, frame = 0, selected = -1, colourMode = "object";
-  let centre = [0, 0, 0], radius = 1, screen = null, scaleTop = {};
+  let centre = [0, 0, 0], radius = 1, screen = null;
   const localOf = new Map();
 
   function position(s, f, k) {
@@ -73,19 +73,15 @@
     return Math.sqrt(d);
   }
 
-  function computeScales() {
-    for (const mode of ["displacement", "depth"]) {
-      const keep = colourMode;
-      colourMode = mode;
-      let top = 0;
-      for (let s = 0; s < S; s++)
-        for (let f = 0; f < F; f++) {
-          const v = vertexValue(s, f);
-          if (Number.isFinite(v) && v > top) top = v;
-        }
-      scaleTop[mode] = top > 0 ? top : 1;
-      colourMode = keep;
+  function scaleTop() {
+    // the top of the colour scale: the largest value over the shown objects in this frame
+    let top = 0;
+    for (let s = 0; s < S; s++) {
+      if (hidden.has(A.object[s])) continue;
+      const v = vertexValue(s, frame);
+      if (Number.isFinite(v) && v > top) top = v;
     }
+    return top > 0 ? top : 1;
   }
 
   function render() {
@@ -98,6 +94,7 @@
       pix[i + 3] = 255;
     }
     const faces = A.faces, nf = faces.length / 3;
+    const top = colourMode === "object" ? 1 : scaleTop();
     const scale = (view.zoom * 0.45 * Math.min(W, H)) / radius;
     const objectRGB = DATA.names.map((_, b) => hexColour(COLOURS[b % COLOURS.length]));
     for (let f = 0; f < nf; f++) {
@@ -121,7 +118,7 @@
       if (colourMode === "object") rgb = objectRGB[A.object[a]];
       else {
         const mean = (vertexValue(a, frame) + vertexValue(b, frame) + vertexValue(c, frame)) / 3;
-        rgb = colourMap(mean / scaleTop[colourMode]);
+        rgb = colourMap(mean / top);
       }
       const r = rgb[0] * shade, g = rgb[1] * shade, bl = rgb[2] * shade;
       const x0 = Math.max(0, Math.floor(Math.min(xa, xb, xc)));
@@ -149,7 +146,7 @@
     }
     ctx.putImageData(image, 0, 0);
     document.getElementById("scale").textContent = colourMode === "object" ? "" :
-      `dark blue 0 to yellow ${format(scaleTop[colourMode])} (the largest over all frames)`;
+      `dark blue 0 to yellow ${format(top)} (the largest shown in this frame)`;
     if (selected >= 0) {
       ctx.beginPath();
       ctx.arc(screen[3 * selected], screen[3 * selected + 1], 6, 0, 2 * Math.PI);
@@ -302,7 +299,6 @@
       }
     centre = lo.map((v, k) => (v + hi[k]) / 2);
     radius = Math.max(Math.hypot(hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]) / 2, 1e-12);
-    computeScales();
     document.getElementById("run").textContent =
       `${DATA.names.join(", ")}: ${DATA.status_of_run} after ${DATA.rounds_of_run} rounds`;
     document.getElementById("note").textContent = DATA.note;

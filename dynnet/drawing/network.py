@@ -176,7 +176,8 @@ def draw_network(
         ``"kamada_kawai"``, ``"spectral"``, ``"circular"``, ``"shell"``: networkx layouts (for
         neighbourhoods: they cost O(n^2)); or a mapping ``node -> (x, y)``.
     which : {"before", "after"}
-        Positions ``P`` or final ``chi1`` (for the projections) and the title.
+        Positions ``P`` or final ``chi1`` (for the projections) and the title; the external
+        edges and the penetrating nodes are those of the saved (final) state either way.
     node, depth : int, optional
         Draw only the neighbourhood of ``node``: the nodes within ``depth`` edges of it
         (:func:`networkx.ego_graph`), and the edges among them.

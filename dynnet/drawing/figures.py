@@ -21,8 +21,13 @@ PLOT_FILES = ("network.png", "neighbourhood.png", "rounds.gif")
 SCENE_ALPHA = 0.35
 
 
+#: zlib level of the PNG files: 1 encodes 3 to 5 times faster than the default 6, files ~15 %
+#: larger
+PNG_COMPRESSION = 1
+
+
 def _save(figure, path: Path) -> Path:
-    figure.savefig(path, dpi=DPI)
+    figure.savefig(path, dpi=DPI, pil_kwargs={"compress_level": PNG_COMPRESSION})
     return path
 
 
@@ -58,9 +63,8 @@ def write_figures(data, out_dir: str | os.PathLike) -> dict[str, Path]:
     figure = new_figure()
     draw_displacement_panels(res, figure)
     written["displacement.png"] = _save(figure, out / "displacement.png")
-    figure = new_figure()
-    draw_convergence(res)["max_penetration"][0].figure.savefig(out / "convergence.png", dpi=DPI)
-    written["convergence.png"] = out / "convergence.png"
+    figure = draw_convergence(res)["max_penetration"][0].figure
+    written["convergence.png"] = _save(figure, out / "convergence.png")
     return written
 
 

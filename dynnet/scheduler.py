@@ -413,6 +413,7 @@ class Scheduler:
         """The initial state of section 2.10: ``chi2(0) = Cv(P)``, the correction applied to
         ``P``, ``chi3(0) = 0``."""
         self.history, self.rounds, self.status = [], 0, None
+        self.engine.reset()
         self._settle(self.network.rest_positions, 0, self.step_rule(0, []))
 
     def _measure(self, force: np.ndarray, empty: int) -> RoundRecord:

@@ -76,3 +76,17 @@ def test_paper_mode_reports_divergence_honestly_on_the_paper_scene():
     assert result.status == "diverged" and not result.converged
     assert np.isfinite(net.positions()).all()
     assert result.rounds < 400
+
+
+@pytest.mark.parametrize("engine", ["object", "vectorized"])
+@pytest.mark.parametrize("mode", ["paper", "converging"])
+def test_a_second_run_on_the_same_network_starts_from_rest_and_repeats_the_first(engine, mode):
+    """Every run starts at section 2.10's initial state, whatever an earlier run on the same
+    network left in its nodes (momentum included): the two runs are bit-identical."""
+    net = dynnet.DynamicNetwork.from_meshes(two_boxes(divisions=2))
+    first = dynnet.run(net, engine=engine, mode=mode, max_rounds=25)
+    after_first = net.positions()
+    second = dynnet.run(net, engine=engine, mode=mode, max_rounds=25)
+    assert second.rounds == first.rounds > 0
+    assert [r.max_force_all for r in second.history] == [r.max_force_all for r in first.history]
+    np.testing.assert_array_equal(net.positions(), after_first)

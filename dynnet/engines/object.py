@@ -57,6 +57,15 @@ class ObjectEngine:
     def positions(self) -> np.ndarray:
         return self.network.positions()
 
+    def reset(self) -> None:
+        """Every node back at rest with no correspondences (before section 2.10's initial
+        state), so a run never inherits the state of an earlier run on the same network."""
+        for node in self.network.nodes:
+            node._reset()
+        self.correspondences = Correspondences.empty()
+        self.contact_forces = np.zeros(0)
+        self._rewire(self.correspondences)
+
     def snapshot(self) -> None:
         """Start a round: every node records its neighbours' state as ``chi4`` (section 2.6)."""
         graph, nodes = self.network.graph, self.network.nodes

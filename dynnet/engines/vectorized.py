@@ -226,6 +226,17 @@ class VectorizedEngine:
             node._snapshot({})
 
     # -- state ---------------------------------------------------------------------------------
+    def reset(self) -> None:
+        """Every node at rest with no correspondences (before section 2.10's initial state), so
+        a run never inherits the state of an earlier run on the same network."""
+        n = self.network.n_nodes
+        self.chi1 = self.chi1_previous = self._P
+        self.chi3 = _read_only(np.zeros(n, dtype=np.int64))
+        self.correspondences = Correspondences.empty()
+        self.contact_forces = _read_only(np.zeros(0))
+        if self.live:
+            self.sync()
+
     def positions(self) -> np.ndarray:
         """The committed ``chi1`` of every node, ``(n, 3)`` (a copy)."""
         return np.array(self.chi1)

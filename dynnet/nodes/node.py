@@ -207,6 +207,16 @@ class Node:
         self._chi3 = int(chi3)
         self._contact = contact
 
+    def _reset(self) -> None:
+        """Back to the state before the initial state of section 2.10: at rest, no
+        correspondences, ``chi3 = 0``, no momentum."""
+        self._chi1 = self._chi1_previous = self._P
+        self._chi2 = frozenset()
+        self._chi2_weights = MappingProxyType({})
+        self._chi3 = 0
+        self._chi4 = MappingProxyType({})
+        self._contact = None
+
     def _advance(self, chi1: np.ndarray, chi1_previous: np.ndarray, chi3: int) -> None:
         """Set the position part of the state from read-only arrays (the vectorised engine)."""
         self._chi1_previous = chi1_previous

@@ -19,6 +19,9 @@ import numpy as np
 
 def _apply(matrix: np.ndarray, vectors: np.ndarray) -> np.ndarray:
     """``matrix @ vector`` for one or many matrices and vectors (broadcasting)."""
+    matrix = np.asarray(matrix)
+    if matrix.ndim == 2:  # one matrix for every vector: a plain product, the fastest form
+        return np.asarray(vectors) @ matrix.T
     return np.einsum("...ij,...j->...i", matrix, vectors, optimize=True)
 
 

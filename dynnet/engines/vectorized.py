@@ -186,25 +186,22 @@ class VectorizedEngine:
         self.source = _read_only(source[order])
         self.target = _read_only(target[order])
         self.edge_weight = _read_only(weight[order])
-        # per object: a slice of the directed edges, its K; the object's nodes and their K_inv
-        edge_object = obj[self.source]
-        bounds = np.searchsorted(edge_object, np.arange(network.n_objects + 1))
-        self._edge_groups = [
-            (slice(int(bounds[o]), int(bounds[o + 1])), material.K)
-            for o, material in enumerate(network.materials)
-            if bounds[o + 1] > bounds[o]
-        ]
         self._node_groups = [
             (np.flatnonzero(obj == o), material.K_inv)
             for o, material in enumerate(network.materials)
         ]
+        self._object_K = [
+            (group, material.K)
+            for (group, _), material in zip(self._node_groups, network.materials, strict=True)
+        ]
         self._object_K_inv = [material.K_inv for material in network.materials]
-        # incidence: row v sums the signals of the edges directed toward v, in ascending source
-        # order (columns are sorted that way within a row), as the object engine sums them
-        n_directed = self.source.shape[0]
-        self._incoming = sp.csr_matrix(
-            (np.ones(n_directed), (self.target, np.arange(n_directed))), shape=(n, n_directed)
+        # The internal signal c K (d_source - d_target) is linear, so the sum over the edges
+        # directed toward v is internal_signal(K, 1, sum of c d_source, (sum of c) d_v): a
+        # weighted adjacency (row v: the weights of the edges toward v) and its row sums.
+        self._toward = sp.csr_matrix(
+            (self.edge_weight, (self.target, self.source)), shape=(n, n)
         )
+        self._weight_toward = np.asarray(self._toward.sum(axis=1)).reshape(n)
         # the committed state, read from the network's nodes
         nodes = network.nodes
         self.chi1 = _read_only(np.array([node.chi1 for node in nodes], dtype=float).reshape(n, 3))
@@ -250,18 +247,17 @@ class VectorizedEngine:
         """The sum of the internal signals on the edges directed toward each node, ``(n, 3)``.
 
         Each directed edge's signal is ``formulas.internal_signal(K, weight, d_source,
-        d_target)`` with ``d = chi1 - P`` (section 2.11), computed for all ``2m`` edges at once.
+        d_target)`` with ``d = chi1 - P`` (section 2.11); the signal is linear in both ``d``, so
+        the sum over a node's incoming edges is that function of the weighted sums (the object
+        engine adds the edges' signals one by one: equal to rounding).
         """
         d = self.chi1 - self._P
-        signal = np.empty((self.source.shape[0], 3))
-        for edges, K in self._edge_groups:
-            signal[edges] = formulas.internal_signal(
-                K,
-                self.edge_weight[edges],
-                np.take(d, self.source[edges], axis=0),
-                np.take(d, self.target[edges], axis=0),
-            )
-        return self._incoming @ signal
+        source_sum = self._toward @ d
+        target_sum = self._weight_toward[:, None] * d
+        total = np.empty_like(d)
+        for group, K in self._object_K:
+            total[group] = formulas.internal_signal(K, 1.0, source_sum[group], target_sum[group])
+        return total
 
     def forces(self) -> tuple[np.ndarray, int]:
         """Output functions of section 2.11 on the committed state.

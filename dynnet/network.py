@@ -84,6 +84,7 @@ class DynamicNetwork:
         self.names = names
         #: the :class:`dynnet.meshes.Assembly` the network was built from, if any
         self.assembly = None
+        self._mean_edge_length: float | None = None
         surface = np.zeros(len(rest_positions), dtype=bool)
         if faces is None:
             surface[:] = True
@@ -345,6 +346,11 @@ class DynamicNetwork:
     def mean_edge_length(self) -> float:
         """The length scale of default tolerances: the mean rest length of the surface mesh's
         edges (the sides of the faces), or of the internal edges when there are no faces."""
+        if self._mean_edge_length is None:
+            self._mean_edge_length = self._rest_edge_mean()
+        return self._mean_edge_length
+
+    def _rest_edge_mean(self) -> float:
         if self.faces is not None and len(self.faces):
             f = self.faces
             edges = np.unique(np.sort(np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]]),
@@ -357,6 +363,13 @@ class DynamicNetwork:
         return float(np.linalg.norm(self.rest_positions[a] - self.rest_positions[b], axis=1).mean())
 
     # -- the dynamic part: external edges follow chi2 ------------------------------------------
+    def external_graph_edges(self) -> list[tuple[int, int]]:
+        """The external edges materialised in :attr:`graph` now, ``[(source, target), ...]``
+        (none, at once, when the graph holds only the internal edges)."""
+        if self.graph.number_of_edges() == 2 * len(self.internal_edges):
+            return []
+        return [(u, v) for u, v, kind in self.graph.edges(data="kind") if kind == "external"]
+
     def _add_external(self, source: int, target: int) -> None:
         edge = ExternalEdge(self._nodes[source], self._nodes[target])
         self.graph.add_edge(source, target, edge=edge, kind="external")

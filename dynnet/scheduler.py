@@ -337,7 +337,8 @@ class Scheduler:
 
     def _spectrum_of(self, weights):
         if self._spectrum is None:
-            self._spectrum = spectrum(self.network, weights)
+            self._spectrum = spectrum(self.network, weights,
+                                      smallest=self.options["momentum"] == "auto")  # fmt: skip
         return self._spectrum
 
     def _momentum(self, weights) -> float:

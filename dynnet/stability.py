@@ -29,7 +29,12 @@ class Spectrum:
     """
 
     lambda_max: float
-    lambda_min: float
+    lambda_min: float | None = None
+
+    def _smallest(self) -> float:
+        if self.lambda_min is None:
+            raise ValueError("this Spectrum was estimated without lambda_min (smallest=False)")
+        return self.lambda_min
 
     @property
     def alpha_limit(self) -> float:
@@ -37,11 +42,11 @@ class Spectrum:
 
     @property
     def heavy_ball_alpha(self) -> float:
-        return 4.0 / (np.sqrt(self.lambda_max) + np.sqrt(self.lambda_min)) ** 2
+        return 4.0 / (np.sqrt(self.lambda_max) + np.sqrt(self._smallest())) ** 2
 
     @property
     def heavy_ball_mu(self) -> float:
-        root = np.sqrt(self.lambda_max / self.lambda_min)
+        root = np.sqrt(self.lambda_max / self._smallest())
         return float(((root - 1.0) / (root + 1.0)) ** 2)
 
 
@@ -59,8 +64,11 @@ def mobile_laplacian(network: DynamicNetwork, weights: np.ndarray | None = None)
     return laplacian.tocsr()[mobile][:, mobile]
 
 
-def spectrum(network: DynamicNetwork, weights: np.ndarray | None = None) -> Spectrum:
-    """Estimate ``lambda_max`` and ``lambda_min`` of :func:`mobile_laplacian` (Lanczos).
+def spectrum(
+    network: DynamicNetwork, weights: np.ndarray | None = None, *, smallest: bool = True
+) -> Spectrum:
+    """Estimate ``lambda_max`` and (unless ``smallest=False``) ``lambda_min`` of
+    :func:`mobile_laplacian` (Lanczos).
 
     A free-floating object (no fixed node) has ``lambda_min = 0``; its smallest *positive*
     eigenvalue is not sought: ``lambda_min`` is then reported as a small fraction of
@@ -80,7 +88,7 @@ def spectrum(network: DynamicNetwork, weights: np.ndarray | None = None) -> Spec
         return Spectrum(1.0, 1.0)
     if size <= 64:
         values = np.linalg.eigvalsh(L.toarray())
-        top, bottom = float(values[-1]), float(values[0])
+        top, bottom = float(values[-1]), float(values[0]) if smallest else None
     else:
         try:
             start = np.ones(size)  # a fixed start vector: the same alpha every run
@@ -88,10 +96,12 @@ def spectrum(network: DynamicNetwork, weights: np.ndarray | None = None) -> Spec
                               v0=start)[0])  # fmt: skip
         except ArpackNoConvergence as error:  # pragma: no cover - safety net
             top = float(np.max(error.eigenvalues))
+        bottom = None
         try:
-            bottom = float(eigsh(L, k=1, sigma=-1e-6 * top, which="LM",
-                                 return_eigenvectors=False, tol=1e-3, v0=start)[0])  # fmt: skip
+            if smallest:
+                bottom = float(eigsh(L, k=1, sigma=-1e-6 * top, which="LM",
+                                     return_eigenvectors=False, tol=1e-3, v0=start)[0])  # fmt: skip
         except (ArpackNoConvergence, RuntimeError):  # singular: a free object
             bottom = 0.0
     top = max(top, 1e-12)
-    return Spectrum(top, max(bottom, 1e-6 * top))
+    return Spectrum(top, None if bottom is None else max(bottom, 1e-6 * top))

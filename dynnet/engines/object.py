@@ -44,9 +44,7 @@ class ObjectEngine:
                 graph.edges[i, j]["edge"].weight = float(w)
                 graph.edges[j, i]["edge"].weight = float(w)
         nodes = network.nodes
-        for u, v, kind in list(graph.edges(data="kind")):
-            if kind != "external":
-                continue
+        for u, v in network.external_graph_edges():
             if network.all_external_edges:  # every 2 N1 N2 edge, with this model's output
                 graph.edges[u, v]["edge"] = model.make_edge(nodes[u], nodes[v])
             else:  # left by an earlier run: this model wires its own
@@ -167,7 +165,7 @@ class ObjectEngine:
             return
         graph, nodes = net.graph, net.nodes
         wanted = self.model.edge_pairs(correspondences)
-        present = {(u, v) for u, v, kind in graph.edges(data="kind") if kind == "external"}
+        present = set(net.external_graph_edges())
         graph.remove_edges_from(present - wanted)
         for source, target in sorted(wanted - present):
             edge = self.model.make_edge(nodes[source], nodes[target])

@@ -451,9 +451,7 @@ class VectorizedEngine:
         with the model's output function, or none (the model wires its own each commit)."""
         net, model = self.network, self.model
         graph, nodes = net.graph, net.nodes
-        for u, v, kind in list(graph.edges(data="kind")):
-            if kind != "external":
-                continue
+        for u, v in net.external_graph_edges():
             if net.all_external_edges:
                 graph.edges[u, v]["edge"] = model.make_edge(nodes[u], nodes[v])
             else:

@@ -34,14 +34,29 @@ from dynnet.testing.checks import (
     surface_crossings,
     winding_numbers,
 )
-from dynnet.testing.scenes import (
-    meshes,
-    penetrating_scenes,
-    sphere_into_box,
-    three_objects,
-    two_boxes,
-)
-from dynnet.testing.strategies import NetworkCase, ProximityDetector, small_networks
+#: the names that need hypothesis (a test dependency), imported on first use, so the checks
+#: work without it and ``dynnet run`` does not pay for importing it
+_LAZY = {
+    "meshes": "dynnet.testing.scenes",
+    "penetrating_scenes": "dynnet.testing.scenes",
+    "sphere_into_box": "dynnet.testing.scenes",
+    "three_objects": "dynnet.testing.scenes",
+    "two_boxes": "dynnet.testing.scenes",
+    "NetworkCase": "dynnet.testing.strategies",
+    "ProximityDetector": "dynnet.testing.strategies",
+    "small_networks": "dynnet.testing.strategies",
+}
+
+
+def __getattr__(name: str):
+    if name in _LAZY:
+        import importlib
+
+        value = getattr(importlib.import_module(_LAZY[name]), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'dynnet.testing' has no attribute {name!r}")
+
 
 __all__ = [
     "CheckResult", "Forces", "NetworkCase", "ProximityDetector", "Report",

@@ -202,6 +202,8 @@ class Correspondences:
         row are those of the unpadded row.
         """
         width = int(self.counts.max()) if len(self) else 1
+        if self.targets.shape[0] == width * len(self):  # every row as long: nothing to pad
+            return self.targets.reshape(-1, width), self.weights.reshape(-1, width)
         targets = np.repeat(self.vertices[:, None], width, axis=1)
         weights = np.zeros((len(self), width))
         column = np.arange(self.targets.shape[0]) - self.offsets[self.rows]

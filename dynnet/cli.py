@@ -81,7 +81,7 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     run.add_argument("--trace", default="all", metavar="all|none|I,J,...",
                      help="record these nodes' state every round into trace.npz (default: all; "
-                     "thinned above 20,000 nodes; none with --engine direct)")  # fmt: skip
+                     "thinned above 20,000 nodes)")  # fmt: skip
     run.add_argument("--trace-every", type=int, metavar="K", help="record every K-th round")
     run.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
                      help="show tracebacks on errors")  # fmt: skip
@@ -222,7 +222,7 @@ def _trace(args, network, settings):
     if every is not None and every < 1:
         raise _UsageError(f"--trace-every {every}: must be >= 1")
     choice = args.trace.strip().lower()
-    if choice == "none" or (choice == "all" and settings.get("engine") == "direct"):
+    if choice == "none":
         return None
     nodes = "all"
     if choice != "all":

@@ -237,16 +237,6 @@ class Trace(Inspectable):
             raise InputError(f"node = {node!r}: not in the trace (traced nodes: {shown}{more})")
         return k
 
-    def round_index(self, round: int) -> int:
-        """The record of round ``round``; InputError when it was not recorded."""
-        rounds = self.arrays()["rounds"]
-        hits = np.flatnonzero(rounds == round)
-        if not hits.size:
-            raise InputError(f"round = {round!r}: not recorded (rounds {rounds[0]}..{rounds[-1]} "
-                             f"every {self.every})" if len(rounds) else
-                             f"round = {round!r}: the trace has no records")  # fmt: skip
-        return int(hits[0])
-
     def node(self, i: int) -> NodeHistory:
         """The per-round table of node ``i``."""
         a, k = self.arrays(), self.index_of(i)
@@ -286,9 +276,8 @@ class Trace(Inspectable):
             if missing:
                 raise InputError(f"{str(path)!r}: not a dynnet trace (missing {missing})")
             arrays = {name: np.asarray(data[name], dtype=ARRAYS[name]) for name in ARRAYS}
-        rounds = arrays["rounds"]
-        steps = np.diff(rounds)
-        trace = cls(arrays["nodes"].tolist() or "all", int(steps.min()) if steps.size else 1)
+        steps = np.diff(arrays["rounds"][:-1])  # the final record may come early
+        trace = cls(arrays["nodes"].tolist(), int(steps.min()) if steps.size else 1)
         trace._static = {k: arrays[k] for k in ("nodes", "objects", "status")}
         trace._stacked = arrays
         return trace

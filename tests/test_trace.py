@@ -54,11 +54,12 @@ def test_both_engines_record_the_same_trace():
                                    rtol=1e-10, atol=1e-12, err_msg=name)  # fmt: skip
 
 
-def test_every_k_rounds_keeps_those_rounds_and_the_final_state():
+def test_every_k_rounds_keeps_those_rounds_and_the_final_state(tmp_path):
     _, full = run_traced(max_rounds=7)
     _, thin = run_traced(max_rounds=7, every=3, nodes=[5, 1, 5, 90])
     assert thin.nodes.tolist() == [1, 5, 90]
     assert thin.rounds.tolist() == [0, 3, 6, 7]
+    assert Trace.load(thin.save(tmp_path / "thin.npz")).every == 3
     np.testing.assert_array_equal(thin.chi1, full.chi1[[0, 3, 6, 7]][:, [1, 5, 90]])
     history = thin.node(90)
     np.testing.assert_array_equal(history.force, full.force[[0, 3, 6, 7], 90])

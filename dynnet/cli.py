@@ -259,8 +259,8 @@ def _command_inspect(args, stdout) -> int:
     from dynnet.explain import explain
     from dynnet.results import read_results
 
-    trace = read_results(args.directory).trace
     if args.round is None:
+        trace = read_results(args.directory).trace
         _show(trace.node(args.node), stdout)
         single = trace.subset([args.node])
         if args.csv:
@@ -268,7 +268,6 @@ def _command_inspect(args, stdout) -> int:
         if args.json:
             print(f"wrote {single.to_json(args.json)}", file=stdout)
         return EXIT_OK
-    trace.index_of(args.node)
     explained = explain(args.directory, args.node, round=args.round)
     _show(explained, stdout)
     if args.json:

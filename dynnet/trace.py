@@ -270,7 +270,9 @@ class Trace(Inspectable):
         """Read a trace file written by :meth:`save`."""
         path = Path(path)
         if not path.is_file():
-            raise InputError(f"{str(path)!r}: no such trace file (run with --trace)")
+            raise InputError(
+                f"{str(path)!r}: no such trace file (dynnet run writes one unless --trace none)"
+            )
         with np.load(path, allow_pickle=False) as data:
             missing = sorted(set(ARRAYS) - set(data.files))
             if missing:

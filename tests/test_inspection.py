@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 import dynnet
+from dynnet.cli import main
 from dynnet.errors import InputError
 from dynnet.explain import explain, replay
 from dynnet.results import read_results
@@ -78,7 +79,7 @@ def test_explain_a_network_leaves_it_untouched():
         explain(net, 5, round=50, engine="vectorized", max_rounds=3)
 
 
-def test_explain_a_saved_run_matches_its_trace(saved_run):
+def test_explain_a_saved_run_matches_its_trace(saved_run, small_scenario, tmp_path):
     """Round r of a saved run, replayed from report.json: the "before" is the trace's round r,
     the "after" its round r + 1."""
     trace = read_results(saved_run).trace
@@ -92,6 +93,11 @@ def test_explain_a_saved_run_matches_its_trace(saved_run):
     final = explain(saved_run, node, round=last)
     assert final.after is None and final.verdict == read_results(saved_run).report["status"]
     assert replay(saved_run, 0).rounds == 0
+    untraced = tmp_path / "untraced"
+    args = ["run", str(small_scenario), "--out", str(untraced), "--trace", "none", "--quiet"]
+    assert main([*args, "--no-figures"]) == 0
+    again = explain(untraced, node, round=1)
+    np.testing.assert_array_equal(again.after.chi1, e.after.chi1)
 
 
 def test_explanation_shows_the_numbers_it_holds():

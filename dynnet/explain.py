@@ -342,7 +342,8 @@ def explain_step(scheduler: Scheduler, node: int) -> Explanation:
     return Explanation(
         **common, verdict=None, alpha=alpha, K_inv=K_inv, K_inv_total=K_inv @ total,
         transition_term=transition_term, momentum=float(scheduler.momentum),
-        momentum_term=scheduler.momentum * (chi1 - previous), chi1_prime=chi1_prime,
+        momentum_term=formulas.momentum(np.zeros(3), chi1, previous, scheduler.momentum),
+        chi1_prime=chi1_prime,
         correction_weight=weight, correction_target=target, correction_signals=tuple(pushes),
         correction_term=after - chi1_prime, after=after_state,
     )  # fmt: skip

@@ -7,13 +7,15 @@ import io
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import dynnet
 from dynnet.cli import main
 from dynnet.errors import InputError
 from dynnet.explain import explain, replay
 from dynnet.results import read_results
-from dynnet.testing.scenes import sphere_into_box
+from dynnet.testing.scenes import penetrating_scenes, sphere_into_box
 
 
 def scheduler_at(round, mode, engine):
@@ -156,3 +158,26 @@ def test_saved_results_have_a_table(saved_run):
     results = read_results(saved_run)
     text = str(results)
     assert "box" in text and "ball" in text and str(results.report["rounds"]) in text
+
+
+@settings(max_examples=8)
+@given(bodies=penetrating_scenes(), mode=st.sampled_from(["paper", "converging"]),
+       rounds=st.integers(0, 3))  # fmt: skip
+def test_property_explain_after_is_the_next_round_on_any_scene(bodies, mode, rounds):
+    """On random penetrating scenes (materials with Poisson's ratio, several objects, rigid
+    bodies), explain's "after" chi1 of every contact vertex and corner is the next round's."""
+    net = dynnet.DynamicNetwork.from_meshes(bodies)
+    scheduler = dynnet.Scheduler(net, mode=mode, engine="vectorized", max_rounds=10)
+    scheduler.initialise()
+    for _ in range(rounds):
+        if not scheduler.step():
+            return
+    corr = scheduler.engine.correspondences
+    nodes = sorted(set(corr.vertices[:3].tolist()) | set(corr.targets[:3].tolist()) | {0})
+    explained = [explain(scheduler, i) for i in nodes]
+    if not scheduler.step():
+        assert all(e.after is None for e in explained)
+        return
+    positions = scheduler.engine.positions()
+    for i, e in zip(nodes, explained, strict=True):
+        np.testing.assert_allclose(e.after.chi1, positions[i], rtol=1e-12, atol=1e-14)

@@ -252,38 +252,20 @@ def _show(shown, stdout) -> None:
 
 
 def _command_inspect(args, stdout) -> int:
-    import csv
-    import json
-
-    from dynnet.atomic import write_atomically
     from dynnet.explain import explain
     from dynnet.results import read_results
 
     if args.round is None:
         trace = read_results(args.directory).trace
         _show(trace.node(args.node), stdout)
-        single = trace.subset([args.node])
-        if args.csv:
-            print(f"wrote {single.to_csv(args.csv)}", file=stdout)
-        if args.json:
-            print(f"wrote {single.to_json(args.json)}", file=stdout)
-        return EXIT_OK
-    explained = explain(args.directory, args.node, round=args.round)
-    _show(explained, stdout)
-    if args.json:
-        text = json.dumps(explained.as_dict(), indent=1, allow_nan=False) + "\n"
-        path = write_atomically(args.json, lambda p: p.write_text(text, encoding="utf-8"))
-        print(f"wrote {path}", file=stdout)
+        shown = trace.subset([args.node])
+    else:
+        shown = explain(args.directory, args.node, round=args.round)
+        _show(shown, stdout)
     if args.csv:
-        def write(path):
-            with open(path, "w", newline="", encoding="utf-8") as file:
-                rows = csv.writer(file)
-                rows.writerow(("kind", "source", "fx", "fy", "fz", "how"))
-                for s in explained.signals:
-                    rows.writerow((s.kind, "" if s.source is None else s.source,
-                                   *(repr(float(c)) for c in s.vector), s.detail))  # fmt: skip
-
-        print(f"wrote {write_atomically(args.csv, write)}", file=stdout)
+        print(f"wrote {shown.to_csv(args.csv)}", file=stdout)
+    if args.json:
+        print(f"wrote {shown.to_json(args.json)}", file=stdout)
     return EXIT_OK
 
 

@@ -35,18 +35,22 @@ Examples
 from __future__ import annotations
 
 import copy
+import csv
+import json
 import os
-from dataclasses import dataclass, replace
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
 import numpy as np
 
 from dynnet import formulas
+from dynnet.atomic import write_atomically
 from dynnet.contact.force import carried_forces, contact_nodes
 from dynnet.contact.transmitted import transmission_shares
 from dynnet.errors import InputError, require
 from dynnet.inspection import Inspectable, Table, fields
 from dynnet.network import DynamicNetwork
+from dynnet.results import _jsonable
 from dynnet.scheduler import Scheduler, correction_weights, internal_weights
 
 __all__ = ["Explanation", "NodeState", "Signal", "explain", "replay"]
@@ -146,11 +150,25 @@ class Explanation(Inspectable):
 
     def as_dict(self) -> dict:
         """The fields as plain lists and numbers (JSON-ready; NaN and None as None)."""
-        from dataclasses import asdict
-
-        from dynnet.results import _jsonable
-
         return _jsonable(asdict(self))
+
+    def to_json(self, path: str | os.PathLike) -> Path:
+        """Write :meth:`as_dict` as JSON, atomically."""
+        text = json.dumps(self.as_dict(), indent=1, allow_nan=False) + "\n"
+        return write_atomically(path, lambda p: p.write_text(text, encoding="utf-8"))
+
+    def to_csv(self, path: str | os.PathLike) -> Path:
+        """Write the incoming signals as CSV (``kind, source, fx, fy, fz, how``), atomically."""
+
+        def write(file: Path) -> None:
+            with open(file, "w", newline="", encoding="utf-8") as handle:
+                rows = csv.writer(handle)
+                rows.writerow(("kind", "source", "fx", "fy", "fz", "how"))
+                for s in self.signals:
+                    source = "" if s.source is None else s.source
+                    rows.writerow((s.kind, source, *(repr(float(c)) for c in s.vector), s.detail))
+
+        return write_atomically(path, write)
 
     def __repr__(self) -> str:
         after = "terminates" if self.after is None else f"chi1 -> {_v(self.after.chi1)}"

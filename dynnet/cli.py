@@ -6,6 +6,8 @@
                                   [--alpha A] [--quiet] [--debug]
     dynnet scenario list
     dynnet scenario show NAME
+    dynnet inspect DIR --node I [--round R] [--csv FILE | --json FILE]
+    dynnet export DIR --format graphml|gexf|ply|obj|glb|csv [--out PATH]
 
 ``SCENARIO`` is a built-in name (``dynnet scenario list``) or a TOML file
 (docs/scenario-format.md); ``DIR`` receives the results (docs/results-format.md). Exit status: 0
@@ -77,8 +79,34 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--quiet", action="store_true",
                      help="no progress display and no summary line")  # fmt: skip
     run.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    run.add_argument("--trace", default="all", metavar="all|none|I,J,...",
+                     help="record these nodes' state every round into trace.npz (default: all; "
+                     "thinned above 20,000 nodes)")  # fmt: skip
+    run.add_argument("--trace-every", type=int, metavar="K", help="record every K-th round")
     run.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
                      help="show tracebacks on errors")  # fmt: skip
+
+    inspect_ = commands.add_parser("inspect", help="one node's traced state, or one round "
+                                   "explained (the paper's equations with numbers)")  # fmt: skip
+    inspect_.add_argument("directory", metavar="DIR", help="a results directory (dynnet run)")
+    inspect_.add_argument("--node", type=int, required=True, metavar="I", help="the node id")
+    inspect_.add_argument("--round", type=int, metavar="R",
+                          help="explain round R of the node (replays the run to R)")  # fmt: skip
+    written = inspect_.add_mutually_exclusive_group()
+    written.add_argument("--csv", metavar="FILE", help="also write it as CSV")
+    written.add_argument("--json", metavar="FILE", help="also write it as JSON")
+
+    from dynnet.export import FORMATS
+
+    export = commands.add_parser("export", help="export a results directory (graph, meshes, "
+                                 "trace)")  # fmt: skip
+    export.add_argument("directory", metavar="DIR", help="a results directory (dynnet run)")
+    export.add_argument("--format", required=True, choices=FORMATS)
+    export.add_argument("--out", metavar="PATH", help="the file (graphml, gexf, csv) or directory "
+                        "(ply, obj, glb); default: inside DIR")  # fmt: skip
+    for command in (inspect_, export):
+        command.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
+                             help="show tracebacks on errors")  # fmt: skip
 
     scenario = commands.add_parser("scenario", help="list or show the built-in scenarios")
     actions = scenario.add_subparsers(dest="action", metavar="ACTION", parser_class=_Parser)
@@ -163,12 +191,13 @@ def _command_run(args, stdout, stderr) -> int:
     start = time.perf_counter()
     network = scenario.network()
     setup = time.perf_counter() - start
+    trace = _trace(args, network, settings)
     progress = None
     if not args.quiet and stderr.isatty():
         progress = _Progress(stderr, settings.get("max_rounds"))
     start = time.perf_counter()
     try:
-        result = scenario.run(callback=progress, network=network, **overrides)
+        result = scenario.run(callback=progress, network=network, trace=trace, **overrides)
     finally:
         if progress is not None:
             progress.close()
@@ -182,6 +211,69 @@ def _command_run(args, stdout, stderr) -> int:
             f"max residual force {result.max_residual_force:.4g} -> {out}",
             file=stdout,
         )
+    return EXIT_OK
+
+
+def _trace(args, network, settings):
+    """The :class:`dynnet.trace.Trace` that ``--trace`` / ``--trace-every`` ask for, or None."""
+    from dynnet.trace import Trace, default_every
+
+    every = args.trace_every
+    if every is not None and every < 1:
+        raise _UsageError(f"--trace-every {every}: must be >= 1")
+    choice = args.trace.strip().lower()
+    if choice == "none":
+        return None
+    nodes = "all"
+    if choice != "all":
+        try:
+            nodes = [int(x) for x in choice.split(",")]
+        except ValueError:
+            raise _UsageError(f"--trace {args.trace!r}: must be all, none or node ids like "
+                              "1,5,9") from None  # fmt: skip
+        bad = [i for i in nodes if not 0 <= i < network.n_nodes]
+        if bad:
+            raise _UsageError(f"--trace {args.trace!r}: node ids {bad} are not in 0 .. "
+                              f"{network.n_nodes - 1}")  # fmt: skip
+    if every is None:
+        every = default_every(network.n_nodes, settings.get("max_rounds", 1000))
+    return Trace(nodes, every)
+
+
+def _show(shown, stdout) -> None:
+    """Print an inspectable object: a rich table on a terminal when rich is installed, else
+    plain text."""
+    if stdout.isatty() and importlib.util.find_spec("rich") is not None:
+        from rich.console import Console
+
+        Console(file=stdout).print(shown)
+    else:
+        stdout.write(f"{shown}\n")
+
+
+def _command_inspect(args, stdout) -> int:
+    from dynnet.explain import explain
+    from dynnet.results import read_results
+
+    if args.round is None:
+        trace = read_results(args.directory).trace
+        _show(trace.node(args.node), stdout)
+        shown = trace.subset([args.node])
+    else:
+        shown = explain(args.directory, args.node, round=args.round)
+        _show(shown, stdout)
+    if args.csv:
+        print(f"wrote {shown.to_csv(args.csv)}", file=stdout)
+    if args.json:
+        print(f"wrote {shown.to_json(args.json)}", file=stdout)
+    return EXIT_OK
+
+
+def _command_export(args, stdout) -> int:
+    from dynnet.export import export
+
+    for path in export(args.directory, args.format, args.out):
+        print(f"wrote {path}", file=stdout)
     return EXIT_OK
 
 
@@ -214,6 +306,10 @@ def main(argv: Sequence[str] | None = None, *, stdout=None, stderr=None) -> int:
         debug = args.debug
         if args.command == "run":
             return _command_run(args, stdout, stderr)
+        if args.command == "inspect":
+            return _command_inspect(args, stdout)
+        if args.command == "export":
+            return _command_export(args, stdout)
         return _command_scenario(args, stdout)
     except KeyboardInterrupt:
         print(f"{PROG}: interrupted", file=stderr)

@@ -19,14 +19,17 @@ import argparse
 import importlib.util
 import inspect
 import math
+import signal
 import sys
 import time
 import traceback
 from collections.abc import Sequence
+from pathlib import Path
 
+from dynnet.checkpoint import Interrupted
 from dynnet.errors import DynnetError
 
-EXIT_OK, EXIT_INTERNAL, EXIT_INPUT = 0, 1, 2
+EXIT_OK, EXIT_INTERNAL, EXIT_INPUT, EXIT_NOT_CONVERGED = 0, 1, 2, 3
 PROG = "dynnet"
 
 
@@ -67,8 +70,9 @@ def build_parser() -> argparse.ArgumentParser:
     commands.required = True
 
     run = commands.add_parser("run", help="run a scenario and write its results")
-    run.add_argument("scenario", metavar="SCENARIO", help="a built-in name or a .toml file")
-    run.add_argument("--out", required=True, metavar="DIR", help="results directory")
+    run.add_argument("scenario", metavar="SCENARIO", nargs="?",
+                     help="a built-in name or a .toml file (with --resume: the checkpoint's)")
+    run.add_argument("--out", metavar="DIR", help="results directory (required without --resume)")
     run.add_argument("--engine", choices=_engine_names(),
                      help="default: the scenario's, else vectorized when available")  # fmt: skip
     run.add_argument("--mode", help="the formulation (run()'s mode); 'paper' is the literal one")
@@ -77,6 +81,13 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--quiet", action="store_true",
                      help="no progress display and no summary line")  # fmt: skip
     run.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    run.add_argument("--checkpoint-every", type=int, metavar="N",
+                     help="write DIR/checkpoint.npz every N rounds (0: only when interrupted; "
+                     "default 25)")  # fmt: skip
+    run.add_argument("--resume", metavar="DIR",
+                     help="continue the interrupted run whose checkpoint is in DIR")
+    run.add_argument("--require-converged", action="store_true",
+                     help=f"exit with status {EXIT_NOT_CONVERGED} unless the run converged")
     run.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
                      help="show tracebacks on errors")  # fmt: skip
 
@@ -150,31 +161,78 @@ def _check_mode(mode: str) -> None:
         raise _UsageError(f"--mode {mode!r}: unknown mode{hint} (modes: {', '.join(MODES)})")
 
 
+def _resume_target(args):
+    """``(results directory, checkpoint or None)`` from ``--out`` and ``--resume``."""
+    from dynnet import checkpoint
+
+    if args.resume is None:
+        if args.scenario is None or args.out is None:
+            raise _UsageError("run needs a SCENARIO and --out DIR (or --resume DIR)")
+        return Path(args.out), None
+    if args.out is not None and Path(args.out).resolve() != Path(args.resume).resolve():
+        raise _UsageError(f"--out {args.out!r} with --resume {args.resume!r}: a resumed run "
+                          "writes its results where its checkpoint is; leave out --out")  # fmt: skip
+    return Path(args.resume), checkpoint.load(Path(args.resume) / checkpoint.CHECKPOINT)
+
+
 def _command_run(args, stdout, stderr) -> int:
-    from dynnet.results import write_results
+    from dynnet import checkpoint
+    from dynnet.results import check_out_dir, write_results
     from dynnet.scenarios import load_scenario
 
     overrides = _overrides(args)
     if not args.no_figures and importlib.util.find_spec("matplotlib") is None:
         raise _UsageError("the figures need matplotlib (pip install matplotlib), or pass "
                           "--no-figures")  # fmt: skip
-    scenario = load_scenario(args.scenario)
+    every = args.checkpoint_every
+    if every is not None and every < 0:
+        raise _UsageError(f"--checkpoint-every {every}: must be >= 0 (0: only when interrupted)")
+    out, saved = _resume_target(args)
+    scenario = load_scenario(args.scenario) if args.scenario is not None else saved.scenario()
+    if saved is not None:  # the checkpoint's settings, unless given again
+        overrides = {**saved.identity["settings"],
+                     **{k: v for k, v in overrides.items() if v is not None}}  # fmt: skip
     settings = scenario.run_settings(**overrides)  # validates before the slow part
+    check_out_dir(out)
     start = time.perf_counter()
     network = scenario.network()
     setup = time.perf_counter() - start
     progress = None
     if not args.quiet and stderr.isatty():
         progress = _Progress(stderr, settings.get("max_rounds"))
-    start = time.perf_counter()
-    try:
-        result = scenario.run(callback=progress, network=network, **overrides)
-    finally:
-        if progress is not None:
-            progress.close()
-    wall = time.perf_counter() - start
-    out = write_results(result, scenario, args.out, wall, setup_time_s=setup,
-                        figures=not args.no_figures)  # fmt: skip
+    direct = settings["engine"] == "direct"
+    if direct and (every is not None or saved is not None):
+        raise _UsageError("--checkpoint-every and --resume: engine 'direct' solves the "
+                          "equilibrium at once; it has no rounds to checkpoint")  # fmt: skip
+    file = out / checkpoint.CHECKPOINT
+    with checkpoint.SignalGuard() as guard:
+        try:
+            if direct:
+                guard.defer = False  # nothing to save: stop at once
+                start = time.perf_counter()
+                result = scenario.run(callback=progress, network=network, **overrides)
+                wall = time.perf_counter() - start
+            else:
+                scheduler = checkpoint.scheduler_for(scenario, network, settings)
+                identity = checkpoint.identity(scenario, settings, network)
+                if saved is not None:
+                    checkpoint.require_same_run(saved, identity)
+                result, wall = checkpoint.run_rounds(
+                    scheduler, file, identity, resume=saved, callback=progress, guard=guard,
+                    every=checkpoint.DEFAULT_EVERY if every is None else every,
+                )  # fmt: skip
+        finally:
+            if progress is not None:
+                progress.close()
+        guard.defer = False
+        try:
+            out = write_results(result, scenario, out, wall, setup_time_s=setup,
+                                figures=not args.no_figures)  # fmt: skip
+        except checkpoint.Interrupted as stop:
+            if direct:
+                raise
+            checkpoint.save(file, scheduler, identity, wall)  # the finished rounds
+            raise checkpoint.Interrupted(stop.signal, file, scheduler.rounds) from None
     if not args.quiet:
         print(
             f"{result.status}: {result.rounds} rounds in {wall:.2f} s, "
@@ -182,6 +240,10 @@ def _command_run(args, stdout, stderr) -> int:
             f"max residual force {result.max_residual_force:.4g} -> {out}",
             file=stdout,
         )
+    if args.require_converged and not result.converged:
+        print(f"{PROG}: not converged ({result.status}) and --require-converged: exit status "
+              f"{EXIT_NOT_CONVERGED}", file=stderr)  # fmt: skip
+        return EXIT_NOT_CONVERGED
     return EXIT_OK
 
 
@@ -215,6 +277,9 @@ def main(argv: Sequence[str] | None = None, *, stdout=None, stderr=None) -> int:
         if args.command == "run":
             return _command_run(args, stdout, stderr)
         return _command_scenario(args, stdout)
+    except Interrupted as stop:
+        print(f"{PROG}: {_interrupted(stop)}", file=stderr)
+        return stop.exit_status
     except KeyboardInterrupt:
         print(f"{PROG}: interrupted", file=stderr)
         return 130
@@ -233,6 +298,14 @@ def main(argv: Sequence[str] | None = None, *, stdout=None, stderr=None) -> int:
         print(f"{PROG}: internal error: {type(error).__name__}: {_one_line(str(error))}{hint}",
               file=stderr)  # fmt: skip
         return EXIT_INTERNAL
+
+
+def _interrupted(stop: Interrupted) -> str:
+    name = signal.Signals(stop.signal).name
+    if stop.checkpoint is None:
+        return f"interrupted by {name}: stopped at once (an earlier checkpoint, if any, is kept)"
+    return (f"interrupted by {name} after round {stop.rounds}: checkpoint written to "
+            f"{stop.checkpoint}; continue with: {PROG} run --resume {stop.checkpoint.parent}")
 
 
 def _one_line(message: str) -> str:

@@ -24,6 +24,7 @@ __all__ = [
     "FORMAT_NAME",
     "FORMAT_VERSION",
     "Results",
+    "check_out_dir",
     "mesh_file_name",
     "read_results",
     "results_from_run",
@@ -190,8 +191,27 @@ def _report(result, scenario, arrays, wall_time_s: float, setup_time_s: float | 
 
 
 def _is_replaceable(directory: Path) -> bool:
-    """An existing directory may be replaced when it is empty or holds a previous report."""
-    return directory.is_dir() and (not any(directory.iterdir()) or (directory / REPORT).is_file())
+    """An existing directory may be replaced when it is empty or holds a previous report or a
+    checkpoint (:mod:`dynnet.checkpoint`)."""
+    from dynnet.checkpoint import CHECKPOINT
+
+    return directory.is_dir() and (
+        not any(directory.iterdir())
+        or (directory / REPORT).is_file()
+        or (directory / CHECKPOINT).is_file()
+    )
+
+
+def check_out_dir(out_dir: str | os.PathLike) -> None:
+    """Raise :class:`~dynnet.errors.InputError` unless :func:`write_results` may write
+    ``out_dir``: new, or an empty directory, or one holding results or a checkpoint."""
+    out = Path(out_dir)
+    if out.exists() and not _is_replaceable(out):
+        kind = "a directory that is not a dynnet results directory" if out.is_dir() else "a file"
+        raise InputError(
+            f"out_dir = {str(out)!r}: exists and is {kind} (no {REPORT}); refusing to replace "
+            "it: choose a new or empty directory"
+        )
 
 
 def write_results(
@@ -230,12 +250,7 @@ def write_results(
         ``out_dir``.
     """
     out = Path(out_dir)
-    if out.exists() and not _is_replaceable(out):
-        kind = "a directory that is not a dynnet results directory" if out.is_dir() else "a file"
-        raise InputError(
-            f"out_dir = {str(out)!r}: exists and is {kind} (no {REPORT}); refusing to replace "
-            "it: choose a new or empty directory"
-        )
+    check_out_dir(out)
     parent = out.absolute().parent
     parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.tmp-", dir=parent))

@@ -20,6 +20,7 @@ is listed in :mod:`dynnet.modes`; the engines (who computes the per-node and per
 
 from __future__ import annotations
 
+import dataclasses
 import inspect
 import math
 import warnings
@@ -35,7 +36,7 @@ from dynnet.engines.object import ObjectEngine
 from dynnet.errors import InputError, require
 from dynnet.modes import resolve
 from dynnet.network import DynamicNetwork
-from dynnet.stability import spectrum
+from dynnet.stability import Spectrum, spectrum
 
 
 class StabilityWarning(UserWarning):
@@ -115,6 +116,8 @@ HISTORY_FIELDS = (
     "max_penetration", "max_force", "max_force_all", "penetrating", "contacts", "alpha",
     "empty_chi2_divisions",
 )  # fmt: skip
+#: the types of RoundRecord's fields: round, then HISTORY_FIELDS
+_RECORD_TYPES = (int, float, float, float, int, int, float, int)
 
 
 @dataclass
@@ -476,6 +479,85 @@ class Scheduler:
         if finish is not None:
             finish()
 
+    def state(self) -> dict:
+        """Everything the next rounds depend on, after a completed round (a checkpoint,
+        :mod:`dynnet.checkpoint`): the round counter and status, the history, the step rule's and
+        the momentum's values, and in ``"arrays"`` the committed ``chi1``, last round's ``chi1``
+        (momentum), ``chi2`` with its triangles, normals and gaps, the contact forces and the
+        depths detected. ``chi3`` is the round counter; ``chi4`` is rebuilt by every round.
+        """
+        engine = self.engine
+        previous = getattr(engine, "chi1_previous", None)
+        if previous is None:  # the object engine keeps it on the nodes
+            previous = np.array([node.chi1_previous for node in self.network.nodes])
+        arrays = {
+            "chi1": engine.positions(),
+            "chi1_previous": np.array(previous, dtype=float).reshape(-1, 3),
+            "contact_forces": np.array(engine.contact_forces, dtype=float),
+            "detected": np.array(self._detected, dtype=float),
+        }
+        for name in ("vertices", "offsets", "targets", "weights", "faces", "normals", "gaps"):
+            value = getattr(engine.correspondences, name)
+            if value is not None:
+                arrays[f"chi2_{name}"] = np.array(value)
+        arrays["history_round"] = np.array([r.round for r in self.history], dtype=np.int64)
+        for name in HISTORY_FIELDS:
+            arrays[f"history_{name}"] = np.array([getattr(r, name) for r in self.history])
+        rule = self.step_rule
+        return {
+            "rounds": self.rounds,
+            "status": self.status,
+            "momentum": self.momentum,
+            "step_rule": {"kind": type(rule).__name__, **dataclasses.asdict(rule)},
+            "spectrum": None if self._spectrum is None
+            else [self._spectrum.lambda_max, self._spectrum.lambda_min],
+            "arrays": arrays,
+        }  # fmt: skip
+
+    def restore(self, state: dict) -> None:
+        """Continue from ``state`` (from :meth:`state`, on a scheduler built with the same
+        network and settings) instead of :meth:`initialise`."""
+        arrays = state["arrays"]
+        n = self.network.n_nodes
+        for name in ("chi1", "chi1_previous"):
+            require(arrays[name].shape == (n, 3), f"state.{name}.shape", arrays[name].shape,
+                    f"must be ({n}, 3): one row per node of this network")  # fmt: skip
+        rule = state["step_rule"]
+        require(rule["kind"] == type(self.step_rule).__name__, "state.step_rule", rule["kind"],
+                f"this scheduler's step rule is {type(self.step_rule).__name__}")  # fmt: skip
+        for name, value in rule.items():
+            if name != "kind":
+                setattr(self.step_rule, name, value)
+        self.momentum = float(state["momentum"])
+        if state["spectrum"] is not None:
+            self._spectrum = Spectrum(*state["spectrum"])
+        self.rounds, self.status = int(state["rounds"]), state["status"]
+        self.history = [
+            RoundRecord(*(t(v) for t, v in zip(_RECORD_TYPES, values, strict=True)))
+            for values in zip(arrays["history_round"],
+                              *(arrays[f"history_{name}"] for name in HISTORY_FIELDS))
+        ]  # fmt: skip
+        self._detected = np.array(arrays["detected"], dtype=float)
+        parts = {name[len("chi2_"):]: arrays[name] for name in arrays if name.startswith("chi2_")}
+        correspondences = Correspondences(**parts)
+        forces = np.array(arrays["contact_forces"], dtype=float)
+        # a commit keeps the positions it replaces as chi1_previous: two commits restore both
+        for chi1 in (arrays["chi1_previous"], arrays["chi1"]):
+            self.engine.commit(np.array(chi1, dtype=float), correspondences, forces, self.rounds)
+
+    def result(self) -> RunResult:
+        """The :class:`RunResult` of the rounds so far."""
+        return RunResult(
+            network=self.network,
+            status=self.status,
+            rounds=self.rounds,
+            history=self.history,
+            eps1=self.eps1,
+            eps2=self.eps2,
+            engine=self.engine.name,
+            settings=self.settings(),
+        )
+
     def run(self, callback: Callable[[RoundRecord], None] | None = None) -> RunResult:
         """Initialise, then step until termination; ``callback`` sees every record.
 
@@ -491,16 +573,7 @@ class Scheduler:
             if not going:
                 break
         self.finish()
-        return RunResult(
-            network=self.network,
-            status=self.status,
-            rounds=self.rounds,
-            history=self.history,
-            eps1=self.eps1,
-            eps2=self.eps2,
-            engine=self.engine.name,
-            settings=self.settings(),
-        )
+        return self.result()
 
 
 def run(

@@ -200,27 +200,17 @@ def _command_run(args, stdout, stderr) -> int:
     progress = None
     if not args.quiet and stderr.isatty():
         progress = _Progress(stderr, settings.get("max_rounds"))
-    direct = settings["engine"] == "direct"
-    if direct and (every is not None or saved is not None):
-        raise _UsageError("--checkpoint-every and --resume: engine 'direct' solves the "
-                          "equilibrium at once; it has no rounds to checkpoint")  # fmt: skip
     file = out / checkpoint.CHECKPOINT
-    with checkpoint.SignalGuard() as guard:
+    scheduler = checkpoint.scheduler_for(scenario, network, settings)
+    identity = checkpoint.identity(scenario, settings, network)
+    if saved is not None:
+        checkpoint.require_same_run(saved, identity)
+    with checkpoint.SignalGuard() as guard:  # a signal: a checkpoint, then Interrupted
         try:
-            if direct:
-                guard.defer = False  # nothing to save: stop at once
-                start = time.perf_counter()
-                result = scenario.run(callback=progress, network=network, **overrides)
-                wall = time.perf_counter() - start
-            else:
-                scheduler = checkpoint.scheduler_for(scenario, network, settings)
-                identity = checkpoint.identity(scenario, settings, network)
-                if saved is not None:
-                    checkpoint.require_same_run(saved, identity)
-                result, wall = checkpoint.run_rounds(
-                    scheduler, file, identity, resume=saved, callback=progress, guard=guard,
-                    every=checkpoint.DEFAULT_EVERY if every is None else every,
-                )  # fmt: skip
+            result, wall = checkpoint.run_rounds(
+                scheduler, file, identity, resume=saved, callback=progress, guard=guard,
+                every=checkpoint.DEFAULT_EVERY if every is None else every,
+            )  # fmt: skip
         finally:
             if progress is not None:
                 progress.close()
@@ -229,8 +219,6 @@ def _command_run(args, stdout, stderr) -> int:
             out = write_results(result, scenario, out, wall, setup_time_s=setup,
                                 figures=not args.no_figures)  # fmt: skip
         except checkpoint.Interrupted as stop:
-            if direct:
-                raise
             checkpoint.save(file, scheduler, identity, wall)  # the finished rounds
             raise checkpoint.Interrupted(stop.signal, file, scheduler.rounds) from None
     if not args.quiet:

@@ -3,14 +3,18 @@
 ::
 
     dynnet run SCENARIO --out DIR [--engine object|vectorized] [--mode MODE] [--max-rounds N]
-                                  [--alpha A] [--quiet] [--debug]
+                                  [--alpha A] [--quiet] [--debug] [--checkpoint-every N]
+                                  [--require-converged]
+    dynnet run --resume DIR
     dynnet scenario list
     dynnet scenario show NAME
 
 ``SCENARIO`` is a built-in name (``dynnet scenario list``) or a TOML file
 (docs/scenario-format.md); ``DIR`` receives the results (docs/results-format.md). Exit status: 0
 when the run finished (converged or not: the report says which), 2 on bad input, with one line
-``dynnet: error: ...`` on stderr (``--debug`` shows the traceback), 1 on an internal error.
+``dynnet: error: ...`` on stderr (``--debug`` shows the traceback), 1 on an internal error, 3 when
+``--require-converged`` is given and the run did not converge, 130 / 143 on SIGINT / SIGTERM
+after writing a checkpoint that ``--resume DIR`` continues (docs/interruption.md).
 """
 
 from __future__ import annotations

@@ -43,6 +43,7 @@ __all__ = [
     "Checkpoint",
     "Interrupted",
     "SignalGuard",
+    "differing_arrays",
     "identity",
     "load",
     "network_fingerprint",
@@ -268,6 +269,25 @@ def require_same_run(checkpoint: Checkpoint, run_identity: dict) -> None:
     if recorded["network"] != run_identity["network"]:
         raise InputError(f"{where}: the scenario builds another network than the checkpoint's "
                          "(a mesh file changed?); start afresh without --resume")  # fmt: skip
+
+
+def differing_arrays(a: dict, b: dict) -> list[str]:
+    """The names of the arrays that are not the same bits in ``a`` and ``b`` (two ``state.npz``
+    contents, say): another dtype or shape, any byte different (so ``-0.0`` is not ``0.0``, while
+    a NaN equals the same NaN), or present in one only. An empty list is what a resumed run
+    promises against an uninterrupted one.
+
+    >>> differing_arrays({"x": np.array([1.0, np.nan])}, {"x": np.array([1.0, np.nan])})
+    []
+    >>> differing_arrays({"x": np.zeros(2), "y": np.ones(1)}, {"x": np.array([0.0, -0.0])})
+    ['x', 'y']
+    """
+    differ = set(a) ^ set(b)
+    for name in set(a) & set(b):
+        x, y = np.asarray(a[name]), np.asarray(b[name])
+        if x.dtype != y.dtype or x.shape != y.shape or x.tobytes() != y.tobytes():
+            differ.add(name)
+    return sorted(differ)
 
 
 # --- the rounds ---------------------------------------------------------------------------------

@@ -175,7 +175,7 @@ def _resume_target(args):
         return Path(args.out), None
     if args.out is not None and Path(args.out).resolve() != Path(args.resume).resolve():
         raise _UsageError(f"--out {args.out!r} with --resume {args.resume!r}: a resumed run "
-                          "writes its results where its checkpoint is; leave out --out")  # fmt: skip
+                          "writes its results where its checkpoint is; leave out --out")
     return Path(args.resume), checkpoint.load(Path(args.resume) / checkpoint.CHECKPOINT)
 
 

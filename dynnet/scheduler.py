@@ -535,7 +535,7 @@ class Scheduler:
         self.history = [
             RoundRecord(*(t(v) for t, v in zip(_RECORD_TYPES, values, strict=True)))
             for values in zip(arrays["history_round"],
-                              *(arrays[f"history_{name}"] for name in HISTORY_FIELDS))
+                              *(arrays[f"history_{name}"] for name in HISTORY_FIELDS), strict=True)
         ]  # fmt: skip
         self._detected = np.array(arrays["detected"], dtype=float)
         parts = {name[len("chi2_"):]: arrays[name] for name in arrays if name.startswith("chi2_")}

@@ -15,24 +15,13 @@ import pytest
 
 import dynnet
 from dynnet import DynamicNetwork
+from dynnet.checkpoint import differing_arrays
 from dynnet.cli import main
 from dynnet.results import read_results, state_arrays
 from dynnet.scenarios import load_scenario
 from dynnet.testing import scenes
 
 ROOT = Path(__file__).resolve().parents[1]
-
-
-def differing(a: dict, b: dict) -> list[str]:
-    """The arrays that differ in any bit (NaN equal to NaN), dtype or shape, or exist once."""
-    out = sorted(set(a) ^ set(b))
-    for name in sorted(set(a) & set(b)):
-        x, y = np.asarray(a[name]), np.asarray(b[name])
-        same = x.dtype == y.dtype and x.shape == y.shape and np.array_equal(
-            x, y, equal_nan=x.dtype.kind in "fc")  # fmt: skip
-        if not same:
-            out.append(name)
-    return out
 
 
 @pytest.fixture(scope="module")
@@ -52,7 +41,7 @@ def test_the_same_scenario_twice_in_one_process_gives_the_same_bits(paper_run):
     scenario = load_scenario("paper")
     again = state_arrays(scenario.run(engine="vectorized"))
     assert paper_run.report["status"] == "converged"
-    assert differing(again, paper_run.arrays) == []
+    assert differing_arrays(again, paper_run.arrays) == []
 
 
 def test_another_process_with_another_hash_seed_gives_the_same_bits(paper_run, tmp_path):
@@ -66,7 +55,7 @@ def test_another_process_with_another_hash_seed_gives_the_same_bits(paper_run, t
                     "--no-figures", "--quiet", "--engine", "vectorized"],
                    env=env, check=True, timeout=300)  # fmt: skip
     other = read_results(out)
-    assert differing(other.arrays, paper_run.arrays) == []
+    assert differing_arrays(other.arrays, paper_run.arrays) == []
     timings = ("wall_time_s", "setup_time_s")
     strip = lambda report: {k: v for k, v in report.items() if k not in timings}  # noqa: E731
     assert json.dumps(strip(other.report)) == json.dumps(strip(paper_run.report))
@@ -98,4 +87,4 @@ def test_the_direct_engine_is_deterministic():
     runs = [state_arrays(dynnet.run(DynamicNetwork.from_meshes(scenes.sphere_into_box()),
                                     engine="direct"))
             for _ in range(2)]  # fmt: skip
-    assert differing(*runs) == []
+    assert differing_arrays(*runs) == []

@@ -57,18 +57,6 @@ def call(*argv: str) -> tuple[int, str, str]:
     return code, out.getvalue(), err.getvalue()
 
 
-def same_arrays(a: dict, b: dict) -> list[str]:
-    """The names whose arrays differ in any bit (NaN equal to NaN), or are missing on one side."""
-    differ = sorted(set(a) ^ set(b))
-    for name in sorted(set(a) & set(b)):
-        x, y = np.asarray(a[name]), np.asarray(b[name])
-        if x.dtype != y.dtype or x.shape != y.shape:
-            differ.append(name)
-        elif not np.array_equal(x, y, equal_nan=x.dtype.kind in "fc"):
-            differ.append(name)
-    return differ
-
-
 def without_timings(report: dict) -> dict:
     return {k: v for k, v in report.items() if k not in ("wall_time_s", "setup_time_s")}
 
@@ -128,7 +116,7 @@ def test_a_signal_leaves_a_checkpoint_and_resume_ends_bit_identical(
     assert code == 0, err
     assert summary.startswith(f"converged: {uninterrupted.report['rounds']} rounds")
     resumed = read_results(out)
-    assert same_arrays(resumed.arrays, uninterrupted.arrays) == []
+    assert checkpoint.differing_arrays(resumed.arrays, uninterrupted.arrays) == []
     assert without_timings(resumed.report) == without_timings(uninterrupted.report)
     assert not (out / checkpoint.CHECKPOINT).exists()  # replaced by the results
 
@@ -187,7 +175,7 @@ def test_resumed_rounds_equal_the_uninterrupted_ones(engine, step, stop, tmp_pat
     assert resumed.status == reference.status and resumed.rounds == reference.rounds
     assert resumed.history == reference.history
     assert resumed.settings == reference.settings  # AdaptiveStep's alpha included
-    assert same_arrays(state_arrays(resumed), state_arrays(reference)) == []
+    assert checkpoint.differing_arrays(state_arrays(resumed), state_arrays(reference)) == []
 
 
 class Forgetful:
@@ -221,7 +209,7 @@ def test_the_surface_detectors_cache_changes_no_bit(bodies):
         runs.append((result, state_arrays(result), inner.builds))
     (kept, kept_arrays, kept_builds), (dropped, dropped_arrays, dropped_builds) = runs
     assert kept.converged and kept.history == dropped.history
-    assert same_arrays(kept_arrays, dropped_arrays) == []
+    assert checkpoint.differing_arrays(kept_arrays, dropped_arrays) == []
     assert kept_builds < dropped_builds == kept.rounds + 1  # the cache was used, then not
 
 
@@ -291,7 +279,7 @@ def test_a_signal_while_writing_results_checkpoints_the_finished_run(
     assert checkpoint.load(out).state["status"] == "converged"
     code, _, err = call("run", "--resume", str(out), "--no-figures", "--quiet")
     assert code == 0, err
-    assert same_arrays(read_results(out).arrays, uninterrupted.arrays) == []
+    assert checkpoint.differing_arrays(read_results(out).arrays, uninterrupted.arrays) == []
 
 
 def test_signal_guard_defers_the_first_signal_and_not_the_second():

@@ -30,7 +30,7 @@ import traceback
 from collections.abc import Sequence
 from pathlib import Path
 
-from dynnet.checkpoint import Interrupted
+from dynnet.checkpoint import DEFAULT_EVERY, Interrupted
 from dynnet.errors import DynnetError
 
 EXIT_OK, EXIT_INTERNAL, EXIT_INPUT, EXIT_NOT_CONVERGED = 0, 1, 2, 3
@@ -87,7 +87,7 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     run.add_argument("--checkpoint-every", type=int, metavar="N",
                      help="write DIR/checkpoint.npz every N rounds (0: only when interrupted; "
-                     "default 25)")  # fmt: skip
+                     f"default {DEFAULT_EVERY})")  # fmt: skip
     run.add_argument("--resume", metavar="DIR",
                      help="continue the interrupted run whose checkpoint is in DIR")
     run.add_argument("--require-converged", action="store_true",

@@ -213,6 +213,42 @@ def test_the_surface_detectors_cache_changes_no_bit(bodies):
     assert kept_builds < dropped_builds == kept.rounds + 1  # the cache was used, then not
 
 
+def test_checkpoints_are_written_every_n_rounds(monkeypatch, tmp_path):
+    scenario = parse_scenario(SCENARIO)
+    settings = scenario.run_settings(max_rounds=11)
+    network = scenario.network()
+    written = []
+    real = checkpoint.save
+
+    def save(path, scheduler, *args):
+        written.append(scheduler.rounds)
+        return real(path, scheduler, *args)
+
+    monkeypatch.setattr(checkpoint, "save", save)
+    for every, expected in ((4, [4, 8]), (0, [])):
+        written.clear()
+        scheduler = checkpoint.scheduler_for(scenario, network, settings)
+        identity = checkpoint.identity(scenario, settings, network)
+        result, _ = checkpoint.run_rounds(scheduler, tmp_path / "c.npz", identity, every=every)
+        assert result.rounds == 11 and written == expected
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [(["{scenario}", "--out", "{out}", "--checkpoint-every", "-1"],
+      "--checkpoint-every -1: must be >= 0"),
+     (["{scenario}", "--out", "{out}", "--resume", "elsewhere"],
+      "a resumed run writes its results where its checkpoint is"),
+     (["{scenario}"], "run needs a SCENARIO and --out DIR (or --resume DIR)")],
+)  # fmt: skip
+def test_bad_checkpoint_options_exit_2_with_one_line(argv, message, scenario_file, tmp_path):
+    out = tmp_path / "out"
+    argv = [a.format(scenario=scenario_file, out=out) for a in argv]
+    code, _, err = call("run", *argv, "--no-figures")
+    assert code == EXIT_INPUT and message in err and err.count("\n") == 1
+    assert not out.exists()
+
+
 def test_a_checkpoint_is_plain_arrays_and_json(tmp_path):
     scenario = parse_scenario(SCENARIO)
     settings = scenario.run_settings(max_rounds=3)

@@ -158,15 +158,19 @@ def run_interrupted_and_resumed(scenario, settings, stop: int, path: Path):
 
 
 @pytest.mark.parametrize(
-    ("engine", "step", "stop"),
-    [("object", "auto", 3), ("vectorized", "adaptive", 7), ("vectorized", "adaptive", 0)],
-)
-def test_resumed_rounds_equal_the_uninterrupted_ones(engine, step, stop, tmp_path):
-    """Both engines, and the adaptive step rule (whose alpha is state): interrupted after round
-    ``stop`` and resumed, the final state and every history record are the same bits."""
+    ("engine", "solver", "stop"),
+    [("object", 'options = { step = "auto" }', 3),
+     ("vectorized", 'options = { step = "adaptive" }', 7),
+     ("vectorized", 'options = { step = "adaptive" }', 0),
+     ("vectorized", 'mode = "paper"', 4)],
+    ids=["object", "adaptive", "adaptive-from-round-0", "paper-mode"],
+)  # fmt: skip
+def test_resumed_rounds_equal_the_uninterrupted_ones(engine, solver, stop, tmp_path):
+    """Both engines, the adaptive step rule (whose alpha is state) and the paper's mode (its
+    contact model and detector): interrupted after round ``stop`` and resumed, the final state
+    and every history record are the same bits."""
     text = SCENARIO.replace('alpha = 0.05\nengine = "vectorized"',
-                            f'engine = "{engine}"\nmax_rounds = 12\n'
-                            f'options = {{ step = "{step}" }}')  # fmt: skip
+                            f'engine = "{engine}"\nmax_rounds = 12\n{solver}')  # fmt: skip
     text = text.replace("divisions = 3", "divisions = 2")  # 26 + 98 nodes
     scenario = parse_scenario(text)
     settings = scenario.run_settings()

@@ -23,6 +23,7 @@ from __future__ import annotations
 import dataclasses
 import inspect
 import math
+import typing
 import warnings
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
@@ -116,8 +117,6 @@ HISTORY_FIELDS = (
     "max_penetration", "max_force", "max_force_all", "penetrating", "contacts", "alpha",
     "empty_chi2_divisions",
 )  # fmt: skip
-#: the types of RoundRecord's fields: round, then HISTORY_FIELDS
-_RECORD_TYPES = (int, float, float, float, int, int, float, int)
 
 
 @dataclass
@@ -532,11 +531,11 @@ class Scheduler:
         if state["spectrum"] is not None:
             self._spectrum = Spectrum(*state["spectrum"])
         self.rounds, self.status = int(state["rounds"]), state["status"]
+        kinds = typing.get_type_hints(RoundRecord)  # {field: int or float}
         self.history = [
-            RoundRecord(*(t(v) for t, v in zip(_RECORD_TYPES, values, strict=True)))
-            for values in zip(arrays["history_round"],
-                              *(arrays[f"history_{name}"] for name in HISTORY_FIELDS), strict=True)
-        ]  # fmt: skip
+            RoundRecord(**{name: kinds[name](arrays[f"history_{name}"][i]) for name in kinds})
+            for i in range(len(arrays["history_round"]))
+        ]
         self._detected = np.array(arrays["detected"], dtype=float)
         parts = {name[len("chi2_"):]: arrays[name] for name in arrays if name.startswith("chi2_")}
         correspondences = Correspondences(**parts)

@@ -8,12 +8,15 @@ import os
 import signal
 import subprocess
 import sys
+import tempfile
 import time
 import warnings
 from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from dynnet import DynamicNetwork, checkpoint
 from dynnet.cli import EXIT_INPUT, EXIT_NOT_CONVERGED, main
@@ -180,6 +183,33 @@ def test_resumed_rounds_equal_the_uninterrupted_ones(engine, solver, stop, tmp_p
     assert resumed.history == reference.history
     assert resumed.settings == reference.settings  # AdaptiveStep's alpha included
     assert checkpoint.differing_arrays(state_arrays(resumed), state_arrays(reference)) == []
+
+
+@settings(max_examples=8, deadline=None, derandomize=True)
+@given(bodies=scenes.penetrating_scenes(), stop=st.integers(0, 30))
+def test_any_scene_stopped_at_any_round_resumes_to_the_same_bits(bodies, stop):
+    """Invariant: for random penetrating scenes (two or three objects, rigid or not, any k and
+    h), a run saved to a checkpoint file after round ``stop`` and continued by a new scheduler on
+    a new network ends with the same history and state.npz bits as the run never stopped."""
+    reference = Scheduler(DynamicNetwork.from_meshes(bodies), engine="vectorized", max_rounds=60)
+    expected = reference.run()
+    first = Scheduler(DynamicNetwork.from_meshes(bodies), engine="vectorized", max_rounds=60)
+    first.engine.live = False
+    first.initialise()
+    while first.rounds <= stop and first.step():
+        pass
+    with tempfile.TemporaryDirectory() as folder:
+        path = checkpoint.save(Path(folder) / checkpoint.CHECKPOINT, first, {"scene": "drawn"})
+        saved = checkpoint.load(path)
+    second = Scheduler(DynamicNetwork.from_meshes(bodies), engine="vectorized", max_rounds=60)
+    second.engine.live = False
+    second.restore(saved.state)
+    while second.status is None and second.step():
+        pass
+    second.finish()
+    resumed = second.result()
+    assert resumed.history == expected.history and resumed.status == expected.status
+    assert checkpoint.differing_arrays(state_arrays(resumed), state_arrays(expected)) == []
 
 
 class Forgetful:

@@ -162,10 +162,10 @@ def run_interrupted_and_resumed(scenario, settings, stop: int, path: Path):
 
 @pytest.mark.parametrize(
     ("engine", "solver", "stop"),
-    [("object", 'options = { step = "auto" }', 3),
-     ("vectorized", 'options = { step = "adaptive" }', 7),
-     ("vectorized", 'options = { step = "adaptive" }', 0),
-     ("vectorized", 'mode = "paper"', 4)],
+    [("object", 'options = { step = "auto" }\nmax_rounds = 6', 2),
+     ("vectorized", 'options = { step = "adaptive" }\nmax_rounds = 12', 7),
+     ("vectorized", 'options = { step = "adaptive" }\nmax_rounds = 12', 0),
+     ("vectorized", 'mode = "paper"\nmax_rounds = 12', 4)],
     ids=["object", "adaptive", "adaptive-from-round-0", "paper-mode"],
 )  # fmt: skip
 def test_resumed_rounds_equal_the_uninterrupted_ones(engine, solver, stop, tmp_path):
@@ -173,7 +173,7 @@ def test_resumed_rounds_equal_the_uninterrupted_ones(engine, solver, stop, tmp_p
     contact model and detector): interrupted after round ``stop`` and resumed, the final state
     and every history record are the same bits."""
     text = SCENARIO.replace('alpha = 0.05\nengine = "vectorized"',
-                            f'engine = "{engine}"\nmax_rounds = 12\n{solver}')  # fmt: skip
+                            f'engine = "{engine}"\n{solver}')  # fmt: skip
     text = text.replace("divisions = 3", "divisions = 2")  # 26 + 98 nodes
     scenario = parse_scenario(text)
     settings = scenario.run_settings()

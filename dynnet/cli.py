@@ -3,7 +3,9 @@
 ::
 
     dynnet run SCENARIO --out DIR [--engine object|vectorized] [--mode MODE] [--max-rounds N]
-                                  [--alpha A] [--quiet] [--debug]
+                                  [--alpha A] [--quiet] [--debug] [--checkpoint-every N]
+                                  [--require-converged]
+    dynnet run --resume DIR
     dynnet scenario list
     dynnet scenario show NAME
     dynnet inspect DIR --node I [--round R] [--csv FILE | --json FILE]
@@ -12,7 +14,9 @@
 ``SCENARIO`` is a built-in name (``dynnet scenario list``) or a TOML file
 (docs/scenario-format.md); ``DIR`` receives the results (docs/results-format.md). Exit status: 0
 when the run finished (converged or not: the report says which), 2 on bad input, with one line
-``dynnet: error: ...`` on stderr (``--debug`` shows the traceback), 1 on an internal error.
+``dynnet: error: ...`` on stderr (``--debug`` shows the traceback), 1 on an internal error, 3 when
+``--require-converged`` is given and the run did not converge, 130 / 143 on SIGINT / SIGTERM
+after writing a checkpoint that ``--resume DIR`` continues (docs/interruption.md).
 """
 
 from __future__ import annotations
@@ -21,14 +25,17 @@ import argparse
 import importlib.util
 import inspect
 import math
+import signal
 import sys
 import time
 import traceback
 from collections.abc import Sequence
+from pathlib import Path
 
+from dynnet.checkpoint import DEFAULT_EVERY, Interrupted
 from dynnet.errors import DynnetError
 
-EXIT_OK, EXIT_INTERNAL, EXIT_INPUT = 0, 1, 2
+EXIT_OK, EXIT_INTERNAL, EXIT_INPUT, EXIT_NOT_CONVERGED = 0, 1, 2, 3
 PROG = "dynnet"
 
 
@@ -69,8 +76,9 @@ def build_parser() -> argparse.ArgumentParser:
     commands.required = True
 
     run = commands.add_parser("run", help="run a scenario and write its results")
-    run.add_argument("scenario", metavar="SCENARIO", help="a built-in name or a .toml file")
-    run.add_argument("--out", required=True, metavar="DIR", help="results directory")
+    run.add_argument("scenario", metavar="SCENARIO", nargs="?",
+                     help="a built-in name or a .toml file (with --resume: the checkpoint's)")
+    run.add_argument("--out", metavar="DIR", help="results directory (required without --resume)")
     run.add_argument("--engine", choices=_engine_names(),
                      help="default: the scenario's, else vectorized when available")  # fmt: skip
     run.add_argument("--mode", help="the formulation (run()'s mode); 'paper' is the literal one")
@@ -83,6 +91,13 @@ def build_parser() -> argparse.ArgumentParser:
                      help="record these nodes' state every round into trace.npz (default: all; "
                      "thinned above 20,000 nodes)")  # fmt: skip
     run.add_argument("--trace-every", type=int, metavar="K", help="record every K-th round")
+    run.add_argument("--checkpoint-every", type=int, metavar="N",
+                     help="write DIR/checkpoint.npz every N rounds (0: only when interrupted; "
+                     f"default {DEFAULT_EVERY})")  # fmt: skip
+    run.add_argument("--resume", metavar="DIR",
+                     help="continue the interrupted run whose checkpoint is in DIR")
+    run.add_argument("--require-converged", action="store_true",
+                     help=f"exit with status {EXIT_NOT_CONVERGED} unless the run converged")
     run.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
                      help="show tracebacks on errors")  # fmt: skip
 
@@ -178,16 +193,39 @@ def _check_mode(mode: str) -> None:
         raise _UsageError(f"--mode {mode!r}: unknown mode{hint} (modes: {', '.join(MODES)})")
 
 
+def _resume_target(args):
+    """``(results directory, checkpoint or None)`` from ``--out`` and ``--resume``."""
+    from dynnet import checkpoint
+
+    if args.resume is None:
+        if args.scenario is None or args.out is None:
+            raise _UsageError("run needs a SCENARIO and --out DIR (or --resume DIR)")
+        return Path(args.out), None
+    if args.out is not None and Path(args.out).resolve() != Path(args.resume).resolve():
+        raise _UsageError(f"--out {args.out!r} with --resume {args.resume!r}: a resumed run "
+                          "writes its results where its checkpoint is; leave out --out")
+    return Path(args.resume), checkpoint.load(Path(args.resume) / checkpoint.CHECKPOINT)
+
+
 def _command_run(args, stdout, stderr) -> int:
-    from dynnet.results import write_results
+    from dynnet import checkpoint
+    from dynnet.results import check_out_dir, write_results
     from dynnet.scenarios import load_scenario
 
     overrides = _overrides(args)
     if not args.no_figures and importlib.util.find_spec("matplotlib") is None:
         raise _UsageError("the figures need matplotlib (pip install matplotlib), or pass "
                           "--no-figures")  # fmt: skip
-    scenario = load_scenario(args.scenario)
+    every = args.checkpoint_every
+    if every is not None and every < 0:
+        raise _UsageError(f"--checkpoint-every {every}: must be >= 0 (0: only when interrupted)")
+    out, saved = _resume_target(args)
+    scenario = load_scenario(args.scenario) if args.scenario is not None else saved.scenario()
+    if saved is not None:  # the checkpoint's settings, unless given again
+        overrides = {**saved.identity["settings"],
+                     **{k: v for k, v in overrides.items() if v is not None}}  # fmt: skip
     settings = scenario.run_settings(**overrides)  # validates before the slow part
+    check_out_dir(out)
     start = time.perf_counter()
     network = scenario.network()
     setup = time.perf_counter() - start
@@ -195,15 +233,27 @@ def _command_run(args, stdout, stderr) -> int:
     progress = None
     if not args.quiet and stderr.isatty():
         progress = _Progress(stderr, settings.get("max_rounds"))
-    start = time.perf_counter()
-    try:
-        result = scenario.run(callback=progress, network=network, trace=trace, **overrides)
-    finally:
-        if progress is not None:
-            progress.close()
-    wall = time.perf_counter() - start
-    out = write_results(result, scenario, args.out, wall, setup_time_s=setup,
-                        figures=not args.no_figures)  # fmt: skip
+    file = out / checkpoint.CHECKPOINT
+    scheduler = checkpoint.scheduler_for(scenario, network, settings, trace=trace)
+    identity = checkpoint.identity(scenario, settings, network)
+    if saved is not None:
+        checkpoint.require_same_run(saved, identity)
+    with checkpoint.SignalGuard() as guard:  # a signal: a checkpoint, then Interrupted
+        try:
+            result, wall = checkpoint.run_rounds(
+                scheduler, file, identity, resume=saved, callback=progress, guard=guard,
+                every=checkpoint.DEFAULT_EVERY if every is None else every,
+            )  # fmt: skip
+        finally:
+            if progress is not None:
+                progress.close()
+        guard.defer = False
+        try:
+            out = write_results(result, scenario, out, wall, setup_time_s=setup,
+                                figures=not args.no_figures)  # fmt: skip
+        except checkpoint.Interrupted as stop:
+            checkpoint.save(file, scheduler, identity, wall)  # the finished rounds
+            raise checkpoint.Interrupted(stop.signal, file, scheduler.rounds) from None
     if not args.quiet:
         print(
             f"{result.status}: {result.rounds} rounds in {wall:.2f} s, "
@@ -211,6 +261,10 @@ def _command_run(args, stdout, stderr) -> int:
             f"max residual force {result.max_residual_force:.4g} -> {out}",
             file=stdout,
         )
+    if args.require_converged and not result.converged:
+        print(f"{PROG}: not converged ({result.status}) and --require-converged: exit status "
+              f"{EXIT_NOT_CONVERGED}", file=stderr)  # fmt: skip
+        return EXIT_NOT_CONVERGED
     return EXIT_OK
 
 
@@ -311,6 +365,9 @@ def main(argv: Sequence[str] | None = None, *, stdout=None, stderr=None) -> int:
         if args.command == "export":
             return _command_export(args, stdout)
         return _command_scenario(args, stdout)
+    except Interrupted as stop:
+        print(f"{PROG}: {_interrupted(stop)}", file=stderr)
+        return stop.exit_status
     except KeyboardInterrupt:
         print(f"{PROG}: interrupted", file=stderr)
         return 130
@@ -329,6 +386,14 @@ def main(argv: Sequence[str] | None = None, *, stdout=None, stderr=None) -> int:
         print(f"{PROG}: internal error: {type(error).__name__}: {_one_line(str(error))}{hint}",
               file=stderr)  # fmt: skip
         return EXIT_INTERNAL
+
+
+def _interrupted(stop: Interrupted) -> str:
+    name = signal.Signals(stop.signal).name
+    if stop.checkpoint is None:
+        return f"interrupted by {name}: stopped at once (an earlier checkpoint, if any, is kept)"
+    return (f"interrupted by {name} after round {stop.rounds}: checkpoint written to "
+            f"{stop.checkpoint}; continue with: {PROG} run --resume {stop.checkpoint.parent}")
 
 
 def _one_line(message: str) -> str:

@@ -20,6 +20,22 @@ class DetectorError(DynnetError, ValueError):
     """A collision detector returned something that is not a valid Cv (section 2.2)."""
 
 
+class InputTypeError(InputError, TypeError):
+    """An argument of the wrong kind (not a network, not callable, not a Material, ...).
+
+    It is an :class:`InputError` and a :class:`TypeError`, so either ``except`` catches it.
+    """
+
+
+class MeshError(InputError):
+    """A surface mesh is damaged: not closed, not manifold, degenerate, inverted or not finite
+    (see :mod:`dynnet.mesh_checks`, which also repairs meshes)."""
+
+
+class ResourceError(InputError):
+    """The input would need more memory than is available (see :mod:`dynnet.limits`)."""
+
+
 def require(condition: bool, name: str, value: object, rule: str) -> None:
     """Raise :class:`InputError` naming ``name``, ``value`` and ``rule`` unless ``condition``.
 

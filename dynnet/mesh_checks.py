@@ -169,10 +169,10 @@ def mesh_problems(vertices, faces, *, closed: bool = True) -> list[MeshProblem]:
     return problems
 
 
-def require_sound_mesh(vertices, faces, name: str, value: object, *, closed: bool = True,
-                       hint: str = "") -> None:  # fmt: skip
-    """Raise :class:`~dynnet.errors.MeshError` naming ``name`` and ``value`` with every problem
-    of :func:`mesh_problems` and how to fix it.
+def require_sound_mesh(vertices, faces, name: str, value: object = None, *,
+                       closed: bool = True) -> None:  # fmt: skip
+    """Raise :class:`~dynnet.errors.MeshError` naming ``name`` (and ``value``, e.g. the file)
+    with every problem of :func:`mesh_problems` and how to fix it.
 
     >>> import numpy as np
     >>> from dynnet.meshes import subdivided_box
@@ -186,7 +186,8 @@ def require_sound_mesh(vertices, faces, name: str, value: object, *, closed: boo
     if problems:
         size = f"{len(np.asarray(vertices))} vertices, {len(np.asarray(faces))} faces"
         text = "; ".join(str(p) for p in problems)
-        raise MeshError(f"{name} = {value!r}: damaged mesh ({size}): {text}{hint}")
+        where = name if value is None else f"{name} = {value!r}"
+        raise MeshError(f"{where}: damaged mesh ({size}): {text}")
 
 
 def require_outward(positions: np.ndarray, faces: np.ndarray, face_object: np.ndarray,

@@ -22,6 +22,7 @@ from scipy.spatial import Delaunay, cKDTree
 
 from dynnet.errors import InputError, require
 from dynnet.material import Material
+from dynnet.mesh_checks import require_sound_mesh
 
 __all__ = [
     "Assembly",
@@ -863,6 +864,8 @@ class Body:
                 type(self.mesh).__name__, "must be a trimesh.Trimesh")  # fmt: skip
         require(len(self.mesh.vertices) > 0 and len(self.mesh.faces) > 0, f"{where}: mesh",
                 self.mesh, "must have vertices and triangles")  # fmt: skip
+        # finite vertices, face indices in range, no degenerate faces (dynnet.mesh_checks)
+        require_sound_mesh(self.mesh.vertices, self.mesh.faces, f"{where}: mesh", closed=False)
         require(isinstance(self.material, Material), f"{where}: material",
                 self.material, "must be a dynnet.Material")  # fmt: skip
         try:

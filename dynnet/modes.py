@@ -108,6 +108,8 @@ def resolve(mode: str, options: Mapping | None = None) -> dict:
             f"mode = {mode!r}: unknown mode; use one of {tuple(MODES)}"
             + (f" (did you mean {hint[0]!r}?)" if hint else "")
         )
+    if options is not None and not isinstance(options, Mapping):
+        raise InputError(f"options = {options!r}: must be a mapping of option names to values")
     resolved = dict(MODES[mode])
     for name, value in (options or {}).items():
         if name not in OPTIONS:

@@ -11,8 +11,9 @@ import numpy as np
 from dynnet import formulas
 from dynnet.collision.base import Correspondences, Topology
 from dynnet.edges import ExternalEdge, InternalEdge
-from dynnet.errors import InputError, require
+from dynnet.errors import InputError, InputTypeError, require
 from dynnet.material import Material
+from dynnet.mesh_checks import require_outward
 from dynnet.nodes import Node
 
 #: refuse to materialise more external edges than this (each is a Python object on the graph)
@@ -41,6 +42,14 @@ def _array(value, name: str, dtype, shape: tuple) -> np.ndarray:
     wanted = "(" + ", ".join("n" if s is None else str(s) for s in shape) + ")"
     require(ok, f"{name}.shape", array.shape, f"must be {wanted}")
     return array
+
+
+def _is_empty(value) -> bool:
+    """True for ``[]``, ``()`` and arrays of size 0 (``np.zeros((0, 2))``)."""
+    try:
+        return np.size(value) == 0
+    except (TypeError, ValueError):  # ragged: not empty, and _array explains what is wrong
+        return False
 
 
 class DynamicNetwork:
@@ -188,8 +197,8 @@ class DynamicNetwork:
         require(bool(np.isin(st, (0, 1)).all()), "status", sorted(set(st.tolist())),
                 "Status must be 0 (fixed) or 1 (mobile) (section 2.5)")  # fmt: skip
         edges = (
-            _array(internal_edges, "internal_edges", np.int64, (None, 2))
-            if len(internal_edges) else np.zeros((0, 2), np.int64)
+            np.zeros((0, 2), np.int64) if _is_empty(internal_edges)
+            else _array(internal_edges, "internal_edges", np.int64, (None, 2))
         )  # fmt: skip
         if edges.size:
             require(bool(((edges >= 0) & (edges < n)).all()), "internal_edges",
@@ -203,12 +212,15 @@ class DynamicNetwork:
             edges = np.unique(np.sort(edges, axis=1), axis=0)
         if isinstance(materials, Material):
             materials = (materials,) * n_objects
+        if not isinstance(materials, (list, tuple)):
+            raise InputTypeError(f"materials = {materials!r}: must be a dynnet.Material or a "
+                                 "sequence of them, one per object")  # fmt: skip
         materials = tuple(materials)
         require(len(materials) == n_objects, "materials", f"{len(materials)} given",
                 f"need one Material per object ({n_objects})")  # fmt: skip
         for m in materials:
             if not isinstance(m, Material):
-                raise TypeError(f"materials: {m!r} is not a dynnet.Material")
+                raise InputTypeError(f"materials: {m!r} is not a dynnet.Material")
         face_object = None
         if faces is not None:
             faces = _array(faces, "faces", np.int64, (None, 3))
@@ -218,6 +230,8 @@ class DynamicNetwork:
             mixed = (obj[faces[:, 1]] != face_object) | (obj[faces[:, 2]] != face_object)
             require(not mixed.any(), "faces", "a face spanning two objects",
                     "each triangle's vertices belong to one object")  # fmt: skip
+            require_outward(P, faces, face_object, names if names is not None else
+                            [f"object{i}" for i in range(n_objects)])  # fmt: skip
             faces.setflags(write=False)
             face_object.setflags(write=False)
         if external_input is None:

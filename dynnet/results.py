@@ -12,13 +12,14 @@ import os
 import re
 import shutil
 import tempfile
+import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from dynnet.errors import InputError
+from dynnet.errors import InputError, InputTypeError
 
 __all__ = [
     "FORMAT_NAME",
@@ -31,6 +32,8 @@ __all__ = [
     "write_results",
 ]
 
+#: the arrays every state.npz has (read_results refuses one without them)
+_REQUIRED_ARRAYS = ("rest_positions", "positions", "status", "object_index", "object_names")
 FORMAT_NAME = "dynnet-results"
 #: bumped only on incompatible changes (new keys may be added without a bump)
 FORMAT_VERSION = 1
@@ -353,6 +356,8 @@ def read_results(directory: str | os.PathLike) -> Results:
     """Load a directory written by :func:`write_results` (``np.load`` with pickles refused)."""
     import trimesh
 
+    if not isinstance(directory, (str, os.PathLike)):
+        raise InputTypeError(f"directory = {directory!r}: must be a path (str or os.PathLike)")
     directory = Path(directory)
     report_file, state_file = directory / REPORT, directory / STATE
     for file in (report_file, state_file):
@@ -362,11 +367,25 @@ def read_results(directory: str | os.PathLike) -> Results:
         report = json.loads(report_file.read_text(encoding="utf-8"))
     except (json.JSONDecodeError, UnicodeDecodeError) as error:
         raise InputError(f"{report_file}: not valid JSON: {error}") from None
-    with np.load(state_file, allow_pickle=False) as data:
-        arrays = {name: data[name] for name in data.files}
+    if not isinstance(report, dict):
+        raise InputError(f"{report_file}: holds a {type(report).__name__}, not a report object")
+    try:
+        with np.load(state_file, allow_pickle=False) as data:
+            arrays = {name: data[name] for name in data.files}
+    except (ValueError, OSError, EOFError, zipfile.BadZipFile) as error:
+        # allow_pickle=False refuses object arrays and pickles with a ValueError
+        raise InputError(f"{state_file}: not a dynnet state.npz (numpy arrays without "
+                         f"pickles): {error}") from None  # fmt: skip
+    missing = [name for name in _REQUIRED_ARRAYS if name not in arrays]
+    if missing:
+        raise InputError(f"{state_file}: lacks the arrays {', '.join(missing)}; not written by "
+                         "dynnet.results.write_results")  # fmt: skip
     meshes = {}
-    for name in arrays.get("object_names", []):
+    for name in arrays["object_names"]:
         file = directory / mesh_file_name(str(name))
         if file.is_file():
-            meshes[str(name)] = trimesh.load(file, force="mesh", process=False)
+            try:
+                meshes[str(name)] = trimesh.load(file, force="mesh", process=False)
+            except Exception as error:  # noqa: BLE001 - trimesh raises many kinds on bad files
+                raise InputError(f"{file}: cannot be read as a mesh: {error}") from None
     return Results(report=report, arrays=arrays, meshes=meshes, directory=directory)

@@ -32,7 +32,7 @@ from dynnet import formulas
 from dynnet.collision.base import Correspondences, Detector, FunctionDetector
 from dynnet.contact import CONTACT_MODELS
 from dynnet.engines.object import ObjectEngine
-from dynnet.errors import InputError, require
+from dynnet.errors import InputError, InputTypeError, require
 from dynnet.modes import resolve
 from dynnet.network import DynamicNetwork
 from dynnet.stability import spectrum
@@ -258,6 +258,11 @@ def _default_detector(options: dict, length: float):
     return NearestVertexDetector()
 
 
+def _check_callback(callback) -> None:
+    require(callback is None or callable(callback), "callback", callback,
+            "must be None or a function of one RoundRecord")  # fmt: skip
+
+
 def _takes_one_argument(function: Callable) -> bool:
     """True for a plain ``Cv(positions)`` function (wrapped in FunctionDetector)."""
     try:
@@ -292,7 +297,7 @@ class Scheduler:
         engine: str = "object",
     ):
         if not isinstance(network, DynamicNetwork):
-            raise TypeError(f"network: {type(network).__name__} is not a DynamicNetwork")
+            raise InputTypeError(f"network: {type(network).__name__} is not a DynamicNetwork")
         self.mode = mode
         self.options = resolve(mode, options)
         opts = self.options
@@ -300,7 +305,9 @@ class Scheduler:
         if detector is None:
             detector = _default_detector(opts, length)
         elif not callable(detector):
-            raise TypeError(f"detector = {detector!r}: must be callable (see dynnet.collision)")
+            raise InputTypeError(
+                f"detector = {detector!r}: must be callable (see dynnet.collision)"
+            )
         elif _takes_one_argument(detector):
             detector = FunctionDetector(detector)
         self.network = network
@@ -314,6 +321,7 @@ class Scheduler:
         require(isinstance(max_rounds, int) and not isinstance(max_rounds, bool)
                 and max_rounds >= 0, "max_rounds", max_rounds, "must be an int >= 0")  # fmt: skip
         self.max_rounds = max_rounds
+        GammaBetaStep(gamma, beta)  # section 2.9's ranges hold whichever step rule is used
         engines = _engine_classes()
         require(engine in engines, "engine", engine, f"one of {tuple(engines)}")
         model_class = CONTACT_MODELS[opts["contact"]]
@@ -481,6 +489,7 @@ class Scheduler:
 
         Engines that keep arrays write the network's nodes once, at the end, not every round.
         """
+        _check_callback(callback)
         if hasattr(self.engine, "live"):
             self.engine.live = False
         self.initialise()
@@ -552,8 +561,12 @@ def run(
     ``engine="direct"`` solves the converging mode's equilibrium directly instead of running
     rounds (:func:`dynnet.direct.solve_equilibrium`; ``alpha``, ``gamma``, ``beta`` do not apply).
     """
+    _check_callback(callback)
     if engine == "direct":
         from dynnet.direct import solve_equilibrium
+
+        require(isinstance(max_rounds, int) and not isinstance(max_rounds, bool)
+                and max_rounds >= 0, "max_rounds", max_rounds, "must be an int >= 0")  # fmt: skip
 
         require(mode == "converging", "mode", mode,
                 "engine='direct' solves the converging mode's equilibrium")  # fmt: skip

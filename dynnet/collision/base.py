@@ -14,7 +14,7 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-from dynnet.errors import DetectorError
+from dynnet.errors import DetectorError, InputError, InputTypeError
 
 
 @dataclass(frozen=True, eq=False)
@@ -46,6 +46,19 @@ class Topology:
     @property
     def n_objects(self) -> int:
         return int(self.object_index.max()) + 1
+
+    def check_positions(self, positions) -> np.ndarray:
+        """``positions`` as an ``(n_nodes, 3)`` finite float array, else an InputError."""
+        from dynnet.errors import require
+
+        try:
+            positions = np.asarray(positions, dtype=float)
+        except (TypeError, ValueError) as error:
+            raise InputError(f"positions: cannot be read as a float array ({error})") from None
+        require(positions.shape == (self.n_nodes, 3), "positions", positions.shape,
+                f"positions must be ({self.n_nodes}, 3): one row per node")  # fmt: skip
+        require(bool(np.isfinite(positions).all()), "positions", "non-finite", "must be finite")
+        return positions
 
     def object_faces(self, obj: int) -> np.ndarray:
         """The ``(f, 3)`` faces of object ``obj``; raises when the network has no faces."""
@@ -293,7 +306,7 @@ class FunctionDetector:
 
     def __init__(self, function: Callable[[np.ndarray], Mapping[int, Iterable[int]]]):
         if not callable(function):
-            raise TypeError(f"function = {function!r}: a detector must be callable")
+            raise InputTypeError(f"function = {function!r}: a detector must be callable")
         self.function = function
 
     def __call__(self, positions: np.ndarray, topology: Topology) -> Correspondences:

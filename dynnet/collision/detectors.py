@@ -85,6 +85,7 @@ class _MeshDetector:
             backend,
             f"use 'auto' or one of {geometry.INSIDE_BACKENDS}",
         )
+        require(isinstance(cull, (bool, np.bool_)), "cull", cull, "must be True or False")
         self.backend = backend
         self.cull = bool(cull)
         self._topology: Topology | None = None
@@ -123,14 +124,7 @@ class _MeshDetector:
         return found
 
     def __call__(self, positions, topology: Topology) -> Correspondences:
-        positions = np.asarray(positions, dtype=float)
-        require(
-            positions.shape == (topology.n_nodes, 3),
-            "positions",
-            positions.shape,
-            f"positions must be ({topology.n_nodes}, 3): one row per node",
-        )
-        require(bool(np.isfinite(positions).all()), "positions", "non-finite", "must be finite")
+        positions = topology.check_positions(positions)
         layout = self.layout(topology)
         found = self.penetrating(positions, topology)
         vertex_parts, target_parts = [], []

@@ -250,9 +250,9 @@ class SurfacePointDetector:
     ) -> Correspondences:
         if topology.faces is None or topology.face_object is None:
             topology.object_faces(0)  # raises the "needs faces" error
+        positions = topology.check_positions(positions)
         if not self.fast:
             return self.reference(positions, topology, previous)
-        positions = np.asarray(positions, dtype=float)
         static = self._static_for(topology, positions)
         epoch = self._epoch
         if epoch is None or epoch.static is not static or epoch.positions.shape != positions.shape:
@@ -312,7 +312,7 @@ class SurfacePointDetector:
         faces_all = topology.faces
         if faces_all is None or topology.face_object is None:
             topology.object_faces(0)  # raises the "needs faces" error
-        positions = np.asarray(positions, dtype=float)
+        positions = topology.check_positions(positions)
         keep_previous = self._keeps(previous)
         found = []
         for other in range(topology.n_objects):

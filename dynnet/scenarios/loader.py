@@ -25,7 +25,7 @@ from typing import Any
 
 import numpy as np
 
-from dynnet.errors import InputError
+from dynnet.errors import InputError, InputTypeError
 from dynnet.material import Material
 
 __all__ = [
@@ -734,10 +734,12 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
         is_path = (name_or_path.endswith(".toml") or "/" in name_or_path or "\\" in name_or_path
                    or Path(name_or_path).is_file())  # fmt: skip
     else:
-        raise TypeError(f"name_or_path = {name_or_path!r}: must be a str or Path")
+        raise InputTypeError(f"name_or_path = {name_or_path!r}: must be a str or Path")
     if not is_path:
         return parse_scenario(builtin_source(name_or_path), name=name_or_path)
     file = Path(name_or_path).expanduser()
+    if file.is_dir():
+        raise InputError(f"scenario file {str(name_or_path)!r}: is a directory, not a .toml file")
     if not file.is_file():
         raise InputError(f"scenario file {str(name_or_path)!r}: not found")
     try:

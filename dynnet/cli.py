@@ -3,7 +3,7 @@
 ::
 
     dynnet run SCENARIO --out DIR [--engine object|vectorized] [--mode MODE] [--max-rounds N]
-                                  [--alpha A] [--quiet] [--debug]
+                                  [--alpha A] [--repair] [--quiet] [--debug]
     dynnet scenario list
     dynnet scenario show NAME
 
@@ -77,6 +77,9 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--quiet", action="store_true",
                      help="no progress display and no summary line")  # fmt: skip
     run.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    run.add_argument("--repair", action="store_true",
+                     help="repair damaged mesh files (merge duplicate vertices, drop degenerate "
+                     "faces, fix winding and normals, fill holes) and print what changed")  # fmt: skip
     run.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
                      help="show tracebacks on errors")  # fmt: skip
 
@@ -158,11 +161,15 @@ def _command_run(args, stdout, stderr) -> int:
     if not args.no_figures and importlib.util.find_spec("matplotlib") is None:
         raise _UsageError("the figures need matplotlib (pip install matplotlib), or pass "
                           "--no-figures")  # fmt: skip
-    scenario = load_scenario(args.scenario)
+    scenario = load_scenario(args.scenario, repair=args.repair)
     settings = scenario.run_settings(**overrides)  # validates before the slow part
     start = time.perf_counter()
     network = scenario.network()
     setup = time.perf_counter() - start
+    if not args.quiet:
+        for name, changes in scenario.mesh_repairs().items():
+            done = ", ".join(f"{what.replace('_', ' ')}: {n}" for what, n in changes.items())
+            print(f"repaired the mesh of {name}: {done or 'nothing to repair'}", file=stdout)
     progress = None
     if not args.quiet and stderr.isatty():
         progress = _Progress(stderr, settings.get("max_rounds"))

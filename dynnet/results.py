@@ -184,6 +184,7 @@ def _report(result, scenario, arrays, wall_time_s: float, setup_time_s: float | 
         "active_external_edges": int(net.active_external_edges),
         "objects": objects,
         "surface_crossings": _crossings(arrays),
+        "mesh_repairs": _jsonable(getattr(scenario, "mesh_repairs", dict)()),
         "scenario": {
             "name": None if scenario is None else scenario.name,
             "text": None if scenario is None else scenario.source,

@@ -372,6 +372,8 @@ def _check_mesh(value: object, path: str, base_dir: Path | None) -> tuple[dict, 
         file = Path(given).expanduser()
         if not file.is_absolute():
             file = (base_dir or Path.cwd()) / file
+        if file.is_dir():
+            raise _fail(f"{path}.path", given, f"is a directory, not a mesh file ({file})")
         if not file.is_file():
             raise _fail(f"{path}.path", given, f"mesh file not found (looked for {file})")
         return table, file
@@ -464,27 +466,44 @@ def _check_object(value: object, i: int, base_dir: Path | None) -> ObjectSpec:
                       force)  # fmt: skip
 
 
-def _load_mesh(spec: ObjectSpec, path: str):
-    import trimesh
+def _load_mesh(spec: ObjectSpec, path: str, repair: bool = False) -> tuple[Any, dict | None]:
+    """The object's mesh and, for a file mesh loaded with ``repair``, what the repairs changed.
 
+    A file mesh must be a sound closed surface (:func:`dynnet.mesh_checks.mesh_problems`), as
+    the inside tests need; with ``repair`` trimesh's repairs are applied first."""
     from dynnet import meshes
 
-    if spec.mesh_file is not None:
+    if spec.mesh_file is None:
+        function, parameters = MESH_PRIMITIVES[spec.mesh["primitive"]]
+        kwargs = {k: v for k, v in spec.mesh.items() if k in parameters}
         try:
-            loaded = trimesh.load(spec.mesh_file, force="mesh", process=False)
-        except Exception as error:  # trimesh raises many kinds on unreadable files
-            raise _fail(f"{path}.path", spec.mesh["path"],
-                        f"could not be read as a triangle mesh: {error}") from None  # fmt: skip
-        if not isinstance(loaded, trimesh.Trimesh) or len(loaded.faces) == 0:
-            raise _fail(f"{path}.path", spec.mesh["path"], "holds no triangles")
-        return trimesh.Trimesh(np.asarray(loaded.vertices, dtype=float),
-                               np.asarray(loaded.faces, dtype=np.int64), process=False)  # fmt: skip
-    function, parameters = MESH_PRIMITIVES[spec.mesh["primitive"]]
-    kwargs = {k: v for k, v in spec.mesh.items() if k in parameters}
+            return getattr(meshes, function)(**kwargs), None
+        except InputError as error:
+            raise InputError(f"{path}: {error}") from None
+    from dynnet.mesh_checks import repair_mesh, require_sound_mesh
+
+    mesh = _read_mesh_file(spec, path)
+    changes = None
+    if repair:
+        mesh, changes = repair_mesh(mesh)
+    where = f"{path}.path" + (" (after --repair)" if repair else "")
+    require_sound_mesh(mesh.vertices, mesh.faces, where, spec.mesh["path"])
+    return mesh, changes
+
+
+def _read_mesh_file(spec: ObjectSpec, path: str):
+    """The file mesh as it is in the file (no processing: the vertex order is kept)."""
+    import trimesh
+
     try:
-        return getattr(meshes, function)(**kwargs)
-    except InputError as error:
-        raise InputError(f"{path}: {error}") from None
+        loaded = trimesh.load(spec.mesh_file, force="mesh", process=False)
+    except Exception as error:  # trimesh raises many kinds on unreadable files
+        raise _fail(f"{path}.path", spec.mesh["path"],
+                    f"could not be read as a triangle mesh: {error}") from None  # fmt: skip
+    if not isinstance(loaded, trimesh.Trimesh) or len(loaded.faces) == 0:
+        raise _fail(f"{path}.path", spec.mesh["path"], "holds no triangles")
+    return trimesh.Trimesh(np.asarray(loaded.vertices, dtype=float),
+                           np.asarray(loaded.faces, dtype=np.int64), process=False)  # fmt: skip
 
 
 # --------------------------------------------------------------------------------------------
@@ -516,6 +535,9 @@ class Scenario:
     detector_modes : tuple of str or None
         The ``[detector] modes``: the detector is used only in these modes (others use
         :func:`dynnet.run`'s default detector); None: in every mode.
+    repair : bool
+        Repair damaged mesh files (:func:`dynnet.mesh_checks.repair_mesh`) instead of refusing
+        them; :meth:`mesh_repairs` says what changed.
     solver : dict
         The ``[solver]`` table, keys valid for :func:`dynnet.run`.
     seed : int
@@ -533,6 +555,7 @@ class Scenario:
     seed: int
     description: str = ""
     detector_modes: tuple[str, ...] | None = None
+    repair: bool = False
 
     def __eq__(self, other: object) -> bool:
         if not isinstance(other, Scenario):
@@ -569,9 +592,12 @@ class Scenario:
         from dynnet.meshes import Body, interior_grid, interior_random
 
         bodies = []
+        repairs = {}
         for i, spec in enumerate(self.objects):
             path = f"objects[{i}]"
-            mesh = _load_mesh(spec, f"{path}.mesh")
+            mesh, changes = _load_mesh(spec, f"{path}.mesh", self.repair)
+            if changes is not None:
+                repairs[spec.name] = changes
             interior = None
             if spec.interior is not None:
                 placed = mesh.copy()
@@ -596,7 +622,17 @@ class Scenario:
                                    edge_rule=self.object_edge_rule(i)))  # fmt: skip
             except InputError as error:
                 raise InputError(f"{path}: {error}") from None
+        self.__dict__["_mesh_repairs"] = repairs
         return bodies
+
+    def mesh_repairs(self) -> dict[str, dict[str, int]]:
+        """``{object name: {repair: count}}`` of the mesh files repaired (``repair=True``), as
+        :meth:`bodies` found them; empty without ``repair`` or when only primitives are used."""
+        if not self.repair:
+            return {}
+        if "_mesh_repairs" not in self.__dict__:
+            self.bodies()
+        return dict(self.__dict__["_mesh_repairs"])
 
     def external_input(self, bodies: list | None = None) -> np.ndarray | None:
         """``s(v,in)`` (section 2.8) of every node from the objects' ``force``, or None."""
@@ -658,10 +694,13 @@ class Scenario:
 
 def parse_scenario(
     text: str, *, base_dir: str | Path | None = None, name: str | None = None,
-    path: Path | None = None,
+    path: Path | None = None, repair: bool = False,
 ) -> Scenario:  # fmt: skip
     """Parse and validate scenario TOML ``text``; mesh paths are relative to ``base_dir``
-    (default: the current directory)."""
+    (default: the current directory). With ``repair``, damaged mesh files are repaired
+    (:func:`dynnet.mesh_checks.repair_mesh`) instead of refused."""
+    if not isinstance(text, str):
+        raise InputTypeError(f"text = {type(text).__name__}: scenario TOML must be a str")
     where = str(path) if path is not None else (name or "<scenario>")
     try:
         data = tomllib.loads(text)
@@ -694,7 +733,7 @@ def parse_scenario(
                     f"{', '.join(DETECTOR_KINDS)})")  # fmt: skip
     solver = _check_solver(data.get("solver", {}))
     scenario = Scenario(scenario_name, data, text, path, specs, rule, kind, params, solver, seed,
-                        description, modes)  # fmt: skip
+                        description, modes, bool(repair))  # fmt: skip
     if kind is not None:  # validates the parameters (cheap: detectors are built lazily)
         _build_detector(kind, params)
     return scenario
@@ -722,11 +761,13 @@ def builtin_source(name: str) -> str:
     return resources.files(_BUILTIN_PACKAGE).joinpath(f"{name}.toml").read_text(encoding="utf-8")
 
 
-def load_scenario(name_or_path: str | Path) -> Scenario:
+def load_scenario(name_or_path: str | Path, *, repair: bool = False) -> Scenario:
     """A built-in scenario by name (see :func:`builtin_scenarios`), or a TOML file by path.
 
     A string that names an existing file, ends in ``.toml`` or contains a path separator is a
-    path; mesh paths inside the file are relative to the file's directory.
+    path; mesh paths inside the file are relative to the file's directory. Mesh files must be
+    sound closed surfaces; with ``repair`` damaged ones are repaired instead
+    (:meth:`Scenario.mesh_repairs` says what changed).
     """
     if isinstance(name_or_path, Path):
         is_path = True
@@ -736,7 +777,7 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
     else:
         raise InputTypeError(f"name_or_path = {name_or_path!r}: must be a str or Path")
     if not is_path:
-        return parse_scenario(builtin_source(name_or_path), name=name_or_path)
+        return parse_scenario(builtin_source(name_or_path), name=name_or_path, repair=repair)
     file = Path(name_or_path).expanduser()
     if file.is_dir():
         raise InputError(f"scenario file {str(name_or_path)!r}: is a directory, not a .toml file")
@@ -746,7 +787,7 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
         text = file.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as error:
         raise InputError(f"scenario file {str(name_or_path)!r}: cannot be read: {error}") from None
-    return parse_scenario(text, base_dir=file.resolve().parent, path=file)
+    return parse_scenario(text, base_dir=file.resolve().parent, path=file, repair=repair)
 
 
 # --------------------------------------------------------------------------------------------

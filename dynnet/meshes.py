@@ -21,6 +21,7 @@ import trimesh
 from scipy.spatial import Delaunay, cKDTree
 
 from dynnet.errors import InputError, require
+from dynnet.limits import mesh_bytes, require_memory
 from dynnet.material import Material
 from dynnet.mesh_checks import require_sound_mesh
 
@@ -164,6 +165,8 @@ def uv_sphere(radius: float = 1.0, segments: int = 32, rings: int = 32) -> trime
     segments = _count(segments, "segments", 3)
     rings = _count(rings, "rings", 1)
     s, r = segments, rings
+    require_memory(mesh_bytes(s * r + 2, 2 * s * r), f"uv_sphere(segments={s}, rings={r})",
+                   "use fewer segments or rings")  # fmt: skip
     theta = np.pi * np.arange(1, r + 1) / (r + 1)  # polar angle from the south pole
     phi = 2.0 * np.pi * np.arange(s) / s
     sin_t, cos_t = np.sin(theta)[:, None], np.cos(theta)[:, None]
@@ -239,6 +242,8 @@ def subdivided_box(edge: float = 1.0, divisions: int = 1) -> trimesh.Trimesh:
     """
     edge = _positive(edge, "edge")
     d = _count(divisions, "divisions", 1)
+    require_memory(mesh_bytes(6 * d * d + 2, 12 * d * d), f"subdivided_box(divisions={d})",
+                   "use fewer divisions")  # fmt: skip
     n = d + 1
     # index of each surface lattice point, -1 inside
     k = np.arange(n)

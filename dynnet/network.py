@@ -12,6 +12,7 @@ from dynnet import formulas
 from dynnet.collision.base import Correspondences, Topology
 from dynnet.edges import ExternalEdge, InternalEdge
 from dynnet.errors import InputError, InputTypeError, require
+from dynnet.limits import network_bytes, require_memory
 from dynnet.material import Material
 from dynnet.mesh_checks import require_outward
 from dynnet.nodes import Node
@@ -254,6 +255,15 @@ class DynamicNetwork:
                 f"materialised, more than {MAX_MATERIALISED_EXTERNAL_EDGES}; leave it False, "
                 "which materialises only the active ones and gives identical rounds"
             )
+        materialised = conceptual if all_external_edges else 0
+        require_memory(
+            network_bytes(n, len(edges), materialised),
+            f"the network ({n} nodes, {len(edges)} internal edges"
+            + (f", {materialised} external edges)" if materialised else ")"),
+            "leave all_external_edges False (only the active external edges are materialised; "
+            "the rounds are identical)" if materialised else "use coarser meshes or fewer "
+            "interior points",
+        )  # fmt: skip
         return cls(P, obj, st, edges, materials, faces, face_object, s_in,
                    bool(all_external_edges), names)  # fmt: skip
 

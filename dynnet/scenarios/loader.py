@@ -183,7 +183,7 @@ def _check_mode(table: dict, path: str) -> None:
     try:
         resolve(mode, options)
     except InputError as error:
-        raise InputError(f"{path}.{error}") from None
+        raise type(error)(f"{path}.{error}") from None
 
 
 def default_engine() -> str:
@@ -280,7 +280,7 @@ def _build_detector(kind: str, params: dict, path: str = "detector"):
     try:
         return cls(**{k: _toml_to_python(v) for k, v in params.items()})
     except InputError as error:
-        raise InputError(f"{path}: {error}") from None
+        raise type(error)(f"{path}: {error}") from None
     except (TypeError, ValueError) as error:
         raise InputError(f"{path} = {params!r}: {cls.__name__} refused it: {error}") from None
 
@@ -412,7 +412,7 @@ def _check_fixed(value: object, path: str):
     try:
         _check_fixed_spec(spec)
     except InputError as error:
-        raise InputError(f"{path}: {error}") from None
+        raise type(error)(f"{path}: {error}") from None
     return spec
 
 
@@ -479,7 +479,7 @@ def _load_mesh(spec: ObjectSpec, path: str, repair: bool = False) -> tuple[Any, 
         try:
             return getattr(meshes, function)(**kwargs), None
         except InputError as error:
-            raise InputError(f"{path}: {error}") from None
+            raise type(error)(f"{path}: {error}") from None
     from dynnet.mesh_checks import repair_mesh, require_sound_mesh
 
     mesh = _read_mesh_file(spec, path)
@@ -489,6 +489,20 @@ def _load_mesh(spec: ObjectSpec, path: str, repair: bool = False) -> tuple[Any, 
     where = f"{path}.path" + (" (after --repair)" if repair else "")
     require_sound_mesh(mesh.vertices, mesh.faces, where, spec.mesh["path"])
     return mesh, changes
+
+
+def _primitive_size(mesh: dict) -> tuple[int, int, float, float]:
+    """Vertices, faces, bounding-box edge and the share of the box inside, of a primitive."""
+    from dynnet import meshes
+
+    function, _ = MESH_PRIMITIVES[mesh["primitive"]]
+    parameters = inspect.signature(getattr(meshes, function)).parameters
+    given = {**{k: p.default for k, p in parameters.items()}, **mesh}
+    if "radius" in given:  # the UV spheres (the paper's: 32 x 32)
+        s, r = given.get("segments", 32), given.get("rings", 32)
+        return s * r + 2, 2 * s * r, 2.0 * float(given["radius"]), math.pi / 6.0
+    d = given.get("divisions", 16)  # the boxes (the paper's cube: 16 x 16 per face)
+    return 6 * d * d + 2, 12 * d * d, float(given["edge"]), 1.0
 
 
 def _read_mesh_file(spec: ObjectSpec, path: str):
@@ -591,6 +605,7 @@ class Scenario:
         sampled; deterministic)."""
         from dynnet.meshes import Body, interior_grid, interior_random
 
+        self.require_memory()
         bodies = []
         repairs = {}
         for i, spec in enumerate(self.objects):
@@ -615,15 +630,39 @@ class Scenario:
                             float(table.get("margin", 0.0)),
                         )  # fmt: skip
                 except InputError as error:
-                    raise InputError(f"{path}.interior: {error}") from None
+                    raise type(error)(f"{path}.interior: {error}") from None
             try:
                 bodies.append(Body(spec.name, mesh, spec.material, fixed=spec.fixed,
                                    interior=interior, translation=spec.translation,
                                    edge_rule=self.object_edge_rule(i)))  # fmt: skip
             except InputError as error:
-                raise InputError(f"{path}: {error}") from None
+                raise type(error)(f"{path}: {error}") from None
         self.__dict__["_mesh_repairs"] = repairs
         return bodies
+
+    def require_memory(self) -> None:
+        """Refuse (:class:`~dynnet.errors.ResourceError`) a scenario whose primitive meshes,
+        interior points and network would not fit in the available memory, before building
+        anything (:mod:`dynnet.limits`; mesh files are counted once loaded)."""
+        from dynnet.limits import mesh_bytes, network_bytes, require_memory
+
+        needed, nodes = 0, 0
+        for i, spec in enumerate(self.objects):
+            if spec.mesh_file is not None:
+                continue
+            vertices, faces, extent, share = _primitive_size(spec.mesh)
+            interior = 0
+            if spec.interior is not None and "grid" in spec.interior:
+                interior = int(share * (extent / float(spec.interior["grid"])) ** 3)
+            elif spec.interior is not None:
+                interior = int(spec.interior["random"])
+            per_node = 3 if self.object_edge_rule(i) == "faces" else 7  # Delaunay: ~7 per node
+            needed += mesh_bytes(vertices, faces)
+            needed += network_bytes(vertices + interior, per_node * (vertices + interior))
+            nodes += vertices + interior
+        require_memory(needed, f"scenario {self.name!r} (about {nodes} nodes)",
+                       "use coarser meshes (fewer segments, rings or divisions) or a larger "
+                       "interior grid spacing")  # fmt: skip
 
     def mesh_repairs(self) -> dict[str, dict[str, int]]:
         """``{object name: {repair: count}}`` of the mesh files repaired (``repair=True``), as
@@ -654,7 +693,7 @@ class Scenario:
             # each body carries its rule (its own, else the top-level one, else "faces")
             return DynamicNetwork.from_meshes(bodies, None, self.external_input(bodies))
         except InputError as error:
-            raise InputError(f"objects: {error}") from None
+            raise type(error)(f"objects: {error}") from None
 
     def mode(self, settings: Mapping | None = None) -> str:
         """The mode a run with ``settings`` (default: :attr:`solver`) uses: its ``mode``, else

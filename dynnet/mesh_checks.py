@@ -110,8 +110,9 @@ def mesh_problems(vertices, faces, *, closed: bool = True) -> list[MeshProblem]:
     good = v[finite]
     diag = float(np.linalg.norm(np.ptp(good, axis=0))) if len(good) else 0.0
     corners = v[f]
-    area = 0.5 * np.linalg.norm(np.cross(corners[:, 1] - corners[:, 0],
-                                         corners[:, 2] - corners[:, 0]), axis=1)  # fmt: skip
+    with np.errstate(invalid="ignore", over="ignore"):  # non-finite vertices: reported above
+        area = 0.5 * np.linalg.norm(np.cross(corners[:, 1] - corners[:, 0],
+                                             corners[:, 2] - corners[:, 0]), axis=1)  # fmt: skip
     repeated = (f[:, 0] == f[:, 1]) | (f[:, 1] == f[:, 2]) | (f[:, 2] == f[:, 0])
     flat = repeated | (np.isfinite(area) & (area <= DEGENERATE_AREA * diag**2))
     if flat.any():

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse as sp
-from scipy.sparse.linalg import ArpackNoConvergence, eigsh
+from scipy.sparse.linalg import ArpackError, ArpackNoConvergence, eigsh
 
 from dynnet.network import DynamicNetwork
 
@@ -82,12 +82,16 @@ def spectrum(network: DynamicNetwork, weights: np.ndarray | None = None) -> Spec
         values = np.linalg.eigvalsh(L.toarray())
         top, bottom = float(values[-1]), float(values[0])
     else:
+        start = np.ones(size)  # a fixed start vector: the same alpha every run
         try:
-            start = np.ones(size)  # a fixed start vector: the same alpha every run
             top = float(eigsh(L, k=1, which="LA", return_eigenvectors=False, tol=1e-3,
                               v0=start)[0])  # fmt: skip
         except ArpackNoConvergence as error:  # pragma: no cover - safety net
             top = float(np.max(error.eigenvalues))
+        except ArpackError:  # L @ ones = 0 when no node is fixed: start off the null space
+            start = np.linspace(1.0, 2.0, size)
+            top = float(eigsh(L, k=1, which="LA", return_eigenvectors=False, tol=1e-3,
+                              v0=start)[0])  # fmt: skip
         try:
             bottom = float(eigsh(L, k=1, sigma=-1e-6 * top, which="LM",
                                  return_eigenvectors=False, tol=1e-3, v0=start)[0])  # fmt: skip

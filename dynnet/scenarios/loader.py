@@ -378,7 +378,7 @@ def _check_mesh(value: object, path: str, base_dir: Path | None) -> tuple[dict, 
             raise _fail(f"{path}.path", given, f"mesh file not found (looked for {file})")
         return table, file
     primitive = table["primitive"]
-    if primitive not in MESH_PRIMITIVES:
+    if not isinstance(primitive, str) or primitive not in MESH_PRIMITIVES:
         raise _fail(f"{path}.primitive", primitive,
                     f"unknown primitive{_suggest(primitive, MESH_PRIMITIVES)} "
                     f"(known: {', '.join(MESH_PRIMITIVES)})")  # fmt: skip

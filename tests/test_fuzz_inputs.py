@@ -26,7 +26,8 @@ from dynnet.scenarios import parse_scenario, to_toml
 DEADLINE = timedelta(seconds=20)
 #: keeps every network the fuzzers build to a few hundred nodes (dynnet.limits)
 SMALL_MEMORY = "5M"
-FUZZ = settings(deadline=DEADLINE, max_examples=40,
+#: examples per property: the profile's (30 under "ci", 200 under "dev"; tests/conftest.py)
+FUZZ = settings(deadline=DEADLINE,
                 suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
 
 

@@ -79,7 +79,8 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     run.add_argument("--repair", action="store_true",
                      help="repair damaged mesh files (merge duplicate vertices, drop degenerate "
-                     "faces, fix winding and normals, fill holes) and print what changed")  # fmt: skip
+                     "faces, fix winding and normals, fill holes) and print what "
+                     "changed")  # fmt: skip
     run.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
                      help="show tracebacks on errors")  # fmt: skip
 

@@ -13,7 +13,7 @@ True
 ...     require_memory(network_bytes(10_000, 50_000), "the network", "use coarser meshes")
 Traceback (most recent call last):
 ...
-dynnet.errors.ResourceError: the network would need about 80.6 MB, more than the 1.0 MB available (DYNNET_MEMORY_LIMIT); use coarser meshes
+dynnet.errors.ResourceError: the network would need about 80.6 MB, more than the 1.0 MB ...
 """
 
 from __future__ import annotations

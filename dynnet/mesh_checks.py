@@ -181,7 +181,7 @@ def require_sound_mesh(vertices, faces, name: str, value: object = None, *,
     >>> require_sound_mesh(box.vertices, box.faces[:, ::-1], "mesh", "box.obj")
     Traceback (most recent call last):
     ...
-    dynnet.errors.MeshError: mesh = 'box.obj': damaged mesh (8 vertices, 12 faces): inverted: the enclosed volume is -8 < 0 (the normals point inward) (reverse every face's vertex order; --repair (dynnet run) or repair=True (load_scenario) fixes it)
+    dynnet.errors.MeshError: mesh = 'box.obj': damaged mesh (8 vertices, 12 faces): inverted: ...
     """
     problems = mesh_problems(vertices, faces, closed=closed)
     if problems:

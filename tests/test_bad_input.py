@@ -84,7 +84,8 @@ CASES = [
     ("positions text", lambda: arrays(rest_positions=[["a", "b", "c"]] * 4), InputError,
      r"rest_positions: cannot be read as an array of float64"),
     ("no nodes", lambda: arrays(rest_positions=np.zeros((0, 3)), object_index=[], status=[],
-                                internal_edges=[]), InputError, r"object_index = 'negative or empty'"),
+                                internal_edges=[]), InputError,
+     r"object_index = 'negative or empty'"),
     ("single object", lambda: arrays(object_index=[0, 0, 0, 0]), InputError,
      r"object_index = '1 object': a dynamic network needs at least two objects"),
     ("object ids gap", lambda: arrays(object_index=[0, 0, 2, 2]), InputError,
@@ -378,8 +379,11 @@ def test_a_network_that_would_not_fit_is_refused_before_it_is_built():
 def test_materialising_every_external_edge_is_estimated_and_refused():
     n = 100
     positions = np.random.default_rng(0).random((2 * n, 3))
-    build = lambda: DynamicNetwork.from_arrays(positions, np.repeat([0, 1], n), np.ones(2 * n, int),
-                                               [], MAT, all_external_edges=True)  # noqa: E731
+
+    def build():
+        return DynamicNetwork.from_arrays(positions, np.repeat([0, 1], n), np.ones(2 * n, int),
+                                          [], MAT, all_external_edges=True)
+
     with memory_limit("2M"):
         with pytest.raises(ResourceError, match=r"20000 external edges\) would need .*leave "
                            r"all_external_edges False"):

@@ -181,7 +181,7 @@ def test_the_valid_scenario_runs():
 
 
 @FUZZ
-@given(st.one_of(st.text(max_size=80), st.text(alphabet=string.printable + "[]={}\"'#", max_size=120)))
+@given(st.text(max_size=80) | st.text(alphabet=string.printable + "[]={}\"'#", max_size=120))
 def test_random_text_is_refused_as_toml_or_scenario(text):
     """Junk text: a TOML syntax error or a scenario error, never anything else."""
     assert outcome(text) in ("InputError", "InputTypeError")

@@ -222,36 +222,16 @@ def damaged_meshes(draw):
     return v, f
 
 
-SCENE = """
-[[objects]]
-name = "ball"
-mesh = {{ path = "ball.obj" }}
-material = {{ k = 1.0 }}
-translation = [0.0, 0.0, 1.7]
-fixed = "z >= 2.2"
-
-[[objects]]
-name = "block"
-mesh = {{ primitive = "box", edge = 2.0, divisions = 2 }}
-material = {{ k = 1.0 }}
-fixed = "z <= -0.5"
-
-[solver]
-mode = "{mode}"
-"""
-
-
 @FUZZ
 @given(damaged_meshes(), st.booleans(), st.sampled_from(["converging", "paper"]))
-def test_damaged_mesh_files_are_refused_or_repaired_never_crash(tmp_path, mesh, repair, mode):
+def test_damaged_mesh_files_are_refused_or_repaired_never_crash(ball_file_scenario, mesh,
+                                                                repair, mode):
     """A sound file runs; a damaged one is refused with a MeshError unless repair=True, and a
     repaired mesh that is accepted has no problems left."""
     vertices, faces = mesh
-    with open(tmp_path / "ball.obj", "w") as file:
-        file.writelines(f"v {x} {y} {z}\n" for x, y, z in vertices)
-        file.writelines(f"f {a + 1} {b + 1} {c + 1}\n" for a, b, c in faces)
+    path = ball_file_scenario(vertices, faces, mode)
     sound = mesh_problems(vertices, faces) == []
-    got = outcome(SCENE.format(mode=mode), base_dir=tmp_path, repair=repair)
+    got = outcome(path.read_text(), base_dir=path.parent, repair=repair)
     if sound:
         assert got == "ran"
     elif not repair:
@@ -259,7 +239,7 @@ def test_damaged_mesh_files_are_refused_or_repaired_never_crash(tmp_path, mesh, 
     else:
         assert got in ("ran", "MeshError", "InputError")
         if got == "ran":
-            repaired = parse_scenario(SCENE.format(mode=mode), base_dir=tmp_path,
+            repaired = parse_scenario(path.read_text(), base_dir=path.parent,
                                       repair=True).bodies()[0].mesh  # fmt: skip
             assert mesh_problems(repaired.vertices, repaired.faces) == []
 

@@ -14,7 +14,7 @@ from dynnet.cli import main
 from dynnet.errors import DynnetError, MeshError
 from dynnet.mesh_checks import mesh_problems, repair_mesh, require_sound_mesh
 from dynnet.meshes import subdivided_box, uv_sphere
-from dynnet.scenarios import load_scenario, parse_scenario
+from dynnet.scenarios import load_scenario
 
 SPHERE = uv_sphere(1.0, 8, 5)
 V, F = np.asarray(SPHERE.vertices), np.asarray(SPHERE.faces)
@@ -106,50 +106,28 @@ def test_what_repair_cannot_fix_is_still_refused():
     assert "non-manifold" in [p.kind for p in mesh_problems(repaired.vertices, repaired.faces)]
 
 
-SCENE = """
-[[objects]]
-name = "ball"
-mesh = {{ path = "{mesh}" }}
-material = {{ k = 1.0 }}
-translation = [0.0, 0.0, 1.8]
-fixed = "z >= 2.0"
-
-[[objects]]
-name = "block"
-mesh = {{ primitive = "box", edge = 2.0, divisions = 3 }}
-material = {{ k = 1.0 }}
-fixed = "z <= -0.5"
-"""
-
-
 @pytest.mark.parametrize("name", DAMAGE)
-def test_scenario_refuses_a_damaged_file_and_repairs_it_on_request(tmp_path, name):
+def test_scenario_refuses_a_damaged_file_and_repairs_it_on_request(ball_file_scenario, name):
     vertices, faces, kinds, changes = DAMAGE[name]
-    with open(tmp_path / "ball.obj", "w") as file:  # OBJ keeps NaN and duplicates as written
-        file.writelines(f"v {float(x)} {float(y)} {float(z)}\n" for x, y, z in vertices)
-        file.writelines(f"f {a + 1} {b + 1} {c + 1}\n" for a, b, c in faces)
-    (tmp_path / "s.toml").write_text(SCENE.format(mesh="ball.obj"))
+    path = ball_file_scenario(vertices, faces)
     with pytest.raises(MeshError, match=r"objects\[0\].mesh.path = 'ball.obj': damaged mesh"):
-        load_scenario(tmp_path / "s.toml").network()
-    scenario = load_scenario(tmp_path / "s.toml", repair=True)
+        load_scenario(path).network()
+    scenario = load_scenario(path, repair=True)
     network = scenario.network()
     assert scenario.mesh_repairs() == {"ball": changes}
     assert network.n_nodes == len(V) - (name == "NaN vertex") + 56
 
 
-def test_repair_leaves_primitives_and_sound_files_alone(tmp_path):
-    SPHERE.export(tmp_path / "ball.obj")
-    scenario = parse_scenario(SCENE.format(mesh="ball.obj"), base_dir=tmp_path, repair=True)
+def test_repair_leaves_primitives_and_sound_files_alone(ball_file_scenario):
+    scenario = load_scenario(ball_file_scenario(V, F), repair=True)
     assert scenario.mesh_repairs() == {"ball": {}}
     assert np.allclose(scenario.bodies()[0].mesh.vertices, V)
     assert load_scenario("paper", repair=True).mesh_repairs() == {}
 
 
-def test_cli_repair_prints_what_changed_and_report_records_it(tmp_path):
-    trimesh.Trimesh(V, F[:, ::-1], process=False).export(tmp_path / "ball.obj")
-    (tmp_path / "s.toml").write_text(SCENE.format(mesh="ball.obj"))
-    argv = ["run", str(tmp_path / "s.toml"), "--out", str(tmp_path / "o"), "--no-figures",
-            "--max-rounds", "3"]  # fmt: skip
+def test_cli_repair_prints_what_changed_and_report_records_it(tmp_path, ball_file_scenario):
+    argv = ["run", str(ball_file_scenario(V, F[:, ::-1])), "--out", str(tmp_path / "o"),
+            "--no-figures", "--max-rounds", "3"]  # fmt: skip
     out, err = io.StringIO(), io.StringIO()
     assert main(argv, stdout=out, stderr=err) == 2
     assert "inverted: the enclosed volume is" in err.getvalue() and "--repair" in err.getvalue()

@@ -226,6 +226,12 @@ def main(argv: Sequence[str] | None = None, *, stdout=None, stderr=None) -> int:
     except KeyboardInterrupt:
         print(f"{PROG}: interrupted", file=stderr)
         return 130
+    except MemoryError:  # past the estimates of dynnet.limits
+        if debug:
+            traceback.print_exc(file=stderr)
+        print(f"{PROG}: error: out of memory: use coarser meshes or fewer interior points",
+              file=stderr)  # fmt: skip
+        return EXIT_INPUT
     except (_UsageError, DynnetError, OSError) as error:
         if debug:
             traceback.print_exc(file=stderr)

@@ -306,6 +306,37 @@ def test_mesh_paths_are_relative_to_the_scenario_file(tmp_path, monkeypatch):
         load_scenario(tmp_path / "s.toml")
 
 
+def test_unreadable_scenario_and_mesh_files_are_refused(tmp_path, monkeypatch):
+    """Files that exist but cannot be read (as root, chmod cannot make one: simulated)."""
+    BOX.export(tmp_path / "box.obj")
+    (tmp_path / "s.toml").write_text(SMALL.replace(
+        'mesh = { primitive = "box", edge = 2.0, divisions = 2 }', 'mesh = { path = "box.obj" }'))
+    scenario = load_scenario(tmp_path / "s.toml")
+
+    def denied(*args, **kwargs):
+        raise PermissionError(13, "Permission denied", str(args[0]))
+
+    monkeypatch.setattr(trimesh, "load", denied)
+    with pytest.raises(InputError, match=r"objects\[1\].mesh.path = 'box.obj': could not be read "
+                       r"as a triangle mesh: .*Permission denied"):
+        scenario.network()
+    monkeypatch.setattr(type(tmp_path), "read_text", denied)
+    with pytest.raises(InputError, match=r"scenario file '.*s.toml': cannot be read: .*Permission"):
+        load_scenario(tmp_path / "s.toml")
+
+
+def test_cli_out_of_memory_is_one_line_exit_2(monkeypatch):
+    import dynnet.scenarios
+
+    def exhausted(*args, **kwargs):
+        raise MemoryError
+
+    monkeypatch.setattr(dynnet.scenarios.Scenario, "network", exhausted)
+    code, out, err = cli(["run", "paper", "--out", "unused", "--no-figures"])
+    assert (code, out) == (2, "") and err == (
+        "dynnet: error: out of memory: use coarser meshes or fewer interior points\n")
+
+
 def test_nothing_is_unpickled_anywhere():
     """Every np.load in the package refuses pickles (grep of the source)."""
     root = os.path.dirname(dynnet.__file__)

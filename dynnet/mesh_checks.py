@@ -41,7 +41,8 @@ DEGENERATE_AREA = 1e-14
 #: Vertices closer than this fraction of the bounding-box diagonal are duplicates.
 DUPLICATE_DISTANCE = 1e-9
 
-_REPAIR_HINT = "--repair (dynnet run) or repair=True (load_scenario) fixes it"
+_REPAIR_HINT = ("--repair (dynnet run), repair=True (load_scenario) or "
+                "dynnet.mesh_checks.repair_mesh fixes it")
 
 
 @dataclass(frozen=True)
@@ -104,7 +105,8 @@ def mesh_problems(vertices, faces, *, closed: bool = True) -> list[MeshProblem]:
         problems.append(MeshProblem(
             "non-finite", int((~finite).sum()),
             f"{int((~finite).sum())} vertices are not finite (NaN or inf; e.g. vertex {first})",
-            "correct them in the file; --repair drops the faces that use them and fills the holes",
+            "correct them; the repairs (--repair, repair_mesh) drop the faces that use them and "
+            "fill the holes",
         ))  # fmt: skip
     used = np.unique(f)
     good = v[finite]
@@ -122,11 +124,16 @@ def mesh_problems(vertices, faces, *, closed: bool = True) -> list[MeshProblem]:
             f"{int(np.flatnonzero(flat)[0])})",
             f"remove them; {_REPAIR_HINT}",
         ))  # fmt: skip
-    if not closed:
-        return problems
     ok = finite[used]
     keys = np.round((v[used[ok]] - good.min(axis=0)) / max(DUPLICATE_DISTANCE * diag, 1e-300))
     duplicates = int(ok.sum() - len(np.unique(keys, axis=0))) if ok.any() else 0
+    duplicate = MeshProblem(
+        "duplicate-vertices", duplicates,
+        f"{duplicates} vertices duplicate others (two nodes at one place: the faces around "
+        "them are not joined)", f"merge them; {_REPAIR_HINT}",
+    )  # fmt: skip
+    if not closed:
+        return [*problems, duplicate] if duplicates else problems
     proper = f[~repeated]  # a face repeating a vertex has no proper edges
     tail, head = proper.reshape(-1), proper[:, [1, 2, 0]].reshape(-1)
     n = np.int64(len(v))
@@ -142,6 +149,8 @@ def mesh_problems(vertices, faces, *, closed: bool = True) -> list[MeshProblem]:
             "merge duplicate vertices and fill the holes; " + _REPAIR_HINT
             + " for duplicates and small holes",
         ))  # fmt: skip
+    if duplicates and not open_edges:
+        problems.append(duplicate)
     if crowded:
         problems.append(MeshProblem(
             "non-manifold", crowded, f"non-manifold: {crowded} edges are shared by more than two "

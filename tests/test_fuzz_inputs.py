@@ -247,13 +247,17 @@ def test_damaged_mesh_files_are_refused_or_repaired_never_crash(ball_file_scenar
 @FUZZ
 @given(damaged_meshes())
 def test_damaged_meshes_in_the_library_give_a_result_or_a_dynnet_error(mesh):
-    """The same damage through Body / from_meshes / run (open surfaces are allowed there: the
-    winding-number inside tests handle them); non-finite, degenerate and inverted ones are not."""
+    """The same damage through Body / from_meshes / run: refused (MeshError) exactly when
+    mesh_problems(closed=False) finds something (non-finite, degenerate, duplicate vertices) or
+    the surface is closed and inverted; open surfaces are allowed there (the winding-number
+    inside tests handle them)."""
     from dynnet import DynamicNetwork, Material, run
     from dynnet.meshes import Body, subdivided_box
 
     vertices, faces = mesh
     problems = {p.kind for p in mesh_problems(vertices, faces)}
+    refused = {p.kind for p in mesh_problems(vertices, faces, closed=False)} or (
+        problems & {"inverted"})
     try:
         with memory_limit(SMALL_MEMORY):
             network = DynamicNetwork.from_meshes([
@@ -262,10 +266,11 @@ def test_damaged_meshes_in_the_library_give_a_result_or_a_dynnet_error(mesh):
                 Body("block", subdivided_box(2.0, 2), Material(1.0), fixed="z <= -0.5"),
             ])  # fmt: skip
             result = run(network, max_rounds=2)
-    except DynnetError as error:
-        assert problems, f"a sound mesh was refused: {error}"
-        if isinstance(error, MeshError):
-            assert problems & {"non-finite", "degenerate-faces", "inverted"}, str(error)
+    except MeshError as error:
+        assert refused, f"a mesh the checks find no fault with was refused: {error}"
         return
-    assert not problems & {"non-finite", "degenerate-faces"}
+    except DynnetError as error:  # e.g. a detector refusing a run on a broken surface
+        assert problems, f"a sound mesh was refused: {error}"
+        return
+    assert not refused, f"accepted a mesh with {refused}"
     assert result.rounds <= 2

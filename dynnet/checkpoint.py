@@ -189,14 +189,16 @@ class Checkpoint:
     def rounds(self) -> int:
         return int(self.state["rounds"])
 
-    def scenario(self):
-        """The scenario the checkpoint was made with (parsed again from its text)."""
+    def scenario(self, repair: bool = False):
+        """The scenario the checkpoint was made with (parsed again from its text; ``repair`` as
+        ``dynnet run --repair``: a run made with it resumes with it)."""
         from dynnet.scenarios import parse_scenario
 
         recorded = self.identity["scenario"]
         path = None if recorded["path"] is None else Path(recorded["path"])
         return parse_scenario(recorded["text"], name=recorded["name"], path=path,
-                              base_dir=None if path is None else path.parent)  # fmt: skip
+                              base_dir=None if path is None else path.parent,
+                              repair=repair)  # fmt: skip
 
 
 def save(path: str | os.PathLike, scheduler, run_identity: dict, elapsed_s: float = 0.0) -> Path:

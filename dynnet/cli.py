@@ -3,9 +3,9 @@
 ::
 
     dynnet run SCENARIO --out DIR [--engine object|vectorized] [--mode MODE] [--max-rounds N]
-                                  [--alpha A] [--quiet] [--debug] [--checkpoint-every N]
+                                  [--alpha A] [--repair] [--quiet] [--debug] [--checkpoint-every N]
                                   [--require-converged]
-    dynnet run --resume DIR
+    dynnet run --resume DIR [--repair]
     dynnet scenario list
     dynnet scenario show NAME
     dynnet inspect DIR --node I [--round R] [--csv FILE | --json FILE]
@@ -87,6 +87,10 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--quiet", action="store_true",
                      help="no progress display and no summary line")  # fmt: skip
     run.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    run.add_argument("--repair", action="store_true",
+                     help="repair damaged mesh files (merge duplicate vertices, drop degenerate "
+                     "faces, fix winding and normals, fill holes) and print what "
+                     "changed")  # fmt: skip
     run.add_argument("--trace", default="all", metavar="all|none|I,J,...",
                      help="record these nodes' state every round into trace.npz (default: all; "
                      "thinned above 20,000 nodes)")  # fmt: skip
@@ -220,7 +224,8 @@ def _command_run(args, stdout, stderr) -> int:
     if every is not None and every < 0:
         raise _UsageError(f"--checkpoint-every {every}: must be >= 0 (0: only when interrupted)")
     out, saved = _resume_target(args)
-    scenario = load_scenario(args.scenario) if args.scenario is not None else saved.scenario()
+    scenario = (load_scenario(args.scenario, repair=args.repair) if args.scenario is not None
+                else saved.scenario(repair=args.repair))
     if saved is not None:  # the checkpoint's settings, unless given again
         overrides = {**saved.identity["settings"],
                      **{k: v for k, v in overrides.items() if v is not None}}  # fmt: skip
@@ -229,6 +234,10 @@ def _command_run(args, stdout, stderr) -> int:
     start = time.perf_counter()
     network = scenario.network()
     setup = time.perf_counter() - start
+    if not args.quiet:
+        for name, changes in scenario.mesh_repairs().items():
+            done = ", ".join(f"{what.replace('_', ' ')}: {n}" for what, n in changes.items())
+            print(f"repaired the mesh of {name}: {done or 'nothing to repair'}", file=stdout)
     trace = _trace(args, network, settings)
     progress = None
     if not args.quiet and stderr.isatty():
@@ -371,6 +380,12 @@ def main(argv: Sequence[str] | None = None, *, stdout=None, stderr=None) -> int:
     except KeyboardInterrupt:
         print(f"{PROG}: interrupted", file=stderr)
         return 130
+    except MemoryError:  # past the estimates of dynnet.limits
+        if debug:
+            traceback.print_exc(file=stderr)
+        print(f"{PROG}: error: out of memory: use coarser meshes or fewer interior points",
+              file=stderr)  # fmt: skip
+        return EXIT_INPUT
     except (_UsageError, DynnetError, OSError) as error:
         if debug:
             traceback.print_exc(file=stderr)

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse as sp
-from scipy.sparse.linalg import ArpackNoConvergence, eigsh
+from scipy.sparse.linalg import ArpackError, ArpackNoConvergence, eigsh
 
 from dynnet.network import DynamicNetwork
 
@@ -90,12 +90,16 @@ def spectrum(
         values = np.linalg.eigvalsh(L.toarray())
         top, bottom = float(values[-1]), float(values[0]) if smallest else None
     else:
+        start = np.ones(size)  # a fixed start vector: the same alpha every run
         try:
-            start = np.ones(size)  # a fixed start vector: the same alpha every run
             top = float(eigsh(L, k=1, which="LA", return_eigenvectors=False, tol=1e-3,
                               v0=start)[0])  # fmt: skip
         except ArpackNoConvergence as error:  # pragma: no cover - safety net
             top = float(np.max(error.eigenvalues))
+        except ArpackError:  # L @ ones = 0 when no node is fixed: start off the null space
+            start = np.linspace(1.0, 2.0, size)
+            top = float(eigsh(L, k=1, which="LA", return_eigenvectors=False, tol=1e-3,
+                              v0=start)[0])  # fmt: skip
         bottom = None
         try:
             if smallest:

@@ -57,9 +57,9 @@ def _run_accepts(name: str) -> bool:
 
 
 def _engine_names() -> list[str]:
-    from dynnet.scheduler import _engine_classes
+    from dynnet.scheduler import engine_names
 
-    return sorted(_engine_classes())
+    return list(engine_names())
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -212,7 +212,6 @@ def _resume_target(args):
 
 
 def _command_run(args, stdout, stderr) -> int:
-    from dynnet import checkpoint
     from dynnet.results import check_out_dir, write_results
     from dynnet.scenarios import load_scenario
 
@@ -230,6 +229,10 @@ def _command_run(args, stdout, stderr) -> int:
         overrides = {**saved.identity["settings"],
                      **{k: v for k, v in overrides.items() if v is not None}}  # fmt: skip
     settings = scenario.run_settings(**overrides)  # validates before the slow part
+    direct = settings["engine"] == "direct"
+    if direct and (saved is not None or every):
+        raise _UsageError("--engine direct solves the equilibrium without rounds: there is "
+                          "nothing to checkpoint or resume")  # fmt: skip
     check_out_dir(out)
     start = time.perf_counter()
     network = scenario.network()
@@ -238,10 +241,52 @@ def _command_run(args, stdout, stderr) -> int:
         for name, changes in scenario.mesh_repairs().items():
             done = ", ".join(f"{what.replace('_', ' ')}: {n}" for what, n in changes.items())
             print(f"repaired the mesh of {name}: {done or 'nothing to repair'}", file=stdout)
-    trace = _trace(args, network, settings)
+    trace = None if direct else _trace(args, network, settings)
     progress = None
     if not args.quiet and stderr.isatty():
         progress = _Progress(stderr, settings.get("max_rounds"))
+    if direct:
+        result, wall = _solve_directly(scenario, network, settings, progress)
+        out = write_results(result, scenario, out, wall, setup_time_s=setup,
+                            figures=not args.no_figures)  # fmt: skip
+    else:
+        result, wall, out = _run_rounds(args, scenario, network, settings, trace, progress, out,
+                                        saved, setup)  # fmt: skip
+    if not args.quiet:
+        print(
+            f"{result.status}: {result.rounds} rounds in {wall:.2f} s, "
+            f"max penetration {result.max_penetration:.4g}, "
+            f"max residual force {result.max_residual_force:.4g} -> {out}",
+            file=stdout,
+        )
+    if args.require_converged and not result.converged:
+        print(f"{PROG}: not converged ({result.status}) and --require-converged: exit status "
+              f"{EXIT_NOT_CONVERGED}", file=stderr)  # fmt: skip
+        return EXIT_NOT_CONVERGED
+    return EXIT_OK
+
+
+def _solve_directly(scenario, network, settings, progress):
+    """``(result, seconds)`` of ``--engine direct`` (:func:`dynnet.direct.solve_equilibrium`)."""
+    from dynnet.scheduler import run
+
+    start = time.perf_counter()
+    try:
+        result = run(network, scenario.detector(scenario.mode(settings)), callback=progress,
+                     **settings)  # fmt: skip
+    finally:
+        if progress is not None:
+            progress.close()
+    return result, time.perf_counter() - start
+
+
+def _run_rounds(args, scenario, network, settings, trace, progress, out, saved, setup):
+    """``(result, seconds, results directory)`` of the rounds, checkpointed every
+    ``--checkpoint-every`` rounds and on SIGINT / SIGTERM (docs/interruption.md)."""
+    from dynnet import checkpoint
+    from dynnet.results import write_results
+
+    every = args.checkpoint_every
     file = out / checkpoint.CHECKPOINT
     scheduler = checkpoint.scheduler_for(scenario, network, settings, trace=trace)
     identity = checkpoint.identity(scenario, settings, network)
@@ -263,18 +308,7 @@ def _command_run(args, stdout, stderr) -> int:
         except checkpoint.Interrupted as stop:
             checkpoint.save(file, scheduler, identity, wall)  # the finished rounds
             raise checkpoint.Interrupted(stop.signal, file, scheduler.rounds) from None
-    if not args.quiet:
-        print(
-            f"{result.status}: {result.rounds} rounds in {wall:.2f} s, "
-            f"max penetration {result.max_penetration:.4g}, "
-            f"max residual force {result.max_residual_force:.4g} -> {out}",
-            file=stdout,
-        )
-    if args.require_converged and not result.converged:
-        print(f"{PROG}: not converged ({result.status}) and --require-converged: exit status "
-              f"{EXIT_NOT_CONVERGED}", file=stderr)  # fmt: skip
-        return EXIT_NOT_CONVERGED
-    return EXIT_OK
+    return result, wall, out
 
 
 def _trace(args, network, settings):

@@ -51,6 +51,12 @@ def _engine_classes() -> dict[str, type]:
     return {"object": ObjectEngine, "vectorized": VectorizedEngine}
 
 
+def engine_names() -> tuple[str, ...]:
+    """What :func:`run`'s ``engine`` takes: the round engines, and "direct" (no rounds: the
+    equilibrium solved directly, :func:`dynnet.direct.solve_equilibrium`)."""
+    return (*_engine_classes(), "direct")
+
+
 # --- step size (section 2.9 and section 4's future work) --------------------------------------
 
 

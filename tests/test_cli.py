@@ -113,6 +113,20 @@ def test_quiet_run_prints_nothing_and_no_progress_off_a_terminal(scenario_file, 
     assert code == 0 and err == "" and out.count("\n") == 1
 
 
+def test_direct_engine_solves_from_the_command_and_refuses_checkpoints(scenario_file, tmp_path):
+    """``--engine direct`` writes results like the rounds do (no trace: it runs no rounds); it
+    has nothing to checkpoint, so --checkpoint-every is refused before any work."""
+    code, out, err = call("run", str(scenario_file), "--out", str(tmp_path / "d"), "--quiet",
+                          "--no-figures", "--engine", "direct", "--max-rounds", "50")  # fmt: skip
+    assert (code, err) == (0, "")
+    report = json.loads((tmp_path / "d" / "report.json").read_text())
+    assert report["engine"] == "direct" and report["status"] == "converged"
+    assert not (tmp_path / "d" / "trace.npz").exists()
+    code, _, err = call("run", str(scenario_file), "--out", str(tmp_path / "e"), "--engine",
+                        "direct", "--checkpoint-every", "5")  # fmt: skip
+    assert code == 2 and "nothing to checkpoint" in err and not (tmp_path / "e").exists()
+
+
 def test_scenario_list_and_show():
     code, out, _ = call("scenario", "list")
     assert code == 0

@@ -330,9 +330,9 @@ def _check_solver(table: object, path: str = "solver") -> dict:
     for key, value in table.items():
         _check_solver_value(value, keys[key], f"{path}.{key}")
     if "engine" in table:
-        from dynnet.scheduler import _engine_classes
+        from dynnet.scheduler import engine_names
 
-        engines = tuple(_engine_classes())
+        engines = engine_names()
         engine = table["engine"]
         if engine not in engines:
             rule = f"must be one of {engines}{_suggest(engine, engines)}"

@@ -3,7 +3,9 @@
 ::
 
     dynnet run SCENARIO --out DIR [--engine object|vectorized] [--mode MODE] [--max-rounds N]
-                                  [--alpha A] [--quiet] [--debug]
+                                  [--alpha A] [--repair] [--quiet] [--debug] [--checkpoint-every N]
+                                  [--require-converged]
+    dynnet run --resume DIR [--repair]
     dynnet scenario list
     dynnet scenario show NAME
     dynnet plot DIR [--out FIGDIR] [--node I] [--depth D] [--animate]
@@ -14,7 +16,9 @@
 ``SCENARIO`` is a built-in name (``dynnet scenario list``) or a TOML file
 (docs/scenario-format.md); ``DIR`` receives the results (docs/results-format.md). Exit status: 0
 when the run finished (converged or not: the report says which), 2 on bad input, with one line
-``dynnet: error: ...`` on stderr (``--debug`` shows the traceback), 1 on an internal error.
+``dynnet: error: ...`` on stderr (``--debug`` shows the traceback), 1 on an internal error, 3 when
+``--require-converged`` is given and the run did not converge, 130 / 143 on SIGINT / SIGTERM
+after writing a checkpoint that ``--resume DIR`` continues (docs/interruption.md).
 """
 
 from __future__ import annotations
@@ -23,14 +27,17 @@ import argparse
 import importlib.util
 import inspect
 import math
+import signal
 import sys
 import time
 import traceback
 from collections.abc import Sequence
+from pathlib import Path
 
+from dynnet.checkpoint import DEFAULT_EVERY, Interrupted
 from dynnet.errors import DynnetError
 
-EXIT_OK, EXIT_INTERNAL, EXIT_INPUT = 0, 1, 2
+EXIT_OK, EXIT_INTERNAL, EXIT_INPUT, EXIT_NOT_CONVERGED = 0, 1, 2, 3
 PROG = "dynnet"
 
 
@@ -52,9 +59,9 @@ def _run_accepts(name: str) -> bool:
 
 
 def _engine_names() -> list[str]:
-    from dynnet.scheduler import _engine_classes
+    from dynnet.scheduler import engine_names
 
-    return sorted(_engine_classes())
+    return list(engine_names())
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -71,8 +78,9 @@ def build_parser() -> argparse.ArgumentParser:
     commands.required = True
 
     run = commands.add_parser("run", help="run a scenario and write its results")
-    run.add_argument("scenario", metavar="SCENARIO", help="a built-in name or a .toml file")
-    run.add_argument("--out", required=True, metavar="DIR", help="results directory")
+    run.add_argument("scenario", metavar="SCENARIO", nargs="?",
+                     help="a built-in name or a .toml file (with --resume: the checkpoint's)")
+    run.add_argument("--out", metavar="DIR", help="results directory (required without --resume)")
     run.add_argument("--engine", choices=_engine_names(),
                      help="default: the scenario's, else vectorized when available")  # fmt: skip
     run.add_argument("--mode", help="the formulation (run()'s mode); 'paper' is the literal one")
@@ -81,10 +89,21 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--quiet", action="store_true",
                      help="no progress display and no summary line")  # fmt: skip
     run.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    run.add_argument("--repair", action="store_true",
+                     help="repair damaged mesh files (merge duplicate vertices, drop degenerate "
+                     "faces, fix winding and normals, fill holes) and print what "
+                     "changed")  # fmt: skip
     run.add_argument("--trace", default="all", metavar="all|none|I,J,...",
                      help="record these nodes' state every round into trace.npz (default: all; "
-                     "thinned above 20,000 nodes; none with --engine direct)")  # fmt: skip
+                     "thinned above 20,000 nodes)")  # fmt: skip
     run.add_argument("--trace-every", type=int, metavar="K", help="record every K-th round")
+    run.add_argument("--checkpoint-every", type=int, metavar="N",
+                     help="write DIR/checkpoint.npz every N rounds (0: only when interrupted; "
+                     f"default {DEFAULT_EVERY})")  # fmt: skip
+    run.add_argument("--resume", metavar="DIR",
+                     help="continue the interrupted run whose checkpoint is in DIR")
+    run.add_argument("--require-converged", action="store_true",
+                     help=f"exit with status {EXIT_NOT_CONVERGED} unless the run converged")
     run.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
                      help="show tracebacks on errors")  # fmt: skip
 
@@ -194,32 +213,61 @@ def _check_mode(mode: str) -> None:
         raise _UsageError(f"--mode {mode!r}: unknown mode{hint} (modes: {', '.join(MODES)})")
 
 
+def _resume_target(args):
+    """``(results directory, checkpoint or None)`` from ``--out`` and ``--resume``."""
+    from dynnet import checkpoint
+
+    if args.resume is None:
+        if args.scenario is None or args.out is None:
+            raise _UsageError("run needs a SCENARIO and --out DIR (or --resume DIR)")
+        return Path(args.out), None
+    if args.out is not None and Path(args.out).resolve() != Path(args.resume).resolve():
+        raise _UsageError(f"--out {args.out!r} with --resume {args.resume!r}: a resumed run "
+                          "writes its results where its checkpoint is; leave out --out")
+    return Path(args.resume), checkpoint.load(Path(args.resume) / checkpoint.CHECKPOINT)
+
+
 def _command_run(args, stdout, stderr) -> int:
-    from dynnet.results import write_results
+    from dynnet.results import check_out_dir, write_results
     from dynnet.scenarios import load_scenario
 
     overrides = _overrides(args)
     if not args.no_figures and importlib.util.find_spec("matplotlib") is None:
         raise _UsageError("the figures need matplotlib (pip install matplotlib), or pass "
                           "--no-figures")  # fmt: skip
-    scenario = load_scenario(args.scenario)
+    every = args.checkpoint_every
+    if every is not None and every < 0:
+        raise _UsageError(f"--checkpoint-every {every}: must be >= 0 (0: only when interrupted)")
+    out, saved = _resume_target(args)
+    scenario = (load_scenario(args.scenario, repair=args.repair) if args.scenario is not None
+                else saved.scenario(repair=args.repair))
+    if saved is not None:  # the checkpoint's settings, unless given again
+        overrides = {**saved.identity["settings"],
+                     **{k: v for k, v in overrides.items() if v is not None}}  # fmt: skip
     settings = scenario.run_settings(**overrides)  # validates before the slow part
+    direct = settings["engine"] == "direct"
+    if direct and (saved is not None or every):
+        raise _UsageError("--engine direct solves the equilibrium without rounds: there is "
+                          "nothing to checkpoint or resume")  # fmt: skip
+    check_out_dir(out)
     start = time.perf_counter()
     network = scenario.network()
     setup = time.perf_counter() - start
-    trace = _trace(args, network, settings)
+    if not args.quiet:
+        for name, changes in scenario.mesh_repairs().items():
+            done = ", ".join(f"{what.replace('_', ' ')}: {n}" for what, n in changes.items())
+            print(f"repaired the mesh of {name}: {done or 'nothing to repair'}", file=stdout)
+    trace = None if direct else _trace(args, network, settings)
     progress = None
     if not args.quiet and stderr.isatty():
         progress = _Progress(stderr, settings.get("max_rounds"))
-    start = time.perf_counter()
-    try:
-        result = scenario.run(callback=progress, network=network, trace=trace, **overrides)
-    finally:
-        if progress is not None:
-            progress.close()
-    wall = time.perf_counter() - start
-    out = write_results(result, scenario, args.out, wall, setup_time_s=setup,
-                        figures=not args.no_figures)  # fmt: skip
+    if direct:
+        result, wall = _solve_directly(scenario, network, settings, progress)
+        out = write_results(result, scenario, out, wall, setup_time_s=setup,
+                            figures=not args.no_figures)  # fmt: skip
+    else:
+        result, wall, out = _run_rounds(args, scenario, network, settings, trace, progress, out,
+                                        saved, setup)  # fmt: skip
     if not args.quiet:
         print(
             f"{result.status}: {result.rounds} rounds in {wall:.2f} s, "
@@ -227,6 +275,10 @@ def _command_run(args, stdout, stderr) -> int:
             f"max residual force {result.max_residual_force:.4g} -> {out}",
             file=stdout,
         )
+    if args.require_converged and not result.converged:
+        print(f"{PROG}: not converged ({result.status}) and --require-converged: exit status "
+              f"{EXIT_NOT_CONVERGED}", file=stderr)  # fmt: skip
+        return EXIT_NOT_CONVERGED
     return EXIT_OK
 
 
@@ -249,6 +301,51 @@ def _command_view(args, stdout) -> int:
     return EXIT_OK
 
 
+def _solve_directly(scenario, network, settings, progress):
+    """``(result, seconds)`` of ``--engine direct`` (:func:`dynnet.direct.solve_equilibrium`)."""
+    from dynnet.scheduler import run
+
+    start = time.perf_counter()
+    try:
+        result = run(network, scenario.detector(scenario.mode(settings)), callback=progress,
+                     **settings)  # fmt: skip
+    finally:
+        if progress is not None:
+            progress.close()
+    return result, time.perf_counter() - start
+
+
+def _run_rounds(args, scenario, network, settings, trace, progress, out, saved, setup):
+    """``(result, seconds, results directory)`` of the rounds, checkpointed every
+    ``--checkpoint-every`` rounds and on SIGINT / SIGTERM (docs/interruption.md)."""
+    from dynnet import checkpoint
+    from dynnet.results import write_results
+
+    every = args.checkpoint_every
+    file = out / checkpoint.CHECKPOINT
+    scheduler = checkpoint.scheduler_for(scenario, network, settings, trace=trace)
+    identity = checkpoint.identity(scenario, settings, network)
+    if saved is not None:
+        checkpoint.require_same_run(saved, identity)
+    with checkpoint.SignalGuard() as guard:  # a signal: a checkpoint, then Interrupted
+        try:
+            result, wall = checkpoint.run_rounds(
+                scheduler, file, identity, resume=saved, callback=progress, guard=guard,
+                every=checkpoint.DEFAULT_EVERY if every is None else every,
+            )  # fmt: skip
+        finally:
+            if progress is not None:
+                progress.close()
+        guard.defer = False
+        try:
+            out = write_results(result, scenario, out, wall, setup_time_s=setup,
+                                figures=not args.no_figures)  # fmt: skip
+        except checkpoint.Interrupted as stop:
+            checkpoint.save(file, scheduler, identity, wall)  # the finished rounds
+            raise checkpoint.Interrupted(stop.signal, file, scheduler.rounds) from None
+    return result, wall, out
+
+
 def _trace(args, network, settings):
     """The :class:`dynnet.trace.Trace` that ``--trace`` / ``--trace-every`` ask for, or None."""
     from dynnet.trace import Trace, default_every
@@ -257,7 +354,7 @@ def _trace(args, network, settings):
     if every is not None and every < 1:
         raise _UsageError(f"--trace-every {every}: must be >= 1")
     choice = args.trace.strip().lower()
-    if choice == "none" or (choice == "all" and settings.get("engine") == "direct"):
+    if choice == "none":
         return None
     nodes = "all"
     if choice != "all":
@@ -287,39 +384,20 @@ def _show(shown, stdout) -> None:
 
 
 def _command_inspect(args, stdout) -> int:
-    import csv
-    import json
-
-    from dynnet.atomic import write_atomically
     from dynnet.explain import explain
     from dynnet.results import read_results
 
-    trace = read_results(args.directory).trace
     if args.round is None:
+        trace = read_results(args.directory).trace
         _show(trace.node(args.node), stdout)
-        single = trace.subset([args.node])
-        if args.csv:
-            print(f"wrote {single.to_csv(args.csv)}", file=stdout)
-        if args.json:
-            print(f"wrote {single.to_json(args.json)}", file=stdout)
-        return EXIT_OK
-    trace.index_of(args.node)
-    explained = explain(args.directory, args.node, round=args.round)
-    _show(explained, stdout)
-    if args.json:
-        text = json.dumps(explained.as_dict(), indent=1, allow_nan=False) + "\n"
-        path = write_atomically(args.json, lambda p: p.write_text(text, encoding="utf-8"))
-        print(f"wrote {path}", file=stdout)
+        shown = trace.subset([args.node])
+    else:
+        shown = explain(args.directory, args.node, round=args.round)
+        _show(shown, stdout)
     if args.csv:
-        def write(path):
-            with open(path, "w", newline="", encoding="utf-8") as file:
-                rows = csv.writer(file)
-                rows.writerow(("kind", "source", "fx", "fy", "fz", "how"))
-                for s in explained.signals:
-                    rows.writerow((s.kind, "" if s.source is None else s.source,
-                                   *(repr(float(c)) for c in s.vector), s.detail))  # fmt: skip
-
-        print(f"wrote {write_atomically(args.csv, write)}", file=stdout)
+        print(f"wrote {shown.to_csv(args.csv)}", file=stdout)
+    if args.json:
+        print(f"wrote {shown.to_json(args.json)}", file=stdout)
     return EXIT_OK
 
 
@@ -369,9 +447,18 @@ def main(argv: Sequence[str] | None = None, *, stdout=None, stderr=None) -> int:
         if args.command == "export":
             return _command_export(args, stdout)
         return _command_scenario(args, stdout)
+    except Interrupted as stop:
+        print(f"{PROG}: {_interrupted(stop)}", file=stderr)
+        return stop.exit_status
     except KeyboardInterrupt:
         print(f"{PROG}: interrupted", file=stderr)
         return 130
+    except MemoryError:  # past the estimates of dynnet.limits
+        if debug:
+            traceback.print_exc(file=stderr)
+        print(f"{PROG}: error: out of memory: use coarser meshes or fewer interior points",
+              file=stderr)  # fmt: skip
+        return EXIT_INPUT
     except (_UsageError, DynnetError, OSError) as error:
         if debug:
             traceback.print_exc(file=stderr)
@@ -387,6 +474,14 @@ def main(argv: Sequence[str] | None = None, *, stdout=None, stderr=None) -> int:
         print(f"{PROG}: internal error: {type(error).__name__}: {_one_line(str(error))}{hint}",
               file=stderr)  # fmt: skip
         return EXIT_INTERNAL
+
+
+def _interrupted(stop: Interrupted) -> str:
+    name = signal.Signals(stop.signal).name
+    if stop.checkpoint is None:
+        return f"interrupted by {name}: stopped at once (an earlier checkpoint, if any, is kept)"
+    return (f"interrupted by {name} after round {stop.rounds}: checkpoint written to "
+            f"{stop.checkpoint}; continue with: {PROG} run --resume {stop.checkpoint.parent}")
 
 
 def _one_line(message: str) -> str:

@@ -11,9 +11,11 @@ import numpy as np
 from dynnet import formulas
 from dynnet.collision.base import Correspondences, Topology
 from dynnet.edges import ExternalEdge, InternalEdge
-from dynnet.errors import InputError, require
+from dynnet.errors import InputError, InputTypeError, require
 from dynnet.inspection import Inspectable, Table, fields
+from dynnet.limits import network_bytes, require_memory
 from dynnet.material import Material
+from dynnet.mesh_checks import require_outward
 from dynnet.nodes import Node
 
 #: refuse to materialise more external edges than this (each is a Python object on the graph)
@@ -42,6 +44,14 @@ def _array(value, name: str, dtype, shape: tuple) -> np.ndarray:
     wanted = "(" + ", ".join("n" if s is None else str(s) for s in shape) + ")"
     require(ok, f"{name}.shape", array.shape, f"must be {wanted}")
     return array
+
+
+def _is_empty(value) -> bool:
+    """True for ``[]``, ``()`` and arrays of size 0 (``np.zeros((0, 2))``)."""
+    try:
+        return np.size(value) == 0
+    except (TypeError, ValueError):  # ragged: not empty, and _array explains what is wrong
+        return False
 
 
 class DynamicNetwork(Inspectable):
@@ -85,6 +95,7 @@ class DynamicNetwork(Inspectable):
         self.names = names
         #: the :class:`dynnet.meshes.Assembly` the network was built from, if any
         self.assembly = None
+        self._mean_edge_length: float | None = None
         surface = np.zeros(len(rest_positions), dtype=bool)
         if faces is None:
             surface[:] = True
@@ -189,8 +200,8 @@ class DynamicNetwork(Inspectable):
         require(bool(np.isin(st, (0, 1)).all()), "status", sorted(set(st.tolist())),
                 "Status must be 0 (fixed) or 1 (mobile) (section 2.5)")  # fmt: skip
         edges = (
-            _array(internal_edges, "internal_edges", np.int64, (None, 2))
-            if len(internal_edges) else np.zeros((0, 2), np.int64)
+            np.zeros((0, 2), np.int64) if _is_empty(internal_edges)
+            else _array(internal_edges, "internal_edges", np.int64, (None, 2))
         )  # fmt: skip
         if edges.size:
             require(bool(((edges >= 0) & (edges < n)).all()), "internal_edges",
@@ -204,12 +215,15 @@ class DynamicNetwork(Inspectable):
             edges = np.unique(np.sort(edges, axis=1), axis=0)
         if isinstance(materials, Material):
             materials = (materials,) * n_objects
+        if not isinstance(materials, (list, tuple)):
+            raise InputTypeError(f"materials = {materials!r}: must be a dynnet.Material or a "
+                                 "sequence of them, one per object")  # fmt: skip
         materials = tuple(materials)
         require(len(materials) == n_objects, "materials", f"{len(materials)} given",
                 f"need one Material per object ({n_objects})")  # fmt: skip
         for m in materials:
             if not isinstance(m, Material):
-                raise TypeError(f"materials: {m!r} is not a dynnet.Material")
+                raise InputTypeError(f"materials: {m!r} is not a dynnet.Material")
         face_object = None
         if faces is not None:
             faces = _array(faces, "faces", np.int64, (None, 3))
@@ -219,6 +233,8 @@ class DynamicNetwork(Inspectable):
             mixed = (obj[faces[:, 1]] != face_object) | (obj[faces[:, 2]] != face_object)
             require(not mixed.any(), "faces", "a face spanning two objects",
                     "each triangle's vertices belong to one object")  # fmt: skip
+            require_outward(P, faces, face_object, names if names is not None else
+                            [f"object{i}" for i in range(n_objects)])  # fmt: skip
             faces.setflags(write=False)
             face_object.setflags(write=False)
         if external_input is None:
@@ -241,6 +257,15 @@ class DynamicNetwork(Inspectable):
                 f"materialised, more than {MAX_MATERIALISED_EXTERNAL_EDGES}; leave it False, "
                 "which materialises only the active ones and gives identical rounds"
             )
+        materialised = conceptual if all_external_edges else 0
+        require_memory(
+            network_bytes(n, len(edges), materialised),
+            f"the network ({n} nodes, {len(edges)} internal edges"
+            + (f", {materialised} external edges)" if materialised else ")"),
+            "leave all_external_edges False (only the active external edges are materialised; "
+            "the rounds are identical)" if materialised else "use coarser meshes or fewer "
+            "interior points",
+        )  # fmt: skip
         return cls(P, obj, st, edges, materials, faces, face_object, s_in,
                    bool(all_external_edges), names)  # fmt: skip
 
@@ -346,6 +371,11 @@ class DynamicNetwork(Inspectable):
     def mean_edge_length(self) -> float:
         """The length scale of default tolerances: the mean rest length of the surface mesh's
         edges (the sides of the faces), or of the internal edges when there are no faces."""
+        if self._mean_edge_length is None:
+            self._mean_edge_length = self._rest_edge_mean()
+        return self._mean_edge_length
+
+    def _rest_edge_mean(self) -> float:
         if self.faces is not None and len(self.faces):
             f = self.faces
             edges = np.unique(np.sort(np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]]),
@@ -358,6 +388,13 @@ class DynamicNetwork(Inspectable):
         return float(np.linalg.norm(self.rest_positions[a] - self.rest_positions[b], axis=1).mean())
 
     # -- the dynamic part: external edges follow chi2 ------------------------------------------
+    def external_graph_edges(self) -> list[tuple[int, int]]:
+        """The external edges materialised in :attr:`graph` now, ``[(source, target), ...]``
+        (none, at once, when the graph holds only the internal edges)."""
+        if self.graph.number_of_edges() == 2 * len(self.internal_edges):
+            return []
+        return [(u, v) for u, v, kind in self.graph.edges(data="kind") if kind == "external"]
+
     def _add_external(self, source: int, target: int) -> None:
         edge = ExternalEdge(self._nodes[source], self._nodes[target])
         self.graph.add_edge(source, target, edge=edge, kind="external")

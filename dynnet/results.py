@@ -12,19 +12,21 @@ import os
 import re
 import shutil
 import tempfile
+import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from dynnet.errors import InputError
+from dynnet.errors import InputError, InputTypeError
 from dynnet.inspection import Inspectable, Table, fields, history_table
 
 __all__ = [
     "FORMAT_NAME",
     "FORMAT_VERSION",
     "Results",
+    "check_out_dir",
     "mesh_file_name",
     "network_arrays",
     "read_results",
@@ -33,6 +35,8 @@ __all__ = [
     "write_results",
 ]
 
+#: the arrays every state.npz has (read_results refuses one without them)
+_REQUIRED_ARRAYS = ("rest_positions", "positions", "status", "object_index", "object_names")
 FORMAT_NAME = "dynnet-results"
 #: bumped only on incompatible changes (new keys may be added without a bump)
 FORMAT_VERSION = 1
@@ -190,6 +194,7 @@ def _report(result, scenario, arrays, wall_time_s: float, setup_time_s: float | 
         "active_external_edges": int(net.active_external_edges),
         "objects": objects,
         "surface_crossings": _crossings(arrays),
+        "mesh_repairs": _jsonable(getattr(scenario, "mesh_repairs", dict)()),
         "scenario": {
             "name": None if scenario is None else scenario.name,
             "text": None if scenario is None else scenario.source,
@@ -199,8 +204,27 @@ def _report(result, scenario, arrays, wall_time_s: float, setup_time_s: float | 
 
 
 def _is_replaceable(directory: Path) -> bool:
-    """An existing directory may be replaced when it is empty or holds a previous report."""
-    return directory.is_dir() and (not any(directory.iterdir()) or (directory / REPORT).is_file())
+    """An existing directory may be replaced when it is empty or holds a previous report or a
+    checkpoint (:mod:`dynnet.checkpoint`)."""
+    from dynnet.checkpoint import CHECKPOINT
+
+    return directory.is_dir() and (
+        not any(directory.iterdir())
+        or (directory / REPORT).is_file()
+        or (directory / CHECKPOINT).is_file()
+    )
+
+
+def check_out_dir(out_dir: str | os.PathLike) -> None:
+    """Raise :class:`~dynnet.errors.InputError` unless :func:`write_results` may write
+    ``out_dir``: new, or an empty directory, or one holding results or a checkpoint."""
+    out = Path(out_dir)
+    if out.exists() and not _is_replaceable(out):
+        kind = "a directory that is not a dynnet results directory" if out.is_dir() else "a file"
+        raise InputError(
+            f"out_dir = {str(out)!r}: exists and is {kind} (no {REPORT}); refusing to replace "
+            "it: choose a new or empty directory"
+        )
 
 
 def write_results(
@@ -239,12 +263,7 @@ def write_results(
         ``out_dir``.
     """
     out = Path(out_dir)
-    if out.exists() and not _is_replaceable(out):
-        kind = "a directory that is not a dynnet results directory" if out.is_dir() else "a file"
-        raise InputError(
-            f"out_dir = {str(out)!r}: exists and is {kind} (no {REPORT}); refusing to replace "
-            "it: choose a new or empty directory"
-        )
+    check_out_dir(out)
     parent = out.absolute().parent
     parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.tmp-", dir=parent))
@@ -386,6 +405,8 @@ def read_results(directory: str | os.PathLike) -> Results:
     """Load a directory written by :func:`write_results` (``np.load`` with pickles refused)."""
     import trimesh
 
+    if not isinstance(directory, (str, os.PathLike)):
+        raise InputTypeError(f"directory = {directory!r}: must be a path (str or os.PathLike)")
     directory = Path(directory)
     report_file, state_file = directory / REPORT, directory / STATE
     for file in (report_file, state_file):
@@ -395,11 +416,25 @@ def read_results(directory: str | os.PathLike) -> Results:
         report = json.loads(report_file.read_text(encoding="utf-8"))
     except (json.JSONDecodeError, UnicodeDecodeError) as error:
         raise InputError(f"{report_file}: not valid JSON: {error}") from None
-    with np.load(state_file, allow_pickle=False) as data:
-        arrays = {name: data[name] for name in data.files}
+    if not isinstance(report, dict):
+        raise InputError(f"{report_file}: holds a {type(report).__name__}, not a report object")
+    try:
+        with np.load(state_file, allow_pickle=False) as data:
+            arrays = {name: data[name] for name in data.files}
+    except (ValueError, OSError, EOFError, zipfile.BadZipFile) as error:
+        # allow_pickle=False refuses object arrays and pickles with a ValueError
+        raise InputError(f"{state_file}: not a dynnet state.npz (numpy arrays without "
+                         f"pickles): {error}") from None  # fmt: skip
+    missing = [name for name in _REQUIRED_ARRAYS if name not in arrays]
+    if missing:
+        raise InputError(f"{state_file}: lacks the arrays {', '.join(missing)}; not written by "
+                         "dynnet.results.write_results")  # fmt: skip
     meshes = {}
-    for name in arrays.get("object_names", []):
+    for name in arrays["object_names"]:
         file = directory / mesh_file_name(str(name))
         if file.is_file():
-            meshes[str(name)] = trimesh.load(file, force="mesh", process=False)
+            try:
+                meshes[str(name)] = trimesh.load(file, force="mesh", process=False)
+            except Exception as error:  # noqa: BLE001 - trimesh raises many kinds on bad files
+                raise InputError(f"{file}: cannot be read as a mesh: {error}") from None
     return Results(report=report, arrays=arrays, meshes=meshes, directory=directory)

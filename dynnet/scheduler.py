@@ -20,8 +20,10 @@ is listed in :mod:`dynnet.modes`; the engines (who computes the per-node and per
 
 from __future__ import annotations
 
+import dataclasses
 import inspect
 import math
+import typing
 import warnings
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
@@ -32,11 +34,11 @@ from dynnet import formulas
 from dynnet.collision.base import Correspondences, Detector, FunctionDetector
 from dynnet.contact import CONTACT_MODELS
 from dynnet.engines.object import ObjectEngine
-from dynnet.errors import InputError, require
+from dynnet.errors import InputError, InputTypeError, require
 from dynnet.inspection import Inspectable, fields, history_table
 from dynnet.modes import resolve
 from dynnet.network import DynamicNetwork
-from dynnet.stability import spectrum
+from dynnet.stability import Spectrum, spectrum
 
 
 class StabilityWarning(UserWarning):
@@ -47,6 +49,12 @@ def _engine_classes() -> dict[str, type]:
     from dynnet.engines.vectorized import VectorizedEngine
 
     return {"object": ObjectEngine, "vectorized": VectorizedEngine}
+
+
+def engine_names() -> tuple[str, ...]:
+    """What :func:`run`'s ``engine`` takes: the round engines, and "direct" (no rounds: the
+    equilibrium solved directly, :func:`dynnet.direct.solve_equilibrium`)."""
+    return (*_engine_classes(), "direct")
 
 
 # --- step size (section 2.9 and section 4's future work) --------------------------------------
@@ -276,6 +284,11 @@ def _default_detector(options: dict, length: float):
     return NearestVertexDetector()
 
 
+def _check_callback(callback) -> None:
+    require(callback is None or callable(callback), "callback", callback,
+            "must be None or a function of one RoundRecord")  # fmt: skip
+
+
 def _takes_one_argument(function: Callable) -> bool:
     """True for a plain ``Cv(positions)`` function (wrapped in FunctionDetector)."""
     try:
@@ -311,7 +324,7 @@ class Scheduler:
         trace=None,
     ):
         if not isinstance(network, DynamicNetwork):
-            raise TypeError(f"network: {type(network).__name__} is not a DynamicNetwork")
+            raise InputTypeError(f"network: {type(network).__name__} is not a DynamicNetwork")
         self.mode = mode
         self.options = resolve(mode, options)
         opts = self.options
@@ -319,7 +332,9 @@ class Scheduler:
         if detector is None:
             detector = _default_detector(opts, length)
         elif not callable(detector):
-            raise TypeError(f"detector = {detector!r}: must be callable (see dynnet.collision)")
+            raise InputTypeError(
+                f"detector = {detector!r}: must be callable (see dynnet.collision)"
+            )
         elif _takes_one_argument(detector):
             detector = FunctionDetector(detector)
         self.network = network
@@ -333,6 +348,7 @@ class Scheduler:
         require(isinstance(max_rounds, int) and not isinstance(max_rounds, bool)
                 and max_rounds >= 0, "max_rounds", max_rounds, "must be an int >= 0")  # fmt: skip
         self.max_rounds = max_rounds
+        GammaBetaStep(gamma, beta)  # section 2.9's ranges hold whichever step rule is used
         self._step_arguments = {"alpha": alpha, "gamma": gamma, "beta": beta}
         #: a :class:`dynnet.trace.Trace` recording every evaluated state, or None
         self.trace = trace
@@ -359,7 +375,8 @@ class Scheduler:
 
     def _spectrum_of(self, weights):
         if self._spectrum is None:
-            self._spectrum = spectrum(self.network, weights)
+            self._spectrum = spectrum(self.network, weights,
+                                      smallest=self.options["momentum"] == "auto")  # fmt: skip
         return self._spectrum
 
     def _momentum(self, weights) -> float:
@@ -436,6 +453,7 @@ class Scheduler:
         """The initial state of section 2.10: ``chi2(0) = Cv(P)``, the correction applied to
         ``P``, ``chi3(0) = 0``."""
         self.history, self.rounds, self.status = [], 0, None
+        self.engine.reset()
         self._settle(self.network.rest_positions, 0, self.step_rule(0, []))
         if self.trace is not None:
             self.trace.begin(self.network)
@@ -515,21 +533,76 @@ class Scheduler:
         if finish is not None:
             finish()
 
-    def run(self, callback: Callable[[RoundRecord], None] | None = None) -> RunResult:
-        """Initialise, then step until termination; ``callback`` sees every record.
-
-        Engines that keep arrays write the network's nodes once, at the end, not every round.
+    def state(self) -> dict:
+        """Everything the next rounds depend on, after a completed round (a checkpoint,
+        :mod:`dynnet.checkpoint`): the round counter and status, the history, the step rule's and
+        the momentum's values, and in ``"arrays"`` the committed ``chi1``, last round's ``chi1``
+        (momentum), ``chi2`` with its triangles, normals and gaps, the contact forces and the
+        depths detected. ``chi3`` is the round counter; ``chi4`` is rebuilt by every round.
         """
-        if hasattr(self.engine, "live"):
-            self.engine.live = False
-        self.initialise()
-        while True:
-            going = self.step()
-            if callback is not None:
-                callback(self.history[-1])
-            if not going:
-                break
-        self.finish()
+        engine = self.engine
+        previous = getattr(engine, "chi1_previous", None)
+        if previous is None:  # the object engine keeps it on the nodes
+            previous = np.array([node.chi1_previous for node in self.network.nodes])
+        arrays = {
+            "chi1": engine.positions(),
+            "chi1_previous": np.array(previous, dtype=float).reshape(-1, 3),
+            "contact_forces": np.array(engine.contact_forces, dtype=float),
+            "detected": np.array(self._detected, dtype=float),
+        }
+        for name in ("vertices", "offsets", "targets", "weights", "faces", "normals", "gaps"):
+            value = getattr(engine.correspondences, name)
+            if value is not None:
+                arrays[f"chi2_{name}"] = np.array(value)
+        arrays["history_round"] = np.array([r.round for r in self.history], dtype=np.int64)
+        for name in HISTORY_FIELDS:
+            arrays[f"history_{name}"] = np.array([getattr(r, name) for r in self.history])
+        rule = self.step_rule
+        return {
+            "rounds": self.rounds,
+            "status": self.status,
+            "momentum": self.momentum,
+            "step_rule": {"kind": type(rule).__name__, **dataclasses.asdict(rule)},
+            "spectrum": None if self._spectrum is None
+            else [self._spectrum.lambda_max, self._spectrum.lambda_min],
+            "arrays": arrays,
+        }  # fmt: skip
+
+    def restore(self, state: dict) -> None:
+        """Continue from ``state`` (from :meth:`state`, on a scheduler built with the same
+        network and settings) instead of :meth:`initialise`."""
+        arrays = state["arrays"]
+        n = self.network.n_nodes
+        for name in ("chi1", "chi1_previous"):
+            require(arrays[name].shape == (n, 3), f"state.{name}.shape", arrays[name].shape,
+                    f"must be ({n}, 3): one row per node of this network")  # fmt: skip
+        rule = state["step_rule"]
+        require(rule["kind"] == type(self.step_rule).__name__, "state.step_rule", rule["kind"],
+                f"this scheduler's step rule is {type(self.step_rule).__name__}")  # fmt: skip
+        for name, value in rule.items():
+            if name != "kind":
+                setattr(self.step_rule, name, value)
+        self.momentum = float(state["momentum"])
+        if state["spectrum"] is not None:
+            self._spectrum = Spectrum(*state["spectrum"])
+        self.rounds, self.status = int(state["rounds"]), state["status"]
+        kinds = typing.get_type_hints(RoundRecord)  # {field: int or float}
+        self.history = [
+            RoundRecord(**{name: kinds[name](arrays[f"history_{name}"][i]) for name in kinds})
+            for i in range(len(arrays["history_round"]))
+        ]
+        self._detected = np.array(arrays["detected"], dtype=float)
+        parts = {name[len("chi2_"):]: arrays[name] for name in arrays if name.startswith("chi2_")}
+        correspondences = Correspondences(**parts)
+        forces = np.array(arrays["contact_forces"], dtype=float)
+        # a commit keeps the positions it replaces as chi1_previous: two commits restore both
+        for chi1 in (arrays["chi1_previous"], arrays["chi1"]):
+            self.engine.commit(np.array(chi1, dtype=float), correspondences, forces, self.rounds)
+        if self.trace is not None:  # records from the round resumed on
+            self.trace.begin(self.network)
+
+    def result(self) -> RunResult:
+        """The :class:`RunResult` of the rounds so far."""
         return RunResult(
             network=self.network,
             status=self.status,
@@ -541,6 +614,24 @@ class Scheduler:
             settings=self.settings(),
             trace=self.trace,
         )
+
+    def run(self, callback: Callable[[RoundRecord], None] | None = None) -> RunResult:
+        """Initialise, then step until termination; ``callback`` sees every record.
+
+        Engines that keep arrays write the network's nodes once, at the end, not every round.
+        """
+        _check_callback(callback)
+        if hasattr(self.engine, "live"):
+            self.engine.live = False
+        self.initialise()
+        while True:
+            going = self.step()
+            if callback is not None:
+                callback(self.history[-1])
+            if not going:
+                break
+        self.finish()
+        return self.result()
 
 
 def run(
@@ -595,8 +686,12 @@ def run(
     ``engine="direct"`` solves the converging mode's equilibrium directly instead of running
     rounds (:func:`dynnet.direct.solve_equilibrium`; ``alpha``, ``gamma``, ``beta`` do not apply).
     """
+    _check_callback(callback)
     if engine == "direct":
         from dynnet.direct import solve_equilibrium
+
+        require(isinstance(max_rounds, int) and not isinstance(max_rounds, bool)
+                and max_rounds >= 0, "max_rounds", max_rounds, "must be an int >= 0")  # fmt: skip
 
         require(mode == "converging", "mode", mode,
                 "engine='direct' solves the converging mode's equilibrium")  # fmt: skip

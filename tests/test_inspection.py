@@ -7,12 +7,15 @@ import io
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import dynnet
+from dynnet.cli import main
 from dynnet.errors import InputError
 from dynnet.explain import explain, replay
 from dynnet.results import read_results
-from dynnet.testing.scenes import sphere_into_box
+from dynnet.testing.scenes import penetrating_scenes, sphere_into_box
 
 
 def scheduler_at(round, mode, engine):
@@ -78,7 +81,7 @@ def test_explain_a_network_leaves_it_untouched():
         explain(net, 5, round=50, engine="vectorized", max_rounds=3)
 
 
-def test_explain_a_saved_run_matches_its_trace(saved_run):
+def test_explain_a_saved_run_matches_its_trace(saved_run, small_scenario, tmp_path):
     """Round r of a saved run, replayed from report.json: the "before" is the trace's round r,
     the "after" its round r + 1."""
     trace = read_results(saved_run).trace
@@ -92,6 +95,11 @@ def test_explain_a_saved_run_matches_its_trace(saved_run):
     final = explain(saved_run, node, round=last)
     assert final.after is None and final.verdict == read_results(saved_run).report["status"]
     assert replay(saved_run, 0).rounds == 0
+    untraced = tmp_path / "untraced"
+    args = ["run", str(small_scenario), "--out", str(untraced), "--trace", "none", "--quiet"]
+    assert main([*args, "--no-figures"]) == 0
+    again = explain(untraced, node, round=1)
+    np.testing.assert_array_equal(again.after.chi1, e.after.chi1)
 
 
 def test_explanation_shows_the_numbers_it_holds():
@@ -150,3 +158,26 @@ def test_saved_results_have_a_table(saved_run):
     results = read_results(saved_run)
     text = str(results)
     assert "box" in text and "ball" in text and str(results.report["rounds"]) in text
+
+
+@settings(max_examples=8)
+@given(bodies=penetrating_scenes(), mode=st.sampled_from(["paper", "converging"]),
+       rounds=st.integers(0, 3))  # fmt: skip
+def test_property_explain_after_is_the_next_round_on_any_scene(bodies, mode, rounds):
+    """On random penetrating scenes (materials with Poisson's ratio, several objects, rigid
+    bodies), explain's "after" chi1 of every contact vertex and corner is the next round's."""
+    net = dynnet.DynamicNetwork.from_meshes(bodies)
+    scheduler = dynnet.Scheduler(net, mode=mode, engine="vectorized", max_rounds=10)
+    scheduler.initialise()
+    for _ in range(rounds):
+        if not scheduler.step():
+            return
+    corr = scheduler.engine.correspondences
+    nodes = sorted(set(corr.vertices[:3].tolist()) | set(corr.targets[:3].tolist()) | {0})
+    explained = [explain(scheduler, i) for i in nodes]
+    if not scheduler.step():
+        assert all(e.after is None for e in explained)
+        return
+    positions = scheduler.engine.positions()
+    for i, e in zip(nodes, explained, strict=True):
+        np.testing.assert_allclose(e.after.chi1, positions[i], rtol=1e-12, atol=1e-14)

@@ -25,7 +25,7 @@ from typing import Any
 
 import numpy as np
 
-from dynnet.errors import InputError
+from dynnet.errors import InputError, InputTypeError
 from dynnet.material import Material
 
 __all__ = [
@@ -183,7 +183,7 @@ def _check_mode(table: dict, path: str) -> None:
     try:
         resolve(mode, options)
     except InputError as error:
-        raise InputError(f"{path}.{error}") from None
+        raise type(error)(f"{path}.{error}") from None
 
 
 def default_engine() -> str:
@@ -280,7 +280,7 @@ def _build_detector(kind: str, params: dict, path: str = "detector"):
     try:
         return cls(**{k: _toml_to_python(v) for k, v in params.items()})
     except InputError as error:
-        raise InputError(f"{path}: {error}") from None
+        raise type(error)(f"{path}: {error}") from None
     except (TypeError, ValueError) as error:
         raise InputError(f"{path} = {params!r}: {cls.__name__} refused it: {error}") from None
 
@@ -330,9 +330,9 @@ def _check_solver(table: object, path: str = "solver") -> dict:
     for key, value in table.items():
         _check_solver_value(value, keys[key], f"{path}.{key}")
     if "engine" in table:
-        from dynnet.scheduler import _engine_classes
+        from dynnet.scheduler import engine_names
 
-        engines = tuple(_engine_classes())
+        engines = engine_names()
         engine = table["engine"]
         if engine not in engines:
             rule = f"must be one of {engines}{_suggest(engine, engines)}"
@@ -372,11 +372,13 @@ def _check_mesh(value: object, path: str, base_dir: Path | None) -> tuple[dict, 
         file = Path(given).expanduser()
         if not file.is_absolute():
             file = (base_dir or Path.cwd()) / file
+        if file.is_dir():
+            raise _fail(f"{path}.path", given, f"is a directory, not a mesh file ({file})")
         if not file.is_file():
             raise _fail(f"{path}.path", given, f"mesh file not found (looked for {file})")
         return table, file
     primitive = table["primitive"]
-    if primitive not in MESH_PRIMITIVES:
+    if not isinstance(primitive, str) or primitive not in MESH_PRIMITIVES:
         raise _fail(f"{path}.primitive", primitive,
                     f"unknown primitive{_suggest(primitive, MESH_PRIMITIVES)} "
                     f"(known: {', '.join(MESH_PRIMITIVES)})")  # fmt: skip
@@ -410,7 +412,7 @@ def _check_fixed(value: object, path: str):
     try:
         _check_fixed_spec(spec)
     except InputError as error:
-        raise InputError(f"{path}: {error}") from None
+        raise type(error)(f"{path}: {error}") from None
     return spec
 
 
@@ -464,27 +466,58 @@ def _check_object(value: object, i: int, base_dir: Path | None) -> ObjectSpec:
                       force)  # fmt: skip
 
 
-def _load_mesh(spec: ObjectSpec, path: str):
-    import trimesh
+def _load_mesh(spec: ObjectSpec, path: str, repair: bool = False) -> tuple[Any, dict | None]:
+    """The object's mesh and, for a file mesh loaded with ``repair``, what the repairs changed.
 
+    A file mesh must be a sound closed surface (:func:`dynnet.mesh_checks.mesh_problems`), as
+    the inside tests need; with ``repair`` trimesh's repairs are applied first."""
     from dynnet import meshes
 
-    if spec.mesh_file is not None:
+    if spec.mesh_file is None:
+        function, parameters = MESH_PRIMITIVES[spec.mesh["primitive"]]
+        kwargs = {k: v for k, v in spec.mesh.items() if k in parameters}
         try:
-            loaded = trimesh.load(spec.mesh_file, force="mesh", process=False)
-        except Exception as error:  # trimesh raises many kinds on unreadable files
-            raise _fail(f"{path}.path", spec.mesh["path"],
-                        f"could not be read as a triangle mesh: {error}") from None  # fmt: skip
-        if not isinstance(loaded, trimesh.Trimesh) or len(loaded.faces) == 0:
-            raise _fail(f"{path}.path", spec.mesh["path"], "holds no triangles")
-        return trimesh.Trimesh(np.asarray(loaded.vertices, dtype=float),
-                               np.asarray(loaded.faces, dtype=np.int64), process=False)  # fmt: skip
-    function, parameters = MESH_PRIMITIVES[spec.mesh["primitive"]]
-    kwargs = {k: v for k, v in spec.mesh.items() if k in parameters}
+            return getattr(meshes, function)(**kwargs), None
+        except InputError as error:
+            raise type(error)(f"{path}: {error}") from None
+    from dynnet.mesh_checks import repair_mesh, require_sound_mesh
+
+    mesh = _read_mesh_file(spec, path)
+    changes = None
+    if repair:
+        mesh, changes = repair_mesh(mesh)
+    where = f"{path}.path" + (" (after --repair)" if repair else "")
+    require_sound_mesh(mesh.vertices, mesh.faces, where, spec.mesh["path"])
+    return mesh, changes
+
+
+def _primitive_size(mesh: dict) -> tuple[int, int, float, float]:
+    """Vertices, faces, bounding-box edge and the share of the box inside, of a primitive."""
+    from dynnet import meshes
+
+    function, _ = MESH_PRIMITIVES[mesh["primitive"]]
+    parameters = inspect.signature(getattr(meshes, function)).parameters
+    given = {**{k: p.default for k, p in parameters.items()}, **mesh}
+    if "radius" in given:  # the UV spheres (the paper's: 32 x 32)
+        s, r = given.get("segments", 32), given.get("rings", 32)
+        return s * r + 2, 2 * s * r, 2.0 * float(given["radius"]), math.pi / 6.0
+    d = given.get("divisions", 16)  # the boxes (the paper's cube: 16 x 16 per face)
+    return 6 * d * d + 2, 12 * d * d, float(given["edge"]), 1.0
+
+
+def _read_mesh_file(spec: ObjectSpec, path: str):
+    """The file mesh as it is in the file (no processing: the vertex order is kept)."""
+    import trimesh
+
     try:
-        return getattr(meshes, function)(**kwargs)
-    except InputError as error:
-        raise InputError(f"{path}: {error}") from None
+        loaded = trimesh.load(spec.mesh_file, force="mesh", process=False)
+    except Exception as error:  # trimesh raises many kinds on unreadable files
+        raise _fail(f"{path}.path", spec.mesh["path"],
+                    f"could not be read as a triangle mesh: {error}") from None  # fmt: skip
+    if not isinstance(loaded, trimesh.Trimesh) or len(loaded.faces) == 0:
+        raise _fail(f"{path}.path", spec.mesh["path"], "holds no triangles")
+    return trimesh.Trimesh(np.asarray(loaded.vertices, dtype=float),
+                           np.asarray(loaded.faces, dtype=np.int64), process=False)  # fmt: skip
 
 
 # --------------------------------------------------------------------------------------------
@@ -516,6 +549,9 @@ class Scenario:
     detector_modes : tuple of str or None
         The ``[detector] modes``: the detector is used only in these modes (others use
         :func:`dynnet.run`'s default detector); None: in every mode.
+    repair : bool
+        Repair damaged mesh files (:func:`dynnet.mesh_checks.repair_mesh`) instead of refusing
+        them; :meth:`mesh_repairs` says what changed.
     solver : dict
         The ``[solver]`` table, keys valid for :func:`dynnet.run`.
     seed : int
@@ -533,6 +569,7 @@ class Scenario:
     seed: int
     description: str = ""
     detector_modes: tuple[str, ...] | None = None
+    repair: bool = False
 
     def __eq__(self, other: object) -> bool:
         if not isinstance(other, Scenario):
@@ -568,10 +605,14 @@ class Scenario:
         sampled; deterministic)."""
         from dynnet.meshes import Body, interior_grid, interior_random
 
+        self.require_memory()
         bodies = []
+        repairs = {}
         for i, spec in enumerate(self.objects):
             path = f"objects[{i}]"
-            mesh = _load_mesh(spec, f"{path}.mesh")
+            mesh, changes = _load_mesh(spec, f"{path}.mesh", self.repair)
+            if changes is not None:
+                repairs[spec.name] = changes
             interior = None
             if spec.interior is not None:
                 placed = mesh.copy()
@@ -589,14 +630,48 @@ class Scenario:
                             float(table.get("margin", 0.0)),
                         )  # fmt: skip
                 except InputError as error:
-                    raise InputError(f"{path}.interior: {error}") from None
+                    raise type(error)(f"{path}.interior: {error}") from None
             try:
                 bodies.append(Body(spec.name, mesh, spec.material, fixed=spec.fixed,
                                    interior=interior, translation=spec.translation,
                                    edge_rule=self.object_edge_rule(i)))  # fmt: skip
             except InputError as error:
-                raise InputError(f"{path}: {error}") from None
+                raise type(error)(f"{path}: {error}") from None
+        self.__dict__["_mesh_repairs"] = repairs
         return bodies
+
+    def require_memory(self) -> None:
+        """Refuse (:class:`~dynnet.errors.ResourceError`) a scenario whose primitive meshes,
+        interior points and network would not fit in the available memory, before building
+        anything (:mod:`dynnet.limits`; mesh files are counted once loaded)."""
+        from dynnet.limits import mesh_bytes, network_bytes, require_memory
+
+        needed, nodes = 0, 0
+        for i, spec in enumerate(self.objects):
+            if spec.mesh_file is not None:
+                continue
+            vertices, faces, extent, share = _primitive_size(spec.mesh)
+            interior = 0
+            if spec.interior is not None and "grid" in spec.interior:
+                interior = int(share * (extent / float(spec.interior["grid"])) ** 3)
+            elif spec.interior is not None:
+                interior = int(spec.interior["random"])
+            per_node = 3 if self.object_edge_rule(i) == "faces" else 7  # Delaunay: ~7 per node
+            needed += mesh_bytes(vertices, faces)
+            needed += network_bytes(vertices + interior, per_node * (vertices + interior))
+            nodes += vertices + interior
+        require_memory(needed, f"scenario {self.name!r} (about {nodes} nodes)",
+                       "use coarser meshes (fewer segments, rings or divisions) or a larger "
+                       "interior grid spacing")  # fmt: skip
+
+    def mesh_repairs(self) -> dict[str, dict[str, int]]:
+        """``{object name: {repair: count}}`` of the mesh files repaired (``repair=True``), as
+        :meth:`bodies` found them; empty without ``repair`` or when only primitives are used."""
+        if not self.repair:
+            return {}
+        if "_mesh_repairs" not in self.__dict__:
+            self.bodies()
+        return dict(self.__dict__["_mesh_repairs"])
 
     def external_input(self, bodies: list | None = None) -> np.ndarray | None:
         """``s(v,in)`` (section 2.8) of every node from the objects' ``force``, or None."""
@@ -618,7 +693,7 @@ class Scenario:
             # each body carries its rule (its own, else the top-level one, else "faces")
             return DynamicNetwork.from_meshes(bodies, None, self.external_input(bodies))
         except InputError as error:
-            raise InputError(f"objects: {error}") from None
+            raise type(error)(f"objects: {error}") from None
 
     def mode(self, settings: Mapping | None = None) -> str:
         """The mode a run with ``settings`` (default: :attr:`solver`) uses: its ``mode``, else
@@ -661,10 +736,13 @@ class Scenario:
 
 def parse_scenario(
     text: str, *, base_dir: str | Path | None = None, name: str | None = None,
-    path: Path | None = None,
+    path: Path | None = None, repair: bool = False,
 ) -> Scenario:  # fmt: skip
     """Parse and validate scenario TOML ``text``; mesh paths are relative to ``base_dir``
-    (default: the current directory)."""
+    (default: the current directory). With ``repair``, damaged mesh files are repaired
+    (:func:`dynnet.mesh_checks.repair_mesh`) instead of refused."""
+    if not isinstance(text, str):
+        raise InputTypeError(f"text = {type(text).__name__}: scenario TOML must be a str")
     where = str(path) if path is not None else (name or "<scenario>")
     try:
         data = tomllib.loads(text)
@@ -697,7 +775,7 @@ def parse_scenario(
                     f"{', '.join(DETECTOR_KINDS)})")  # fmt: skip
     solver = _check_solver(data.get("solver", {}))
     scenario = Scenario(scenario_name, data, text, path, specs, rule, kind, params, solver, seed,
-                        description, modes)  # fmt: skip
+                        description, modes, bool(repair))  # fmt: skip
     if kind is not None:  # validates the parameters (cheap: detectors are built lazily)
         _build_detector(kind, params)
     return scenario
@@ -725,11 +803,13 @@ def builtin_source(name: str) -> str:
     return resources.files(_BUILTIN_PACKAGE).joinpath(f"{name}.toml").read_text(encoding="utf-8")
 
 
-def load_scenario(name_or_path: str | Path) -> Scenario:
+def load_scenario(name_or_path: str | Path, *, repair: bool = False) -> Scenario:
     """A built-in scenario by name (see :func:`builtin_scenarios`), or a TOML file by path.
 
     A string that names an existing file, ends in ``.toml`` or contains a path separator is a
-    path; mesh paths inside the file are relative to the file's directory.
+    path; mesh paths inside the file are relative to the file's directory. Mesh files must be
+    sound closed surfaces; with ``repair`` damaged ones are repaired instead
+    (:meth:`Scenario.mesh_repairs` says what changed).
     """
     if isinstance(name_or_path, Path):
         is_path = True
@@ -737,17 +817,19 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
         is_path = (name_or_path.endswith(".toml") or "/" in name_or_path or "\\" in name_or_path
                    or Path(name_or_path).is_file())  # fmt: skip
     else:
-        raise TypeError(f"name_or_path = {name_or_path!r}: must be a str or Path")
+        raise InputTypeError(f"name_or_path = {name_or_path!r}: must be a str or Path")
     if not is_path:
-        return parse_scenario(builtin_source(name_or_path), name=name_or_path)
+        return parse_scenario(builtin_source(name_or_path), name=name_or_path, repair=repair)
     file = Path(name_or_path).expanduser()
+    if file.is_dir():
+        raise InputError(f"scenario file {str(name_or_path)!r}: is a directory, not a .toml file")
     if not file.is_file():
         raise InputError(f"scenario file {str(name_or_path)!r}: not found")
     try:
         text = file.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as error:
         raise InputError(f"scenario file {str(name_or_path)!r}: cannot be read: {error}") from None
-    return parse_scenario(text, base_dir=file.resolve().parent, path=file)
+    return parse_scenario(text, base_dir=file.resolve().parent, path=file, repair=repair)
 
 
 # --------------------------------------------------------------------------------------------

@@ -281,6 +281,17 @@ def test_viewer_without_a_trace_shows_before_and_after_and_says_so(run_dir, tmp_
     assert with_trace["frames"][0]["label"].startswith("before")
 
 
+def test_viewer_thins_a_long_trace_evenly_and_says_so(run_dir):
+    trace = Trace.load(run_dir / "trace.npz")
+    surface = len(np.unique(read_results(run_dir)["faces"]))
+    data = viewer_data(run_dir, budget=4 * surface)  # room for P and 3 rounds
+    rounds = [f["round"] for f in data["frames"][1:]]
+    assert len(rounds) == 3 and rounds[0] == trace.rounds[0] and rounds[-1] == trace.rounds[-1]
+    assert f"3 of the trace's {len(trace.rounds)} records" in data["note"]
+    assert data["chi1"]["shape"] == [surface, 4, 3]
+    assert viewer_data(run_dir)["note"] == ""
+
+
 BROWSER = "/usr/bin/chromium"
 BROWSER_ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
                 "--disable-background-networking", "--disable-component-update",

@@ -25,9 +25,12 @@ import numpy as np
 from dynnet.atomic import write_atomically
 from dynnet.errors import InputError
 
-__all__ = ["VIEWER_FILE", "viewer_data", "viewer_html", "write_viewer"]
+__all__ = ["VALUE_BUDGET", "VIEWER_FILE", "viewer_data", "viewer_html", "write_viewer"]
 
 VIEWER_FILE = "view.html"
+#: at most this many (surface vertex, frame) pairs are embedded (about 15 bytes each on the
+#: page): a longer trace is thinned to fit
+VALUE_BUDGET = 4_000_000
 
 
 def _packed(array: np.ndarray, dtype: str) -> dict:
@@ -52,11 +55,22 @@ def _final_state(res) -> dict:
             "force": np.full((n, 3), np.nan), "chi3": int(res["chi3"].max(initial=0))}  # fmt: skip
 
 
-def viewer_data(directory) -> dict:
+def _kept_records(count: int, most: int) -> np.ndarray:
+    """Indices of at most ``most`` (>= 2) of ``count`` records, evenly spread, first and last
+    always kept."""
+    if count <= most:
+        return np.arange(count)
+    return np.unique(np.round(np.linspace(0, count - 1, most)).astype(np.int64))
+
+
+def viewer_data(directory, *, budget: int = VALUE_BUDGET) -> dict:
     """The data the page embeds, as a JSON-ready dict: surface vertices (node ids), faces in
     those local ids, objects, status, and per frame (the rest positions, then the trace's
     rounds, or without a trace the final state) the positions and states of the surface
-    vertices, node-major (``[vertex, frame]``); -1 and NaN where a value was not recorded."""
+    vertices, node-major (``[vertex, frame]``); -1 and NaN where a value was not recorded.
+
+    When the trace has more than ``budget`` (surface vertex, round) pairs, the rounds shown are
+    thinned evenly (first and last kept) and the page says so."""
     from dynnet.drawing._canvas import as_results
     from dynnet.drawing.rounds import full_positions, load_trace
     from dynnet.results import TRACE_FILE
@@ -86,12 +100,17 @@ def viewer_data(directory) -> dict:
               "force": np.full((n, 3), np.nan)}  # fmt: skip
     frames = [{"label": "before (rest positions P)", "round": None}]
     if trace is not None:
-        frames += [{"label": f"round {int(t)}", "round": int(t)} for t in trace.rounds]
+        kept = _kept_records(len(trace.rounds), max(2, budget // len(ids) - 1))
+        if len(kept) < len(trace.rounds):
+            note = (f"{len(kept)} of the trace's {len(trace.rounds)} records are shown, evenly "
+                    "spread, to keep the page small.")  # fmt: skip
+        frames += [{"label": f"round {int(t)}", "round": int(t)} for t in trace.rounds[kept]]
         frames[-1]["label"] += " (after)"
-        recorded = {"chi1": chi1, "chi2_count": trace.chi2_count, "depth": trace.depth,
-                    "contact_force": trace.contact_force, "force": trace.force}  # fmt: skip
+        recorded = {"chi1": chi1[kept], "chi2_count": trace.chi2_count[kept],
+                    "depth": trace.depth[kept], "contact_force": trace.contact_force[kept],
+                    "force": trace.force[kept]}  # fmt: skip
         states = {k: np.concatenate((before[k][None], recorded[k])) for k in before}
-        chi3 = np.concatenate(([-1], trace.chi3))
+        chi3 = np.concatenate(([-1], trace.chi3[kept]))
     else:
         final = _final_state(res)
         frames.append({"label": f"after (round {res.report.get('rounds')})", "round": None})

@@ -87,8 +87,22 @@ def _writer(path: Path, fps: float):
     raise InputError(f"{str(path)!r}: unknown animation format {suffix!r}; use .gif or .mp4")
 
 
+def _moving_box(rest: np.ndarray, positions: np.ndarray, share: float = 0.25):
+    """The x-z box, padded by 15 %, around every node that moves more than ``share`` of the
+    largest displacement in some round (the contact region), as ``(xlim, zlim)``; None when
+    nothing moves."""
+    moved = np.linalg.norm(positions - rest[None], axis=2).max(axis=0)
+    if not (moved.max() > 0):
+        return None
+    chosen = moved > share * moved.max()
+    xz = np.concatenate((rest[chosen], positions[:, chosen].reshape(-1, 3)))[:, [0, 2]]
+    lo, hi = xz.min(axis=0), xz.max(axis=0)
+    pad = 0.15 * float((hi - lo).max())
+    return (lo[0] - pad, hi[0] + pad), (lo[1] - pad, hi[1] + pad)
+
+
 def animate_rounds(data, trace, path, *, fps: float = 8.0, size=(9.0, 4.2), dpi: int = 72,
-                   figure=None) -> Animation:  # fmt: skip
+                   figure=None, zoom: bool = True) -> Animation:  # fmt: skip
     """Animate the rounds of a trace: the section through the contact at each recorded round
     (before dashed, that round solid) beside the max penetration depth and max force of the
     traced nodes per round, with the current round marked. One frame per record of the trace.
@@ -105,6 +119,9 @@ def animate_rounds(data, trace, path, *, fps: float = 8.0, size=(9.0, 4.2), dpi:
         atomically (a temporary file renamed).
     figure : matplotlib Figure, optional
         Draw on this figure (cleared) instead of a new one of ``size`` inches at ``dpi``.
+    zoom : bool
+        Show only the region of the section where nodes move (more than 25 % of the largest
+        displacement), not the whole objects.
 
     Returns
     -------
@@ -126,6 +143,10 @@ def animate_rounds(data, trace, path, *, fps: float = 8.0, size=(9.0, 4.2), dpi:
     y = contact_y(res)
     section = draw_section(res, left, y=y, positions=positions[0], label="round", legend=False)
     left.set_title("section: before (dashed), the round (solid)")
+    box = _moving_box(res.rest_positions, positions) if zoom else None
+    if box is not None:
+        left.set_xlim(*box[0])
+        left.set_ylim(*box[1])
     faces, face_object = res["faces"], res["face_object"]
     rounds = arrays["rounds"]
     mobile = arrays["status"] == 1

@@ -402,7 +402,8 @@ def main(argv: Sequence[str] | None = None, *, stdout=None, stderr=None) -> int:
         args = build_parser().parse_args(argv)
         debug = args.debug
         if args.command == "run":
-            return _command_run(args, stdout, stderr)
+            with _blas_threads():
+                return _command_run(args, stdout, stderr)
         if args.command == "inspect":
             return _command_inspect(args, stdout)
         if args.command == "export":
@@ -435,6 +436,22 @@ def main(argv: Sequence[str] | None = None, *, stdout=None, stderr=None) -> int:
         print(f"{PROG}: internal error: {type(error).__name__}: {_one_line(str(error))}{hint}",
               file=stderr)  # fmt: skip
         return EXIT_INTERNAL
+
+
+def _blas_threads():
+    """One BLAS thread for the run unless the environment sets a number (``OMP_NUM_THREADS``,
+    ``OPENBLAS_NUM_THREADS``, ``MKL_NUM_THREADS``): the rounds' products are small and tall, and
+    on 2 cores a second BLAS thread made them slower, never faster (a direct solve of the paper's
+    scene took 2.6 s with it and 0.35 s without, benchmarks/README.md)."""
+    import contextlib
+    import os
+
+    names = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
+    if any(os.environ.get(name) for name in names):
+        return contextlib.nullcontext()
+    from threadpoolctl import threadpool_limits
+
+    return threadpool_limits(limits=1, user_api="blas")
 
 
 def _interrupted(stop: Interrupted) -> str:

@@ -548,6 +548,8 @@ def run(
     callback : callable, optional
         Called with each :class:`RoundRecord` (progress reporting).
 
+    Notes
+    -----
     The final state is in ``network`` (``network.node(i)``) and ``result.network``.
     ``engine="direct"`` solves the converging mode's equilibrium directly instead of running
     rounds (:func:`dynnet.direct.solve_equilibrium`; ``alpha``, ``gamma``, ``beta`` do not apply).

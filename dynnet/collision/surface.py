@@ -195,6 +195,8 @@ class SurfacePointDetector:
         The neighbour lists' skin (a distance > 0): longer lists, built less often. Default:
         :data:`SKIN_FRACTION` of the median surface edge length.
 
+    Notes
+    -----
     Only surface vertices are tested, each against every other object's surface; a vertex near
     two objects corresponds to the one with the smaller gap. ``builds`` counts the neighbour
     lists' builds.

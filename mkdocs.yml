@@ -2,8 +2,11 @@ site_name: dynnet
 site_description: Dynamic networks for the deformation of penetrating 3D objects
 docs_dir: docs
 strict: true
+hooks:
+  - docs/.mkdocs/hooks.py
 theme:
   name: material
+  font: false          # no web fonts: the site works offline
   features:
     - navigation.sections
     - content.code.copy
@@ -17,7 +20,10 @@ plugins:
           paths: [.]
           options:
             docstring_style: numpy
+            extensions:
+              - docs/.mkdocs/sphinx_roles.py:SphinxRoles
             show_source: false
+            show_if_no_docstring: true
             show_root_heading: true
             members_order: source
             merge_init_into_class: true

@@ -1,0 +1,16 @@
+# The site's navigation (mkdocs-awesome-nav). Pages listed here come first, in this order; every
+# other page of docs/ is added after them by the "*.md" pattern, so a new page needs no entry.
+nav:
+  - index.md
+  - tutorial.md
+  - worked-example.md
+  - formalism.md
+  - converging.md
+  - options.md
+  - scenarios.md
+  - scenario-format.md
+  - results-format.md
+  - testing.md
+  - glob: "*.md"
+    ignore_no_matches: true
+  - API reference: api

@@ -23,7 +23,8 @@ plugins:
             extensions:
               - docs/.mkdocs/sphinx_roles.py:SphinxRoles
             show_source: false
-            show_if_no_docstring: true
+            show_if_no_docstring: true     # constants and fields, with their values
+            filters: ["!^_[^_]", "!^__(post_init|repr|eq|hash)__$"]
             show_root_heading: true
             members_order: source
             merge_init_into_class: true

@@ -123,6 +123,9 @@ def test_numpy_sections_and_sphinx_roles_are_rendered(site):
     run = _section((site / "api" / "scheduler" / "index.html").read_text(), "dynnet.scheduler.run")
     # the numpy "Parameters" section became a table with the parameters' names
     assert "Parameters" in run and "<code>max_rounds</code>" in run and "<code>engine</code>" in run
+    # grouped parameters ("gamma, beta : float") keep their own defaults (0.1 and 0.0)
+    text = re.sub(r"\s+", " ", re.sub(r"<[^>]+>", " ", run))
+    assert re.search(r" gamma float .*? 0\.1 beta float .*? 0\.0 eps1 ", text), text[:2000]
     # :class:`RoundRecord` became a link to its entry
     assert re.search(r'<a [^>]*href="#dynnet\.scheduler\.RoundRecord"[^>]*><code>RoundRecord</code>',
                      run)  # fmt: skip

@@ -5,7 +5,7 @@ its modules with ``::: dynnet.module``. A module that no page lists (a new one) 
 on a generated page, ``api/other.md``, so the site always covers the whole package; the page
 exists only while some module is missing from the area pages.
 
-``api/index.md`` holds the marker ``PUBLIC_NAMES``; it is replaced by a table of ``dynnet.__all__``,
+``api/index.md`` holds the marker ``PUBLIC_NAMES``; it is replaced by a list of ``dynnet.__all__``,
 each name linked to where it is defined. The links are plain autorefs (not optional), so a strict
 build fails if a public name is not documented on some page.
 """
@@ -24,7 +24,7 @@ import dynnet
 DIRECTIVE = re.compile(r"^::: *(dynnet(?:\.\w+)*) *$", re.MULTILINE)
 OTHER_PAGE = "api/other.md"
 PUBLIC_NAMES = "<!-- PUBLIC_NAMES -->"
-SPHINX_ROLE = re.compile(r":\w+:`~?(?:[\w.]*\.)?(\w+)`")  # :class:`~a.B` -> `B` in the table
+SPHINX_ROLE = re.compile(r":\w+:`~?(?:[\w.]*\.)?(\w+)`")  # :class:`~a.B` -> `B` in the list
 
 
 def documented_modules(api_dir: Path) -> set[str]:
@@ -53,19 +53,19 @@ def on_files(files, config):
     return files
 
 
-def public_names_table() -> str:
-    """A Markdown table of ``dynnet.__all__``: each name, linked to its definition, and its summary."""
-    rows = ["| name | what it is |", "|---|---|"]
+def public_names_list() -> str:
+    """A Markdown list of ``dynnet.__all__``: each name, linked to its definition, and its summary."""
+    rows = []
     for name in sorted(dynnet.__all__, key=str.lower):
         obj = getattr(dynnet, name)
         target = f"{obj.__module__}.{obj.__qualname__}"
-        summary = (inspect.getdoc(obj) or "").split("\n\n")[0].replace("\n", " ").replace("|", "\\|")
+        summary = (inspect.getdoc(obj) or "").split("\n\n")[0].replace("\n", " ")
         summary = SPHINX_ROLE.sub(r"`\1`", summary)
-        rows.append(f"| [`dynnet.{name}`][{target}] | {summary} |")
+        rows.append(f"* [`dynnet.{name}`][{target}]: {summary}")
     return "\n".join(rows) + "\n"
 
 
 def on_page_markdown(markdown, page, config, files):
     if PUBLIC_NAMES in markdown:
-        markdown = markdown.replace(PUBLIC_NAMES, public_names_table())
+        markdown = markdown.replace(PUBLIC_NAMES, public_names_list())
     return markdown

@@ -1,4 +1,6 @@
-"""A griffe extension: Sphinx roles in dynnet's docstrings become mkdocstrings cross-references.
+"""A griffe extension: dynnet's numpy docstrings as mkdocstrings renders them right.
+
+Sphinx roles become cross-references.
 
 dynnet's numpy-style docstrings name other objects the Sphinx way (``:class:`~dynnet.nodes.Node```,
 ``:func:`run```). mkdocstrings does not read roles, so this extension rewrites each one, before
@@ -7,6 +9,10 @@ to an object documented on the site, plain code otherwise (never a broken link, 
 not depend on which names are documented). Names resolve like Python's: from the object outwards
 to its module, then as an absolute path; aliases (``dynnet.run``) resolve to where the object is
 defined (``dynnet.scheduler.run``), the identifier mkdocstrings gives its heading.
+
+Grouped parameters (``gamma, beta : float`` in a Parameters section) become one entry each:
+griffe's numpy parser gives every name of a group the first one's default (``beta`` would show
+``gamma``'s 0.1).
 """
 
 from __future__ import annotations
@@ -16,6 +22,7 @@ import re
 
 import griffe
 
+GROUPED = re.compile(r"^(?P<indent> *)(?P<names>\w+(?:, *\w+)+) *: *(?P<type>.*)$")
 ROLE = re.compile(r":(?:class|func|meth|mod|data|attr|exc|obj|const):`(?P<tilde>~?)(?P<name>[^`]+)`")
 
 
@@ -54,13 +61,40 @@ def rewrite(obj: griffe.Object, text: str) -> str:
     return ROLE.sub(replace, text)
 
 
+def split_grouped_parameters(text: str) -> str:
+    """``text`` with each ``a, b : type`` entry of a Parameters section written once per name."""
+    lines, out, i, section = text.splitlines(), [], 0, ""
+    while i < len(lines):
+        line = lines[i]
+        if i + 1 < len(lines) and set(lines[i + 1].strip()) == {"-"}:
+            section = line.strip()
+        grouped = GROUPED.match(line) if section.endswith("Parameters") else None
+        if grouped is None:
+            out.append(line)
+            i += 1
+            continue
+        indent = len(grouped["indent"])
+        end = i + 1
+        while end < len(lines) and (not lines[end].strip()
+                                    or len(lines[end]) - len(lines[end].lstrip()) > indent):
+            end += 1
+        while end > i + 1 and not lines[end - 1].strip():  # blank lines stay between entries
+            end -= 1
+        for name in re.split(r", *", grouped["names"]):
+            out.append(f"{grouped['indent']}{name} : {grouped['type']}")
+            out.extend(lines[i + 1 : end])
+        i = end
+    return "\n".join(out)
+
+
 class SphinxRoles(griffe.Extension):
-    """Rewrite the Sphinx roles of every docstring in a loaded package."""
+    """Rewrite the Sphinx roles and grouped parameters of every docstring in a loaded package."""
 
     def on_package(self, *, pkg: griffe.Module, **kwargs) -> None:
         stack: list[griffe.Object] = [pkg]
         while stack:
             obj = stack.pop()
             if obj.docstring is not None:
-                obj.docstring.value = rewrite(obj, obj.docstring.value)
+                text = split_grouped_parameters(obj.docstring.value)
+                obj.docstring.value = rewrite(obj, text)
             stack.extend(member for member in obj.members.values() if not member.is_alias)

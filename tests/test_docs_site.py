@@ -133,3 +133,19 @@ def test_numpy_sections_and_sphinx_roles_are_rendered(site):
         text = api_page.read_text()
         left = re.findall(r":(?:class|func|meth|mod|data|attr|exc):`", text)
         assert not left, f"{api_page.relative_to(site)} shows Sphinx roles as text: {left[:3]}"
+
+
+def _hooks():
+    spec = importlib.util.spec_from_file_location("dynnet_docs_hooks", DOCS / ".mkdocs" / "hooks.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_a_module_no_area_page_lists_goes_to_the_other_modules_page(tmp_path):
+    hooks = _hooks()
+    everything = hooks.package_modules()
+    assert "dynnet.formulas" in everything and "dynnet.__main__" not in everything
+    listed = [name for name in everything if name != "dynnet.formulas"]
+    (tmp_path / "area.md").write_text("# Area\n" + "".join(f"\n::: {n}\n" for n in listed))
+    assert hooks.undocumented_modules(tmp_path) == ["dynnet.formulas"]

@@ -45,7 +45,9 @@ def _pages(docs: Path) -> list[Path]:
 
 def _html(page: Path) -> Path:
     """Where mkdocs (directory URLs) writes ``page``: ``a/b.md`` -> ``a/b/index.html``."""
-    return page.parent / "index.html" if page.stem == "index" else page.with_suffix("") / "index.html"
+    return (
+        page.parent / "index.html" if page.stem == "index" else page.with_suffix("") / "index.html"
+    )
 
 
 @pytest.fixture(scope="module")
@@ -127,8 +129,8 @@ def test_numpy_sections_and_sphinx_roles_are_rendered(site):
     text = re.sub(r"\s+", " ", re.sub(r"<[^>]+>", " ", run))
     assert re.search(r" gamma float .*? 0\.1 beta float .*? 0\.0 eps1 ", text), text[:2000]
     # :class:`RoundRecord` became a link to its entry
-    assert re.search(r'<a [^>]*href="#dynnet\.scheduler\.RoundRecord"[^>]*><code>RoundRecord</code>',
-                     run)  # fmt: skip
+    link = r'<a [^>]*href="#dynnet\.scheduler\.RoundRecord"[^>]*><code>RoundRecord</code>'
+    assert re.search(link, run)
     for api_page in (site / "api").rglob("*.html"):
         text = api_page.read_text()
         left = re.findall(r":(?:class|func|meth|mod|data|attr|exc):`", text)
@@ -136,7 +138,9 @@ def test_numpy_sections_and_sphinx_roles_are_rendered(site):
 
 
 def _hooks():
-    spec = importlib.util.spec_from_file_location("dynnet_docs_hooks", DOCS / ".mkdocs" / "hooks.py")
+    spec = importlib.util.spec_from_file_location(
+        "dynnet_docs_hooks", DOCS / ".mkdocs" / "hooks.py"
+    )
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     return module

@@ -54,7 +54,7 @@ def on_files(files, config):
 
 
 def public_names_list() -> str:
-    """A Markdown list of ``dynnet.__all__``: each name, linked to its definition, and its summary."""
+    """A Markdown list of ``dynnet.__all__``: each name linked to its definition, its summary."""
     rows = []
     for name in sorted(dynnet.__all__, key=str.lower):
         obj = getattr(dynnet, name)

@@ -23,7 +23,9 @@ import re
 import griffe
 
 GROUPED = re.compile(r"^(?P<indent> *)(?P<names>\w+(?:, *\w+)+) *: *(?P<type>.*)$")
-ROLE = re.compile(r":(?:class|func|meth|mod|data|attr|exc|obj|const):`(?P<tilde>~?)(?P<name>[^`]+)`")
+ROLE = re.compile(
+    r":(?:class|func|meth|mod|data|attr|exc|obj|const):`(?P<tilde>~?)(?P<name>[^`]+)`"
+)
 
 
 def _canonical(collection, path: str) -> str | None:
@@ -75,8 +77,9 @@ def split_grouped_parameters(text: str) -> str:
             continue
         indent = len(grouped["indent"])
         end = i + 1
-        while end < len(lines) and (not lines[end].strip()
-                                    or len(lines[end]) - len(lines[end].lstrip()) > indent):
+        while end < len(lines) and (
+            not lines[end].strip() or len(lines[end]) - len(lines[end].lstrip()) > indent
+        ):
             end += 1
         while end > i + 1 and not lines[end - 1].strip():  # blank lines stay between entries
             end -= 1

@@ -1,7 +1,7 @@
 # The site's navigation (mkdocs-awesome-nav). Pages listed here come first, in this order; every
-# other page of docs/ is added after them by the "*.md" pattern, so a new page needs no entry.
+# other page or folder of docs/ is added after them by the "*" pattern, so a new page needs no entry.
 nav:
-  - index.md
+  - Home: index.md
   - tutorial.md
   - worked-example.md
   - formalism.md
@@ -11,6 +11,6 @@ nav:
   - scenario-format.md
   - results-format.md
   - testing.md
-  - glob: "*.md"
+  - glob: "*"
     ignore_no_matches: true
   - API reference: api

@@ -117,7 +117,7 @@ def test_the_api_reference_documents_every_public_name_and_module(site):
                          index)  # fmt: skip
         assert link, f"api/index.md does not link dynnet.{name} to {target}"
     for module in pkgutil.walk_packages(dynnet.__path__, prefix="dynnet."):
-        if not module.name.endswith("__main__"):
+        if not any(part.startswith("_") for part in module.name.split(".")):  # public modules
             assert module.name in anchors, f"module {module.name} is not in the API reference"
 
 

@@ -33,9 +33,9 @@ def documented_modules(api_dir: Path) -> set[str]:
 
 
 def package_modules() -> list[str]:
-    """Every module and subpackage of dynnet except ``__main__``, sorted."""
+    """Every public module and subpackage of dynnet (no ``_private`` part, no ``__main__``)."""
     found = pkgutil.walk_packages(dynnet.__path__, prefix="dynnet.")
-    return sorted(m.name for m in found if not m.name.endswith(".__main__"))
+    return sorted(m.name for m in found if not any(p.startswith("_") for p in m.name.split(".")))
 
 
 def undocumented_modules(api_dir: Path) -> list[str]:

@@ -21,7 +21,7 @@ plugins:
           options:
             docstring_style: numpy
             extensions:
-              - docs/.mkdocs/sphinx_roles.py:SphinxRoles
+              - docs/.mkdocs/docstrings.py:DynnetDocstrings
             show_source: false
             show_if_no_docstring: true     # constants and fields, with their values
             filters: ["!^_[^_]", "!^__(post_init|repr|eq|hash)__$"]

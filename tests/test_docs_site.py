@@ -28,10 +28,14 @@ if importlib.util.find_spec("mkdocs") is None and not os.environ.get("DYNNET_REQ
     pytest.skip("mkdocs is not installed (pip install -e '.[docs]')", allow_module_level=True)
 
 BUILD = """
-import sys
+import logging, sys
 from mkdocs.commands.build import build
 from mkdocs.config import load_config
-build(load_config(sys.argv[1], docs_dir=sys.argv[2], site_dir=sys.argv[3], strict=True))
+logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
+try:
+    build(load_config(sys.argv[1], docs_dir=sys.argv[2], site_dir=sys.argv[3], strict=True))
+except Exception as error:
+    sys.exit(f"{type(error).__name__}: {error}")
 """
 
 

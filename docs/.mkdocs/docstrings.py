@@ -1,11 +1,11 @@
-"""A griffe extension: dynnet's numpy docstrings as mkdocstrings renders them right.
+"""A griffe extension: dynnet's numpy docstrings, rendered right by mkdocstrings.
 
-Sphinx roles become cross-references.
+Three rewrites of every docstring of the package, before mkdocstrings parses and renders it.
 
-dynnet's numpy-style docstrings name other objects the Sphinx way (``:class:`~dynnet.nodes.Node```,
-``:func:`run```). mkdocstrings does not read roles, so this extension rewrites each one, before
-the docstrings are rendered, into an *optional* autorefs reference: a link where the name resolves
-to an object documented on the site, plain code otherwise (never a broken link, so strict builds do
+Sphinx roles become cross-references. dynnet's numpy-style docstrings name other objects the
+Sphinx way (``:class:`~dynnet.nodes.Node```, ``:func:`run```). mkdocstrings does not read roles,
+so each one is rewritten into an *optional* autorefs reference: a link where the name resolves to
+an object documented on the site, plain code otherwise (never a broken link, so strict builds do
 not depend on which names are documented). Names resolve like Python's: from the object outwards
 to its module, then as an absolute path; aliases (``dynnet.run``) resolve to where the object is
 defined (``dynnet.scheduler.run``), the identifier mkdocstrings gives its heading.
@@ -13,6 +13,10 @@ defined (``dynnet.scheduler.run``), the identifier mkdocstrings gives its headin
 Grouped parameters (``gamma, beta : float`` in a Parameters section) become one entry each:
 griffe's numpy parser gives every name of a group the first one's default (``beta`` would show
 ``gamma``'s 0.1).
+
+Doctest blocks outside an Examples section (a module docstring's ``>>>`` lines) become fenced
+code: as Markdown, their output lines would run into the text, and a line ``[a]`` followed by
+``['b']`` would be read as a link to ``'b'``.
 """
 
 from __future__ import annotations
@@ -63,13 +67,19 @@ def rewrite(obj: griffe.Object, text: str) -> str:
     return ROLE.sub(replace, text)
 
 
+def _section_of(lines: list[str], i: int, section: str) -> str:
+    """The numpy section line ``i`` starts (a header underlined by dashes), else ``section``."""
+    if i + 1 < len(lines) and lines[i].strip() and set(lines[i + 1].strip()) == {"-"}:
+        return lines[i].strip()
+    return section
+
+
 def split_grouped_parameters(text: str) -> str:
     """``text`` with each ``a, b : type`` entry of a Parameters section written once per name."""
     lines, out, i, section = text.splitlines(), [], 0, ""
     while i < len(lines):
         line = lines[i]
-        if i + 1 < len(lines) and set(lines[i + 1].strip()) == {"-"}:
-            section = line.strip()
+        section = _section_of(lines, i, section)
         grouped = GROUPED.match(line) if section.endswith("Parameters") else None
         if grouped is None:
             out.append(line)
@@ -90,14 +100,35 @@ def split_grouped_parameters(text: str) -> str:
     return "\n".join(out)
 
 
-class SphinxRoles(griffe.Extension):
-    """Rewrite the Sphinx roles and grouped parameters of every docstring in a loaded package."""
+def fence_doctests(text: str) -> str:
+    """``text`` with each ``>>>`` block outside an Examples section (up to a blank line) fenced."""
+    lines, out, i, section, fenced = text.splitlines(), [], 0, "", False
+    while i < len(lines):
+        line = lines[i]
+        section = _section_of(lines, i, section)
+        if line.lstrip().startswith("```"):
+            fenced = not fenced
+        if fenced or section == "Examples" or not line.lstrip().startswith(">>>"):
+            out.append(line)
+            i += 1
+            continue
+        indent = line[: len(line) - len(line.lstrip())]
+        end = i
+        while end < len(lines) and lines[end].strip():
+            end += 1
+        out.extend([f"{indent}```pycon", *lines[i:end], f"{indent}```"])
+        i = end
+    return "\n".join(out)
+
+
+class DynnetDocstrings(griffe.Extension):
+    """Rewrite the doctests, grouped parameters and Sphinx roles of every docstring of a package."""
 
     def on_package(self, *, pkg: griffe.Module, **kwargs) -> None:
         stack: list[griffe.Object] = [pkg]
         while stack:
             obj = stack.pop()
             if obj.docstring is not None:
-                text = split_grouped_parameters(obj.docstring.value)
+                text = fence_doctests(split_grouped_parameters(obj.docstring.value))
                 obj.docstring.value = rewrite(obj, text)
             stack.extend(member for member in obj.members.values() if not member.is_alias)

@@ -1,6 +1,6 @@
 """A griffe extension: dynnet's numpy docstrings, rendered right by mkdocstrings.
 
-Three rewrites of every docstring of the package, before mkdocstrings parses and renders it.
+Four rewrites of every docstring of the package, before mkdocstrings parses and renders it.
 
 Sphinx roles become cross-references. dynnet's numpy-style docstrings name other objects the
 Sphinx way (``:class:`~dynnet.nodes.Node```, ``:func:`run```). mkdocstrings does not read roles,
@@ -9,6 +9,10 @@ an object documented on the site, plain code otherwise (never a broken link, so 
 not depend on which names are documented). Names resolve like Python's: from the object outwards
 to its module, then as an absolute path; aliases (``dynnet.run``) resolve to where the object is
 defined (``dynnet.scheduler.run``), the identifier mkdocstrings gives its heading.
+
+Prose after a Parameters section's entries (a paragraph at the entries' indentation, after a
+blank line, that is no ``name : type`` entry) starts a Notes section: the numpy parser would read
+its words as parameter names.
 
 Grouped parameters (``gamma, beta : float`` in a Parameters section) become one entry each:
 griffe's numpy parser gives every name of a group the first one's default (``beta`` would show
@@ -26,6 +30,7 @@ import re
 
 import griffe
 
+ENTRY = re.compile(r"^ *\*{0,2}\w+(?:, *\*{0,2}\w+)*(?: *:.*)?$")
 GROUPED = re.compile(r"^(?P<indent> *)(?P<names>\w+(?:, *\w+)+) *: *(?P<type>.*)$")
 ROLE = re.compile(
     r":(?:class|func|meth|mod|data|attr|exc|obj|const):`(?P<tilde>~?)(?P<name>[^`]+)`"
@@ -72,6 +77,25 @@ def _section_of(lines: list[str], i: int, section: str) -> str:
     if i + 1 < len(lines) and lines[i].strip() and set(lines[i + 1].strip()) == {"-"}:
         return lines[i].strip()
     return section
+
+
+def notes_after_parameters(text: str) -> str:
+    """``text`` with a Notes header before prose that follows a Parameters section's entries."""
+    lines, out, section, indent = text.splitlines(), [], "", 0
+    for i, line in enumerate(lines):
+        header = _section_of(lines, i, section)
+        if header != section:
+            section, indent = header, len(line) - len(line.lstrip())
+        prose = (
+            section.endswith("Parameters") and i > 0 and not lines[i - 1].strip()
+            and line.strip() and len(line) - len(line.lstrip()) == indent
+            and not ENTRY.match(line)
+        )  # fmt: skip
+        if prose:
+            out.extend([f"{' ' * indent}Notes", f"{' ' * indent}-----"])
+            section = "Notes"
+        out.append(line)
+    return "\n".join(out)
 
 
 def split_grouped_parameters(text: str) -> str:
@@ -122,13 +146,14 @@ def fence_doctests(text: str) -> str:
 
 
 class DynnetDocstrings(griffe.Extension):
-    """Rewrite the doctests, grouped parameters and Sphinx roles of every docstring of a package."""
+    """Rewrite the sections, doctests and Sphinx roles of every docstring of a package."""
 
     def on_package(self, *, pkg: griffe.Module, **kwargs) -> None:
         stack: list[griffe.Object] = [pkg]
         while stack:
             obj = stack.pop()
             if obj.docstring is not None:
-                text = fence_doctests(split_grouped_parameters(obj.docstring.value))
+                text = notes_after_parameters(obj.docstring.value)
+                text = fence_doctests(split_grouped_parameters(text))
                 obj.docstring.value = rewrite(obj, text)
             stack.extend(member for member in obj.members.values() if not member.is_alias)

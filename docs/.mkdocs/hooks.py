@@ -15,11 +15,15 @@ from __future__ import annotations
 import inspect
 import pkgutil
 import re
+import sys
 from pathlib import Path
 
 from mkdocs.structure.files import File
 
-import dynnet
+# the package documented is the one beside mkdocs.yml (as mkdocstrings' ``paths: [.]``), not
+# whichever dynnet is installed
+sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
+import dynnet  # noqa: E402
 
 DIRECTIVE = re.compile(r"^::: *(dynnet(?:\.\w+)*) *$", re.MULTILINE)
 OTHER_PAGE = "api/other.md"

@@ -24,7 +24,7 @@ plugins:
               - docs/.mkdocs/docstrings.py:DynnetDocstrings
             show_source: false
             show_if_no_docstring: true     # constants and fields, with their values
-            filters: ["!^_[^_]", "!^__(post_init|repr|eq|hash)__$"]
+            filters: ["!^_[^_]", "!^__(post_init|repr|eq|hash|all)__$"]
             show_root_heading: true
             members_order: source
             merge_init_into_class: true

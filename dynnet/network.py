@@ -12,6 +12,7 @@ from dynnet import formulas
 from dynnet.collision.base import Correspondences, Topology
 from dynnet.edges import ExternalEdge, InternalEdge
 from dynnet.errors import InputError, require
+from dynnet.inspection import Inspectable, Table, fields
 from dynnet.material import Material
 from dynnet.nodes import Node
 
@@ -43,7 +44,7 @@ def _array(value, name: str, dtype, shape: tuple) -> np.ndarray:
     return array
 
 
-class DynamicNetwork:
+class DynamicNetwork(Inspectable):
     """The network of section 2: one :class:`~dynnet.nodes.Node` per vertex, internal edges
     between vertices of one object, external edges between objects.
 
@@ -84,6 +85,7 @@ class DynamicNetwork:
         self.names = names
         #: the :class:`dynnet.meshes.Assembly` the network was built from, if any
         self.assembly = None
+        self._mean_edge_length: float | None = None
         surface = np.zeros(len(rest_positions), dtype=bool)
         if faces is None:
             surface[:] = True
@@ -345,6 +347,11 @@ class DynamicNetwork:
     def mean_edge_length(self) -> float:
         """The length scale of default tolerances: the mean rest length of the surface mesh's
         edges (the sides of the faces), or of the internal edges when there are no faces."""
+        if self._mean_edge_length is None:
+            self._mean_edge_length = self._rest_edge_mean()
+        return self._mean_edge_length
+
+    def _rest_edge_mean(self) -> float:
         if self.faces is not None and len(self.faces):
             f = self.faces
             edges = np.unique(np.sort(np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]]),
@@ -357,9 +364,34 @@ class DynamicNetwork:
         return float(np.linalg.norm(self.rest_positions[a] - self.rest_positions[b], axis=1).mean())
 
     # -- the dynamic part: external edges follow chi2 ------------------------------------------
+    def external_graph_edges(self) -> list[tuple[int, int]]:
+        """The external edges materialised in :attr:`graph` now, ``[(source, target), ...]``
+        (none, at once, when the graph holds only the internal edges)."""
+        if self.graph.number_of_edges() == 2 * len(self.internal_edges):
+            return []
+        return [(u, v) for u, v, kind in self.graph.edges(data="kind") if kind == "external"]
+
     def _add_external(self, source: int, target: int) -> None:
         edge = ExternalEdge(self._nodes[source], self._nodes[target])
         self.graph.add_edge(source, target, edge=edge, kind="external")
+
+    def _tables(self):
+        obj, status = self.object_index, self.status
+        surface = self.topology.surface
+        faces = np.bincount(self.face_object, minlength=self.n_objects) if self.faces is not None \
+            else np.zeros(self.n_objects, dtype=int)
+        rows = [[b, name, int((obj == b).sum()), int((surface & (obj == b)).sum()),
+                 int(((status == 0) & (obj == b)).sum()), int(faces[b]), m.k, m.h]
+                for b, (name, m) in enumerate(zip(self.names, self.materials, strict=True))]
+        summary = fields("DynamicNetwork", [
+            ("nodes", self.n_nodes), ("objects", self.n_objects),
+            ("internal edges", len(self.internal_edges)),
+            ("external edges (conceptual, 2 N1 N2)", self.external_edges_conceptual),
+            ("active external edges", self.active_external_edges),
+            ("graph edges (materialised)", self.graph.number_of_edges()),
+        ])  # fmt: skip
+        return [summary, Table("objects", ("object", "name", "nodes", "surface", "fixed",
+                                           "faces", "k", "h"), rows)]  # fmt: skip
 
     def __repr__(self) -> str:
         return (

@@ -19,12 +19,14 @@ from typing import Any
 import numpy as np
 
 from dynnet.errors import InputError
+from dynnet.inspection import Inspectable, Table, fields, history_table
 
 __all__ = [
     "FORMAT_NAME",
     "FORMAT_VERSION",
     "Results",
     "mesh_file_name",
+    "network_arrays",
     "read_results",
     "results_from_run",
     "state_arrays",
@@ -36,6 +38,8 @@ FORMAT_NAME = "dynnet-results"
 FORMAT_VERSION = 1
 REPORT = "report.json"
 STATE = "state.npz"
+#: the trace of ``dynnet run --trace`` (dynnet.trace.TRACE_FILE)
+TRACE_FILE = "trace.npz"
 
 
 def mesh_file_name(name: str) -> str:
@@ -69,7 +73,18 @@ def _jsonable(value: Any) -> Any:
 
 def state_arrays(result) -> dict[str, np.ndarray]:
     """The arrays of ``state.npz`` for a :class:`dynnet.RunResult` (no object arrays)."""
-    net = result.network
+    arrays = network_arrays(result.network)
+    arrays["history_round"] = np.array([r.round for r in result.history], dtype=np.int64)
+    for name, values in result.history_arrays().items():
+        arrays[f"history_{name}"] = np.asarray(values)
+    for name, value in arrays.items():
+        if value.dtype == object:
+            raise TypeError(f"state array {name!r} has dtype object; state.npz holds no pickles")
+    return arrays
+
+
+def network_arrays(net) -> dict[str, np.ndarray]:
+    """The arrays of ``state.npz`` that describe a network's current state (no history)."""
     n = net.n_nodes
     corr = net.correspondences()
     faces = net.faces if net.faces is not None else np.zeros((0, 3), dtype=np.int64)
@@ -103,12 +118,6 @@ def state_arrays(result) -> dict[str, np.ndarray]:
             [0.0 if n.contact is None else n.contact.force for n in nodes], dtype=np.float64
         )
         arrays["contact_normals"] = np.asarray(corr.normals, dtype=np.float64).reshape(-1, 3)
-    arrays["history_round"] = np.array([r.round for r in result.history], dtype=np.int64)
-    for name, values in result.history_arrays().items():
-        arrays[f"history_{name}"] = np.asarray(values)
-    for name, value in arrays.items():
-        if value.dtype == object:
-            raise TypeError(f"state array {name!r} has dtype object; state.npz holds no pickles")
     return arrays
 
 
@@ -245,6 +254,8 @@ def write_results(
         os.chmod(tmp, 0o777 & ~umask)  # mkdtemp makes it private; results are ordinary files
         arrays = state_arrays(result)
         np.savez_compressed(tmp / STATE, **arrays)
+        if getattr(result, "trace", None) is not None:
+            np.savez(tmp / TRACE_FILE, **result.trace.arrays())
         report = _report(result, scenario, arrays, wall_time_s, setup_time_s)
         (tmp / REPORT).write_text(
             json.dumps(report, indent=2, allow_nan=False) + "\n", encoding="utf-8"
@@ -287,7 +298,7 @@ def _swap_into_place(tmp: Path, out: Path) -> None:
 
 
 @dataclass
-class Results:
+class Results(Inspectable):
     """A results directory loaded back (or a run held in memory in the same shape).
 
     Attributes
@@ -310,6 +321,15 @@ class Results:
         return self.arrays[key]
 
     @property
+    def trace(self):
+        """The run's :class:`dynnet.trace.Trace` (``trace.npz``); InputError when not saved."""
+        from dynnet.trace import Trace
+
+        if self.directory is None:
+            raise InputError("results held in memory have no trace file")
+        return Trace.load(self.directory / TRACE_FILE)
+
+    @property
     def names(self) -> tuple[str, ...]:
         return tuple(str(x) for x in self.arrays["object_names"])
 
@@ -330,6 +350,19 @@ class Results:
     def history(self) -> dict[str, np.ndarray]:
         """The ``history_*`` arrays without the prefix."""
         return {k[len("history_") :]: v for k, v in self.arrays.items() if k.startswith("history_")}
+
+    def _tables(self):
+        r = self.report
+        summary = fields("Results", [(key, r.get(key)) for key in (
+            "status", "rounds", "engine", "mode", "nodes", "max_penetration",
+            "max_residual_force", "wall_time_s")] + [("directory", str(self.directory))])
+        objects = Table("objects", ("name", "nodes", "surface", "fixed", "faces", "k", "h"), [
+            [o.get(k) for k in ("name", "nodes", "surface_vertices", "fixed_nodes", "faces", "k",
+                                "h")] for o in r.get("objects", [])])  # fmt: skip
+        tables = [summary, objects]
+        if "history_round" in self.arrays:
+            tables.append(history_table(self.history))
+        return tables
 
     def __repr__(self) -> str:
         r = self.report

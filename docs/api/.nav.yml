@@ -7,6 +7,7 @@ nav:
   - collision.md
   - contact.md
   - formulas.md
+  - inspection.md
   - results.md
   - testing.md
   - glob: "*"

@@ -682,6 +682,8 @@ def run(
     trace : dynnet.trace.Trace, optional
         Records the state of chosen nodes every round (``result.trace``); not with "direct".
 
+    Notes
+    -----
     The final state is in ``network`` (``network.node(i)``) and ``result.network``.
     ``engine="direct"`` solves the converging mode's equilibrium directly instead of running
     rounds (:func:`dynnet.direct.solve_equilibrium`; ``alpha``, ``gamma``, ``beta`` do not apply).

@@ -39,7 +39,7 @@ from dynnet.errors import InputError
 
 __all__ = [
     "CHECKPOINT",
-    "DEFAULT_EVERY",
+    "DEFAULT_SECONDS",
     "Checkpoint",
     "Interrupted",
     "SignalGuard",
@@ -57,9 +57,10 @@ __all__ = [
 CHECKPOINT = "checkpoint.npz"
 FORMAT_NAME = "dynnet-checkpoint"
 FORMAT_VERSION = 1
-#: Rounds between two checkpoints by default (on the paper's scene a checkpoint costs about as
-#: much as a fifth of a round with the vectorised engine; docs/interruption.md).
-DEFAULT_EVERY = 25
+#: Without a number of rounds, a checkpoint once this many seconds of solving have passed since
+#: the last one: a short run (the paper's scene solves in half a second) writes none unless
+#: interrupted, a long one loses at most this much work to a SIGKILL (docs/interruption.md).
+DEFAULT_SECONDS = 10.0
 
 
 class Interrupted(Exception):
@@ -232,8 +233,8 @@ def load(path: str | os.PathLike) -> Checkpoint:
         path = path / CHECKPOINT
     if not path.is_file():
         raise InputError(f"--resume {str(path.parent)!r}: no {path.name} there (nothing to "
-                         "resume: a run writes one every --checkpoint-every rounds and when "
-                         "interrupted)")  # fmt: skip
+                         "resume: a run writes one every --checkpoint-every rounds, or every "
+                         f"{DEFAULT_SECONDS:g} s of solving, and when interrupted)")  # fmt: skip
     try:
         with np.load(path, allow_pickle=False) as data:
             arrays = {name: data[name] for name in data.files}
@@ -301,7 +302,7 @@ def run_rounds(
     path: str | os.PathLike,
     run_identity: dict,
     *,
-    every: int = DEFAULT_EVERY,
+    every: int | None = None,
     resume: Checkpoint | None = None,
     callback: Callable | None = None,
     guard: SignalGuard | None = None,
@@ -309,7 +310,8 @@ def run_rounds(
     """Run ``scheduler`` to termination as :meth:`~dynnet.scheduler.Scheduler.run` does, with
     checkpoints.
 
-    A checkpoint is written to ``path`` every ``every`` rounds (0: never). When ``guard`` has
+    A checkpoint is written to ``path`` every ``every`` rounds (0: never; None: whenever
+    :data:`DEFAULT_SECONDS` of solving have passed since the last one). When ``guard`` has
     received a signal, the rounds stop at the end of the current one: the checkpoint of that
     state is written and :class:`Interrupted` raised. With ``resume``, the rounds continue from
     that checkpoint instead of the initial state (section 2.10).
@@ -319,8 +321,9 @@ def run_rounds(
     (RunResult, float)
         The result and the solve time in seconds, including the time before ``resume``.
     """
-    if not (isinstance(every, int) and not isinstance(every, bool) and every >= 0):
-        raise InputError(f"checkpoint every = {every!r}: must be an int >= 0 (0: never)")
+    if every is not None and not (isinstance(every, int) and not isinstance(every, bool)
+                                  and every >= 0):
+        raise InputError(f"checkpoint every = {every!r}: must be None or an int >= 0 (0: never)")
     if hasattr(scheduler.engine, "live"):
         scheduler.engine.live = False
     start, before = time.perf_counter(), 0.0
@@ -333,6 +336,7 @@ def run_rounds(
     def elapsed() -> float:
         return before + time.perf_counter() - start
 
+    last = elapsed()
     while True:
         if guard is not None and guard.received is not None:
             save(path, scheduler, run_identity, elapsed())
@@ -342,7 +346,14 @@ def run_rounds(
         going = scheduler.step()
         if callback is not None:
             callback(scheduler.history[-1])
-        if going and every and scheduler.rounds % every == 0:
+        if not going:
+            continue
+        if every is None:
+            due = elapsed() - last >= DEFAULT_SECONDS
+        else:
+            due = bool(every) and scheduler.rounds % every == 0
+        if due:
             save(path, scheduler, run_identity, elapsed())
+            last = elapsed()
     scheduler.finish()
     return scheduler.result(), elapsed()

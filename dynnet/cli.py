@@ -34,7 +34,7 @@ import traceback
 from collections.abc import Sequence
 from pathlib import Path
 
-from dynnet.checkpoint import DEFAULT_EVERY, Interrupted
+from dynnet.checkpoint import DEFAULT_SECONDS, Interrupted
 from dynnet.errors import DynnetError
 
 EXIT_OK, EXIT_INTERNAL, EXIT_INPUT, EXIT_NOT_CONVERGED = 0, 1, 2, 3
@@ -99,7 +99,7 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--trace-every", type=int, metavar="K", help="record every K-th round")
     run.add_argument("--checkpoint-every", type=int, metavar="N",
                      help="write DIR/checkpoint.npz every N rounds (0: only when interrupted; "
-                     f"default {DEFAULT_EVERY})")  # fmt: skip
+                     f"default: every {DEFAULT_SECONDS:g} s of solving)")  # fmt: skip
     run.add_argument("--resume", metavar="DIR",
                      help="continue the interrupted run whose checkpoint is in DIR")
     run.add_argument("--require-converged", action="store_true",
@@ -323,7 +323,9 @@ def _run_rounds(args, scenario, network, settings, trace, progress, out, saved, 
 
     every = args.checkpoint_every
     file = out / checkpoint.CHECKPOINT
+    start = time.perf_counter()  # the solve time counts the spectrum's eigen-solve too
     scheduler = checkpoint.scheduler_for(scenario, network, settings, trace=trace)
+    built = time.perf_counter() - start
     identity = checkpoint.identity(scenario, settings, network)
     if saved is not None:
         checkpoint.require_same_run(saved, identity)
@@ -331,8 +333,9 @@ def _run_rounds(args, scenario, network, settings, trace, progress, out, saved, 
         try:
             result, wall = checkpoint.run_rounds(
                 scheduler, file, identity, resume=saved, callback=progress, guard=guard,
-                every=checkpoint.DEFAULT_EVERY if every is None else every,
+                every=every,
             )  # fmt: skip
+            wall += built
         finally:
             if progress is not None:
                 progress.close()

@@ -378,8 +378,9 @@ class DynamicNetwork(Inspectable):
     def _rest_edge_mean(self) -> float:
         if self.faces is not None and len(self.faces):
             f = self.faces
-            edges = np.unique(np.sort(np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]]),
-                                      axis=1), axis=0)  # fmt: skip
+            sides = np.sort(np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]]), axis=1)
+            keys = np.unique(sides[:, 0] * np.int64(self.n_nodes) + sides[:, 1])  # one per edge
+            edges = np.stack([keys // self.n_nodes, keys % self.n_nodes], axis=1)
         elif len(self.internal_edges):
             edges = self.internal_edges
         else:
@@ -391,7 +392,7 @@ class DynamicNetwork(Inspectable):
     def external_graph_edges(self) -> list[tuple[int, int]]:
         """The external edges materialised in :attr:`graph` now, ``[(source, target), ...]``
         (none, at once, when the graph holds only the internal edges)."""
-        if self.graph.number_of_edges() == 2 * len(self.internal_edges):
+        if len(self.graph.edges) == 2 * len(self.internal_edges):
             return []
         return [(u, v) for u, v, kind in self.graph.edges(data="kind") if kind == "external"]
 

@@ -32,6 +32,8 @@ import numpy as np
 
 from dynnet import formulas
 from dynnet.collision.base import Correspondences, Detector, FunctionDetector
+from dynnet.collision.detectors import NearestVertexDetector
+from dynnet.collision.surface import SurfacePointDetector
 from dynnet.contact import CONTACT_MODELS
 from dynnet.engines.object import ObjectEngine
 from dynnet.errors import InputError, InputTypeError, require
@@ -273,9 +275,6 @@ def internal_weights(network: DynamicNetwork, rule: str) -> np.ndarray:
 
 
 def _default_detector(options: dict, length: float):
-    from dynnet.collision.detectors import NearestVertexDetector
-    from dynnet.collision.surface import SurfacePointDetector
-
     if options["correspondence"] == "surface":
         return SurfacePointDetector(
             band=(options["band"] + options["margin"]) * length,
@@ -420,7 +419,8 @@ class Scheduler:
         }
 
     def detect(self, positions: np.ndarray) -> Correspondences:
-        """``Cv`` of ``positions`` from the detector, validated."""
+        """``Cv`` of ``positions`` from the detector, validated (unless the detector is one of
+        dynnet's own, whose output is valid by construction: ``certified = True``)."""
         positions = np.array(positions, dtype=float)
         if getattr(self.detector, "wants_previous", False):
             found = self.detector(positions, self.network.topology,
@@ -432,7 +432,8 @@ class Scheduler:
                 f"the detector returned {type(found).__name__}; it must return Correspondences "
                 "(wrap a plain function in dynnet.FunctionDetector)"
             )
-        found.validate(self.network.topology)
+        if not getattr(self.detector, "certified", False):
+            found.validate(self.network.topology)
         if self.model.needs_surface and not found.on_surface:
             raise InputError(
                 f"mode {self.mode!r} uses contact forces along surface normals, but "

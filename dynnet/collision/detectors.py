@@ -78,6 +78,10 @@ class _Layout:
 class _MeshDetector:
     """Shared part of the detectors below: the inside tests and assembling the rows."""
 
+    #: the rows are valid ``Cv`` by construction (tests/test_detectors.py checks them with
+    #: ``Correspondences.validate``), so the scheduler does not validate them again each round
+    certified = True
+
     def __init__(self, backend: str = "auto", cull: bool = True):
         require(
             backend == "auto" or backend in geometry.INSIDE_BACKENDS,

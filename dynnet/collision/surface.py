@@ -216,6 +216,10 @@ class SurfacePointDetector:
     array([0., 0., 1.])
     """
 
+    #: the rows are valid ``Cv`` by construction (tests/test_detectors.py checks them with
+    #: ``Correspondences.validate``), so the scheduler does not validate them again each round
+    certified = True
+
     wants_previous = True
 
     def __init__(

@@ -107,7 +107,8 @@ class VectorizedEngine:
     Parameters
     ----------
     network : DynamicNetwork
-        Its current node state (``chi1``, ``chi2`` with weights, ``chi3``) is the starting state.
+        The engine starts at rest (``chi1 = P``, no correspondences, ``chi3 = 0``);
+        :meth:`commit` sets a state, ``Scheduler.initialise`` and ``Scheduler.restore`` do.
     model : contact model, optional
         From :mod:`dynnet.contact`: its ``external_forces`` gives the external signals on every
         node, its ``edge_pairs`` / ``make_edge`` the external edges of the graph view. Without
@@ -202,25 +203,19 @@ class VectorizedEngine:
             (self.edge_weight, (self.target, self.source)), shape=(n, n)
         )
         self._weight_toward = np.asarray(self._toward.sum(axis=1)).reshape(n)
-        # the committed state, read from the network's nodes
-        nodes = network.nodes
-        self.chi1 = _read_only(np.array([node.chi1 for node in nodes], dtype=float).reshape(n, 3))
-        self.chi1_previous = _read_only(
-            np.array([getattr(node, "chi1_previous", node.chi1) for node in nodes], dtype=float)
-            .reshape(n, 3)
-        )  # fmt: skip
-        self.chi3 = _read_only(np.array([node.chi3 for node in nodes], dtype=np.int64))
+        # the committed state: at rest (Scheduler.initialise and Scheduler.restore set it)
+        self.chi1 = self.chi1_previous = self._P
+        self.chi3 = _read_only(np.zeros(n, dtype=np.int64))
         #: write every commit into the network's nodes and graph (see :meth:`sync`)
         self.live = True
-        # what the nodes show now: rewritten at the first sync
-        self._shown = {node.id: {} for node in nodes if node.chi2 or node.contact is not None}
+        # the nodes whose chi2 / contact point the last sync wrote; None: not synced yet, so the
+        # first sync rewrites every node (an earlier run may have left state in any of them)
+        self._shown: dict | None = None
         # as the object engine: the model wires its own external edges
         self.correspondences = Correspondences.empty()
         self._wired = self.correspondences
         self._replace_external_edges()
         self.contact_forces = np.zeros(0)
-        for node in nodes:  # this engine never builds chi4: show none rather than a stale one
-            node._snapshot({})
 
     # -- state ---------------------------------------------------------------------------------
     def reset(self) -> None:
@@ -417,7 +412,7 @@ class VectorizedEngine:
 
         Every node gets its ``chi1`` (a read-only view of the committed array), ``chi1_previous``
         and ``chi3``; only nodes whose ``chi2`` row exists now or existed at the last sync get
-        their ``chi2`` and contact point rewritten.
+        their ``chi2`` and contact point rewritten (every node at the first sync).
         """
         nodes = self.network._nodes
         chi3 = int(self.chi3[0]) if len(self.chi3) else 0
@@ -426,7 +421,13 @@ class VectorizedEngine:
         corr = self.correspondences
         rows = _chi2_rows(corr)
         contacts = self._contact_points(corr, self.contact_forces) if corr.on_surface else {}
-        for v in sorted(self._shown.keys() | rows.keys()):
+        if self._shown is None:  # the first sync: every node; this engine never builds chi4
+            for node in nodes:
+                node._snapshot({})
+            written = range(len(nodes))
+        else:
+            written = sorted(self._shown.keys() | rows.keys())
+        for v in written:
             nodes[v]._correspond(rows.get(v, {}), contacts.get(v))
         self._shown = rows
         self._rewire(self._wired, corr)

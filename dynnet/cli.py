@@ -228,13 +228,31 @@ def _resume_target(args):
 
 
 def _command_run(args, stdout, stderr) -> int:
+    if not args.no_figures and importlib.util.find_spec("matplotlib") is None:
+        raise _UsageError("the figures need matplotlib (pip install matplotlib), or pass "
+                          "--no-figures")  # fmt: skip
+    with _figure_writer(args) as figures:
+        return _run(args, stdout, stderr, figures)
+
+
+def _figure_writer(args):
+    """What draws the figures: two processes forked now, which import matplotlib while the run
+    solves (:class:`dynnet.drawing.parallel.ParallelFigures`), where that is possible; else
+    True (drawn in this process at the end) or False (``--no-figures``)."""
+    import contextlib
+
+    from dynnet.drawing import parallel
+
+    if args.no_figures or not parallel.available():
+        return contextlib.nullcontext(not args.no_figures)
+    return parallel.ParallelFigures()
+
+
+def _run(args, stdout, stderr, figures) -> int:
     from dynnet.results import check_out_dir, write_results
     from dynnet.scenarios import load_scenario
 
     overrides = _overrides(args)
-    if not args.no_figures and importlib.util.find_spec("matplotlib") is None:
-        raise _UsageError("the figures need matplotlib (pip install matplotlib), or pass "
-                          "--no-figures")  # fmt: skip
     every = args.checkpoint_every
     if every is not None and every < 0:
         raise _UsageError(f"--checkpoint-every {every}: must be >= 0 (0: only when interrupted)")
@@ -263,11 +281,10 @@ def _command_run(args, stdout, stderr) -> int:
         progress = _Progress(stderr, settings.get("max_rounds"))
     if direct:
         result, wall = _solve_directly(scenario, network, settings, progress)
-        out = write_results(result, scenario, out, wall, setup_time_s=setup,
-                            figures=not args.no_figures)  # fmt: skip
+        out = write_results(result, scenario, out, wall, setup_time_s=setup, figures=figures)
     else:
         result, wall, out = _run_rounds(args, scenario, network, settings, trace, progress, out,
-                                        saved, setup)  # fmt: skip
+                                        saved, setup, figures)  # fmt: skip
     if not args.quiet:
         print(
             f"{result.status}: {result.rounds} rounds in {wall:.2f} s, "
@@ -315,7 +332,7 @@ def _solve_directly(scenario, network, settings, progress):
     return result, time.perf_counter() - start
 
 
-def _run_rounds(args, scenario, network, settings, trace, progress, out, saved, setup):
+def _run_rounds(args, scenario, network, settings, trace, progress, out, saved, setup, figures):
     """``(result, seconds, results directory)`` of the rounds, checkpointed every
     ``--checkpoint-every`` rounds and on SIGINT / SIGTERM (docs/interruption.md)."""
     from dynnet import checkpoint
@@ -342,7 +359,7 @@ def _run_rounds(args, scenario, network, settings, trace, progress, out, saved, 
         guard.defer = False
         try:
             out = write_results(result, scenario, out, wall, setup_time_s=setup,
-                                figures=not args.no_figures)  # fmt: skip
+                                figures=figures)  # fmt: skip
         except checkpoint.Interrupted as stop:
             checkpoint.save(file, scheduler, identity, wall)  # the finished rounds
             raise checkpoint.Interrupted(stop.signal, file, scheduler.rounds) from None

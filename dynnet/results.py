@@ -234,7 +234,7 @@ def write_results(
     wall_time_s: float,
     *,
     setup_time_s: float | None = None,
-    figures: bool = True,
+    figures=True,
 ) -> Path:
     """Write ``result`` (a :class:`dynnet.RunResult`) into ``out_dir``, atomically.
 
@@ -254,8 +254,10 @@ def write_results(
         Time of the run, recorded in the report.
     setup_time_s : float, optional
         Time to build the network and detector, recorded in the report.
-    figures : bool
-        Write the PNG figures (:func:`dynnet.drawing.write_figures`).
+    figures : bool or ParallelFigures
+        Write the PNG figures (:func:`dynnet.drawing.write_figures`), here or, given a
+        :class:`dynnet.drawing.parallel.ParallelFigures`, in its processes while the other files
+        are written.
 
     Returns
     -------
@@ -272,15 +274,20 @@ def write_results(
         os.umask(umask)
         os.chmod(tmp, 0o777 & ~umask)  # mkdtemp makes it private; results are ordinary files
         arrays = state_arrays(result)
+        report = _report(result, scenario, arrays, wall_time_s, setup_time_s)
+        parallel = figures not in (True, False)
+        if parallel:  # drawn in other processes while this one writes the files
+            figures.start(report, arrays, tmp)
         np.savez_compressed(tmp / STATE, **arrays)
         if getattr(result, "trace", None) is not None:
             np.savez(tmp / TRACE_FILE, **result.trace.arrays())
-        report = _report(result, scenario, arrays, wall_time_s, setup_time_s)
         (tmp / REPORT).write_text(
             json.dumps(report, indent=2, allow_nan=False) + "\n", encoding="utf-8"
         )
         _write_meshes(arrays, result.network.names, tmp)
-        if figures:
+        if parallel:
+            figures.wait()
+        elif figures:
             from dynnet import drawing
 
             drawing.write_figures(_in_memory(report, arrays, tmp), tmp)

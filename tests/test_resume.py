@@ -330,18 +330,27 @@ def test_resuming_other_settings_or_another_scenario_is_refused(scenario_file, t
     assert read_results(out).report["rounds"] == 8
 
 
+@pytest.mark.parametrize("drawn", ["in process", "by the figure processes"])
 def test_a_signal_while_writing_results_checkpoints_the_finished_run(
-    scenario_file, uninterrupted, tmp_path, monkeypatch
+    scenario_file, uninterrupted, tmp_path, monkeypatch, drawn
 ):
-    """SIGTERM while the results are written (here: raised by the figure writer, as the signal
-    handler would): nothing half-written, a checkpoint of the finished rounds, exit 143; the
-    resumed run only writes the results."""
+    """SIGTERM while the results are written (here: raised where the figures are drawn, or
+    while the main process waits for the figure processes, as the signal handler would):
+    nothing half-written, a checkpoint of the finished rounds, exit 143; the resumed run only
+    writes the results."""
     pytest.importorskip("matplotlib")
+    from dynnet.drawing import parallel
 
     def terminated(*args, **kwargs):
         raise checkpoint.Interrupted(signal.SIGTERM)
 
-    monkeypatch.setattr("dynnet.drawing.write_figures", terminated)
+    if drawn == "in process":
+        monkeypatch.setattr(parallel, "available", lambda: False)
+        monkeypatch.setattr("dynnet.drawing.write_figures", terminated)
+    else:
+        if not parallel.available():
+            pytest.skip("drawing in parallel needs fork and 2 cores")
+        monkeypatch.setattr(parallel.ParallelFigures, "wait", terminated)
     out = tmp_path / "out"
     code, _, err = call("run", str(scenario_file), "--out", str(out), "--checkpoint-every", "0")
     assert code == 143 and "interrupted by SIGTERM after round" in err

@@ -31,41 +31,73 @@ def _save(figure, path: Path) -> Path:
     return path
 
 
-def write_figures(data, out_dir: str | os.PathLike) -> dict[str, Path]:
-    """Write the five figures of :data:`FIGURE_FILES` into ``out_dir`` (created if needed).
+def write_figures(data, out_dir: str | os.PathLike, names=FIGURE_FILES) -> dict[str, Path]:
+    """Write the figures of :data:`FIGURE_FILES` (or those of them in ``names``) into
+    ``out_dir`` (created if needed).
 
     ``scene_before.png`` / ``scene_after.png``: 3D views of the rest and deformed surfaces,
     translucent; ``section.png``: the x-z section through the contact, before dashed and after
     solid; ``displacement.png``: the deformed surfaces coloured by ``|chi1 - P|``, one panel per
     object (up to three), each seen from the side of its contact; ``convergence.png``: the
     per-round curves. Each is :data:`~dynnet.drawing.FIGURE_SIZE` at :data:`~dynnet.drawing.DPI`.
+    :class:`dynnet.drawing.parallel.ParallelFigures` draws them in two processes.
 
     Returns
     -------
     dict of str -> Path
         File name -> path written.
     """
-    from dynnet.drawing.convergence import draw_convergence
-    from dynnet.drawing.meshes import draw_displacement_panels, draw_scene, draw_section
-
+    unknown = sorted(set(names) - set(FIGURE_FILES))
+    if unknown:
+        raise ValueError(f"names: {unknown} are not figures of dynnet run ({FIGURE_FILES})")
     res = as_results(data)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    written = {}
-    for which in ("before", "after"):
+    return {name: _save(_FIGURES[name](res), out / name) for name in FIGURE_FILES if name in names}
+
+
+def _scene(which: str):
+    def draw(res):
+        from dynnet.drawing.meshes import draw_scene
+
         figure, ax = new_axes("3d")
         draw_scene(res, which, ax, alpha=SCENE_ALPHA, axis=False)
         figure.subplots_adjust(left=0, right=1, bottom=0, top=0.92)
-        written[f"scene_{which}.png"] = _save(figure, out / f"scene_{which}.png")
+        return figure
+
+    return draw
+
+
+def _section(res):
+    from dynnet.drawing.meshes import draw_section
+
     figure, ax = new_axes()
     draw_section(res, ax)
-    written["section.png"] = _save(figure, out / "section.png")
+    return figure
+
+
+def _displacement(res):
+    from dynnet.drawing.meshes import draw_displacement_panels
+
     figure = new_figure()
     draw_displacement_panels(res, figure)
-    written["displacement.png"] = _save(figure, out / "displacement.png")
-    figure = draw_convergence(res)["max_penetration"][0].figure
-    written["convergence.png"] = _save(figure, out / "convergence.png")
-    return written
+    return figure
+
+
+def _convergence(res):
+    from dynnet.drawing.convergence import draw_convergence
+
+    return draw_convergence(res)["max_penetration"][0].figure
+
+
+#: how each file of :data:`FIGURE_FILES` is drawn: results -> Figure
+_FIGURES = {
+    "scene_before.png": _scene("before"),
+    "scene_after.png": _scene("after"),
+    "section.png": _section,
+    "displacement.png": _displacement,
+    "convergence.png": _convergence,
+}
 
 
 def default_node(data) -> int:

@@ -1,0 +1,158 @@
+"""The figures of ``dynnet run`` drawn on the machine's other core, while the run solves.
+
+Importing matplotlib and drawing the five figures takes longer than the paper's scene takes to
+solve (about 0.5 s + 1.1 s against 0.5 s, benchmarks/README.md). :class:`ParallelFigures` forks
+a process when it is made, before the scenario is loaded: it imports matplotlib while the main
+process builds and solves, and forks a second one from itself (the import paid once). Each
+draws its share of :data:`~dynnet.drawing.FIGURE_FILES` when :meth:`~ParallelFigures.start`
+hands it the finished results, while the main process writes the rest of the results
+directory. The files are the same bytes as
+:func:`~dynnet.drawing.write_figures` writes in one process.
+
+The processes ignore SIGINT and SIGTERM (the main process handles them, docs/interruption.md)
+and end with :meth:`~ParallelFigures.close`, or when the main process ends: a process whose pipe
+closes exits.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+import signal
+import traceback
+from pathlib import Path
+
+from dynnet.errors import DynnetError
+
+__all__ = ["SHARES", "FigureProcessError", "ParallelFigures", "available"]
+
+#: what each process draws: about equal times (0.6 s and 0.55 s on the paper's scene)
+SHARES = (
+    ("scene_before.png", "scene_after.png", "displacement.png"),
+    ("section.png", "convergence.png"),
+)
+
+
+class FigureProcessError(DynnetError, RuntimeError):
+    """A figure process failed; the message carries its error and traceback."""
+
+
+def available() -> bool:
+    """Whether figures can be drawn in parallel here: ``fork`` exists and there are 2+ cores."""
+    return "fork" in multiprocessing.get_all_start_methods() and (os.cpu_count() or 1) >= 2
+
+
+#: the signals the main process handles (docs/interruption.md), ignored by the figure processes
+_SIGNALS = {signal.SIGINT, signal.SIGTERM}
+
+
+def _lead(connections) -> None:
+    """The first figure process: import matplotlib once, fork one process per further share (so
+    the import is paid once), then serve the first share."""
+    for number in _SIGNALS:  # blocked since the fork (see ParallelFigures): none is lost
+        signal.signal(number, signal.SIG_IGN)
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, _SIGNALS)
+    from dynnet.drawing._canvas import new_axes
+
+    new_axes("3d")  # imports matplotlib, its Agg canvas and mplot3d before any job comes
+    children = []
+    for connection in connections[1:]:
+        pid = os.fork()
+        if pid == 0:  # the forked process serves this share, then leaves without cleanup
+            _serve(connection)
+            os._exit(0)
+        children.append(pid)
+        connection.close()
+    _serve(connections[0])
+    for pid in children:
+        os.waitpid(pid, 0)
+
+
+def _serve(connection) -> None:
+    """Draw what each job on ``connection`` asks until told to stop (or the main process ends)."""
+    from dynnet.drawing import figures
+    from dynnet.results import Results
+
+    while True:
+        try:
+            job = connection.recv()
+        except (EOFError, OSError):  # the main process is gone
+            return
+        if job is None:
+            return
+        report, arrays, directory, names = job
+        try:
+            data = Results(report=report, arrays=arrays, meshes={}, directory=Path(directory))
+            written = figures.write_figures(data, directory, names)
+            connection.send(("ok", sorted(written)))
+        except BaseException as error:  # noqa: BLE001 - reported to the main process
+            connection.send(("error", f"{type(error).__name__}: {error}",
+                             traceback.format_exc()))  # fmt: skip
+
+
+class ParallelFigures:
+    """Two figure processes, forked now; :meth:`start` gives them a run's results, :meth:`wait`
+    returns the files written. A context manager (:meth:`close` on exit).
+
+    ``write_results(..., figures=ParallelFigures())`` uses it in place of drawing in process.
+    """
+
+    def __init__(self, shares=SHARES):
+        context = multiprocessing.get_context("fork")
+        self.shares = tuple(tuple(share) for share in shares)
+        pipes = [context.Pipe() for _ in self.shares]
+        self._connections = [parent for parent, _ in pipes]
+        self._pending = []
+        self._process = context.Process(target=_lead, args=([child for _, child in pipes],),
+                                        daemon=True, name="dynnet-figures")  # fmt: skip
+        blocked = signal.pthread_sigmask(signal.SIG_BLOCK, _SIGNALS)  # held until we unblock
+        try:
+            self._process.start()
+        finally:
+            signal.pthread_sigmask(signal.SIG_SETMASK, blocked)
+        for _, child in pipes:
+            child.close()
+
+    def start(self, report: dict, arrays: dict, directory: Path) -> None:
+        """Hand every process its share of the figures of these results (not waiting)."""
+        for connection, names in zip(self._connections, self.shares, strict=True):
+            try:
+                connection.send((report, arrays, str(directory), names))
+            except OSError as error:
+                raise FigureProcessError(f"a figure process died: {error!r}") from None
+            self._pending.append(connection)
+
+    def wait(self) -> list[str]:
+        """The file names written by the jobs :meth:`start` gave; raises
+        :class:`FigureProcessError` if a process failed or died."""
+        written = []
+        pending, self._pending = self._pending, []
+        for connection in pending:
+            try:
+                reply = connection.recv()
+            except (EOFError, OSError) as error:
+                raise FigureProcessError(f"a figure process died: {error!r}") from None
+            if reply[0] != "ok":
+                raise FigureProcessError(f"drawing the figures failed: {reply[1]}\n{reply[2]}")
+            written.extend(reply[1])
+        return sorted(written)
+
+    def close(self) -> None:
+        """Stop the processes (at once if they are still drawing)."""
+        for connection in self._connections:
+            try:
+                connection.send(None)
+            except (BrokenPipeError, OSError):
+                pass
+            connection.close()  # a process still drawing finds its pipe closed and leaves
+        self._connections = []
+        self._process.join(timeout=1.0)
+        if self._process.is_alive():
+            self._process.kill()
+            self._process.join()
+
+    def __enter__(self) -> ParallelFigures:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()

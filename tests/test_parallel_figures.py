@@ -1,0 +1,71 @@
+"""The figures of ``dynnet run`` drawn in two processes (dynnet.drawing.parallel)."""
+
+from __future__ import annotations
+
+import os
+import signal
+
+import pytest
+
+from dynnet.drawing import FIGURE_FILES, parallel, write_figures
+from dynnet.results import read_results, write_results
+
+pytest.importorskip("matplotlib")
+pytestmark = pytest.mark.skipif(not parallel.available(), reason="needs fork and 2 cores")
+
+
+def test_the_shares_cover_every_figure_once():
+    names = [name for share in parallel.SHARES for name in share]
+    assert sorted(names) == sorted(FIGURE_FILES)
+
+
+def test_figures_drawn_in_two_processes_are_the_bytes_drawn_in_one(saved_run, tmp_path):
+    res = read_results(saved_run)
+    write_figures(res, tmp_path / "one")
+    with parallel.ParallelFigures() as figures:
+        (tmp_path / "two").mkdir()
+        figures.start(res.report, res.arrays, tmp_path / "two")
+        written = figures.wait()
+        process = figures._process
+    assert written == sorted(FIGURE_FILES)
+    for name in FIGURE_FILES:
+        assert (tmp_path / "two" / name).read_bytes() == (tmp_path / "one" / name).read_bytes()
+    assert not process.is_alive()  # closed: no process left behind
+
+
+def test_the_figure_processes_ignore_the_signals_the_main_process_handles(saved_run, tmp_path):
+    """Ctrl-C reaches the whole process group: only the main process may act on it."""
+    res = read_results(saved_run)
+    with parallel.ParallelFigures() as figures:
+        os.kill(figures._process.pid, signal.SIGINT)
+        os.kill(figures._process.pid, signal.SIGTERM)
+        figures.start(res.report, res.arrays, tmp_path)
+        assert figures.wait() == sorted(FIGURE_FILES)
+
+
+def test_a_failing_figure_process_fails_the_write_and_leaves_nothing(
+    saved_run, small_scenario, tmp_path
+):
+    """A job that cannot be drawn (the arrays lack the positions) raises FigureProcessError with
+    the process's error; write_results then leaves no results directory and no temporary one."""
+    res = read_results(saved_run)
+    arrays = {k: v for k, v in res.arrays.items() if k != "positions"}
+    with parallel.ParallelFigures() as figures:
+        figures.start(res.report, arrays, tmp_path)
+        with pytest.raises(parallel.FigureProcessError, match="KeyError: 'positions'"):
+            figures.wait()
+
+    class Broken(parallel.ParallelFigures):
+        def start(self, report, arrays, directory):
+            super().start(report, {}, directory)
+
+    from dynnet.scenarios import load_scenario
+    from dynnet.scheduler import run
+
+    scenario = load_scenario(small_scenario)
+    result = run(scenario.network(), max_rounds=2)
+    out = tmp_path / "results"
+    with Broken() as figures, pytest.raises(parallel.FigureProcessError):
+        write_results(result, scenario, out, 0.0, figures=figures)
+    assert not out.exists()
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".results.tmp-")]

@@ -150,7 +150,11 @@ def _crossings(arrays: dict[str, np.ndarray]) -> dict:
     }
 
 
-def _report(result, scenario, arrays, wall_time_s: float, setup_time_s: float | None) -> dict:
+def _report(
+    result, scenario, arrays, wall_time_s: float, setup_time_s: float | None, crossings=True
+) -> dict:
+    """``report.json``'s content; ``crossings=False`` leaves ``surface_crossings`` out (see
+    :func:`_crossings`: the slowest part, computed while the figures are drawn)."""
     import dynnet
 
     net = result.network
@@ -193,7 +197,7 @@ def _report(result, scenario, arrays, wall_time_s: float, setup_time_s: float | 
         "external_edges_conceptual": int(net.external_edges_conceptual),
         "active_external_edges": int(net.active_external_edges),
         "objects": objects,
-        "surface_crossings": _crossings(arrays),
+        "surface_crossings": _crossings(arrays) if crossings else None,
         "mesh_repairs": _jsonable(getattr(scenario, "mesh_repairs", dict)()),
         "scenario": {
             "name": None if scenario is None else scenario.name,
@@ -274,10 +278,12 @@ def write_results(
         os.umask(umask)
         os.chmod(tmp, 0o777 & ~umask)  # mkdtemp makes it private; results are ordinary files
         arrays = state_arrays(result)
-        report = _report(result, scenario, arrays, wall_time_s, setup_time_s)
         parallel = figures not in (True, False)
+        report = _report(result, scenario, arrays, wall_time_s, setup_time_s,
+                         crossings=not parallel)  # fmt: skip
         if parallel:  # drawn in other processes while this one writes the files
             figures.start(report, arrays, tmp)
+            report["surface_crossings"] = _crossings(arrays)
         np.savez_compressed(tmp / STATE, **arrays)
         if getattr(result, "trace", None) is not None:
             np.savez(tmp / TRACE_FILE, **result.trace.arrays())

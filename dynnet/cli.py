@@ -228,30 +228,12 @@ def _resume_target(args):
 
 
 def _command_run(args, stdout, stderr) -> int:
+    from dynnet.results import check_out_dir
+    from dynnet.scenarios import load_scenario
+
     if not args.no_figures and importlib.util.find_spec("matplotlib") is None:
         raise _UsageError("the figures need matplotlib (pip install matplotlib), or pass "
                           "--no-figures")  # fmt: skip
-    with _figure_writer(args) as figures:
-        return _run(args, stdout, stderr, figures)
-
-
-def _figure_writer(args):
-    """What draws the figures: two processes forked now, which import matplotlib while the run
-    solves (:class:`dynnet.drawing.parallel.ParallelFigures`), where that is possible; else
-    True (drawn in this process at the end) or False (``--no-figures``)."""
-    import contextlib
-
-    from dynnet.drawing import parallel
-
-    if args.no_figures or not parallel.available():
-        return contextlib.nullcontext(not args.no_figures)
-    return parallel.ParallelFigures()
-
-
-def _run(args, stdout, stderr, figures) -> int:
-    from dynnet.results import check_out_dir, write_results
-    from dynnet.scenarios import load_scenario
-
     overrides = _overrides(args)
     every = args.checkpoint_every
     if every is not None and every < 0:
@@ -263,11 +245,32 @@ def _run(args, stdout, stderr, figures) -> int:
         overrides = {**saved.identity["settings"],
                      **{k: v for k, v in overrides.items() if v is not None}}  # fmt: skip
     settings = scenario.run_settings(**overrides)  # validates before the slow part
-    direct = settings["engine"] == "direct"
-    if direct and (saved is not None or every):
+    if settings["engine"] == "direct" and (saved is not None or every):
         raise _UsageError("--engine direct solves the equilibrium without rounds: there is "
                           "nothing to checkpoint or resume")  # fmt: skip
     check_out_dir(out)
+    with _figure_writer(args) as figures:  # after the checks: bad input costs no process
+        return _solve(args, stdout, stderr, scenario, settings, out, saved, figures)
+
+
+def _figure_writer(args):
+    """What draws the figures: two processes forked now, which import matplotlib while the run
+    builds and solves (:class:`dynnet.drawing.parallel.ParallelFigures`), where that is
+    possible; else True (drawn in this process at the end) or False (``--no-figures``)."""
+    import contextlib
+
+    from dynnet.drawing import parallel
+
+    if args.no_figures or not parallel.available():
+        return contextlib.nullcontext(not args.no_figures)
+    return parallel.ParallelFigures()
+
+
+def _solve(args, stdout, stderr, scenario, settings, out, saved, figures) -> int:
+    """Build the network, run it, write the results (the checks of :func:`_command_run` done)."""
+    from dynnet.results import write_results
+
+    direct = settings["engine"] == "direct"
     start = time.perf_counter()
     network = scenario.network()
     setup = time.perf_counter() - start

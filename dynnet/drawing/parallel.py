@@ -19,6 +19,7 @@ from __future__ import annotations
 import multiprocessing
 import os
 import signal
+import sys
 import traceback
 from pathlib import Path
 
@@ -38,8 +39,13 @@ class FigureProcessError(DynnetError, RuntimeError):
 
 
 def available() -> bool:
-    """Whether figures can be drawn in parallel here: ``fork`` exists and there are 2+ cores."""
-    return "fork" in multiprocessing.get_all_start_methods() and (os.cpu_count() or 1) >= 2
+    """Whether ``dynnet run`` draws its figures in parallel here: on Linux (forking after numpy
+    and scipy are loaded is safe there), with 2+ cores, unless ``DYNNET_PARALLEL_FIGURES=0``."""
+    return (
+        sys.platform.startswith("linux")
+        and (os.cpu_count() or 1) >= 2
+        and os.environ.get("DYNNET_PARALLEL_FIGURES", "1") != "0"
+    )
 
 
 #: the signals the main process handles (docs/interruption.md), ignored by the figure processes

@@ -58,6 +58,12 @@ ARRAYS = {
 FULL_TRACE_NODES = 20_000
 #: above it, the default thins the rounds to keep about this many node records
 TRACE_BUDGET = FULL_TRACE_NODES * 1000
+#: the bytes a trace may hold in memory by default: beyond, it keeps every other record and
+#: records half as often (72 bytes a node and record: 256 MB is 3.5 million node records, the
+#: paper's scene for 1,100 rounds)
+TRACE_MEMORY = 256 * 2**20
+#: bytes of one node in one record: chi1 and force (3 floats each), depth, #chi2, contact force
+_RECORD_BYTES = 8 * (3 + 3 + 1 + 1 + 1)
 #: the per-node columns of the CSV export, in order
 CSV_COLUMNS = ("round", "node", "object", "status", "x", "y", "z", "fx", "fy", "fz", "depth",
                "chi2_count", "contact_force", "alpha", "chi3")  # fmt: skip
@@ -118,15 +124,24 @@ class Trace(Inspectable):
         The node ids to trace (sorted, unique); "all" for every node (the viewer needs it).
     every : int
         Record rounds ``0, every, 2 every, ...``; the final state is always recorded.
+    memory : int
+        The bytes the records may take (default :data:`TRACE_MEMORY`): when a record would pass
+        it, every other record is dropped and ``every`` doubles, so a long run keeps evenly
+        spaced rounds in bounded memory.
 
     Pass it to :func:`dynnet.run` (``trace=``); after the run the arrays of the contract are
     attributes: ``rounds``, ``nodes``, ``objects``, ``status``, ``chi1``, ``force``, ``depth``,
     ``chi2_count``, ``contact_force``, ``alpha``, ``chi3``.
     """
 
-    def __init__(self, nodes: str | Sequence[int] = "all", every: int = 1):
+    def __init__(
+        self, nodes: str | Sequence[int] = "all", every: int = 1, memory: int = TRACE_MEMORY
+    ):
         require(isinstance(every, int) and not isinstance(every, bool) and every >= 1,
                 "every", every, "must be an int >= 1")  # fmt: skip
+        require(isinstance(memory, int) and not isinstance(memory, bool) and memory > 0,
+                "memory", memory, "must be a number of bytes > 0")  # fmt: skip
+        self.memory = memory
         if isinstance(nodes, str):
             require(nodes == "all", "nodes", nodes, "must be 'all' or a sequence of node ids")
             self._wanted = None
@@ -174,6 +189,12 @@ class Trace(Inspectable):
             return
         self._pending = None
         self._take(round_record, engine, force, depth)
+        width = len(self._records[-1]["depth"])
+        while len(self._records) > 1 and len(self._records) * width * _RECORD_BYTES > self.memory:
+            self._records = self._records[::2]  # rounds 0, 2 every, 4 every, ...
+            self.every *= 2
+        if self._records[-1]["record"] is not round_record:  # dropped: still the final state
+            self._pending = (round_record, force, depth)     # if the run ends here
 
     def finish(self, engine) -> None:
         """Add the final state when it was not due (the engine still holds it)."""

@@ -68,6 +68,17 @@ def test_every_k_rounds_keeps_those_rounds_and_the_final_state(tmp_path):
         thin.node(2)
 
 
+@pytest.mark.parametrize("max_rounds", [9, 10])
+def test_a_memory_bound_keeps_evenly_spaced_rounds_and_the_final_state(max_rounds):
+    """With room for 4 records of 3 nodes, a run of 10 or 11 states keeps rounds 0, 4, 8 (every
+    other record dropped twice, every = 4) and the final one, equal to the full trace's."""
+    _, full = run_traced(max_rounds=max_rounds, nodes=[1, 5, 90])
+    _, bounded = run_traced(max_rounds=max_rounds, nodes=[1, 5, 90], memory=4 * 3 * 72)
+    assert bounded.every == 4
+    assert bounded.rounds.tolist() == [0, 4, 8, max_rounds]
+    np.testing.assert_array_equal(bounded.chi1, full.chi1[[0, 4, 8, max_rounds]])
+
+
 def test_save_load_csv_json_round_trip(tmp_path):
     _, trace = run_traced(max_rounds=2, nodes=[0, 3, 100])
     path = trace.save(tmp_path / "t.npz")

@@ -321,8 +321,9 @@ def run_rounds(
     (RunResult, float)
         The result and the solve time in seconds, including the time before ``resume``.
     """
-    if every is not None and not (isinstance(every, int) and not isinstance(every, bool)
-                                  and every >= 0):
+    if every is not None and not (
+        isinstance(every, int) and not isinstance(every, bool) and every >= 0
+    ):
         raise InputError(f"checkpoint every = {every!r}: must be None or an int >= 0 (0: never)")
     if hasattr(scheduler.engine, "live"):
         scheduler.engine.live = False

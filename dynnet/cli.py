@@ -78,8 +78,12 @@ def build_parser() -> argparse.ArgumentParser:
     commands.required = True
 
     run = commands.add_parser("run", help="run a scenario and write its results")
-    run.add_argument("scenario", metavar="SCENARIO", nargs="?",
-                     help="a built-in name or a .toml file (with --resume: the checkpoint's)")
+    run.add_argument(
+        "scenario",
+        metavar="SCENARIO",
+        nargs="?",
+        help="a built-in name or a .toml file (with --resume: the checkpoint's)",
+    )
     run.add_argument("--out", metavar="DIR", help="results directory (required without --resume)")
     run.add_argument("--engine", choices=_engine_names(),
                      help="default: the scenario's, else vectorized when available")  # fmt: skip
@@ -100,10 +104,14 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--checkpoint-every", type=int, metavar="N",
                      help="write DIR/checkpoint.npz every N rounds (0: only when interrupted; "
                      f"default: every {DEFAULT_SECONDS:g} s of solving)")  # fmt: skip
-    run.add_argument("--resume", metavar="DIR",
-                     help="continue the interrupted run whose checkpoint is in DIR")
-    run.add_argument("--require-converged", action="store_true",
-                     help=f"exit with status {EXIT_NOT_CONVERGED} unless the run converged")
+    run.add_argument(
+        "--resume", metavar="DIR", help="continue the interrupted run whose checkpoint is in DIR"
+    )
+    run.add_argument(
+        "--require-converged",
+        action="store_true",
+        help=f"exit with status {EXIT_NOT_CONVERGED} unless the run converged",
+    )
     run.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
                      help="show tracebacks on errors")  # fmt: skip
 
@@ -222,8 +230,10 @@ def _resume_target(args):
             raise _UsageError("run needs a SCENARIO and --out DIR (or --resume DIR)")
         return Path(args.out), None
     if args.out is not None and Path(args.out).resolve() != Path(args.resume).resolve():
-        raise _UsageError(f"--out {args.out!r} with --resume {args.resume!r}: a resumed run "
-                          "writes its results where its checkpoint is; leave out --out")
+        raise _UsageError(
+            f"--out {args.out!r} with --resume {args.resume!r}: a resumed run "
+            "writes its results where its checkpoint is; leave out --out"
+        )
     return Path(args.resume), checkpoint.load(Path(args.resume) / checkpoint.CHECKPOINT)
 
 
@@ -239,8 +249,11 @@ def _command_run(args, stdout, stderr) -> int:
     if every is not None and every < 0:
         raise _UsageError(f"--checkpoint-every {every}: must be >= 0 (0: only when interrupted)")
     out, saved = _resume_target(args)
-    scenario = (load_scenario(args.scenario, repair=args.repair) if args.scenario is not None
-                else saved.scenario(repair=args.repair))
+    scenario = (
+        load_scenario(args.scenario, repair=args.repair)
+        if args.scenario is not None
+        else saved.scenario(repair=args.repair)
+    )
     if saved is not None:  # the checkpoint's settings, unless given again
         overrides = {**saved.identity["settings"],
                      **{k: v for k, v in overrides.items() if v is not None}}  # fmt: skip
@@ -520,8 +533,10 @@ def _interrupted(stop: Interrupted) -> str:
     name = signal.Signals(stop.signal).name
     if stop.checkpoint is None:
         return f"interrupted by {name}: stopped at once (an earlier checkpoint, if any, is kept)"
-    return (f"interrupted by {name} after round {stop.rounds}: checkpoint written to "
-            f"{stop.checkpoint}; continue with: {PROG} run --resume {stop.checkpoint.parent}")
+    return (
+        f"interrupted by {name} after round {stop.rounds}: checkpoint written to "
+        f"{stop.checkpoint}; continue with: {PROG} run --resume {stop.checkpoint.parent}"
+    )
 
 
 def _one_line(message: str) -> str:

@@ -41,8 +41,9 @@ DEGENERATE_AREA = 1e-14
 #: Vertices closer than this fraction of the bounding-box diagonal are duplicates.
 DUPLICATE_DISTANCE = 1e-9
 
-_REPAIR_HINT = ("--repair (dynnet run), repair=True (load_scenario) or "
-                "dynnet.mesh_checks.repair_mesh fixes it")
+_REPAIR_HINT = (
+    "--repair (dynnet run), repair=True (load_scenario) or dynnet.mesh_checks.repair_mesh fixes it"
+)
 
 
 @dataclass(frozen=True)
@@ -174,8 +175,11 @@ def mesh_problems(vertices, faces, *, closed: bool = True) -> list[MeshProblem]:
                 "normals point inward)", f"reverse every face's vertex order; {_REPAIR_HINT}",
             ))  # fmt: skip
         elif volume == 0:
-            problems.append(MeshProblem("degenerate-faces", len(f),
-                                        "the surface encloses no volume", "give a solid"))
+            problems.append(
+                MeshProblem(
+                    "degenerate-faces", len(f), "the surface encloses no volume", "give a solid"
+                )
+            )
     return problems
 
 
@@ -277,8 +281,11 @@ def repair_mesh(mesh):
         if out.is_watertight and out.volume < 0:
             out.invert()
             note("surface_inverted_outward", 1)
-    return trimesh.Trimesh(np.asarray(out.vertices, dtype=np.float64),
-                           np.asarray(out.faces, dtype=np.int64), process=False), changes
+    return trimesh.Trimesh(
+        np.asarray(out.vertices, dtype=np.float64),
+        np.asarray(out.faces, dtype=np.int64),
+        process=False,
+    ), changes
 
 
 def _fill_holes(mesh) -> None:

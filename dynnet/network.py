@@ -209,9 +209,12 @@ class DynamicNetwork(Inspectable):
             require(bool((edges[:, 0] != edges[:, 1]).all()), "internal_edges", "a self loop",
                     "an edge joins two different vertices")  # fmt: skip
             cross = obj[edges[:, 0]] != obj[edges[:, 1]]
-            require(not cross.any(), "internal_edges",
-                    edges[cross][0].tolist() if cross.any() else None,
-                    "internal edges join vertices of the same object (section 2.4.1)")
+            require(
+                not cross.any(),
+                "internal_edges",
+                edges[cross][0].tolist() if cross.any() else None,
+                "internal edges join vertices of the same object (section 2.4.1)",
+            )
             edges = np.unique(np.sort(edges, axis=1), axis=0)
         if isinstance(materials, Material):
             materials = (materials,) * n_objects
@@ -403,11 +406,24 @@ class DynamicNetwork(Inspectable):
     def _tables(self):
         obj, status = self.object_index, self.status
         surface = self.topology.surface
-        faces = np.bincount(self.face_object, minlength=self.n_objects) if self.faces is not None \
+        faces = (
+            np.bincount(self.face_object, minlength=self.n_objects)
+            if self.faces is not None
             else np.zeros(self.n_objects, dtype=int)
-        rows = [[b, name, int((obj == b).sum()), int((surface & (obj == b)).sum()),
-                 int(((status == 0) & (obj == b)).sum()), int(faces[b]), m.k, m.h]
-                for b, (name, m) in enumerate(zip(self.names, self.materials, strict=True))]
+        )
+        rows = [
+            [
+                b,
+                name,
+                int((obj == b).sum()),
+                int((surface & (obj == b)).sum()),
+                int(((status == 0) & (obj == b)).sum()),
+                int(faces[b]),
+                m.k,
+                m.h,
+            ]
+            for b, (name, m) in enumerate(zip(self.names, self.materials, strict=True))
+        ]
         summary = fields("DynamicNetwork", [
             ("nodes", self.n_nodes), ("objects", self.n_objects),
             ("internal edges", len(self.internal_edges)),

@@ -385,9 +385,23 @@ class Results(Inspectable):
 
     def _tables(self):
         r = self.report
-        summary = fields("Results", [(key, r.get(key)) for key in (
-            "status", "rounds", "engine", "mode", "nodes", "max_penetration",
-            "max_residual_force", "wall_time_s")] + [("directory", str(self.directory))])
+        summary = fields(
+            "Results",
+            [
+                (key, r.get(key))
+                for key in (
+                    "status",
+                    "rounds",
+                    "engine",
+                    "mode",
+                    "nodes",
+                    "max_penetration",
+                    "max_residual_force",
+                    "wall_time_s",
+                )
+            ]
+            + [("directory", str(self.directory))],
+        )
         objects = Table("objects", ("name", "nodes", "surface", "fixed", "faces", "k", "h"), [
             [o.get(k) for k in ("name", "nodes", "surface_vertices", "fixed_nodes", "faces", "k",
                                 "h")] for o in r.get("objects", [])])  # fmt: skip

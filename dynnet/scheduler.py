@@ -195,9 +195,7 @@ class RunResult(Inspectable):
 
     def history_arrays(self) -> dict[str, np.ndarray]:
         """The history as one array per field, ``(rounds + 1,)`` each."""
-        return {
-            name: np.array([getattr(r, name) for r in self.history]) for name in HISTORY_FIELDS
-        }
+        return {name: np.array([getattr(r, name) for r in self.history]) for name in HISTORY_FIELDS}
 
     def _tables(self):
         summary = fields("RunResult", [
@@ -468,16 +466,20 @@ class Scheduler:
             depth = penetrations(engine.positions(), correspondences)
         magnitude = formulas.vector_norm(force)
         mobile = self.network.status == 1
-        return RoundRecord(
-            round=self.rounds,
-            max_penetration=float(depth.max(initial=0.0)),
-            max_force=float(magnitude[mobile].max(initial=0.0)),
-            max_force_all=float(magnitude.max(initial=0.0)),
-            penetrating=int(np.count_nonzero(depth > self._depth_floor)),
-            contacts=len(correspondences),
-            alpha=math.nan,
-            empty_chi2_divisions=int(empty),
-        ), magnitude, depth
+        return (
+            RoundRecord(
+                round=self.rounds,
+                max_penetration=float(depth.max(initial=0.0)),
+                max_force=float(magnitude[mobile].max(initial=0.0)),
+                max_force_all=float(magnitude.max(initial=0.0)),
+                penetrating=int(np.count_nonzero(depth > self._depth_floor)),
+                contacts=len(correspondences),
+                alpha=math.nan,
+                empty_chi2_divisions=int(empty),
+            ),
+            magnitude,
+            depth,
+        )
 
     def verdict(self, record: RoundRecord, magnitude: np.ndarray) -> str | None:
         """Section 2.12's test on an evaluated state: "converged", "max_rounds", "diverged", or
@@ -593,7 +595,7 @@ class Scheduler:
             for i in range(len(arrays["history_round"]))
         ]
         self._detected = np.array(arrays["detected"], dtype=float)
-        parts = {name[len("chi2_"):]: arrays[name] for name in arrays if name.startswith("chi2_")}
+        parts = {name[len("chi2_") :]: arrays[name] for name in arrays if name.startswith("chi2_")}
         correspondences = Correspondences(**parts)
         forces = np.array(arrays["contact_forces"], dtype=float)
         # a commit keeps the positions it replaces as chi1_previous: two commits restore both

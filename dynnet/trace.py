@@ -194,7 +194,7 @@ class Trace(Inspectable):
             self._records = self._records[::2]  # rounds 0, 2 every, 4 every, ...
             self.every *= 2
         if self._records[-1]["record"] is not round_record:  # dropped: still the final state
-            self._pending = (round_record, force, depth)     # if the run ends here
+            self._pending = (round_record, force, depth)  # if the run ends here
 
     def finish(self, engine) -> None:
         """Add the final state when it was not due (the engine still holds it)."""

@@ -142,8 +142,9 @@ def test_rounds_reach_the_direct_solution(scene, engine):
     force_rounds = {n.id: n.contact.force for n in net.nodes if n.contact is not None}
     # the same contact set, up to contacts that carry almost nothing in either solution ...
     largest = max(force_direct.values())
-    for v in {v for v, f in force_direct.items() if f > 0} ^ {v for v, f in
-                                                              force_rounds.items() if f > 0}:
+    for v in {v for v, f in force_direct.items() if f > 0} ^ {
+        v for v, f in force_rounds.items() if f > 0
+    }:
         assert max(force_direct.get(v, 0.0), force_rounds.get(v, 0.0)) < 0.05 * largest, v
     distance = np.linalg.norm(net.positions() - x_direct, axis=1)
     length = net.mean_edge_length()

@@ -12,9 +12,9 @@ from dynnet.errors import InputError
 def test_stiffness_and_compliance_by_hand():
     """k = 2, h = 0.25: K_inv = (1/2)[[1,-1/4,-1/4],...], K = 3.2 [[3/4,1/4,1/4],...] (2.9)."""
     m = Material(2.0, 0.25)
-    np.testing.assert_allclose(m.K_inv, 0.5 * np.array([[1, -0.25, -0.25],
-                                                         [-0.25, 1, -0.25],
-                                                         [-0.25, -0.25, 1]]))
+    np.testing.assert_allclose(
+        m.K_inv, 0.5 * np.array([[1, -0.25, -0.25], [-0.25, 1, -0.25], [-0.25, -0.25, 1]])
+    )
     np.testing.assert_allclose(m.K, np.array([[2.4, 0.8, 0.8], [0.8, 2.4, 0.8], [0.8, 0.8, 2.4]]))
 
 
@@ -27,8 +27,16 @@ def test_K_inv_times_K_is_identity_for_valid_h(k, h):
 
 @pytest.mark.parametrize(
     "k, h, field",
-    [(0.0, 0.0, "k"), (-1.0, 0.0, "k"), (float("nan"), 0.0, "k"), (float("inf"), 0.0, "k"),
-     (1.0, 0.5, "h"), (1.0, 0.7, "h"), (1.0, -1.0, "h"), (1.0, float("nan"), "h")],
+    [
+        (0.0, 0.0, "k"),
+        (-1.0, 0.0, "k"),
+        (float("nan"), 0.0, "k"),
+        (float("inf"), 0.0, "k"),
+        (1.0, 0.5, "h"),
+        (1.0, 0.7, "h"),
+        (1.0, -1.0, "h"),
+        (1.0, float("nan"), "h"),
+    ],
 )
 def test_material_rejects_out_of_range_with_the_rule(k, h, field):
     with pytest.raises(InputError) as error:
@@ -62,9 +70,14 @@ def test_internal_signal_restores_a_target_displaced_alone():
 def test_internal_weight_table():
     """(1/2)^(Status_n Status_m): 1/2 only when both ends move (2.11)."""
     assert [formulas.internal_weight(a, b) for a, b in [(1, 1), (1, 0), (0, 1), (0, 0)]] == [
-        0.5, 1.0, 1.0, 1.0]
-    np.testing.assert_array_equal(formulas.internal_weight(np.array([1, 0]), np.array([1, 1])),
-                                  [0.5, 1.0])
+        0.5,
+        1.0,
+        1.0,
+        1.0,
+    ]
+    np.testing.assert_array_equal(
+        formulas.internal_weight(np.array([1, 0]), np.array([1, 1])), [0.5, 1.0]
+    )
 
 
 def test_external_signal_divides_by_chi2_count():
@@ -80,8 +93,9 @@ def test_step_size_schedule():
 
 def test_transition_by_hand():
     """chi1 + Status alpha K_inv F with k = 2, h = 0 (2.9)."""
-    x = formulas.transition(np.array([1.0, 1, 1]), 1, 0.1, Material(2.0).K_inv,
-                            np.array([2.0, -4.0, 0.0]))
+    x = formulas.transition(
+        np.array([1.0, 1, 1]), 1, 0.1, Material(2.0).K_inv, np.array([2.0, -4.0, 0.0])
+    )
     np.testing.assert_allclose(x, [1.1, 0.8, 1.0])
     rows = formulas.transition(np.zeros((2, 3)), np.array([1, 0]), 0.5, np.eye(3), np.ones((2, 3)))
     np.testing.assert_allclose(rows, [[0.5, 0.5, 0.5], [0, 0, 0]])

@@ -27,8 +27,10 @@ DEADLINE = timedelta(seconds=20)
 #: keeps every network the fuzzers build to a few hundred nodes (dynnet.limits)
 SMALL_MEMORY = "5M"
 #: examples per property: the profile's (30 under "ci", 200 under "dev"; tests/conftest.py)
-FUZZ = settings(deadline=DEADLINE,
-                suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
+FUZZ = settings(
+    deadline=DEADLINE,
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture],
+)
 
 
 def outcome(scenario_text: str, base_dir=None, repair: bool = False, rounds: int = 2) -> str:
@@ -67,16 +69,22 @@ def good_or_junk(good, junk=JUNK):
     return pick.map(lambda t: t[4] if all(t[:3]) else t[3])
 
 
-
 def _vector(lo, hi):
     return st.lists(st.floats(lo, hi), min_size=3, max_size=3)
 
 
 _MESHES = st.one_of(
-    st.fixed_dictionaries({"primitive": st.just("uv-sphere"), "radius": st.floats(0.3, 1.5),
-                           "segments": st.integers(3, 8), "rings": st.integers(1, 5)}),
-    st.fixed_dictionaries({"primitive": st.just("box"), "edge": st.floats(0.3, 2.0),
-                           "divisions": st.integers(1, 3)}),
+    st.fixed_dictionaries(
+        {
+            "primitive": st.just("uv-sphere"),
+            "radius": st.floats(0.3, 1.5),
+            "segments": st.integers(3, 8),
+            "rings": st.integers(1, 5),
+        }
+    ),
+    st.fixed_dictionaries(
+        {"primitive": st.just("box"), "edge": st.floats(0.3, 2.0), "divisions": st.integers(1, 3)}
+    ),
 )
 _BAD_MESHES = st.one_of(
     st.fixed_dictionaries({"primitive": st.sampled_from(["paper-sphere", "sphere", "boxx"])}),
@@ -128,8 +136,14 @@ SCENARIO = st.fixed_dictionaries(
 @given(SCENARIO)
 def test_random_scenario_structures_end_in_a_result_or_a_dynnet_error(data):
     """Random TOML structure with keys, typos and junk values in every place."""
-    assert outcome(to_toml(data)) in ("ran", "InputError", "InputTypeError", "MeshError",
-                                      "ResourceError", "DetectorError")
+    assert outcome(to_toml(data)) in (
+        "ran",
+        "InputError",
+        "InputTypeError",
+        "MeshError",
+        "ResourceError",
+        "DetectorError",
+    )
 
 
 VALID = {
@@ -172,8 +186,14 @@ def test_a_valid_scenario_with_one_value_spoiled_still_ends_cleanly(place, junk,
         del parent[last]
     elif isinstance(last, str):
         parent[last[:-1] + last[-1] * 2] = parent.pop(last)
-    assert outcome(to_toml(data)) in ("ran", "InputError", "InputTypeError", "MeshError",
-                                      "ResourceError", "DetectorError")
+    assert outcome(to_toml(data)) in (
+        "ran",
+        "InputError",
+        "InputTypeError",
+        "MeshError",
+        "ResourceError",
+        "DetectorError",
+    )
 
 
 def test_the_valid_scenario_runs():
@@ -198,8 +218,12 @@ def damaged_meshes(draw):
     vertices, duplicated vertices (faces re-pointed at copies), degenerate faces."""
     v = np.asarray(SPHERE.vertices, dtype=float).copy()
     f = np.asarray(SPHERE.faces, dtype=np.int64).copy()
-    for step in draw(st.lists(st.sampled_from(["delete", "flip", "nan", "duplicate",
-                                               "degenerate", "collinear"]), max_size=4)):
+    for step in draw(
+        st.lists(
+            st.sampled_from(["delete", "flip", "nan", "duplicate", "degenerate", "collinear"]),
+            max_size=4,
+        )
+    ):
         rows = draw(st.lists(st.integers(0, len(f) - 1), min_size=1, max_size=4, unique=True))
         if step == "delete" and len(f) > len(rows):
             f = np.delete(f, rows, axis=0)
@@ -224,8 +248,9 @@ def damaged_meshes(draw):
 
 @FUZZ
 @given(damaged_meshes(), st.booleans(), st.sampled_from(["converging", "paper"]))
-def test_damaged_mesh_files_are_refused_or_repaired_never_crash(ball_file_scenario, mesh,
-                                                                repair, mode):
+def test_damaged_mesh_files_are_refused_or_repaired_never_crash(
+    ball_file_scenario, mesh, repair, mode
+):
     """A sound file runs; a damaged one is refused with a MeshError unless repair=True, and a
     repaired mesh that is accepted has no problems left."""
     vertices, faces = mesh
@@ -257,7 +282,8 @@ def test_damaged_meshes_in_the_library_give_a_result_or_a_dynnet_error(mesh):
     vertices, faces = mesh
     problems = {p.kind for p in mesh_problems(vertices, faces)}
     refused = {p.kind for p in mesh_problems(vertices, faces, closed=False)} or (
-        problems & {"inverted"})
+        problems & {"inverted"}
+    )
     try:
         with memory_limit(SMALL_MEMORY):
             network = DynamicNetwork.from_meshes([

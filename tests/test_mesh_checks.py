@@ -89,8 +89,10 @@ def test_the_message_says_what_is_wrong_and_how_to_fix_it():
     with pytest.raises(MeshError) as caught:
         require_sound_mesh(*_unmerged(), "objects[0].mesh.path", "ball.stl")
     message = str(caught.value)
-    assert message.startswith("objects[0].mesh.path = 'ball.stl': damaged mesh (240 vertices, "
-                              "80 faces): not closed: 240 boundary edges")
+    assert message.startswith(
+        "objects[0].mesh.path = 'ball.stl': damaged mesh (240 vertices, "
+        "80 faces): not closed: 240 boundary edges"
+    )
     assert "198 vertices duplicate others" in message and "--repair (dynnet run)" in message
 
 
@@ -147,7 +149,14 @@ def test_inverted_network_surfaces_are_refused_for_every_detector():
     from dynnet.meshes import Body
 
     inverted = trimesh.Trimesh(V, F[:, ::-1], process=False)
-    with pytest.raises(DynnetError, match=r"faces of object 'ball': the closed surface encloses "
-                       r"a volume of -\d.* < 0, so its normals point inward"):
-        DynamicNetwork.from_meshes([Body("ball", inverted, Material(1.0)),
-                                    Body("box", subdivided_box(2.0, 1), Material(1.0))])
+    with pytest.raises(
+        DynnetError,
+        match=r"faces of object 'ball': the closed surface encloses "
+        r"a volume of -\d.* < 0, so its normals point inward",
+    ):
+        DynamicNetwork.from_meshes(
+            [
+                Body("ball", inverted, Material(1.0)),
+                Body("box", subdivided_box(2.0, 1), Material(1.0)),
+            ]
+        )

@@ -71,8 +71,14 @@ def test_paper_mode_reports_divergence_honestly_on_the_paper_scene():
     the run stops as 'diverged', never with NaN in the state."""
     net = dynnet.DynamicNetwork.from_meshes(paper_scene())
     with pytest.warns(dynnet.scheduler.StabilityWarning):
-        result = dynnet.run(net, mode="paper", options={"step": "auto"}, alpha=0.1,
-                            engine="vectorized", max_rounds=400)
+        result = dynnet.run(
+            net,
+            mode="paper",
+            options={"step": "auto"},
+            alpha=0.1,
+            engine="vectorized",
+            max_rounds=400,
+        )
     assert result.status == "diverged" and not result.converged
     assert np.isfinite(net.positions()).all()
     assert result.rounds < 400

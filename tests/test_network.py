@@ -10,8 +10,13 @@ P4 = [[0, 0, 0], [1, 0, 0], [0.5, 0, 0], [1.5, 0, 0]]
 
 
 def four(**kwargs):
-    args = dict(rest_positions=P4, object_index=[0, 0, 1, 1], status=[0, 1, 1, 0],
-                internal_edges=[[0, 1], [2, 3]], materials=Material(1.0))
+    args = dict(
+        rest_positions=P4,
+        object_index=[0, 0, 1, 1],
+        status=[0, 1, 1, 0],
+        internal_edges=[[0, 1], [2, 3]],
+        materials=Material(1.0),
+    )
     args.update(kwargs)
     return DynamicNetwork.from_arrays(**args)
 
@@ -35,8 +40,12 @@ def test_all_external_edges_materialises_2_n1_n2():
 
 def test_three_objects_count_pairs():
     net = DynamicNetwork.from_arrays(
-        np.zeros((6, 3)) + np.arange(6)[:, None], [0, 0, 1, 1, 1, 2], np.ones(6, int),
-        [[0, 1], [2, 3], [3, 4]], Material(1.0))
+        np.zeros((6, 3)) + np.arange(6)[:, None],
+        [0, 0, 1, 1, 1, 2],
+        np.ones(6, int),
+        [[0, 1], [2, 3], [3, 4]],
+        Material(1.0),
+    )
     assert net.external_edges_conceptual == 2 * (2 * 3 + 2 * 1 + 3 * 1)
 
 
@@ -83,9 +92,14 @@ def test_non_material_is_a_type_error():
 def test_too_many_materialised_external_edges_is_refused():
     n = 400
     with pytest.raises(InputError, match="all_external_edges"):
-        DynamicNetwork.from_arrays(np.random.default_rng(0).random((2 * n, 3)),
-                                   np.repeat([0, 1], n), np.ones(2 * n, int), [], Material(1.0),
-                                   all_external_edges=True)
+        DynamicNetwork.from_arrays(
+            np.random.default_rng(0).random((2 * n, 3)),
+            np.repeat([0, 1], n),
+            np.ones(2 * n, int),
+            [],
+            Material(1.0),
+            all_external_edges=True,
+        )
 
 
 def test_duplicate_and_reversed_edges_are_merged():

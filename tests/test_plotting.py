@@ -228,7 +228,8 @@ def test_scene_and_displacement_return_one_collection_per_object(results):
     (collections, bar) = drawing.draw_displacement(results, objects=[1])
     assert len(collections) == 1 and bar is not None
     assert bar.mappable.norm.vmax == pytest.approx(
-        results.displacement[results["object_index"] == 1].max())
+        results.displacement[results["object_index"] == 1].max()
+    )
 
 
 def test_animation_formats_and_traces_are_checked(results, run_dir, tmp_path):
@@ -263,7 +264,7 @@ def test_plot_command_reports_bad_input_on_one_line(tmp_path, run_dir):
 def test_viewer_page_is_self_contained(run_dir):
     page = viewer_html(run_dir)
     lowered = page.lower()
-    for outside in ("http://", "https://", "<script src", "<link rel=\"stylesheet\"", "@import"):
+    for outside in ("http://", "https://", "<script src", '<link rel="stylesheet"', "@import"):
         assert outside not in lowered, outside
     assert "DecompressionStream" in page and "dynnetViewer" in page
 

@@ -83,14 +83,21 @@ def test_node_order_never_matters(case, random):
     net_a = build(case)
     _, states_a = rounds(net_a, case.detector())
     net_b = DynamicNetwork.from_arrays(
-        case.rest_positions[perm], case.object_index[perm], case.status[perm],
-        inverse[case.internal_edges], case.materials, external_input=case.external_input[perm])
+        case.rest_positions[perm],
+        case.object_index[perm],
+        case.status[perm],
+        inverse[case.internal_edges],
+        case.materials,
+        external_input=case.external_input[perm],
+    )
     _, states_b = rounds(net_b, case.detector())
     assert len(states_a) == len(states_b)
     for a, b in zip(states_a, states_b, strict=True):
         np.testing.assert_allclose(b, a[perm], rtol=1e-12, atol=1e-12)
-    mapped = {int(perm[v]): frozenset(int(perm[w]) for w in ws)
-              for v, ws in net_b.correspondences().as_mapping().items()}
+    mapped = {
+        int(perm[v]): frozenset(int(perm[w]) for w in ws)
+        for v, ws in net_b.correspondences().as_mapping().items()
+    }
     assert mapped == net_a.correspondences().as_mapping()
 
 
@@ -127,9 +134,9 @@ def test_external_edges_are_exactly_the_omega_one_edges(case):
 
 
 def test_proximity_detector_is_symmetric():
-    topo_net = DynamicNetwork.from_arrays(np.array([[0, 0, 0], [0.1, 0, 0], [5, 0, 0]]),
-                                          [0, 1, 1], [1, 1, 1], [[1, 2]],
-                                          Material(1.0))
+    topo_net = DynamicNetwork.from_arrays(
+        np.array([[0, 0, 0], [0.1, 0, 0], [5, 0, 0]]), [0, 1, 1], [1, 1, 1], [[1, 2]], Material(1.0)
+    )
     found = ProximityDetector(0.5)(topo_net.rest_positions, topo_net.topology)
     assert isinstance(found, Correspondences)
     assert found.as_mapping() == {0: frozenset({1}), 1: frozenset({0})}

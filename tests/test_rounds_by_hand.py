@@ -17,8 +17,12 @@ def chain(**kwargs) -> DynamicNetwork:
     P = np.zeros((5, 3))
     P[:, 0] = X
     return DynamicNetwork.from_arrays(
-        P, [0, 0, 0, 1, 1], [0, 1, 1, 1, 0], [[0, 1], [1, 2], [3, 4]],
-        [Material(1.0), Material(2.0)], **kwargs,
+        P,
+        [0, 0, 0, 1, 1],
+        [0, 1, 1, 1, 0],
+        [[0, 1], [1, 2], [3, 4]],
+        [Material(1.0), Material(2.0)],
+        **kwargs,
     )
 
 
@@ -96,8 +100,9 @@ def test_one_round_by_hand_with_correction():
 def test_half_correction_rule():
     """correction="half": both tips move half of 0.4 at the start, to 1.8 (2.10)."""
     net = chain()
-    scheduler = Scheduler(net, tips_overlap, mode="paper", alpha=0.5,
-                          options={"correction": "half"})
+    scheduler = Scheduler(
+        net, tips_overlap, mode="paper", alpha=0.5, options={"correction": "half"}
+    )
     scheduler.initialise()
     np.testing.assert_allclose(net.positions()[[2, 3], 0], [1.8, 1.8])
 
@@ -121,11 +126,20 @@ def test_empty_chi2_of_the_source_is_counted_not_divided_by():
 def test_fixed_nodes_carry_reaction_so_the_literal_force_test_never_passes():
     """Force test over all nodes (the paper) vs mobile only, on a chain that balances its mobile
     nodes: 'all' runs to max_rounds, 'mobile' converges (paper-findings item 8)."""
-    literal = run(chain(), tips_overlap, mode="paper", alpha=0.3, max_rounds=300, eps1=1e-3,
-                  eps2=1e-6)
+    literal = run(
+        chain(), tips_overlap, mode="paper", alpha=0.3, max_rounds=300, eps1=1e-3, eps2=1e-6
+    )
     assert literal.status == "max_rounds" and literal.history[-1].max_force_all > 0.1
-    mobile = run(chain(), always_in_contact, mode="paper", alpha=0.3, max_rounds=2000,
-                 eps1=1e-3, eps2=1e-9, options={"balance_over": "mobile"})
+    mobile = run(
+        chain(),
+        always_in_contact,
+        mode="paper",
+        alpha=0.3,
+        max_rounds=2000,
+        eps1=1e-3,
+        eps2=1e-9,
+        options={"balance_over": "mobile"},
+    )
     assert mobile.converged
     assert mobile.rounds == len(mobile.history) - 1
     # at balance the held contact keeps the tips together

@@ -113,8 +113,12 @@ class ForceEdge(Inspectable):
         return signal
 
     def _tables(self):
-        return [fields(f"{type(self).__name__} {self.source} -> {self.target}",
-                       [("kind", self.kind), ("signal (force on target)", self.signal)])]
+        return [
+            fields(
+                f"{type(self).__name__} {self.source} -> {self.target}",
+                [("kind", self.kind), ("signal (force on target)", self.signal)],
+            )
+        ]
 
     def __repr__(self) -> str:
         return f"ForceEdge({self.source} -> {self.target})"
@@ -174,7 +178,10 @@ class ForceContact:
         movable = D > 0
         updated = np.zeros(len(correspondences))
         updated[movable] = formulas.contact_force_update(
-            carried[movable], correspondences.gaps[movable] - self.margin, alpha, D[movable],
+            carried[movable],
+            correspondences.gaps[movable] - self.margin,
+            alpha,
+            D[movable],
             self.omega,
         )
         return engine.push(chi1_prime, correspondences, updated - carried, alpha), updated

@@ -30,8 +30,11 @@ def transmission_shares(
     total = np.zeros(n_nodes)
     np.add.at(total, targets, correspondences.weights)
     divisor = total[targets]  # 0 only where every weight on v_m is 0: its force goes nowhere
-    return correspondences.weights, np.where(divisor > 0, divisor, 1.0), np.zeros(len(targets),
-                                                                              dtype=bool)
+    return (
+        correspondences.weights,
+        np.where(divisor > 0, divisor, 1.0),
+        np.zeros(len(targets), dtype=bool),
+    )
 
 
 class TransmittedContact:

@@ -171,7 +171,8 @@ def animate_rounds(data, trace, path, *, fps: float = 8.0, size=(9.0, 4.2), dpi:
             for r, t in enumerate(rounds):
                 for b, own in enumerate(owned):
                     section[2 * b + 1].set_segments(
-                        section_segments(positions[r], own, y)[:, :, [0, 2]])
+                        section_segments(positions[r], own, y)[:, :, [0, 2]]
+                    )
                 marker.set_xdata([t, t])
                 inside = int((arrays["depth"][r] > 0).sum())
                 figure.suptitle(f"round {t}: {inside} penetrating, max depth "

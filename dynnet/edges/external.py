@@ -69,9 +69,16 @@ class ExternalEdge(Inspectable):
         return self.signal
 
     def _tables(self):
-        return [fields(f"{type(self).__name__} {self.source} -> {self.target}",
-                       [("kind", self.kind), ("split", self.split),
-                        ("signal (force on target)", self.signal)])]
+        return [
+            fields(
+                f"{type(self).__name__} {self.source} -> {self.target}",
+                [
+                    ("kind", self.kind),
+                    ("split", self.split),
+                    ("signal (force on target)", self.signal),
+                ],
+            )
+        ]
 
     def __repr__(self) -> str:
         return f"ExternalEdge({self.source} -> {self.target})"

@@ -58,9 +58,16 @@ class InternalEdge(Inspectable):
         return self.signal
 
     def _tables(self):
-        return [fields(f"{type(self).__name__} {self.source} -> {self.target}",
-                       [("kind", self.kind), ("weight", self.weight),
-                        ("signal (force on target)", self.signal)])]
+        return [
+            fields(
+                f"{type(self).__name__} {self.source} -> {self.target}",
+                [
+                    ("kind", self.kind),
+                    ("weight", self.weight),
+                    ("signal (force on target)", self.signal),
+                ],
+            )
+        ]
 
     def __repr__(self) -> str:
         return f"InternalEdge({self.source} -> {self.target}, weight={self.weight:g})"

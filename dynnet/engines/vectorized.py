@@ -199,9 +199,7 @@ class VectorizedEngine:
         # The internal signal c K (d_source - d_target) is linear, so the sum over the edges
         # directed toward v is internal_signal(K, 1, sum of c d_source, (sum of c) d_v): a
         # weighted adjacency (row v: the weights of the edges toward v) and its row sums.
-        self._toward = sp.csr_matrix(
-            (self.edge_weight, (self.target, self.source)), shape=(n, n)
-        )
+        self._toward = sp.csr_matrix((self.edge_weight, (self.target, self.source)), shape=(n, n))
         self._weight_toward = np.asarray(self._toward.sum(axis=1)).reshape(n)
         # the committed state: at rest (Scheduler.initialise and Scheduler.restore set it)
         self.chi1 = self.chi1_previous = self._P

@@ -34,6 +34,7 @@ from dynnet.testing.checks import (
     surface_crossings,
     winding_numbers,
 )
+
 #: the names that need hypothesis (a test dependency), imported on first use, so the checks
 #: work without it and ``dynnet run`` does not pay for importing it
 _LAZY = {

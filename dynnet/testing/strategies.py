@@ -102,11 +102,12 @@ def small_networks(
     rest = np.concatenate(positions)
     status = rng.integers(0, 2, size=len(rest))
     materials = tuple(
-        Material(draw(st.floats(0.5, 5.0)), draw(st.floats(-0.5, 0.45)))
-        for _ in range(n_objects)
+        Material(draw(st.floats(0.5, 5.0)), draw(st.floats(-0.5, 0.45))) for _ in range(n_objects)
     )
-    s_in = rng.normal(scale=0.05, size=rest.shape) if external_input and draw(st.booleans()) else (
-        np.zeros_like(rest)
+    s_in = (
+        rng.normal(scale=0.05, size=rest.shape)
+        if external_input and draw(st.booleans())
+        else (np.zeros_like(rest))
     )
     return NetworkCase(
         rest_positions=rest,

@@ -99,7 +99,7 @@ def build_parser() -> argparse.ArgumentParser:
                      "changed")  # fmt: skip
     run.add_argument("--trace", default="all", metavar="all|none|I,J,...",
                      help="record these nodes' state every round into trace.npz (default: all; "
-                     "thinned above 20,000 nodes)")  # fmt: skip
+                     "thinned above 20,000 nodes or 256 MB)")  # fmt: skip
     run.add_argument("--trace-every", type=int, metavar="K", help="record every K-th round")
     run.add_argument("--checkpoint-every", type=int, metavar="N",
                      help="write DIR/checkpoint.npz every N rounds (0: only when interrupted; "

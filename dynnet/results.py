@@ -299,6 +299,8 @@ def write_results(
             drawing.write_figures(_in_memory(report, arrays, tmp), tmp)
         _swap_into_place(tmp, out)
     except BaseException:
+        if figures not in (True, False):  # stop drawing into the directory before removing it
+            figures.close()
         shutil.rmtree(tmp, ignore_errors=True)
         raise
     return out

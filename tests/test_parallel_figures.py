@@ -69,3 +69,27 @@ def test_a_failing_figure_process_fails_the_write_and_leaves_nothing(
         write_results(result, scenario, out, 0.0, figures=figures)
     assert not out.exists()
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".results.tmp-")]
+
+
+def test_closing_while_drawing_stops_both_processes_at_once(saved_run, tmp_path):
+    """A failed or interrupted write closes the figure processes while they draw: both (the
+    leader and the sibling it forked) are gone at once, and nothing more is written."""
+    import time
+
+    res = read_results(saved_run)
+    figures = parallel.ParallelFigures()
+    figures.start(res.report, res.arrays, tmp_path)
+    group = figures._process.pid
+    figures.close()
+    deadline = time.monotonic() + 5.0
+    while time.monotonic() < deadline:
+        try:
+            os.killpg(group, 0)
+        except ProcessLookupError:
+            break
+        time.sleep(0.02)
+    else:
+        pytest.fail("a figure process outlived close()")
+    written = sorted(p.name for p in tmp_path.iterdir())
+    time.sleep(0.5)
+    assert sorted(p.name for p in tmp_path.iterdir()) == written

@@ -58,6 +58,7 @@ def _lead(connections) -> None:
     for number in _SIGNALS:  # blocked since the fork (see ParallelFigures): none is lost
         signal.signal(number, signal.SIG_IGN)
     signal.pthread_sigmask(signal.SIG_UNBLOCK, _SIGNALS)
+    _own_group()
     from dynnet.drawing._canvas import new_axes
 
     new_axes("3d")  # imports matplotlib, its Agg canvas and mplot3d before any job comes
@@ -74,6 +75,16 @@ def _lead(connections) -> None:
         os.waitpid(pid, 0)
 
 
+def _own_group(pid: int = 0) -> None:
+    """Make the leader (``pid``; 0: this process) lead a process group of its own, which its
+    sibling joins by being forked from it, so that :meth:`ParallelFigures.close` can stop both
+    at once. Both sides call it: whichever runs first wins, the other finds it done."""
+    try:
+        os.setpgid(pid, 0)
+    except (PermissionError, ProcessLookupError):  # done already, or the process has left
+        pass
+
+
 def _serve(connection) -> None:
     """Draw what each job on ``connection`` asks until told to stop (or the main process ends)."""
     from dynnet.drawing import figures
@@ -88,6 +99,8 @@ def _serve(connection) -> None:
             return
         report, arrays, directory, names = job
         try:
+            if not Path(directory).is_dir():
+                raise FileNotFoundError(f"{directory}: the results directory is gone")
             data = Results(report=report, arrays=arrays, meshes={}, directory=Path(directory))
             written = figures.write_figures(data, directory, names)
             connection.send(("ok", sorted(written)))
@@ -116,6 +129,7 @@ class ParallelFigures:
             self._process.start()
         finally:
             signal.pthread_sigmask(signal.SIG_SETMASK, blocked)
+        _own_group(self._process.pid)
         for _, child in pipes:
             child.close()
 
@@ -144,7 +158,15 @@ class ParallelFigures:
         return sorted(written)
 
     def close(self) -> None:
-        """Stop the processes (at once if they are still drawing)."""
+        """Stop the processes: at once if they are still drawing (a failed or interrupted write
+        is being cleaned up), else when they have read the stop."""
+        drawing = bool(self._pending)
+        self._pending = []
+        if drawing:  # both, at once: nothing more may be written into the directory
+            try:
+                os.killpg(self._process.pid, signal.SIGKILL)
+            except (ProcessLookupError, PermissionError):
+                pass
         for connection in self._connections:
             try:
                 connection.send(None)

@@ -287,6 +287,8 @@ def _solve(args, stdout, stderr, scenario, settings, out, saved, figures) -> int
     start = time.perf_counter()
     network = scenario.network()
     setup = time.perf_counter() - start
+    if figures not in (True, False):  # the scene at rest is drawn while the run solves
+        figures.start_early(network, out.absolute().parent)
     if not args.quiet:
         for name, changes in scenario.mesh_repairs().items():
             done = ", ".join(f"{what.replace('_', ' ')}: {n}" for what, n in changes.items())

@@ -15,7 +15,7 @@ pytestmark = pytest.mark.skipif(not parallel.available(), reason="needs fork and
 
 
 def test_the_shares_cover_every_figure_once():
-    names = [name for share in parallel.SHARES for name in share]
+    names = [*parallel.EARLY, *(name for share in parallel.SHARES for name in share)]
     assert sorted(names) == sorted(FIGURE_FILES)
 
 
@@ -31,6 +31,26 @@ def test_figures_drawn_in_two_processes_are_the_bytes_drawn_in_one(saved_run, tm
     for name in FIGURE_FILES:
         assert (tmp_path / "two" / name).read_bytes() == (tmp_path / "one" / name).read_bytes()
     assert not process.is_alive()  # closed: no process left behind
+
+
+def test_the_scene_at_rest_drawn_while_solving_is_moved_into_the_results(
+    saved_run, small_scenario, tmp_path
+):
+    """start_early draws scene_before.png from the network at rest into a directory of its own;
+    wait() moves it into the results directory: the same bytes as drawn from the results."""
+    from dynnet.scenarios import load_scenario
+
+    res = read_results(saved_run)
+    write_figures(res, tmp_path / "one", ["scene_before.png"])
+    (tmp_path / "two").mkdir()
+    with parallel.ParallelFigures() as figures:
+        figures.start_early(load_scenario(small_scenario).network(), tmp_path)
+        figures.start(res.report, res.arrays, tmp_path / "two")
+        assert figures.wait() == sorted(FIGURE_FILES)
+    assert sorted(p.name for p in (tmp_path / "two").iterdir()) == sorted(FIGURE_FILES)
+    name = "scene_before.png"
+    assert (tmp_path / "two" / name).read_bytes() == (tmp_path / "one" / name).read_bytes()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["one", "two"]  # no early directory
 
 
 def test_the_figure_processes_ignore_the_signals_the_main_process_handles(saved_run, tmp_path):

@@ -18,18 +18,25 @@ from __future__ import annotations
 
 import multiprocessing
 import os
+import shutil
 import signal
 import sys
+import tempfile
 import traceback
 from pathlib import Path
+
+import numpy as np
 
 from dynnet.errors import DynnetError
 
 __all__ = ["SHARES", "FigureProcessError", "ParallelFigures", "available"]
 
-#: what each process draws: about equal times (0.6 s and 0.55 s on the paper's scene)
+#: what needs only the network at rest: drawn by the first process while the run solves
+EARLY = ("scene_before.png",)
+#: what each process draws once the run is done: about equal times (0.53 s and 0.54 s on the
+#: paper's scene, drawing and PNG encoding)
 SHARES = (
-    ("scene_before.png", "scene_after.png", "displacement.png"),
+    ("scene_after.png", "displacement.png"),
     ("section.png", "convergence.png"),
 )
 
@@ -101,6 +108,9 @@ def _serve(connection) -> None:
         try:
             if not Path(directory).is_dir():
                 raise FileNotFoundError(f"{directory}: the results directory is gone")
+            if isinstance(arrays, str):  # a file of arrays (ParallelFigures.start_early)
+                with np.load(arrays, allow_pickle=False) as stored:
+                    arrays = {name: stored[name] for name in stored.files}
             data = Results(report=report, arrays=arrays, meshes={}, directory=Path(directory))
             written = figures.write_figures(data, directory, names)
             connection.send(("ok", sorted(written)))
@@ -122,6 +132,8 @@ class ParallelFigures:
         pipes = [context.Pipe() for _ in self.shares]
         self._connections = [parent for parent, _ in pipes]
         self._pending = []
+        self._early: Path | None = None
+        self._directory: Path | None = None
         self._process = context.Process(target=_lead, args=([child for _, child in pipes],),
                                         daemon=True, name="dynnet-figures")  # fmt: skip
         blocked = signal.pthread_sigmask(signal.SIG_BLOCK, _SIGNALS)  # held until we unblock
@@ -133,9 +145,32 @@ class ParallelFigures:
         for _, child in pipes:
             child.close()
 
+    def start_early(self, network, directory: Path) -> None:
+        """Hand the first process the figures of :data:`EARLY`, which need only the network at
+        rest (drawn while the run solves); ``directory`` is where the results will be written
+        (a temporary directory of its own until then)."""
+        early = {
+            "rest_positions": np.asarray(network.rest_positions, dtype=np.float64),
+            "faces": np.asarray(network.faces, dtype=np.int64).reshape(-1, 3),
+            "face_object": np.asarray(network.face_object, dtype=np.int64),
+            "object_names": np.asarray(network.names, dtype=str),
+        }
+        early["positions"] = early["rest_positions"]
+        Path(directory).mkdir(parents=True, exist_ok=True)
+        self._early = Path(tempfile.mkdtemp(prefix=".dynnet-figures-", dir=directory))
+        # a file, not the pipe: the process reads only once matplotlib is imported, and a pipe
+        # holds 64 kB, so sending the arrays would wait for it
+        np.savez(self._early / "network.npz", **early)
+        self._connections[0].send(({}, str(self._early / "network.npz"), str(self._early), EARLY))
+        self._pending.append(self._connections[0])
+
     def start(self, report: dict, arrays: dict, directory: Path) -> None:
         """Hand every process its share of the figures of these results (not waiting)."""
-        for connection, names in zip(self._connections, self.shares, strict=True):
+        self._directory = directory
+        shares = list(self.shares)
+        if self._early is None:  # no start_early: the first process draws those figures too
+            shares[0] = EARLY + shares[0]
+        for connection, names in zip(self._connections, shares, strict=True):
             try:
                 connection.send((report, arrays, str(directory), names))
             except OSError as error:
@@ -155,6 +190,11 @@ class ParallelFigures:
             if reply[0] != "ok":
                 raise FigureProcessError(f"drawing the figures failed: {reply[1]}\n{reply[2]}")
             written.extend(reply[1])
+        if self._early is not None:  # drawn before the directory existed: moved into it
+            for name in EARLY:
+                os.replace(self._early / name, Path(self._directory) / name)
+            shutil.rmtree(self._early, ignore_errors=True)
+            self._early = None
         return sorted(written)
 
     def close(self) -> None:
@@ -162,6 +202,9 @@ class ParallelFigures:
         is being cleaned up), else when they have read the stop."""
         drawing = bool(self._pending)
         self._pending = []
+        if self._early is not None:
+            shutil.rmtree(self._early, ignore_errors=True)
+            self._early = None
         if drawing:  # both, at once: nothing more may be written into the directory
             try:
                 os.killpg(self._process.pid, signal.SIGKILL)

@@ -416,7 +416,11 @@ def replay(directory: str | os.PathLike, round: int) -> Scheduler:
     if not saved.get("text"):
         raise InputError(f"{str(directory)!r}: report.json holds no scenario text to rebuild the "
                          "network from (write it with dynnet run)")  # fmt: skip
-    scenario = parse_scenario(saved["text"], name=saved.get("name"))
+    path = None if saved.get("path") is None else Path(saved["path"])
+    scenario = parse_scenario(  # mesh files relative to the scenario file, repaired as in the run
+        saved["text"], name=saved.get("name"), path=path,
+        base_dir=None if path is None else path.parent, repair=bool(report.get("mesh_repairs")),
+    )  # fmt: skip
     settings = report.get("settings", {})
     mode = report.get("mode", "converging")
     scheduler = Scheduler(

@@ -201,6 +201,9 @@ def _report(
         "mesh_repairs": _jsonable(getattr(scenario, "mesh_repairs", dict)()),
         "scenario": {
             "name": None if scenario is None else scenario.name,
+            "path": None
+            if getattr(scenario, "path", None) is None
+            else str(Path(scenario.path).absolute()),
             "text": None if scenario is None else scenario.source,
             "parsed": None if scenario is None else _jsonable(scenario.as_dict()),
         },

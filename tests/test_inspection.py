@@ -181,3 +181,21 @@ def test_property_explain_after_is_the_next_round_on_any_scene(bodies, mode, rou
     positions = scheduler.engine.positions()
     for i, e in zip(nodes, explained, strict=True):
         np.testing.assert_allclose(e.after.chi1, positions[i], rtol=1e-12, atol=1e-14)
+
+
+def test_a_saved_run_with_a_mesh_file_is_replayed_from_any_directory(
+    ball_file_scenario, tmp_path, monkeypatch
+):
+    """report.json records the scenario file's path, so a run whose mesh path is relative to
+    its scenario file is explained from another working directory too."""
+    import trimesh
+
+    ball = trimesh.creation.icosphere(subdivisions=2, radius=1.0)  # 0.2 into the block
+    scenario = ball_file_scenario(ball.vertices, ball.faces)
+    out = tmp_path / "out"
+    assert main(["run", str(scenario), "--out", str(out), "--no-figures", "--quiet",
+                 "--max-rounds", "3"]) == 0  # fmt: skip
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    monkeypatch.chdir(elsewhere)
+    assert replay(out, 2).rounds == 2

@@ -338,12 +338,9 @@ def _command_view(args, stdout) -> int:
 
 def _solve_directly(scenario, network, settings, progress):
     """``(result, seconds)`` of ``--engine direct`` (:func:`dynnet.direct.solve_equilibrium`)."""
-    from dynnet.scheduler import run
-
     start = time.perf_counter()
     try:
-        result = run(network, scenario.detector(scenario.mode(settings)), callback=progress,
-                     **settings)  # fmt: skip
+        result = scenario.run(callback=progress, network=network, **settings)
     finally:
         if progress is not None:
             progress.close()

@@ -17,7 +17,8 @@
 (docs/scenario-format.md); ``DIR`` receives the results (docs/results-format.md). Exit status: 0
 when the run finished (converged or not: the report says which), 2 on bad input, with one line
 ``dynnet: error: ...`` on stderr (``--debug`` shows the traceback), 1 on an internal error, 3 when
-``--require-converged`` is given and the run did not converge, 130 / 143 on SIGINT / SIGTERM
+``--require-converged`` is given and the run did not converge (``converged`` means certified:
+an ``uncertified``, ``stalled``, ``max_rounds`` or ``diverged`` run exits 3), 130 / 143 on SIGINT / SIGTERM
 after writing a checkpoint that ``--resume DIR`` continues (docs/interruption.md).
 """
 
@@ -310,6 +311,8 @@ def _solve(args, stdout, stderr, scenario, settings, out, saved, figures) -> int
             f"max residual force {result.max_residual_force:.4g} -> {out}",
             file=stdout,
         )
+        if result.certificate is not None:
+            print(result.certificate.summary(), file=stdout)
     if args.require_converged and not result.converged:
         print(f"{PROG}: not converged ({result.status}) and --require-converged: exit status "
               f"{EXIT_NOT_CONVERGED}", file=stderr)  # fmt: skip

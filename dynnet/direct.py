@@ -61,8 +61,11 @@ from dynnet.scheduler import (
     RunResult,
     _default_detector,
     _takes_one_argument,
+    final_state,
     internal_weights,
+    judge,
     penetrations,
+    refuse_unresolvable,
 )
 
 METHODS = ("schur", "kkt")
@@ -429,7 +432,9 @@ def solve_equilibrium(
     -------
     RunResult
         ``rounds`` = outer iterations, one history record per outer iteration (measured on a
-        fresh detection at the new positions), ``engine = "direct"``. The final state is
+        fresh detection at the new positions), ``engine = "direct"``; ``status`` "converged"
+        only when the certificate (:func:`dynnet.certificate.certify`) of the final state passes,
+        "uncertified" when the solver's own test held and the certificate did not. The final state is
         written into ``network``'s nodes; ``settings["solver"]`` has the timings and counts.
     """
     if not isinstance(network, DynamicNetwork):
@@ -480,6 +485,7 @@ def solve_equilibrium(
 
     d = np.zeros((model.n, 3))
     found = _detect(detector, network, P, None)
+    refuse_unresolvable(network, found, eps1)
     previous_found, previous_lam = None, None
     history: list[RoundRecord] = []
     status = "max_rounds"
@@ -531,6 +537,10 @@ def solve_equilibrium(
     solve_time = time.perf_counter() - started
     engine = ObjectEngine(network, ForceContact(margin=margin), weights)
     engine.commit(P + d, final_found, final_lam, chi3=iteration)
+    certificate = judge(final_state(network, P + d, final_found, final_lam, weights), eps1, eps2,
+                        status)  # fmt: skip
+    if status == "converged" and not certificate.passed:
+        status = "uncertified"
     return RunResult(
         network=network,
         status=status,
@@ -553,4 +563,5 @@ def solve_equilibrium(
                 "solve_seconds": solve_time,
             },
         },
+        certificate=certificate,
     )

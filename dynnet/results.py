@@ -137,27 +137,32 @@ def _object_meshes(arrays: dict[str, np.ndarray], names) -> dict[str, tuple]:
     return out
 
 
-def _crossings(arrays: dict[str, np.ndarray]) -> dict:
-    """What vertex contact leaves: edges of one object's surface through another's faces, and the
-    intersection volume of the deformed solids (None without manifold3d)."""
-    from dynnet.testing.checks import surface_crossings
-
-    found = surface_crossings(arrays)
-    volume = found.details.get("volume")
+def _crossings(result) -> dict:
+    """What the certificate found of the surfaces crossing (:mod:`dynnet.certificate`): edges of
+    one object's surface through another's faces, and the intersection volume of the deformed
+    solids (None where it has no meaning: manifold3d missing, or torn meshes)."""
+    item = result.certificate["edge_crossings"]
     return {
-        "edge_triangle_crossings": int(found.details.get("crossings", 0)),
-        "intersection_volume": None if volume is None else _finite_or_none(float(volume)),
+        "edge_triangle_crossings": item.value if item.evaluated else None,
+        "intersection_volume": _jsonable(item.details.get("intersection_volume")),
     }
 
 
-def _report(
-    result, scenario, arrays, wall_time_s: float, setup_time_s: float | None, crossings=True
-) -> dict:
-    """``report.json``'s content; ``crossings=False`` leaves ``surface_crossings`` out (see
-    :func:`_crossings`: the slowest part, computed while the figures are drawn)."""
+def _certificate(result, arrays):
+    """The run's certificate, or one made now for a result that has none."""
+    if getattr(result, "certificate", None) is None:
+        from dynnet.certificate import certify
+
+        result.certificate = certify(arrays, result.eps1, result.eps2)
+    return result.certificate
+
+
+def _report(result, scenario, arrays, wall_time_s: float, setup_time_s: float | None) -> dict:
+    """``report.json``'s content."""
     import dynnet
 
     net = result.network
+    certificate = _certificate(result, arrays)
     settings = dict(result.settings)
     counts = np.bincount(arrays["object_index"], minlength=net.n_objects)
     objects = []
@@ -197,7 +202,8 @@ def _report(
         "external_edges_conceptual": int(net.external_edges_conceptual),
         "active_external_edges": int(net.active_external_edges),
         "objects": objects,
-        "surface_crossings": _crossings(arrays) if crossings else None,
+        "certificate": certificate.as_dict(),
+        "surface_crossings": _crossings(result),
         "mesh_repairs": _jsonable(getattr(scenario, "mesh_repairs", dict)()),
         "scenario": {
             "name": None if scenario is None else scenario.name,
@@ -282,11 +288,9 @@ def write_results(
         os.chmod(tmp, 0o777 & ~umask)  # mkdtemp makes it private; results are ordinary files
         arrays = state_arrays(result)
         parallel = figures not in (True, False)
-        report = _report(result, scenario, arrays, wall_time_s, setup_time_s,
-                         crossings=not parallel)  # fmt: skip
+        report = _report(result, scenario, arrays, wall_time_s, setup_time_s)
         if parallel:  # drawn in other processes while this one writes the files
             figures.start(report, arrays, tmp)
-            report["surface_crossings"] = _crossings(arrays)
         np.savez_compressed(tmp / STATE, **arrays)
         if getattr(result, "trace", None) is not None:
             np.savez(tmp / TRACE_FILE, **result.trace.arrays())

@@ -31,6 +31,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from dynnet import formulas
+from dynnet.certificate import Certificate, certify
 from dynnet.collision.base import Correspondences, Detector, FunctionDetector
 from dynnet.collision.detectors import NearestVertexDetector
 from dynnet.collision.surface import SurfacePointDetector
@@ -122,6 +123,12 @@ class AdaptiveStep:
 
 # --- results ----------------------------------------------------------------------------------
 
+#: How a run can end (:attr:`RunResult.status`).
+STATUSES = ("converged", "uncertified", "stalled", "max_rounds", "diverged")
+
+#: Rounds without a 1 % improvement of the best residual after which a run is "stalled".
+STALL_ROUNDS = 200
+
 HISTORY_FIELDS = (
     "max_penetration", "max_force", "max_force_all", "penetrating", "contacts", "alpha",
     "empty_chi2_divisions",
@@ -156,10 +163,14 @@ class RoundRecord(Inspectable):
 class RunResult(Inspectable):
     """What :func:`run` returns.
 
-    ``status`` is ``"converged"``, ``"max_rounds"`` or ``"diverged"``; ``rounds`` the number of
-    rounds (transitions) done; ``history`` one :class:`RoundRecord` per evaluated state
-    (``rounds + 1`` of them, the last the final state); ``network`` holds the final state;
-    ``settings`` the mode, options and step rule used.
+    ``status`` is one of :data:`STATUSES`: ``"converged"`` (the termination test of section
+    2.12 held *and* the :class:`~dynnet.certificate.Certificate` passed), ``"uncertified"`` (the
+    termination test held but the certificate failed: ``certificate.summary()`` says where),
+    ``"stalled"`` (the residual stopped falling), ``"max_rounds"`` or ``"diverged"``; ``rounds``
+    the number of rounds (transitions) done; ``history`` one :class:`RoundRecord` per evaluated
+    state (``rounds + 1`` of them, the last the final state); ``network`` holds the final state;
+    ``settings`` the mode, options and step rule used; ``certificate`` the judge's verdict on the
+    final state.
     """
 
     network: DynamicNetwork
@@ -172,6 +183,8 @@ class RunResult(Inspectable):
     settings: dict = field(default_factory=dict)
     #: the :class:`dynnet.trace.Trace` recorded, if one was passed to :func:`run`
     trace: object = None
+    #: the :class:`~dynnet.certificate.Certificate` of the final state
+    certificate: Certificate | None = None
 
     @property
     def converged(self) -> bool:
@@ -203,6 +216,7 @@ class RunResult(Inspectable):
             ("mode", self.mode), ("max penetration", self.max_penetration),
             ("max residual force", self.max_residual_force), ("eps1", self.eps1),
             ("eps2", self.eps2), ("network", repr(self.network)),
+            ("certificate", None if self.certificate is None else self.certificate.summary()),
         ])  # fmt: skip
         history = self.history_arrays()
         history["round"] = [r.round for r in self.history]
@@ -269,6 +283,100 @@ def internal_weights(network: DynamicNetwork, rule: str) -> np.ndarray:
     return np.asarray(formulas.internal_weight(network.status[i], network.status[j]), dtype=float)
 
 
+def final_state(
+    network: DynamicNetwork,
+    positions: np.ndarray,
+    correspondences: Correspondences,
+    contact_forces: np.ndarray | None,
+    weights: np.ndarray,
+) -> dict[str, np.ndarray]:
+    """The arrays the certificate judges (``state.npz``'s names) for a final state given by an
+    engine: positions, correspondences, contact forces (None for a model without them) and the
+    internal edges' weights the engine used."""
+    net = network
+    state = {
+        "rest_positions": net.rest_positions,
+        "positions": np.asarray(positions, dtype=float),
+        "status": net.status,
+        "object_index": net.object_index,
+        "object_names": np.asarray(net.names, dtype=str),
+        "k": net.k,
+        "h": net.h,
+        "internal_edges": net.internal_edges,
+        "internal_weights": np.asarray(weights, dtype=float),
+        "external_input": net.external_input,
+        "faces": np.zeros((0, 3), np.int64) if net.faces is None else net.faces,
+        "face_object": np.zeros(0, np.int64) if net.face_object is None else net.face_object,
+        "correspondences": correspondences.pairs(),
+        "correspondence_weights": np.asarray(correspondences.weights, dtype=float),
+    }
+    if contact_forces is not None and correspondences.on_surface:
+        state["contact_vertices"] = correspondences.vertices
+        state["contact_forces"] = np.asarray(contact_forces, dtype=float)
+        state["contact_normals"] = np.asarray(correspondences.normals, dtype=float).reshape(-1, 3)
+    return state
+
+
+def refuse_unresolvable(
+    network: DynamicNetwork, correspondences: Correspondences, eps1: float
+) -> None:
+    """Raise :class:`~dynnet.errors.InputError` at once for a scene no round can resolve.
+
+    Decided on the detector's surface correspondences (their signed gaps say what is inside;
+    vertex correspondences carry no sign, and nothing is refused on them):
+
+    * a vertex deeper than ``eps1`` inside another object where it and every node it corresponds
+      to are fixed (``Status = 0``): nothing that could move is involved;
+    * an object every surface vertex of which lies inside one other object: a body wholly
+      enclosed is not pushed out by contacts (they pull its whole surface to the other's).
+    """
+    if not len(correspondences) or not correspondences.on_surface:
+        return
+    names = network.names
+    gaps = np.asarray(correspondences.gaps)
+    vertex = correspondences.vertices
+    fixed = network.status == 0
+    all_fixed = fixed[vertex].copy()
+    np.logical_and.at(all_fixed, correspondences.rows, fixed[correspondences.targets])
+    stuck = np.flatnonzero(all_fixed & (gaps < -eps1))
+    host = network.object_index[correspondences.targets.reshape(len(vertex), -1)[:, 0]]
+    if len(stuck):
+        worst = stuck[np.argmin(gaps[stuck])]
+        v = int(vertex[worst])
+        raise InputError(
+            f"objects {names[network.object_index[v]]!r} and {names[host[worst]]!r} overlap "
+            f"where both are fixed ({len(stuck)} vertices, vertex {v} {-gaps[worst]:.4g} deep): "
+            "fixed nodes never move, so no round can resolve it; free the nodes near the "
+            "contact (fixed = ...) or move the objects apart"
+        )
+    surface = network.topology.surface
+    inside = gaps < 0
+    for b, name in enumerate(names):
+        own = int(np.count_nonzero(surface & (network.object_index == b)))
+        rows = np.flatnonzero(inside & (network.object_index[vertex] == b))
+        hosts = np.unique(host[rows])
+        if own and len(rows) == own and len(hosts) == 1:
+            raise InputError(
+                f"object {name!r} lies wholly inside object {names[int(hosts[0])]!r} (all "
+                f"{own} of its surface vertices are inside): contact forces cannot push a "
+                "body out through a surface it does not touch; move it so that the surfaces "
+                "cross"
+            )
+
+
+def judge(state: dict, eps1: float, eps2: float, status: str | None) -> Certificate:
+    """The certificate of a final state (:func:`dynnet.certificate.certify`); a diverged run's
+    geometry is not tested (its meshes are torn apart)."""
+    skip = "the run diverged" if status == "diverged" else None
+    return certify(state, eps1, eps2, skip_geometry=skip)
+
+
+def stall_merit(record: RoundRecord, eps1: float, eps2: float, over: str) -> float:
+    """How far a state is from termination: the larger of penetration / eps1 and force / eps2."""
+    force = record.max_force_all if over == "all" else record.max_force
+    return max(record.max_penetration / eps1, force / eps2)
+
+
 # --- the scheduler ----------------------------------------------------------------------------
 
 
@@ -319,6 +427,7 @@ class Scheduler:
         max_rounds: int = 1000,
         engine: str = "object",
         trace=None,
+        stall_rounds: int | None = STALL_ROUNDS,
     ):
         if not isinstance(network, DynamicNetwork):
             raise InputTypeError(f"network: {type(network).__name__} is not a DynamicNetwork")
@@ -345,6 +454,10 @@ class Scheduler:
         require(isinstance(max_rounds, int) and not isinstance(max_rounds, bool)
                 and max_rounds >= 0, "max_rounds", max_rounds, "must be an int >= 0")  # fmt: skip
         self.max_rounds = max_rounds
+        require(stall_rounds is None or (isinstance(stall_rounds, int)
+                and not isinstance(stall_rounds, bool) and stall_rounds >= 1),
+                "stall_rounds", stall_rounds, "must be None (never stall) or an int >= 1")  # fmt: skip
+        self.stall_rounds = stall_rounds
         GammaBetaStep(gamma, beta)  # section 2.9's ranges hold whichever step rule is used
         self._step_arguments = {"alpha": alpha, "gamma": gamma, "beta": beta}
         #: a :class:`dynnet.trace.Trace` recording every evaluated state, or None
@@ -357,6 +470,7 @@ class Scheduler:
             if opts["contact"] == "transmitted" else model_class(margin=opts["margin"] * length)
         )  # fmt: skip
         weights = internal_weights(network, opts["internal_weights"])
+        self._weights = weights
         self.engine = engines[engine](network, self.model, weights)
         self._spectrum = None
         self.momentum = self._momentum(weights)
@@ -364,6 +478,9 @@ class Scheduler:
         self.history: list[RoundRecord] = []
         self.rounds = 0
         self.status: str | None = None
+        #: the judge's verdict on the final state, set by :meth:`finish`
+        self.certificate: Certificate | None = None
+        self._best = (math.inf, 0)  # the best stall merit and the round it was reached
         self._detected = np.zeros(0)
         #: depths below this count as touching, not penetrating (rounding of a closed gap)
         self._depth_floor = 1e-9 * length
@@ -414,6 +531,7 @@ class Scheduler:
             "max_rounds": self.max_rounds,
             "detector": repr(self.detector),
             "stability_limit": None if self._spectrum is None else self._spectrum.alpha_limit,
+            "stall_rounds": self.stall_rounds,
         }
 
     def detect(self, positions: np.ndarray) -> Correspondences:
@@ -440,8 +558,8 @@ class Scheduler:
             )
         return found
 
-    def _settle(self, chi1_prime: np.ndarray, chi3: int, alpha: float) -> None:
-        correspondences = self.detect(chi1_prime)
+    def _settle(self, chi1_prime: np.ndarray, chi3: int, alpha: float, found=None) -> None:
+        correspondences = self.detect(chi1_prime) if found is None else found
         self._detected = penetrations(chi1_prime, correspondences)
         previous = (self.engine.correspondences, self.engine.contact_forces)
         chi1, forces = self.model.correct(self.engine, chi1_prime, correspondences, alpha,
@@ -452,8 +570,12 @@ class Scheduler:
         """The initial state of section 2.10: ``chi2(0) = Cv(P)``, the correction applied to
         ``P``, ``chi3(0) = 0``."""
         self.history, self.rounds, self.status = [], 0, None
+        self.certificate, self._best = None, (math.inf, 0)
         self.engine.reset()
-        self._settle(self.network.rest_positions, 0, self.step_rule(0, []))
+        rest = self.network.rest_positions
+        found = self.detect(rest)
+        refuse_unresolvable(self.network, found, self.eps1)
+        self._settle(rest, 0, self.step_rule(0, []), found)
         if self.trace is not None:
             self.trace.begin(self.network)
 
@@ -498,6 +620,11 @@ class Scheduler:
             return "converged"
         if self.rounds >= self.max_rounds:
             return "max_rounds"
+        merit = stall_merit(record, self.eps1, self.eps2, over)
+        if merit < 0.99 * self._best[0]:
+            self._best = (merit, self.rounds)
+        elif self.stall_rounds is not None and self.rounds - self._best[1] >= self.stall_rounds:
+            return "stalled"
         return None
 
     def blown_up(self, chi1_prime: np.ndarray) -> bool:
@@ -528,13 +655,22 @@ class Scheduler:
         return True
 
     def finish(self) -> None:
-        """Bring the network's node objects up to date (engines that keep arrays need it) and
-        complete the trace with the final state."""
+        """Bring the network's node objects up to date (engines that keep arrays need it),
+        complete the trace with the final state, and judge it: the certificate
+        (:mod:`dynnet.certificate`) turns a "converged" that it does not confirm into
+        "uncertified"."""
         if self.trace is not None:
             self.trace.finish(self.engine)
         finish = getattr(self.engine, "finish", None)
         if finish is not None:
             finish()
+        engine = self.engine
+        forces = engine.contact_forces if self.model.name == "force" else None
+        state = final_state(self.network, engine.positions(), engine.correspondences, forces,
+                            self._weights)  # fmt: skip
+        self.certificate = judge(state, self.eps1, self.eps2, self.status)
+        if self.status == "converged" and not self.certificate.passed:
+            self.status = "uncertified"
 
     def state(self) -> dict:
         """Everything the next rounds depend on, after a completed round (a checkpoint,
@@ -595,6 +731,12 @@ class Scheduler:
             for i in range(len(arrays["history_round"]))
         ]
         self._detected = np.array(arrays["detected"], dtype=float)
+        self._best = (math.inf, 0)
+        over = self.options["balance_over"]
+        for record in self.history:
+            merit = stall_merit(record, self.eps1, self.eps2, over)
+            if merit < 0.99 * self._best[0]:
+                self._best = (merit, record.round)
         parts = {name[len("chi2_") :]: arrays[name] for name in arrays if name.startswith("chi2_")}
         correspondences = Correspondences(**parts)
         forces = np.array(arrays["contact_forces"], dtype=float)
@@ -616,6 +758,7 @@ class Scheduler:
             engine=self.engine.name,
             settings=self.settings(),
             trace=self.trace,
+            certificate=self.certificate,
         )
 
     def run(self, callback: Callable[[RoundRecord], None] | None = None) -> RunResult:
@@ -652,8 +795,9 @@ def run(
     engine: str = "object",
     callback: Callable[[RoundRecord], None] | None = None,
     trace=None,
+    stall_rounds: int | None = STALL_ROUNDS,
 ) -> RunResult:
-    """Run the dynamic network until it terminates (sections 2.9-2.12).
+    """Run the dynamic network until it terminates (sections 2.9-2.12), then certify the result.
 
     Parameters
     ----------
@@ -684,6 +828,22 @@ def run(
         Called with each :class:`RoundRecord` (progress reporting).
     trace : dynnet.trace.Trace, optional
         Records the state of chosen nodes every round (``result.trace``); not with "direct".
+    stall_rounds : int or None
+        End as ``"stalled"`` when the residual (the larger of penetration / eps1 and force /
+        eps2) has not fallen by 1 % below its best for this many rounds (None: never).
+
+    Returns
+    -------
+    RunResult
+        ``status`` ``"converged"`` only when the termination test held and the certificate
+        (:func:`dynnet.certificate.certify`, ``result.certificate``) passed; ``"uncertified"``
+        when the first held and the second did not.
+
+    Raises
+    ------
+    InputError
+        For a scene no round can resolve (:func:`refuse_unresolvable`): fixed nodes overlapping
+        fixed nodes, or a body wholly inside another.
 
     Notes
     -----
@@ -706,5 +866,6 @@ def run(
     scheduler = Scheduler(
         network, detector, mode=mode, options=options, alpha=alpha, gamma=gamma, beta=beta,
         eps1=eps1, eps2=eps2, max_rounds=max_rounds, engine=engine, trace=trace,
+        stall_rounds=stall_rounds,
     )  # fmt: skip
     return scheduler.run(callback)

@@ -5,11 +5,14 @@
 * small fixed scenes: :func:`two_boxes`, :func:`sphere_into_box`, :func:`three_objects`;
 * invariant checks that recompute everything from a saved state, independently of the engines
   (:mod:`dynnet.testing.checks`): fixed nodes unmoved, free nodes balanced, action = reaction,
-  contacts closed, no vertex inside another body, surface crossings; :func:`check_all`.
+  contacts closed, no vertex inside another body, surface crossings; :func:`check_all`;
+* the certificate every run ends with (:mod:`dynnet.certificate`) as a check of its own:
+  :func:`certificate_of`, :func:`assert_certified`.
 
 docs/testing.md has an example property test to copy.
 """
 
+from dynnet.testing.certified import assert_certified, certificate_of
 from dynnet.testing.checks import (
     CheckResult,
     Forces,
@@ -62,8 +65,8 @@ def __getattr__(name: str):
 __all__ = [
     "CheckResult", "Forces", "NetworkCase", "ProximityDetector", "Report",
     "action_equals_reaction", "assert_action_equals_reaction", "assert_all",
-    "assert_contacts_closed", "assert_fixed_nodes_unmoved", "assert_free_nodes_balanced",
-    "assert_no_surface_crossings", "assert_no_vertex_inside", "check_all", "contacts_closed",
+    "assert_certified", "assert_contacts_closed", "assert_fixed_nodes_unmoved", "assert_free_nodes_balanced",
+    "assert_no_surface_crossings", "assert_no_vertex_inside", "certificate_of", "check_all", "contacts_closed",
     "fixed_nodes_unmoved", "forces", "free_nodes_balanced", "load_state", "meshes",
     "no_vertex_inside", "penetrating_scenes", "point_mesh_distance", "small_networks",
     "sphere_into_box", "state_from_run", "surface_crossings", "three_objects", "two_boxes",

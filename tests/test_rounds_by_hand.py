@@ -125,11 +125,13 @@ def test_empty_chi2_of_the_source_is_counted_not_divided_by():
 
 def test_fixed_nodes_carry_reaction_so_the_literal_force_test_never_passes():
     """Force test over all nodes (the paper) vs mobile only, on a chain that balances its mobile
-    nodes: 'all' runs to max_rounds, 'mobile' converges (paper-findings item 8)."""
+    nodes: 'all' never passes (the supports' reaction stays: the run ends "stalled" once the
+    residual has not fallen for stall_rounds), 'mobile' converges (paper-findings item 8)."""
     literal = run(
         chain(), tips_overlap, mode="paper", alpha=0.3, max_rounds=300, eps1=1e-3, eps2=1e-6
     )
-    assert literal.status == "max_rounds" and literal.history[-1].max_force_all > 0.1
+    assert literal.status == "stalled" and literal.history[-1].max_force_all > 0.1
+    assert literal.rounds < 300
     mobile = run(
         chain(),
         always_in_contact,

@@ -1,7 +1,10 @@
 """Public helpers for property-testing dynnet and your own detectors and variants.
 
 * hypothesis strategies: :func:`small_networks` (random networks from arrays),
-  :func:`penetrating_scenes` and :func:`meshes` (from :mod:`dynnet.testing.scenes`);
+  :func:`penetrating_scenes` and :func:`meshes` (from :mod:`dynnet.testing.scenes`),
+  :func:`closed_meshes`, :func:`rotations` and :func:`sharp_scenes` (boxes, spheres and
+  cylinders pressed together at edges and corners by a measured depth, from
+  :mod:`dynnet.testing.shapes`);
 * small fixed scenes: :func:`two_boxes`, :func:`sphere_into_box`, :func:`three_objects`;
 * invariant checks that recompute everything from a saved state, independently of the engines
   (:mod:`dynnet.testing.checks`): fixed nodes unmoved, free nodes balanced, action = reaction,
@@ -38,6 +41,11 @@ from dynnet.testing.checks import (
 #: the names that need hypothesis (a test dependency), imported on first use, so the checks
 #: work without it and ``dynnet run`` does not pay for importing it
 _LAZY = {
+    "ClosedMesh": "dynnet.testing.shapes",
+    "SharpScene": "dynnet.testing.shapes",
+    "closed_meshes": "dynnet.testing.shapes",
+    "rotations": "dynnet.testing.shapes",
+    "sharp_scenes": "dynnet.testing.shapes",
     "meshes": "dynnet.testing.scenes",
     "penetrating_scenes": "dynnet.testing.scenes",
     "sphere_into_box": "dynnet.testing.scenes",
@@ -60,7 +68,8 @@ def __getattr__(name: str):
 
 
 __all__ = [
-    "CheckResult", "Forces", "NetworkCase", "ProximityDetector", "Report",
+    "CheckResult", "ClosedMesh", "Forces", "NetworkCase", "ProximityDetector", "Report",
+    "SharpScene", "closed_meshes", "rotations", "sharp_scenes",
     "action_equals_reaction", "assert_action_equals_reaction", "assert_all",
     "assert_contacts_closed", "assert_fixed_nodes_unmoved", "assert_free_nodes_balanced",
     "assert_no_surface_crossings", "assert_no_vertex_inside", "check_all", "contacts_closed",

@@ -2,8 +2,8 @@
 
 * :func:`rotations`: uniformly random rotation matrices (Shoemake's map of three drawn numbers);
 * :func:`closed_meshes`: boxes (a grid on each face), UV spheres, icospheres and closed cylinders
-  (rings along the side and on the caps, so no triangle is a sliver), of random size, resolution
-  and rotation; each a :class:`ClosedMesh`;
+  (rings along the side and on the caps, so the side triangles are not slivers), of random
+  size, resolution and rotation, all convex; each a :class:`ClosedMesh`;
 * :func:`sharp_scenes`: two or three such bodies pressed into each other from a random direction
   (a corner or rim of one body into a face, edge or corner of the other) by a drawn depth that is
   measured, not guessed, each held on its far side; each a :class:`SharpScene`.
@@ -195,6 +195,8 @@ def cylinder(
     fine ``sections``, and midpoint subdivision keeps their shape. This revolves (with the same
     ``trimesh.creation.revolve``) a profile with ``rings`` segments along the side and
     ``cap_rings`` along each cap's radius: ``sections (2 cap_rings + rings - 1) + 2`` vertices.
+    The triangles at a cap's centre keep the fan's shape, ``1 / sin(2 pi / sections)`` as long
+    (squared, over twice the area) as a right isosceles triangle, like a UV sphere's poles.
 
     Parameters
     ----------
@@ -386,7 +388,10 @@ def closed_meshes(
     max_aspect: float = 2.0,
     max_vertices: int = 700,
 ) -> ClosedMesh:
-    """Random closed triangle meshes: watertight, consistently wound, outward, no slivers.
+    """Random closed triangle meshes: watertight, consistently wound, outward and convex.
+
+    Triangles are about ``spacing`` on a side, except at fine UV spheres' poles and cylinders'
+    cap centres, fans of narrow triangles (see :func:`cylinder`).
 
     Parameters
     ----------
@@ -434,8 +439,10 @@ class Contact:
     body : int
         The body that was moved.
     aim : (int, int)
-        The body and vertex it was aimed at: its vertex furthest along ``direction`` travelled
-        on the line through that vertex.
+        The body and vertex it was aimed at.
+    lead : int
+        The moved body's vertex furthest along ``direction`` (the first of ties): it travelled
+        on the line through the aimed vertex.
     direction : (3,) float
         Unit direction of travel, within the drawn cone about the aimed vertex's inward normal.
     depth : float
@@ -448,6 +455,7 @@ class Contact:
 
     body: int
     aim: tuple[int, int]
+    lead: int
     direction: np.ndarray
     depth: float
     measured: float
@@ -455,8 +463,9 @@ class Contact:
     def describe(self) -> str:
         """One line."""
         u = self.direction
-        return (f"body {self.body} -> vertex {self.aim[1]} of body {self.aim[0]} along "
-                f"({u[0]:.3f}, {u[1]:.3f}, {u[2]:.3f}), depth {self.depth:.4g} L "
+        return (f"body {self.body} (vertex {self.lead}) -> vertex {self.aim[1]} of body "
+                f"{self.aim[0]} along ({u[0]:.3f}, {u[1]:.3f}, {u[2]:.3f}), "
+                f"depth {self.depth:.4g} L "
                 f"(measured {self.measured:.4g} L)")  # fmt: skip
 
 
@@ -529,7 +538,7 @@ class SharpScene:
                 "translation": list(body.translation),
             })  # fmt: skip
         for c in self.contacts:
-            out["contacts"].append({"body": c.body, "aim": list(c.aim),
+            out["contacts"].append({"body": c.body, "aim": list(c.aim), "lead": c.lead,
                                     "direction": c.direction.tolist(), "depth_L": c.depth,
                                     "measured_L": c.measured})  # fmt: skip
         return out
@@ -764,13 +773,14 @@ def sharp_scenes(
         inward = -np.asarray(shapes[j].mesh.vertex_normals[vertex], dtype=np.float64)
         direction = _cone_direction(draw, inward / np.linalg.norm(inward), math.radians(cone))
         own = np.asarray(shapes[i].mesh.vertices)
-        base = aim - own[int(np.argmax(own @ direction))]
+        lead = int(np.argmax(own @ direction))
+        base = aim - own[lead]
         target = draw(st.floats(*depth))
         translation = _place(shapes[i], base, direction, placed, target * length, 0.5 * length)
         assume(translation is not None)
         placed.append(_Placed(shapes[i], translation))
         measured = max(_exact_pair_depth(placed[i], other) for other in placed[:i])
-        contacts.append(Contact(i, (j, vertex), direction, target, measured / length))
+        contacts.append(Contact(i, (j, vertex), lead, direction, target, measured / length))
 
     shares = [draw(st.floats(*held)) for _ in range(n)]
     interiors = [None] * n

@@ -333,9 +333,19 @@ class ClosedMesh:
         return np.array([local.min(axis=0), local.max(axis=0)])
 
     def describe(self) -> str:
-        """One line: kind, dimensions, resolution, vertices, rotation axis and angle."""
+        """One line: kind, dimensions, resolution, vertices, rotation axis and angle.
+
+        >>> ClosedMesh("cylinder", cylinder(0.5, 2.0, 12, 8, 2), np.eye(3), (0.5, 2.0),
+        ...            (12, 8, 2), 0.25).describe()
+        'cylinder r 0.5 h 2 /12x8x2 (134 v), rotated 0.0 deg about (1.000, 0.000, 0.000)'
+        """
         angle, axis = _axis_angle(self.rotation)
-        dims = "x".join(f"{d:.3g}" for d in self.dims)
+        if self.kind == "box":
+            dims = "x".join(f"{d:.3g}" for d in self.dims)
+        elif self.kind == "cylinder":
+            dims = f"r {self.dims[0]:.3g} h {self.dims[1]:.3g}"
+        else:
+            dims = f"r {self.dims[0]:.3g}"
         res = "x".join(str(r) for r in self.resolution)
         return (f"{self.kind} {dims} /{res} ({self.n_vertices} v), rotated "
                 f"{angle:.1f} deg about ({axis[0]:.3f}, {axis[1]:.3f}, {axis[2]:.3f})")  # fmt: skip

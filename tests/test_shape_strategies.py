@@ -11,6 +11,7 @@ from hypothesis import HealthCheck, Phase, given, seed, settings
 from hypothesis import strategies as st
 from scipy import stats
 
+from dynnet.errors import InputError
 from dynnet.testing import checks
 from dynnet.testing.shapes import (
     box,
@@ -142,6 +143,20 @@ def test_drawn_rotations_turn_about_axes_spanning_space_and_by_many_angles():
     assert np.ptp(angles) > 90.0
 
 
+def test_drawn_rotations_are_uniform_on_so3():
+    """The rotation angles of 300 drawn rotations follow the Haar density (KS test)."""
+    angles = []
+
+    @settings(max_examples=300, database=None)
+    @given(rotations())
+    def collect(r):
+        angles.append(math.acos(np.clip((np.trace(r) - 1) / 2, -1, 1)))
+
+    collect()
+    assert len(angles) == 300
+    assert stats.kstest(angles, lambda t: (t - np.sin(t)) / np.pi).pvalue > 0.001
+
+
 def test_the_rotation_map_is_uniform_on_so3():
     """Uniform u in the cube gives Haar rotations: the rotation angle has the density
     (1 - cos t) / pi, i.e. the CDF (t - sin t) / pi, and E[R] = 0."""
@@ -268,3 +283,23 @@ def test_a_scene_describes_its_drawn_parameters(scene):
     assert params["contacts"][0]["depth_L"] == scene.contacts[0].depth
     text = repr(scene)
     assert all(s.kind in text for s in scene.shapes) and f"{scene.contacts[0].depth:.4g} L" in text
+
+
+@pytest.mark.parametrize(
+    ("strategy", "name"),
+    [
+        (closed_meshes(kinds=("torus",)), "kinds"),
+        (closed_meshes(max_vertices=10), "max_vertices"),
+        (sharp_scenes(max_bodies=4), "max_bodies"),
+        (sharp_scenes(cone=90.0), "cone"),
+        (sharp_scenes(max_nodes=20), "max_nodes"),
+    ],
+)
+def test_bad_arguments_raise_an_input_error_naming_them(strategy, name):
+    @settings(max_examples=1, database=None)
+    @given(strategy)
+    def draw_one(_):
+        pass
+
+    with pytest.raises(InputError, match=name):
+        draw_one()

@@ -1,6 +1,6 @@
 """Hypothesis strategies for random closed meshes and penetrating scenes with sharp features.
 
-* :func:`rotations`: uniformly random rotation matrices (Shoemake's map of three drawn numbers);
+* :func:`rotations`: uniformly random rotation matrices (Shoemake's map);
 * :func:`closed_meshes`: boxes (a grid on each face), UV spheres, icospheres and closed cylinders
   (rings along the side and on the caps, so the side triangles are not slivers), of random
   size, resolution and rotation, all convex; each a :class:`ClosedMesh`;
@@ -8,8 +8,9 @@
   (a corner or rim of one body into a face, edge or corner of the other) by a drawn depth that is
   measured, not guessed, each held on its far side; each a :class:`SharpScene`.
 
-Every value is drawn from hypothesis data (never from numpy's global generator), so a seed or a
-database entry reproduces a scene exactly.
+Every value is drawn from hypothesis data (a rotation from a numpy generator seeded by a drawn
+integer, never from numpy's global one), so a seed or a database entry reproduces a scene
+exactly.
 
 >>> r = rotation_from_unit_cube((0.3, 0.1, 0.7))
 >>> bool(np.allclose(r @ r.T, np.eye(3))), round(float(np.linalg.det(r)), 12)
@@ -21,6 +22,7 @@ database entry reproduces a scene exactly.
 
 from __future__ import annotations
 
+import copy
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -31,6 +33,7 @@ from hypothesis import assume
 from hypothesis import strategies as st
 from scipy.spatial import cKDTree
 
+from dynnet.errors import require
 from dynnet.material import Material
 from dynnet.meshes import Body, assemble, interior_grid, uv_sphere
 from dynnet.testing.checks import mean_edge_length, point_mesh_distance, winding_numbers
@@ -100,15 +103,20 @@ def _unit() -> st.SearchStrategy[float]:
 
 @st.composite
 def rotations(draw) -> np.ndarray:
-    """Uniformly random rotations: :func:`rotation_from_unit_cube` of three drawn numbers in
-    ``[0, 1]`` (hypothesis shrinks them towards 0, a half turn about the x axis).
+    """Uniformly random (Haar) rotations: :func:`rotation_from_unit_cube` of three numbers from
+    a numpy generator seeded by a drawn integer.
+
+    Not of three drawn floats: hypothesis favours 0, 1/2, 1 and tiny numbers, and a fifth of the
+    rotations it gives that way are half turns about an axis, the rest far from uniform. A
+    failing example shrinks to seed 0, a fixed generic rotation.
 
     Returns
     -------
     (3, 3) float
         A proper rotation matrix.
     """
-    return rotation_from_unit_cube((draw(_unit()), draw(_unit()), draw(_unit())))
+    seed = draw(st.integers(0, 2**32 - 1))
+    return rotation_from_unit_cube(np.random.default_rng(seed).random(3))
 
 
 def _perpendicular_frame(axis: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -119,7 +127,9 @@ def _perpendicular_frame(axis: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _cone_direction(draw, axis: np.ndarray, half_angle: float) -> np.ndarray:
-    """A unit vector uniform on the spherical cap of ``half_angle`` (radians) about ``axis``."""
+    """A unit vector on the spherical cap of ``half_angle`` (radians) about ``axis``, by the
+    cap's area-preserving map of two drawn numbers: hypothesis' preference for 0 and 1 makes
+    the axis itself and the cap's rim frequent, cases worth testing."""
     cos_t = 1.0 - draw(_unit()) * (1.0 - math.cos(half_angle))
     sin_t = math.sqrt(max(0.0, 1.0 - cos_t * cos_t))
     phi = 2.0 * math.pi * draw(_unit())
@@ -159,10 +169,9 @@ def box(extents: Sequence[float], counts: Sequence[int]) -> trimesh.Trimesh:
     """
     e = np.asarray(extents, dtype=np.float64)
     n = np.asarray(counts, dtype=np.int64)
-    if e.shape != (3,) or not (np.isfinite(e).all() and (e > 0).all()):
-        raise ValueError(f"extents must be 3 finite numbers > 0, got {extents!r}")
-    if n.shape != (3,) or (n < 1).any():
-        raise ValueError(f"counts must be 3 integers >= 1, got {counts!r}")
+    require(e.shape == (3,) and bool(np.isfinite(e).all() and (e > 0).all()), "extents",
+            extents, "must be 3 finite numbers > 0")  # fmt: skip
+    require(n.shape == (3,) and bool((n >= 1).all()), "counts", counts, "must be 3 integers >= 1")
     coords = [-e[a] / 2 + e[a] * np.arange(n[a] + 1) / n[a] for a in range(3)]
     points, faces = [], []
     start = 0
@@ -220,10 +229,11 @@ def cylinder(
     >>> len(m.vertices), m.is_watertight, bool(m.is_winding_consistent and m.volume > 0)
     (62, True, True)
     """
-    if not (radius > 0 and height > 0 and math.isfinite(radius) and math.isfinite(height)):
-        raise ValueError(f"radius and height must be finite and > 0, got {radius}, {height}")
-    if sections < 3 or rings < 1 or cap_rings < 1:
-        raise ValueError("sections must be >= 3, rings and cap_rings >= 1")
+    for name, value in (("radius", radius), ("height", height)):
+        require(math.isfinite(value) and value > 0, name, value, "must be finite and > 0")
+    require(sections >= 3, "sections", sections, "must be >= 3")
+    for name, value in (("rings", rings), ("cap_rings", cap_rings)):
+        require(value >= 1, name, value, "must be >= 1")
     half = height / 2.0
     radii = radius * np.arange(cap_rings + 1) / cap_rings
     side = -half + height * np.arange(1, rings) / rings
@@ -380,12 +390,9 @@ def _closed_mesh(draw, kind: str, dims: tuple, spacing: float, max_vertices: int
     return ClosedMesh(kind, rotated, rotation, tuple(float(d) for d in dims), resolution, spacing)
 
 
-def _check_common(kinds: Sequence[str], max_vertices: int) -> None:
-    unknown = sorted(set(kinds) - set(KINDS))
-    if not kinds or unknown:
-        raise ValueError(f"kinds must be a non-empty subset of {KINDS}, got {kinds!r}")
-    if max_vertices < 14:
-        raise ValueError(f"max_vertices must be >= 14 (the coarsest shapes), got {max_vertices}")
+def _check_kinds(kinds: Sequence[str]) -> None:
+    require(bool(kinds) and set(kinds) <= set(KINDS), "kinds", kinds,
+            f"must be a non-empty subset of {KINDS}")  # fmt: skip
 
 
 @st.composite
@@ -428,7 +435,8 @@ def closed_meshes(
     ClosedMesh
         Centred at the origin, rotated by a uniformly random rotation.
     """
-    _check_common(kinds, max_vertices)
+    _check_kinds(kinds)
+    require(max_vertices >= 14, "max_vertices", max_vertices, "must be >= 14 (the coarsest shapes)")
     kind = draw(st.sampled_from(tuple(kinds)))
     dims = _draw_dims(draw, kind, size, max_aspect)
     if spacing is None:
@@ -594,6 +602,12 @@ class _Placed:
         keep = np.unique(np.round(planes, 12), axis=0, return_index=True)[1]  # coplanar faces
         self.normals, self.offsets = planes[np.sort(keep), :3], planes[np.sort(keep), 3]
 
+    def at(self, translation: np.ndarray) -> _Placed:
+        """The same shape at another translation (sharing its planes and bounds)."""
+        moved = copy.copy(self)
+        moved.translation = np.asarray(translation, dtype=np.float64)
+        return moved
+
     @property
     def vertices(self) -> np.ndarray:
         return np.asarray(self.shape.mesh.vertices) + self.translation
@@ -638,20 +652,22 @@ def _exact_pair_depth(a: _Placed, b: _Placed) -> float:
     return max(float(b.exact_depths(a.vertices).max()), float(a.exact_depths(b.vertices).max()))
 
 
-def _place(moving: ClosedMesh, base: np.ndarray, direction: np.ndarray, others: list[_Placed],
+def _place(moving: _Placed, base: np.ndarray, direction: np.ndarray, others: list[_Placed],
            target: float, step: float) -> np.ndarray | None:  # fmt: skip
-    """The translation ``base + s direction`` (s >= the first contact) at which the deepest
-    penetration between ``moving`` and ``others`` first reaches ``target`` (to 0.1 %), or None
-    when ``moving`` passes through them without reaching it.
+    """A translation ``base + s direction`` at which the deepest penetration between
+    ``moving`` and ``others`` is ``target`` (within 0.1 %, above it), or None when ``moving``
+    passes through them without reaching it.
 
-    The deepest penetration is 1-Lipschitz in ``s`` (every vertex moves by ``|ds|``), so steps of
-    ``step`` bracket the first crossing and bisection to ``1e-3 target`` bounds the error."""
+    ``s`` grows from where the bodies' slabs along ``direction`` are disjoint in steps of
+    ``step`` until the depth reaches ``target``; bisection then narrows the last step to
+    ``1e-3 target``. The depth is 1-Lipschitz in ``s`` (every vertex moves by ``|ds|``), so the
+    end with depth >= target is at most ``1e-3 target`` above it."""
 
     def depth(s: float) -> float:
-        placed = _Placed(moving, base + s * direction)
+        placed = moving.at(base + s * direction)
         return max(_pair_depth(placed, other) for other in others)
 
-    own = np.asarray(moving.mesh.vertices) @ direction
+    own = np.asarray(moving.shape.mesh.vertices) @ direction
     others_along = np.concatenate([o.vertices @ direction for o in others])
     lead = base @ direction + own.max()
     start = others_along.min() - lead  # before it, the slabs along direction are disjoint
@@ -756,11 +772,12 @@ def sharp_scenes(
     -------
     SharpScene
     """
-    _check_common(kinds, max_nodes // max(1, max_bodies))
-    if not 2 <= min_bodies <= max_bodies <= 3:
-        raise ValueError(f"need 2 <= min_bodies <= max_bodies <= 3, got {min_bodies}, {max_bodies}")
-    if not 0 < cone < 90:
-        raise ValueError(f"cone must be in (0, 90) degrees, got {cone}")
+    _check_kinds(kinds)
+    require(2 <= min_bodies <= max_bodies <= 3, "(min_bodies, max_bodies)",
+            (min_bodies, max_bodies), "need 2 <= min_bodies <= max_bodies <= 3")  # fmt: skip
+    require(max_nodes >= 14 * max_bodies, "max_nodes", max_nodes,
+            "must leave each body 14 vertices (the coarsest shapes)")  # fmt: skip
+    require(0 < cone < 90, "cone", cone, "must be in (0, 90) degrees")
     n = draw(st.integers(min_bodies, max_bodies))
     chosen = [draw(st.sampled_from(tuple(kinds))) for _ in range(n)]
     dims = [_draw_dims(draw, kind, size, max_aspect) for kind in chosen]
@@ -786,9 +803,10 @@ def sharp_scenes(
         lead = int(np.argmax(own @ direction))
         base = aim - own[lead]
         target = draw(st.floats(*depth))
-        translation = _place(shapes[i], base, direction, placed, target * length, 0.5 * length)
+        moving = _Placed(shapes[i], np.zeros(3))
+        translation = _place(moving, base, direction, placed, target * length, 0.5 * length)
         assume(translation is not None)
-        placed.append(_Placed(shapes[i], translation))
+        placed.append(moving.at(translation))
         measured = max(_exact_pair_depth(placed[i], other) for other in placed[:i])
         contacts.append(Contact(i, (j, vertex), lead, direction, target, measured / length))
 

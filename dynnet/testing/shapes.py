@@ -733,15 +733,17 @@ def sharp_scenes(
     """Random penetrating scenes of :func:`closed_meshes` meeting at edges, corners and rims.
 
     Body 0 sits at the origin. Each further body is aimed at a drawn vertex of a drawn earlier
-    body (a corner, an edge, a rim or a face point) from a direction drawn uniformly in a cone
-    about that vertex's inward normal; it travels along that direction, its vertex furthest
-    along it on the line through the aimed vertex, until the deepest surface vertex of either
-    side inside the other (generalized winding number, exact distance, over every earlier body)
-    is the drawn depth. So the box's corner or the cylinder's rim leads, and the drawn depth is
-    the measured one. Each body is then held on its far side (:attr:`SharpScene.held`), never
-    within 1.5 L of another body. Draws whose depth is not reached (a thin body passed through)
-    or whose bodies cannot be held are rejected (``hypothesis.assume``): about one in twenty
-    with the defaults, more for three bodies pressed deep.
+    body (a corner, an edge, a rim or a face point) from a direction drawn in a cone about that
+    vertex's inward normal; it travels along that direction, its vertex furthest along it on
+    the line through the aimed vertex, until the deepest surface vertex of either side inside
+    the other (over every earlier body) is the drawn depth: found with the convex shapes' face
+    planes, then measured as :func:`dynnet.testing.checks.no_vertex_inside` does (generalized
+    winding number, exact distance) into :attr:`Contact.measured`. So a box's corner or a
+    cylinder's rim leads, and the drawn depth is the true one. Each body is then held on its
+    far side (:attr:`SharpScene.held`), never within 1.5 L of another body. Draws whose depth is
+    not reached (a thin body passed through) or whose bodies cannot be held are rejected
+    (``hypothesis.assume``): a few in a hundred with the defaults, more for three bodies pressed
+    deep.
 
     Parameters
     ----------
@@ -765,8 +767,9 @@ def sharp_scenes(
     cone : float
         Half-angle in degrees of the cone of approach directions, in (0, 90).
     interior : bool
-        Add interior grid points (spacing 1.5 times the body's edge, fewer if needed to stay
-        under ``max_nodes``) and use the ``"tetrahedra"`` edge rule.
+        Add interior grid points (spacing 1.5 times the body's edge, wider where a body would
+        exceed its share of ``max_nodes``; the surfaces then get two thirds of their share) and
+        use the ``"tetrahedra"`` edge rule.
 
     Returns
     -------
@@ -783,7 +786,9 @@ def sharp_scenes(
     dims = [_draw_dims(draw, kind, size, max_aspect) for kind in chosen]
     thinnest = min(_smallest_extent(kind, d) for kind, d in zip(chosen, dims, strict=True))
     spacing = thinnest / draw(st.integers(*cells))
-    shapes = [_closed_mesh(draw, kind, d, spacing, max_nodes // n)
+    share = max_nodes // n
+    surface_share = 2 * share // 3 if interior else share
+    shapes = [_closed_mesh(draw, kind, d, spacing, surface_share)
               for kind, d in zip(chosen, dims, strict=True)]  # fmt: skip
     offsets = np.cumsum([0] + [s.n_vertices for s in shapes])
     length = mean_edge_length(
@@ -811,15 +816,7 @@ def sharp_scenes(
         contacts.append(Contact(i, (j, vertex), lead, direction, target, measured / length))
 
     shares = [draw(st.floats(*held)) for _ in range(n)]
-    interiors = [None] * n
-    if interior:
-        budget = max_nodes - sum(s.n_vertices for s in shapes)
-        factor = 1.5
-        while True:
-            interiors = [_interior(p, factor) for p in placed]
-            if sum(len(x) for x in interiors) <= budget:
-                break
-            factor *= 1.1
+    interiors = [_interior(p, share - p.shape.n_vertices) if interior else None for p in placed]
     bodies = []
     for i, p in enumerate(placed):
         nodes = p.vertices if interiors[i] is None else np.vstack((p.vertices, interiors[i]))
@@ -832,8 +829,13 @@ def sharp_scenes(
                       "tetrahedra" if interior else "faces")  # fmt: skip
 
 
-def _interior(p: _Placed, factor: float) -> np.ndarray:
-    """Interior grid points of a placed body, ``factor`` times its edge length apart."""
-    spacing = factor * p.shape.spacing
+def _interior(p: _Placed, budget: int) -> np.ndarray:
+    """At most ``budget`` interior grid points of a placed body, 1.5 times its edge length
+    apart, or 10 % wider at a time until they fit."""
     world = trimesh.Trimesh(p.vertices, p.faces, process=False)
-    return interior_grid(world, spacing, offset=(spacing / 2,) * 3)
+    spacing = 1.5 * p.shape.spacing
+    while True:
+        points = interior_grid(world, spacing, offset=(spacing / 2,) * 3)
+        if len(points) <= budget:
+            return points
+        spacing *= 1.1

@@ -16,36 +16,36 @@ Exact predicates
 ----------------
 Every decision is the sign of an orientation determinant of float64 coordinates, ``orient2d`` (a
 2x2 determinant of coordinate differences) or ``orient3d`` (3x3). Each is first evaluated in
-float64 with Shewchuk's static error bound (``|det| > (3 + 16 eps) eps * permanent`` in 2D,
-``(7 + 56 eps) eps * permanent`` in 3D, eps = 2**-53, plus an absolute ``1e-200`` that covers
-underflow); the few determinants within the bound are recomputed exactly with Python integers
-(every float64 is an integer times a power of two, so scaling a batch by its smallest power of two
-makes the arithmetic exact). Coordinates must be finite with magnitude at most ``1e90`` (the
-underflow argument needs a bound; real meshes are far inside it).
+float64 and accepted when it exceeds Shewchuk's static error bound (``(3 + 16 eps) eps`` times
+the permanent in 2D, ``(7 + 56 eps) eps`` times it in 3D, eps = 2**-53, plus an absolute
+``1e-200`` that covers underflow); a 2D determinant whose products each have an exactly zero
+factor is exactly zero; the few others are recomputed exactly with Python integers (a float64 is
+an integer times a power of two, so scaling a batch by its smallest power of two makes the
+arithmetic exact). Coordinates must be finite with magnitude at most :data:`MAX_COORDINATE`
+(``1e90``: no product of three differences can overflow, and the underflow slack is valid).
 
 Degenerate cases
 ----------------
 * **Inside test.** A query point ``p`` is classified exactly as the point
   ``p + (e, e**2, e**3)`` for an infinitesimal ``e > 0`` (simulation of simplicity). That point
-  lies on no surface and its +z ray meets no edge or vertex, so a ray through an edge or a vertex,
+  lies on no face and its +z ray meets no edge or vertex, so a ray through an edge or a vertex,
   or a point exactly on the surface, still gives the winding number of one well-defined point:
-  parity is always consistent. A point exactly on a face is inside when the first nonzero
+  parity is always consistent. A point exactly inside a face is inside when the first nonzero
   component (in the order x, y, z) of that face's outward normal is negative, outside when it is
-  positive; on an edge or a vertex, as its displaced point lies. The bit of a point exactly on
-  the surface therefore says little; its :func:`distance_to_surface` (zero) is what a
+  positive; on an edge or a vertex, as its displaced point lies. The verdict on a point exactly
+  on the surface therefore says little; its :func:`distance_to_surface` (zero) is what a
   certificate should judge.
 * **Crossings.** The closed segment and the closed triangle are tested for any common point:
-  touching (an endpoint on the triangle, the segment through a vertex or an edge) counts, and a
+  touching (an end on the triangle, the segment through a vertex or an edge) counts, and a
   segment coplanar with a triangle counts when the two overlap or touch in their plane
-  (conservative: a coplanar contact is reported as a crossing). Degenerate (zero-area) triangles
-  are the union of their edges; degenerate segments are points.
+  (conservative: a coplanar contact is reported as a crossing). Zero-area triangles are the
+  union of their edges; zero-length segments are points.
 * **Distance.** Floating-point (not exact) evaluation of the exact formula: the distance to the
-  plane when the projection falls inside the triangle, else to the nearest edge. A point exactly
-  on the surface gets a distance at rounding level.
+  plane when the orthogonal projection falls inside the triangle, else to the nearest edge. A
+  point exactly on the surface gets a distance at rounding level.
 
 Examples
 --------
->>> import numpy as np
 >>> import trimesh
 >>> box = trimesh.creation.box()
 >>> inside([[0.0, 0.0, 0.0], [2.0, 0.0, 0.0]], box.vertices, box.faces).tolist()
@@ -69,20 +69,27 @@ __all__ = [
     "winding_number",
 ]
 
-#: Largest accepted magnitude of a coordinate (the floating-point filters' underflow argument).
+#: Largest accepted magnitude of a coordinate: products of three coordinate differences stay
+#: finite, and the floating-point filters' underflow slack holds.
 MAX_COORDINATE = 1e90
 
 _EPS = 2.0**-53
 _ERR2 = (3.0 + 16.0 * _EPS) * _EPS  # Shewchuk's ccwerrboundA
 _ERR3 = (7.0 + 56.0 * _EPS) * _EPS  # Shewchuk's o3derrboundA
-_UNDERFLOW = 1e-200  # absolute slack: bounds the error of underflowed products for |x| <= 1e90
-_NEAREST = 4  # centroids whose triangles give the first upper bound of a distance
+_UNDERFLOW = 1e-200  # bounds the error of underflowed products when |coordinates| <= 1e90
+_NEAREST = 4  # faces of the nearest centroids that give a distance's first upper bound
+_CELL = 1.0  # grid cell size, in mean box sides (measured: 0.75 to 1.5 are within 10 %)
+_MAX_CELLS_PER_AXIS = 1 << 20
+
+# Arrays of coordinates are stored as rows, (3, n) or (2, n): numpy's reductions over a short
+# trailing axis and its 2D fancy indexing are several times slower than the same work on rows.
 
 
 # --- input checks -------------------------------------------------------------------------------
 
 
 def _coordinates(value, name: str) -> np.ndarray:
+    """(n, 3) floats -> (3, n) contiguous rows, checked finite and at most MAX_COORDINATE."""
     try:
         array = np.asarray(value, dtype=np.float64)
     except (TypeError, ValueError) as error:
@@ -96,10 +103,11 @@ def _coordinates(value, name: str) -> np.ndarray:
             f"{name}[{row}] = {array[row].tolist()}: coordinates must be finite with magnitude "
             f"at most {MAX_COORDINATE:g}"
         )
-    return np.ascontiguousarray(array)
+    return np.ascontiguousarray(array.T)
 
 
 def _indices(value, name: str, width: int, n_vertices: int | None) -> np.ndarray:
+    """(m, width) vertex indices -> (width, m) contiguous int64 rows, checked in range."""
     array = np.asarray(value)
     if array.size == 0:
         array = array.reshape(0, width)
@@ -108,165 +116,182 @@ def _indices(value, name: str, width: int, n_vertices: int | None) -> np.ndarray
     if not (np.issubdtype(array.dtype, np.integer) or array.size == 0):
         raise ValueError(f"{name} must hold integer vertex indices, got dtype {array.dtype}")
     array = array.astype(np.int64)
-    limit = n_vertices if n_vertices is not None else np.iinfo(np.int32).max
-    bad = (array < 0) | (array >= limit)
-    if bad.any():
-        row = int(np.flatnonzero(bad.any(axis=1))[0])
+    limit = np.iinfo(np.int32).max if n_vertices is None else n_vertices
+    if array.size and (array.min() < 0 or array.max() >= limit):
+        row = int(np.flatnonzero(((array < 0) | (array >= limit)).any(axis=1))[0])
         raise ValueError(
             f"{name}[{row}] = {array[row].tolist()}: vertex indices must be in [0, {limit})"
         )
-    return array
+    return np.ascontiguousarray(array.T)
 
 
-# --- exact arithmetic ---------------------------------------------------------------------------
+def _mesh(vertices, faces, name: str = "") -> tuple[np.ndarray, np.ndarray]:
+    V = _coordinates(vertices, "vertices" + name)
+    return V, _indices(faces, "faces" + name, 3, V.shape[1])
+
+
+def _corners(V: np.ndarray, F: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The three corners of every face, each (3, m)."""
+    return tuple(np.take(V, F[k], axis=1) for k in range(3))
+
+
+# --- exact predicates ---------------------------------------------------------------------------
+
+
+def _sign(x: np.ndarray) -> np.ndarray:
+    """Sign as int8 in {-1, 0, 1} (float or object arrays)."""
+    return (x > 0).astype(np.int8) - (x < 0).astype(np.int8)
 
 
 def _exact_integers(x: np.ndarray) -> np.ndarray:
     """Float array -> object array of Python ints equal to ``x * 2**k`` for one integer k."""
     mantissa, exponent = np.frexp(x)
     m = (mantissa * 2.0**53).astype(np.int64)  # exact: |mantissa| in [0.5, 1)
-    e = exponent.astype(np.int64)
     nonzero = m != 0
+    e = exponent.astype(np.int64)
     shift = np.where(nonzero, e - (e[nonzero].min() if nonzero.any() else 0), 0)
     return np.left_shift(m.astype(object), shift.astype(object))
 
 
-def _sign(x: np.ndarray) -> np.ndarray:
-    return (x > 0).astype(np.int8) - (x < 0).astype(np.int8)
-
-
 def _exact_orient2d(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
-    """Exact sign of ``(bx - ax)(cy - ay) - (by - ay)(cx - ax)``; a, b, c: (m, 2)."""
+    """Exact sign of ``(bx - ax)(cy - ay) - (by - ay)(cx - ax)``; a, b, c: (2, m)."""
     A, B, C = _exact_integers(np.stack([a, b, c]))
-    det = (B[:, 0] - A[:, 0]) * (C[:, 1] - A[:, 1]) - (B[:, 1] - A[:, 1]) * (C[:, 0] - A[:, 0])
-    return _sign(det)
+    return _sign((B[0] - A[0]) * (C[1] - A[1]) - (B[1] - A[1]) * (C[0] - A[0]))
 
 
 def _exact_orient3d(a: np.ndarray, b: np.ndarray, c: np.ndarray, d: np.ndarray) -> np.ndarray:
-    """Exact sign of ``(d - a) . ((b - a) x (c - a))``; a, b, c, d: (m, 3)."""
+    """Exact sign of ``(d - a) . ((b - a) x (c - a))``; a, b, c, d: (3, m)."""
     A, B, C, D = _exact_integers(np.stack([a, b, c, d]))
     u, v, w = B - A, C - A, D - A
-    det = (
-        w[:, 0] * (u[:, 1] * v[:, 2] - u[:, 2] * v[:, 1])
-        + w[:, 1] * (u[:, 2] * v[:, 0] - u[:, 0] * v[:, 2])
-        + w[:, 2] * (u[:, 0] * v[:, 1] - u[:, 1] * v[:, 0])
+    return _sign(
+        w[0] * (u[1] * v[2] - u[2] * v[1])
+        + w[1] * (u[2] * v[0] - u[0] * v[2])
+        + w[2] * (u[0] * v[1] - u[1] * v[0])
     )
-    return _sign(det)
 
 
 def _orient2d(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
     """Exact sign of ``(bx - ax)(cy - ay) - (by - ay)(cx - ax)`` (counter-clockwise > 0).
 
-    a, b, c : (m, 2) float. Returns (m,) int8 in {-1, 0, 1}.
+    a, b, c : (2, m) float rows. Returns (m,) int8 in {-1, 0, 1}.
     """
-    left = (b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1])
-    right = (b[:, 1] - a[:, 1]) * (c[:, 0] - a[:, 0])
+    ux, uy, vx, vy = b[0] - a[0], b[1] - a[1], c[0] - a[0], c[1] - a[1]
+    left, right = ux * vy, uy * vx
     det = left - right
     sign = _sign(det)
-    unsure = np.flatnonzero(~(np.abs(det) > _ERR2 * (np.abs(left) + np.abs(right)) + _UNDERFLOW))
+    unsure = np.flatnonzero(np.abs(det) <= _ERR2 * (np.abs(left) + np.abs(right)) + _UNDERFLOW)
     if len(unsure):
-        sign[unsure] = _exact_orient2d(a[unsure], b[unsure], c[unsure])
+        # a float difference is zero exactly when the true one is: such products are exactly 0
+        zero = ((ux[unsure] == 0) | (vy[unsure] == 0)) & ((uy[unsure] == 0) | (vx[unsure] == 0))
+        sign[unsure[zero]] = 0
+        rest = unsure[~zero]
+        if len(rest):
+            sign[rest] = _exact_orient2d(a[:, rest], b[:, rest], c[:, rest])
     return sign
 
 
 def _normals(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Float ``(b - a) x (c - a)`` and its permanent (|products| summed per component), (m, 3)."""
+    """Float ``(b - a) x (c - a)`` and its permanent (|products| summed per component), (3, m)."""
     u, v = b - a, c - a
-    pairs = (
-        (u[:, 1] * v[:, 2], u[:, 2] * v[:, 1]),
-        (u[:, 2] * v[:, 0], u[:, 0] * v[:, 2]),
-        (u[:, 0] * v[:, 1], u[:, 1] * v[:, 0]),
+    products = (
+        (u[1] * v[2], u[2] * v[1]),
+        (u[2] * v[0], u[0] * v[2]),
+        (u[0] * v[1], u[1] * v[0]),
     )
-    normal = np.stack([x - y for x, y in pairs], axis=1)
-    permanent = np.stack([np.abs(x) + np.abs(y) for x, y in pairs], axis=1)
+    normal = np.stack([x - y for x, y in products])
+    permanent = np.stack([np.abs(x) + np.abs(y) for x, y in products])
     return normal, permanent
 
 
-def _side(a, normal, permanent, d, exact_args) -> np.ndarray:
+def _side(a, normal, permanent, d, corners) -> np.ndarray:
     """Exact sign of ``(d - a) . normal`` where ``normal, permanent = _normals(a, b, c)``.
 
-    ``exact_args(rows) -> (a, b, c, d)`` gives the float corners for the exact fallback.
+    The float evaluation has the structure of Shewchuk's orient3d (a row of differences times
+    the 2x2 minors of two other rows), so his bound applies. ``corners(rows) -> (a, b, c, d)``
+    gives the float corners of the rows that need the exact fallback.
     """
     w = d - a
-    det = w[:, 0] * normal[:, 0] + w[:, 1] * normal[:, 1] + w[:, 2] * normal[:, 2]
-    perm = np.abs(w[:, 0]) * permanent[:, 0]
-    perm += np.abs(w[:, 1]) * permanent[:, 1]
-    perm += np.abs(w[:, 2]) * permanent[:, 2]
+    det = w[0] * normal[0] + w[1] * normal[1] + w[2] * normal[2]
+    np.abs(w, out=w)
+    bound = w[0] * permanent[0] + w[1] * permanent[1] + w[2] * permanent[2]
     sign = _sign(det)
-    unsure = np.flatnonzero(~(np.abs(det) > _ERR3 * perm + _UNDERFLOW))
+    unsure = np.flatnonzero(np.abs(det) <= _ERR3 * bound + _UNDERFLOW)
     if len(unsure):
-        sign[unsure] = _exact_orient3d(*exact_args(unsure))
+        sign[unsure] = _exact_orient3d(*corners(unsure))
     return sign
 
 
 def _orient3d(a: np.ndarray, b: np.ndarray, c: np.ndarray, d: np.ndarray) -> np.ndarray:
-    """Exact sign of ``(d - a) . ((b - a) x (c - a))``; a, b, c, d: (m, 3). Returns (m,) int8."""
+    """Exact sign of ``(d - a) . ((b - a) x (c - a))``; a, b, c, d: (3, m). Returns (m,) int8."""
     normal, permanent = _normals(a, b, c)
-    return _side(a, normal, permanent, d, lambda r: (a[r], b[r], c[r], d[r]))
+    return _side(a, normal, permanent, d, lambda r: (a[:, r], b[:, r], c[:, r], d[:, r]))
 
 
 # --- broad phase --------------------------------------------------------------------------------
 
-_MAX_CELLS_PER_AXIS = 1 << 20
 
-
-def _cell_of(x: np.ndarray, origin: np.ndarray, inverse: float, dims: np.ndarray) -> np.ndarray:
-    """Integer cell coordinates of points x (k, d): monotone in each coordinate."""
-    return np.clip(np.floor((x - origin) * inverse), 0, dims - 1).astype(np.int64)
+def _cell_of(x: np.ndarray, origin: float, inverse: float, dim: int) -> np.ndarray:
+    """Cell coordinates along one axis: monotone in x, so a box's cells contain its points'."""
+    return np.clip(np.floor((x - origin) * inverse), 0, dim - 1).astype(np.int64)
 
 
 def _cell_entries(lo, hi, origin, inverse, dims) -> tuple[np.ndarray, np.ndarray]:
-    """(box index, cell key) for every grid cell each box (lo, hi) overlaps."""
-    i0 = _cell_of(lo, origin, inverse, dims)
-    count = _cell_of(hi, origin, inverse, dims) - i0 + 1
-    total = count.prod(axis=1)
-    box = np.repeat(np.arange(len(lo)), total)
+    """(box index, cell key) for every grid cell each box (lo, hi), (d, k), overlaps."""
+    first = [_cell_of(lo[k], origin[k], inverse, dims[k]) for k in range(len(lo))]
+    count = [_cell_of(hi[k], origin[k], inverse, dims[k]) - first[k] + 1 for k in range(len(lo))]
+    total = count[0]
+    for c in count[1:]:
+        total = total * c
+    box = np.repeat(np.arange(len(total)), total)
     local = np.arange(len(box)) - np.repeat(np.cumsum(total) - total, total)
     key = np.zeros(len(box), dtype=np.int64)
     stride = 1
-    for axis in range(lo.shape[1]):
-        c = count[box, axis]
-        key += (i0[box, axis] + local % c) * stride
-        local //= c
-        stride *= int(dims[axis])
+    for k in range(len(lo)):
+        local, offset = np.divmod(local, np.take(count[k], box))
+        key += (np.take(first[k], box) + offset) * stride
+        stride *= int(dims[k])
     return box, key
 
 
 def _box_pairs(lo1, hi1, lo2, hi2) -> tuple[np.ndarray, np.ndarray]:
     """All (i, j) with closed box i of set 1 overlapping closed box j of set 2, each pair once.
 
-    Boxes are (k, d) arrays of lower and upper corners (d = 2 or 3). A uniform grid: every box is
+    Boxes are (d, k) rows of lower and upper corners (d = 2 or 3). A uniform grid: every box is
     entered in the cells it overlaps, boxes of the two sets meet in common cells, and a pair is
     kept only in the cell of the lower corner of the two boxes' intersection (which both boxes
-    overlap, because the cell index is monotone), so no pair is reported twice.
+    overlap, the cell index being monotone), so no pair is reported twice.
     """
     empty = np.zeros(0, dtype=np.int64)
-    if not len(lo1) or not len(lo2):
+    if not lo1.shape[1] or not lo2.shape[1]:
         return empty, empty
-    origin = np.minimum(lo1.min(axis=0), lo2.min(axis=0))
-    span = float((np.maximum(hi1.max(axis=0), hi2.max(axis=0)) - origin).max())
-    extent = 0.5 * (float((hi1 - lo1).max(axis=1).mean()) + float((hi2 - lo2).max(axis=1).mean()))
-    size = max(extent, span / _MAX_CELLS_PER_AXIS, np.finfo(float).tiny)
+    d = len(lo1)
+    origin = np.minimum(lo1.min(axis=1), lo2.min(axis=1))
+    span = np.maximum(hi1.max(axis=1), hi2.max(axis=1)) - origin
+    side = max(float((hi1 - lo1).mean()), float((hi2 - lo2).mean()))
+    size = max(_CELL * side, float(span.max()) / _MAX_CELLS_PER_AXIS, np.finfo(float).tiny)
     inverse = 1.0 / size
     dims = np.minimum(np.floor(span * inverse).astype(np.int64) + 1, _MAX_CELLS_PER_AXIS)
-    dims = np.full(lo1.shape[1], dims, dtype=np.int64)
     box1, key1 = _cell_entries(lo1, hi1, origin, inverse, dims)
     box2, key2 = _cell_entries(lo2, hi2, origin, inverse, dims)
-    order = np.argsort(key2, kind="stable")
-    key2, box2 = key2[order], box2[order]
+    # numpy sorts 16-bit integers by radix, several times faster than int64
+    order = np.argsort(key2.astype(np.uint16) if dims.prod() <= 1 << 16 else key2, kind="stable")
+    key2, box2 = np.take(key2, order), np.take(box2, order)
     start = np.searchsorted(key2, key1, side="left")
     count = np.searchsorted(key2, key1, side="right") - start
     n = int(count.sum())
     if not n:
         return empty, empty
     i = np.repeat(box1, count)
-    j = box2[np.repeat(start - np.cumsum(count) + count, count) + np.arange(n)]
+    j = np.take(box2, np.repeat(start - np.cumsum(count) + count, count) + np.arange(n))
     key = np.repeat(key1, count)
-    lower = np.maximum(lo1[i], lo2[j])
-    keep = np.all(lower <= np.minimum(hi1[i], hi2[j]), axis=1)
-    cell = _cell_of(lower, origin, inverse, dims)
-    stride = np.cumprod(np.concatenate([[1], dims[:-1]]))
-    keep &= (cell * stride).sum(axis=1) == key
+    keep = np.ones(n, dtype=bool)
+    stride = 1
+    for k in range(d):
+        lower = np.maximum(np.take(lo1[k], i), np.take(lo2[k], j))
+        keep &= lower <= np.minimum(np.take(hi1[k], i), np.take(hi2[k], j))
+        key -= _cell_of(lower, origin[k], inverse, dims[k]) * stride
+        stride *= int(dims[k])
+    keep &= key == 0
     return i[keep], j[keep]
 
 
@@ -299,38 +324,37 @@ def check_closed(faces) -> None:
     >>> check_closed(trimesh.creation.box().faces[1:])
     Traceback (most recent call last):
     ...
-    ValueError: faces: edge (2, 3) of face 0 has no opposite edge (3, 2): the mesh is open ...
+    ValueError: faces: edge (..., ...) of face ... has no opposite edge (..., ...): the mesh is open ...
     """
     f = _indices(faces, "faces", 3, None)
-    if not len(f):
+    if not f.shape[1]:
         return
-    repeated = (f[:, 0] == f[:, 1]) | (f[:, 1] == f[:, 2]) | (f[:, 2] == f[:, 0])
+    repeated = (f[0] == f[1]) | (f[1] == f[2]) | (f[2] == f[0])
     if repeated.any():
         i = int(np.flatnonzero(repeated)[0])
         raise ValueError(
-            f"faces[{i}] = {f[i].tolist()} repeats a vertex: a closed, consistently oriented mesh "
-            "has three distinct vertices per face"
+            f"faces[{i}] = {f[:, i].tolist()} repeats a vertex: a closed, consistently oriented "
+            "mesh has three distinct vertices per face"
         )
-    u, v = f.reshape(-1), f[:, [1, 2, 0]].reshape(-1)
+    # edge 3 i + k of face i starts at its corner k; key: (undirected edge, direction) in one int
+    u, v = f.T.reshape(-1), f[[1, 2, 0]].T.reshape(-1)
     n = int(f.max()) + 1
-    key = u * n + v
-    order = np.argsort(key, kind="stable")
-    sorted_key = key[order]
-    twice = np.flatnonzero(sorted_key[1:] == sorted_key[:-1])
+    key = (np.minimum(u, v) * n + np.maximum(u, v)) * 2 + (u < v)
+    ordered = np.sort(key)
+    twice = np.flatnonzero(ordered[1:] == ordered[:-1])
     if len(twice):
-        k = twice[0]
-        e = order[k]
+        e = np.flatnonzero(key == ordered[twice[0]])
         raise ValueError(
-            f"faces: directed edge ({u[e]}, {v[e]}) is used by faces {order[k] // 3} and "
-            f"{order[k + 1] // 3}: in a closed, consistently oriented mesh every edge is used "
-            "once in each direction (the faces are inconsistently oriented or the edge is "
-            "non-manifold)"
+            f"faces: directed edge ({u[e[0]]}, {v[e[0]]}) is used by faces {e[0] // 3} and "
+            f"{e[1] // 3}: in a closed, consistently oriented mesh every edge is used once in "
+            "each direction (the faces are inconsistently oriented or the edge is non-manifold)"
         )
-    opposite = v * n + u
-    at = np.minimum(np.searchsorted(sorted_key, opposite), len(sorted_key) - 1)
-    missing = np.flatnonzero(sorted_key[at] != opposite)
-    if len(missing):
-        e = missing[0]
+    # no directed edge twice: closed iff the sorted keys come in pairs (edge, 0), (edge, 1)
+    even, odd = ordered[0::2], ordered[1::2]
+    unpaired = np.flatnonzero(even[: len(odd)] + 1 != odd)
+    if len(unpaired) or len(even) > len(odd):
+        k = 2 * int(unpaired[0]) if len(unpaired) else len(ordered) - 1
+        e = int(np.flatnonzero(key == ordered[k])[0])
         raise ValueError(
             f"faces: edge ({u[e]}, {v[e]}) of face {e // 3} has no opposite edge ({v[e]}, {u[e]}):"
             " the mesh is open (a boundary edge); closed and consistently oriented meshes use "
@@ -349,7 +373,7 @@ def surface_edges(faces) -> np.ndarray:
     Returns
     -------
     (k, 2) int64
-        Rows ``(u, v)`` with ``u < v``, sorted.
+        Rows ``(u, v)`` with ``u < v``, in increasing order.
 
     Examples
     --------
@@ -357,17 +381,13 @@ def surface_edges(faces) -> np.ndarray:
     [[0, 1], [0, 2], [0, 3], [1, 2], [2, 3]]
     """
     f = _indices(faces, "faces", 3, None)
-    if not len(f):
+    if not f.shape[1]:
         return np.zeros((0, 2), dtype=np.int64)
-    u, v = f.reshape(-1), f[:, [1, 2, 0]].reshape(-1)
+    u, v = f.reshape(-1), f[[1, 2, 0]].reshape(-1)
     n = int(f.max()) + 1
-    key = np.unique(np.minimum(u, v) * n + np.maximum(u, v))
+    key = np.sort(np.minimum(u, v) * n + np.maximum(u, v))
+    key = key[np.concatenate([[True], key[1:] != key[:-1]])]
     return np.stack([key // n, key % n], axis=1)
-
-
-def _mesh(vertices, faces) -> tuple[np.ndarray, np.ndarray]:
-    V = _coordinates(vertices, "vertices")
-    return V, _indices(faces, "faces", 3, len(V))
 
 
 # --- inside -------------------------------------------------------------------------------------
@@ -408,53 +428,57 @@ def winding_number(points, vertices, faces) -> np.ndarray:
     """
     P = _coordinates(points, "points")
     V, F = _mesh(vertices, faces)
-    check_closed(F)
-    winding = np.zeros(len(P), dtype=np.int64)
-    if not len(F) or not len(P):
+    check_closed(F.T)
+    winding = np.zeros(P.shape[1], dtype=np.int64)
+    if not F.shape[1] or not P.shape[1]:
         return winding
-    a, b, c = V[F[:, 0]], V[F[:, 1]], V[F[:, 2]]
+    a, b, c = _corners(V, F)
+    lo, hi = np.minimum(np.minimum(a, b), c), np.maximum(np.maximum(a, b), c)
+    near = np.flatnonzero(_in_range(P, P, lo.min(axis=1), hi.max(axis=1)))
+    if not len(near):
+        return winding
+    q = np.take(P, near, axis=1)
+    # the faces that can be above a near point: meeting the points' xy range, up to their height
+    low, high = q.min(axis=1), q.max(axis=1)
+    high[2] = np.inf
+    faces = np.flatnonzero(_in_range(lo, hi, low, high))
+    a, b, c, lo, hi = (np.take(x, faces, axis=1) for x in (a, b, c, lo, hi))
     # faces whose projection on the xy plane has zero area never contain the displaced point
-    up = _orient2d(a[:, :2], b[:, :2], c[:, :2])
-    flat = up != 0
-    a, b, c, up = a[flat], b[flat], c[flat], up[flat]
-    if not len(a):
-        return winding
-    lo = np.minimum(np.minimum(a, b), c)
-    hi = np.maximum(np.maximum(a, b), c)
-    near = np.flatnonzero(np.all((P >= lo.min(axis=0)) & (P <= hi.max(axis=0)), axis=1))
-    q = P[near]
-    pi, ti = _box_pairs(q[:, :2], q[:, :2], lo[:, :2], hi[:, :2])
-    keep = hi[ti, 2] >= q[pi, 2]
+    up = _orient2d(a[:2], b[:2], c[:2])
+    flat = np.flatnonzero(up)
+    a, b, c, lo, hi, up = (np.take(x, flat, axis=-1) for x in (a, b, c, lo, hi, up))
+    pi, ti = _box_pairs(q[:2], q[:2], lo[:2], hi[:2])
+    keep = np.take(hi[2], ti) >= np.take(q[2], pi)  # the face reaches the point's height
     pi, ti = pi[keep], ti[keep]
     # the displaced point strictly inside the projected face: on its inner side of each edge
     for start, end in ((a, b), (b, c), (c, a)):
-        s = _edge_side_2d(start[ti], end[ti], q[pi])
-        keep = s == up[ti]
+        s = _edge_side_2d(np.take(start[:2], ti, 1), np.take(end[:2], ti, 1), np.take(q[:2], pi, 1))
+        keep = s == np.take(up, ti)
         pi, ti = pi[keep], ti[keep]
-    # the face above the displaced point: (p - a) . n has the opposite sign of n_z
-    ta, tb, tc, p = a[ti], b[ti], c[ti], q[pi]
-    normal, permanent = _normals(ta, tb, tc)
-    s = _side(ta, normal, permanent, p, lambda r: (ta[r], tb[r], tc[r], p[r]))
+    # the face above the displaced point: (p - a) . n has the sign opposite to n_z
+    ta, tb, tc, p = np.take(a, ti, 1), np.take(b, ti, 1), np.take(c, ti, 1), np.take(q, pi, 1)
+    up = np.take(up, ti)
+    s = _orient3d(ta, tb, tc, p)
     on_plane = np.flatnonzero(s == 0)
     if len(on_plane):
-        s[on_plane] = _tilt(ta[on_plane], tb[on_plane], tc[on_plane], up[ti[on_plane]])
-    cross = np.flatnonzero(s != up[ti])
-    counts = np.bincount(pi[cross], weights=up[ti[cross]], minlength=len(q))
+        s[on_plane] = _tilt(ta[:, on_plane], tb[:, on_plane], tc[:, on_plane], up[on_plane])
+    cross = np.flatnonzero(s != up)
+    counts = np.bincount(pi[cross], weights=up[cross], minlength=len(near))
     winding[near] = np.rint(counts).astype(np.int64)
     return winding
 
 
 def _edge_side_2d(a: np.ndarray, b: np.ndarray, p: np.ndarray) -> np.ndarray:
-    """Sign of orient2d(a, b, p + (e, e**2)) in xy for infinitesimal e > 0; 0 only if a = b in xy.
+    """Sign of orient2d(a, b, p + (e, e**2)) for infinitesimal e > 0; (2, m) rows.
 
-    ``orient2d(a, b, p + (e, e**2)) = orient2d(a, b, p) + e (ay - by) + e**2 (bx - ax)``.
+    ``orient2d(a, b, p + (e, e**2)) = orient2d(a, b, p) + e (ay - by) + e**2 (bx - ax)``, so it
+    is zero only when a = b.
     """
-    s = _orient2d(a[:, :2], b[:, :2], p[:, :2])
+    s = _orient2d(a, b, p)
     zero = np.flatnonzero(s == 0)
     if len(zero):
-        tie = _sign(a[zero, 1] - b[zero, 1])
-        tie = np.where(tie == 0, _sign(b[zero, 0] - a[zero, 0]), tie)
-        s[zero] = tie
+        tie = _sign(a[1, zero] - b[1, zero])
+        s[zero] = np.where(tie == 0, _sign(b[0, zero] - a[0, zero]), tie)
     return s
 
 
@@ -464,11 +488,11 @@ def _tilt(a: np.ndarray, b: np.ndarray, c: np.ndarray, up: np.ndarray) -> np.nda
     The components of n are orient2d in the yz, zx and xy planes; ``up`` is the sign of n_z,
     nonzero for the faces this is called on.
     """
-    s = _orient2d(a[:, 1:], b[:, 1:], c[:, 1:])
+    s = _orient2d(a[1:], b[1:], c[1:])
     zero = np.flatnonzero(s == 0)
     if len(zero):
         zx = [2, 0]
-        s[zero] = _orient2d(a[zero][:, zx], b[zero][:, zx], c[zero][:, zx])
+        s[zero] = _orient2d(a[zx][:, zero], b[zx][:, zero], c[zx][:, zero])
     return np.where(s == 0, up, s).astype(np.int8)
 
 
@@ -507,44 +531,51 @@ def inside(points, vertices, faces) -> np.ndarray:
 
 
 def _dot(x: np.ndarray, y: np.ndarray) -> np.ndarray:
-    return x[:, 0] * y[:, 0] + x[:, 1] * y[:, 1] + x[:, 2] * y[:, 2]
+    return x[0] * y[0] + x[1] * y[1] + x[2] * y[2]
+
+
+def _cross(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    return np.stack(
+        [x[1] * y[2] - x[2] * y[1], x[2] * y[0] - x[0] * y[2], x[0] * y[1] - x[1] * y[0]]
+    )
 
 
 def _segment_squared_distance(p: np.ndarray, a: np.ndarray, ab: np.ndarray) -> np.ndarray:
     length = _dot(ab, ab)
     t = np.clip(_dot(p - a, ab) / np.where(length > 0, length, 1.0), 0.0, 1.0)
-    d = p - (a + t[:, None] * ab)
+    d = p - (a + t * ab)
     return _dot(d, d)
 
 
 def _point_triangle_squared_distance(p, a, b, c) -> np.ndarray:
-    """Squared distance from points p to triangles (a, b, c), pairwise (m, 3): all regions.
+    """Squared distance from points p to triangles (a, b, c), pairwise, (3, m) rows.
 
     The plane's distance where the orthogonal projection falls inside the triangle, else the
-    nearest of the three edges (which also covers zero-area triangles).
+    nearest of the three edges (which also covers zero-area triangles): every Voronoi region.
     """
     ab, bc, ca = b - a, c - b, a - c
-    n = np.cross(ab, c - a)
+    n = _cross(ab, c - a)
     nn = _dot(n, n)
     within = nn > 0
     for start, edge in ((a, ab), (b, bc), (c, ca)):
-        within &= _dot(np.cross(edge, p - start), n) >= 0
+        within &= _dot(_cross(edge, p - start), n) >= 0
     d2 = np.minimum(
         np.minimum(_segment_squared_distance(p, a, ab), _segment_squared_distance(p, b, bc)),
         _segment_squared_distance(p, c, ca),
     )
     h = _dot(p - a, n)
-    plane = h * h / np.where(within, nn, 1.0)
-    return np.where(within, np.minimum(plane, d2), d2)
+    return np.where(within, np.minimum(h * h / np.where(within, nn, 1.0), d2), d2)
 
 
 def distance_to_surface(points, vertices, faces) -> tuple[np.ndarray, np.ndarray]:
     """The unsigned distance from each point to a triangle mesh and the closest face.
 
-    Exact point-triangle distances (every Voronoi region: face, edge, vertex), searched over a
-    KD-tree of face centroids: the nearest few centroids' faces give an upper bound ``d0``, and
-    only faces whose centroid is within ``d0 + R`` (``R`` the largest centroid-to-corner distance)
-    can be closer, so those are all evaluated. The mesh need not be closed.
+    Exact point-triangle distances (every Voronoi region: face, edge, vertex). Only the faces near
+    the points' bounding box are searched (grown by one mean face size, then, if some point is
+    farther than that, by the largest distance found), over a KD-tree of their centroids: the
+    faces of the nearest few centroids give an upper bound ``d0`` per point, and only faces whose
+    centroid is within ``d0 + R`` (``R`` the largest centroid-to-corner distance) can be closer, so
+    those are all evaluated. The mesh need not be closed.
 
     Parameters
     ----------
@@ -572,30 +603,55 @@ def distance_to_surface(points, vertices, faces) -> tuple[np.ndarray, np.ndarray
     """
     P = _coordinates(points, "points")
     V, F = _mesh(vertices, faces)
-    if not len(P):
+    n = P.shape[1]
+    if not n:
         return np.zeros(0), np.zeros(0, dtype=np.int64)
-    if not len(F):
+    if not F.shape[1]:
         raise ValueError("faces is empty: the distance to an empty surface is undefined")
-    a, b, c = V[F[:, 0]], V[F[:, 1]], V[F[:, 2]]
+    a, b, c = _corners(V, F)
+    lo, hi = np.minimum(np.minimum(a, b), c), np.maximum(np.maximum(a, b), c)
+    low, high = P.min(axis=1), P.max(axis=1)
+    # a face whose box misses the points' box grown by m is farther than m from every point
+    margin = float((hi - lo).mean())
+    near = np.flatnonzero(_in_range(lo, hi, low - margin, high + margin))
+    if len(near):
+        distance, face = _nearest_faces(P, a, b, c, near)
+        reach = float(distance.max()) * (1.0 + 1e-9)
+        if reach <= margin:
+            return distance, face
+        near = np.flatnonzero(_in_range(lo, hi, low - reach, high + reach))
+    else:
+        near = np.arange(F.shape[1])
+    return _nearest_faces(P, a, b, c, near)
+
+
+def _nearest_faces(P, a, b, c, faces) -> tuple[np.ndarray, np.ndarray]:
+    """Distance from points P to the nearest of the given faces, and which (lowest index of ties).
+
+    The faces of the nearest few centroids give an upper bound ``d0`` per point; only faces whose
+    centroid is within ``d0 + R`` (``R`` the largest centroid-to-corner distance) can be closer.
+    """
+    a, b, c = (np.take(x, faces, axis=1) for x in (a, b, c))
+    n = P.shape[1]
     centroid = (a + b + c) / 3.0
-    reach = max(float(np.sqrt(_dot(x - centroid, x - centroid)).max()) for x in (a, b, c))
-    tree = cKDTree(centroid)
-    k = min(_NEAREST, len(F))
-    nearest = tree.query(P, k=k)[1].reshape(len(P), k)
-    row = np.repeat(np.arange(len(P)), k)
-    face = nearest.reshape(-1)
-    bound = np.sqrt(
-        _point_triangle_squared_distance(P[row], a[face], b[face], c[face]).reshape(-1, k).min(1)
+    reach = max(float(_dot(x - centroid, x - centroid).max()) for x in (a, b, c)) ** 0.5
+    tree = cKDTree(centroid.T)
+    k = min(_NEAREST, len(faces))
+    face = tree.query(P.T, k=k)[1].reshape(-1)
+    d2 = _point_triangle_squared_distance(
+        np.repeat(P, k, axis=1), *(np.take(x, face, 1) for x in (a, b, c))
     )
-    radius = (bound + reach) * (1.0 + 1e-9) + 1e-300
-    lists = tree.query_ball_point(P, radius, return_sorted=False)
-    count = np.fromiter(map(len, lists), dtype=np.int64, count=len(P))
+    radius = (np.sqrt(d2.reshape(n, k).min(axis=1)) + reach) * (1.0 + 1e-9) + 1e-300
+    lists = tree.query_ball_point(P.T, radius, return_sorted=False)
+    count = np.fromiter(map(len, lists), dtype=np.int64, count=n)
     face = np.fromiter(chain.from_iterable(lists), dtype=np.int64, count=int(count.sum()))
-    row = np.repeat(np.arange(len(P)), count)
-    d2 = _point_triangle_squared_distance(P[row], a[face], b[face], c[face])
+    row = np.repeat(np.arange(n), count)
+    d2 = _point_triangle_squared_distance(
+        np.take(P, row, 1), *(np.take(x, face, 1) for x in (a, b, c))
+    )
     order = np.lexsort((face, d2, row))
-    first = order[np.searchsorted(row[order], np.arange(len(P)))]
-    return np.sqrt(d2[first]), face[first]
+    first = order[np.searchsorted(row[order], np.arange(n))]
+    return np.sqrt(d2[first]), faces[face[first]]
 
 
 # --- crossings ----------------------------------------------------------------------------------
@@ -626,56 +682,68 @@ def edge_triangle_crossings(vertices_a, edges_a, vertices_b, faces_b) -> np.ndar
     Returns
     -------
     (m, 2) int64
-        Rows ``(edge index, face index)``, sorted.
+        Rows ``(edge index, face index)``, in increasing order.
 
     Examples
     --------
+    The segment from the centre of a unit box up through its top face (whose diagonal it meets,
+    so both top triangles count), and one that misses the box:
+
     >>> import trimesh
     >>> box = trimesh.creation.box()
     >>> edge_triangle_crossings([[0, 0, 0], [0, 0, 1], [2, 2, 2]], [[0, 1], [1, 2]],
     ...                         box.vertices, box.faces).tolist()
-    [[0, 4], [1, 4]]
+    [[0, 4], [0, 6]]
     """
     Va = _coordinates(vertices_a, "vertices_a")
-    E = _indices(edges_a, "edges_a", 2, len(Va))
-    Vb = _coordinates(vertices_b, "vertices_b")
-    F = _indices(faces_b, "faces_b", 3, len(Vb))
+    E = _indices(edges_a, "edges_a", 2, Va.shape[1])
+    Vb, F = _mesh(vertices_b, faces_b, "_b")
     none = np.zeros((0, 2), dtype=np.int64)
-    if not len(E) or not len(F):
+    if not E.shape[1] or not F.shape[1]:
         return none
-    p, q = Va[E[:, 0]], Va[E[:, 1]]
-    a, b, c = Vb[F[:, 0]], Vb[F[:, 1]], Vb[F[:, 2]]
+    p, q = np.take(Va, E[0], 1), np.take(Va, E[1], 1)
+    a, b, c = _corners(Vb, F)
     lo_e, hi_e = np.minimum(p, q), np.maximum(p, q)
-    lo_t = np.minimum(np.minimum(a, b), c)
-    hi_t = np.maximum(np.maximum(a, b), c)
-    ek = np.flatnonzero(np.all((lo_e <= hi_t.max(0)) & (hi_e >= lo_t.min(0)), axis=1))
+    lo_t, hi_t = np.minimum(np.minimum(a, b), c), np.maximum(np.maximum(a, b), c)
+    ek = np.flatnonzero(_in_range(lo_e, hi_e, lo_t.min(axis=1), hi_t.max(axis=1)))
     if not len(ek):
         return none
-    tk = np.flatnonzero(np.all((lo_t <= hi_e[ek].max(0)) & (hi_t >= lo_e[ek].min(0)), axis=1))
-    i, j = _box_pairs(lo_e[ek], hi_e[ek], lo_t[tk], hi_t[tk])
+    lo_e, hi_e = np.take(lo_e, ek, 1), np.take(hi_e, ek, 1)
+    tk = np.flatnonzero(_in_range(lo_t, hi_t, lo_e.min(axis=1), hi_e.max(axis=1)))
+    i, j = _box_pairs(lo_e, hi_e, np.take(lo_t, tk, 1), np.take(hi_t, tk, 1))
     ei, ti = ek[i], tk[j]
-    # the ends against the triangle's plane (triangle normals computed once per face)
-    normal, permanent = _normals(a, b, c)
-    sp = _side(a[ti], normal[ti], permanent[ti], p[ei],
-               lambda r: (a[ti[r]], b[ti[r]], c[ti[r]], p[ei[r]]))  # fmt: skip
-    sq = _side(a[ti], normal[ti], permanent[ti], q[ei],
-               lambda r: (a[ti[r]], b[ti[r]], c[ti[r]], q[ei[r]]))  # fmt: skip
-    keep = sp * sq <= 0
+    # the ends against the triangle's plane
+    P, Q, A, B, C = (np.take(x, r, 1) for x, r in ((p, ei), (q, ei), (a, ti), (b, ti), (c, ti)))
+    normal, permanent = _normals(A, B, C)
+    sp = _side(A, normal, permanent, P, lambda r: (A[:, r], B[:, r], C[:, r], P[:, r]))
+    sq = _side(A, normal, permanent, Q, lambda r: (A[:, r], B[:, r], C[:, r], Q[:, r]))
+    keep = np.flatnonzero(sp * sq <= 0)
     ei, ti, coplanar = ei[keep], ti[keep], (sp[keep] == 0) & (sq[keep] == 0)
+    P, Q, A, B, C = (np.take(x, keep, 1) for x in (P, Q, A, B, C))
     # the segment's line against the triangle's edges
-    P, Q, A, B, C = p[ei], q[ei], a[ti], b[ti], c[ti]
     u, v, w = _orient3d(P, Q, A, B), _orient3d(P, Q, B, C), _orient3d(P, Q, C, A)
     hit = ((u >= 0) & (v >= 0) & (w >= 0)) | ((u <= 0) & (v <= 0) & (w <= 0))
     hit &= ~coplanar
     flat = np.flatnonzero(coplanar & (u == 0) & (v == 0) & (w == 0))
     if len(flat):
         meet = np.ones(len(flat), dtype=bool)
-        for drop in range(3):
-            axes = [k for k in range(3) if k != drop]
-            meet &= _segment_meets_triangle_2d(*(x[flat][:, axes] for x in (P, Q, A, B, C)))
+        for axes in ([1, 2], [2, 0], [0, 1]):
+            meet &= _segment_meets_triangle_2d(*(x[axes][:, flat] for x in (P, Q, A, B, C)))
         hit[flat] = meet
     out = np.stack([ei[hit], ti[hit]], axis=1)
     return out[np.lexsort((out[:, 1], out[:, 0]))]
+
+
+def _in_range(lo: np.ndarray, hi: np.ndarray, low: np.ndarray, high: np.ndarray) -> np.ndarray:
+    """Whether boxes (lo, hi), (3, k) rows, overlap the closed box [low, high]."""
+    return (
+        (lo[0] <= high[0])
+        & (hi[0] >= low[0])
+        & (lo[1] <= high[1])
+        & (hi[1] >= low[1])
+        & (lo[2] <= high[2])
+        & (hi[2] >= low[2])
+    )
 
 
 def _within(sides: list[np.ndarray]) -> np.ndarray:
@@ -685,7 +753,7 @@ def _within(sides: list[np.ndarray]) -> np.ndarray:
 
 
 def _segment_meets_triangle_2d(p, q, a, b, c) -> np.ndarray:
-    """Whether closed 2D segments (p, q) meet closed triangles (a, b, c), exactly; all (m, 2).
+    """Whether closed 2D segments (p, q) meet closed triangles (a, b, c), exactly; (2, m) rows.
 
     An end inside a (nonzero-area) triangle, or the segment meeting one of its closed edges (a
     zero-area triangle is the union of its edges). Segments ``(p, q)`` and ``(r, s)`` meet when
@@ -702,8 +770,6 @@ def _segment_meets_triangle_2d(p, q, a, b, c) -> np.ndarray:
         o1, o2, o3, o4 = line[k], line[(k + 1) % 3], side_p[k], side_q[k]
         collinear = (o1 == 0) & (o2 == 0) & (o3 == 0) & (o4 == 0)
         crossing = (o1 * o2 <= 0) & (o3 * o4 <= 0) & ~collinear
-        overlap = np.all(
-            np.maximum(low, np.minimum(r, s)) <= np.minimum(high, np.maximum(r, s)), axis=1
-        )
-        meet |= crossing | (collinear & overlap)
+        overlap = np.maximum(low, np.minimum(r, s)) <= np.minimum(high, np.maximum(r, s))
+        meet |= crossing | (collinear & overlap[0] & overlap[1])
     return meet

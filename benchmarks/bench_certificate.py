@@ -109,6 +109,17 @@ def references(state: Path) -> tuple[int, int]:
     return no_vertex_inside(s).details["inside"], surface_crossings(s).details["crossings"]
 
 
+def cpu_model() -> str:
+    """The processor's name from /proc/cpuinfo (Linux), else platform.processor()."""
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or "unknown processor"
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--state", type=Path, help="state.npz of `dynnet run paper`")
@@ -120,19 +131,33 @@ def main() -> None:
         if state is None:
             out = Path(tmp) / "paper"
             subprocess.run(
-                [sys.executable, "-m", "dynnet", "run", "paper", "--out", str(out),
-                 "--no-figures", "--quiet"], check=True,
-            )  # fmt: skip
+                [
+                    sys.executable,
+                    "-m",
+                    "dynnet",
+                    "run",
+                    "paper",
+                    "--out",
+                    str(out),
+                    "--no-figures",
+                    "--quiet",
+                ],
+                check=True,
+            )
             state = out / "state.npz"
         scenes = [("paper (final state)", *paper_meshes(state))]
         n_inside, n_cross = references(state)
     scenes += [(f"ico {k} / box {k}", *sphere_on_box(k)) for k in args.sizes]
 
-    print(f"machine: {platform.machine()}, {os.cpu_count()} cores, {platform.processor() or '?'}; "
-          f"Python {platform.python_version()}, numpy {np.__version__}, scipy {scipy.__version__}")  # fmt: skip
+    print(
+        f"machine: {platform.machine()}, {os.cpu_count()} cores, {cpu_model()}; Python "
+        f"{platform.python_version()}, numpy {np.__version__}, scipy {scipy.__version__}"
+    )
     print()
-    print("| scene | vertices | faces | edges | inside | depth | crossings | **total** (wall) "
-          "| us / vertex | inside found | crossings found |")  # fmt: skip
+    print(
+        "| scene | vertices | faces | edges | inside | depth | crossings | **total** (wall) "
+        "| us / vertex | inside found | crossings found |"
+    )
     print("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
     for name, meshes, points in scenes:
         r = best(
@@ -140,14 +165,19 @@ def main() -> None:
         )
         nv = sum(len(v) for v, _ in meshes)
         nf = sum(len(f) for _, f in meshes)
-        print(f"| {name} | {nv:,} | {nf:,} | {r['edges']:.2f} | {r['inside']:.2f} | "
-              f"{r['depth']:.2f} | {r['crossings']:.2f} | **{r['total']:.2f}** ({r['wall']:.2f}) | "
-              f"{1e3 * r['total'] / nv:.2f} | {r['n_inside']} | {r['n_crossings']} |")  # fmt: skip
+        print(
+            f"| {name} | {nv:,} | {nf:,} | {r['edges']:.2f} | {r['inside']:.2f} | "
+            f"{r['depth']:.2f} | {r['crossings']:.2f} | **{r['total']:.2f}** ({r['wall']:.2f}) | "
+            f"{1e3 * r['total'] / nv:.2f} | {r['n_inside']} | {r['n_crossings']} |"
+        )
     name, meshes, points = scenes[0]
     r = certificate(meshes, points)
     print()
-    print(f"{name}: inside {r['n_inside']} (reference, winding number > 1/2: {n_inside}), deepest "
-          f"{r['deepest']:.4g}; crossings {r['n_crossings']} (reference, proper: {n_cross})")  # fmt: skip
+    print(
+        f"{name}: inside {r['n_inside']} (reference, winding number > 1/2: {n_inside}), "
+        f"deepest {r['deepest']:.4g}; crossings {r['n_crossings']} (reference, proper: "
+        f"{n_cross})"
+    )
 
 
 if __name__ == "__main__":

@@ -78,7 +78,8 @@ _ERR2 = (3.0 + 16.0 * _EPS) * _EPS  # Shewchuk's ccwerrboundA
 _ERR3 = (7.0 + 56.0 * _EPS) * _EPS  # Shewchuk's o3derrboundA
 _UNDERFLOW = 1e-200  # bounds the error of underflowed products when |coordinates| <= 1e90
 _NEAREST = 4  # faces of the nearest centroids that give a distance's first upper bound
-_CELL = 1.0  # grid cell size, in mean box sides (measured: 0.75 to 1.5 are within 10 %)
+_CELL = 2.0  # grid cell size in mean box sides (measured on the benchmark: 1.5 to 3 within 5 %)
+_MAX_ENTRIES = 16  # grid cells per box, on average, beyond which the cells are made larger
 _MAX_CELLS_PER_AXIS = 1 << 20
 
 # Arrays of coordinates are stored as rows, (3, n) or (2, n): numpy's reductions over a short
@@ -132,7 +133,7 @@ def _mesh(vertices, faces, name: str = "") -> tuple[np.ndarray, np.ndarray]:
 
 def _corners(V: np.ndarray, F: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The three corners of every face, each (3, m)."""
-    return tuple(np.take(V, F[k], axis=1) for k in range(3))
+    return tuple(V.take(F[k], axis=1) for k in range(3))
 
 
 # --- exact predicates ---------------------------------------------------------------------------
@@ -235,20 +236,25 @@ def _cell_of(x: np.ndarray, origin: float, inverse: float, dim: int) -> np.ndarr
     return np.clip(np.floor((x - origin) * inverse), 0, dim - 1).astype(np.int64)
 
 
-def _cell_entries(lo, hi, origin, inverse, dims) -> tuple[np.ndarray, np.ndarray]:
-    """(box index, cell key) for every grid cell each box (lo, hi), (d, k), overlaps."""
+def _cell_ranges(lo, hi, origin, inverse, dims):
+    """First cell and number of cells per axis of boxes (lo, hi), (d, k), and their product."""
     first = [_cell_of(lo[k], origin[k], inverse, dims[k]) for k in range(len(lo))]
     count = [_cell_of(hi[k], origin[k], inverse, dims[k]) - first[k] + 1 for k in range(len(lo))]
     total = count[0]
     for c in count[1:]:
         total = total * c
+    return first, count, total
+
+
+def _cell_entries(first, count, total, dims) -> tuple[np.ndarray, np.ndarray]:
+    """(box index, cell key) for every grid cell each box overlaps (from _cell_ranges)."""
     box = np.repeat(np.arange(len(total)), total)
     local = np.arange(len(box)) - np.repeat(np.cumsum(total) - total, total)
     key = np.zeros(len(box), dtype=np.int64)
     stride = 1
-    for k in range(len(lo)):
-        local, offset = np.divmod(local, np.take(count[k], box))
-        key += (np.take(first[k], box) + offset) * stride
+    for k in range(len(first)):
+        local, offset = np.divmod(local, count[k].take(box))
+        key += (first[k].take(box) + offset) * stride
         stride *= int(dims[k])
     return box, key
 
@@ -259,7 +265,9 @@ def _box_pairs(lo1, hi1, lo2, hi2) -> tuple[np.ndarray, np.ndarray]:
     Boxes are (d, k) rows of lower and upper corners (d = 2 or 3). A uniform grid: every box is
     entered in the cells it overlaps, boxes of the two sets meet in common cells, and a pair is
     kept only in the cell of the lower corner of the two boxes' intersection (which both boxes
-    overlap, the cell index being monotone), so no pair is reported twice.
+    overlap, the cell index being monotone), so no pair is reported twice. The cell is
+    ``_CELL`` times the larger of the two sets' mean box sides, doubled while the boxes would
+    fill more than ``_MAX_ENTRIES`` cells each on average (a few huge boxes among small ones).
     """
     empty = np.zeros(0, dtype=np.int64)
     if not lo1.shape[1] or not lo2.shape[1]:
@@ -269,26 +277,33 @@ def _box_pairs(lo1, hi1, lo2, hi2) -> tuple[np.ndarray, np.ndarray]:
     span = np.maximum(hi1.max(axis=1), hi2.max(axis=1)) - origin
     side = max(float((hi1 - lo1).mean()), float((hi2 - lo2).mean()))
     size = max(_CELL * side, float(span.max()) / _MAX_CELLS_PER_AXIS, np.finfo(float).tiny)
-    inverse = 1.0 / size
-    dims = np.minimum(np.floor(span * inverse).astype(np.int64) + 1, _MAX_CELLS_PER_AXIS)
-    box1, key1 = _cell_entries(lo1, hi1, origin, inverse, dims)
-    box2, key2 = _cell_entries(lo2, hi2, origin, inverse, dims)
+    while True:
+        inverse = 1.0 / size
+        dims = np.minimum(np.floor(span * inverse).astype(np.int64) + 1, _MAX_CELLS_PER_AXIS)
+        ranges1 = _cell_ranges(lo1, hi1, origin, inverse, dims)
+        ranges2 = _cell_ranges(lo2, hi2, origin, inverse, dims)
+        entries = int(ranges1[2].sum()) + int(ranges2[2].sum())
+        if entries <= _MAX_ENTRIES * (lo1.shape[1] + lo2.shape[1]):
+            break
+        size *= 2.0
+    box1, key1 = _cell_entries(*ranges1, dims)
+    box2, key2 = _cell_entries(*ranges2, dims)
     # numpy sorts 16-bit integers by radix, several times faster than int64
     order = np.argsort(key2.astype(np.uint16) if dims.prod() <= 1 << 16 else key2, kind="stable")
-    key2, box2 = np.take(key2, order), np.take(box2, order)
+    key2, box2 = key2.take(order), box2.take(order)
     start = np.searchsorted(key2, key1, side="left")
     count = np.searchsorted(key2, key1, side="right") - start
     n = int(count.sum())
     if not n:
         return empty, empty
     i = np.repeat(box1, count)
-    j = np.take(box2, np.repeat(start - np.cumsum(count) + count, count) + np.arange(n))
+    j = box2.take(np.repeat(start - np.cumsum(count) + count, count) + np.arange(n))
     key = np.repeat(key1, count)
     keep = np.ones(n, dtype=bool)
     stride = 1
     for k in range(d):
-        lower = np.maximum(np.take(lo1[k], i), np.take(lo2[k], j))
-        keep &= lower <= np.minimum(np.take(hi1[k], i), np.take(hi2[k], j))
+        lower = np.maximum(lo1[k].take(i), lo2[k].take(j))
+        keep &= lower <= np.minimum(hi1[k].take(i), hi2[k].take(j))
         key -= _cell_of(lower, origin[k], inverse, dims[k]) * stride
         stride *= int(dims[k])
     keep &= key == 0
@@ -437,27 +452,29 @@ def winding_number(points, vertices, faces) -> np.ndarray:
     near = np.flatnonzero(_in_range(P, P, lo.min(axis=1), hi.max(axis=1)))
     if not len(near):
         return winding
-    q = np.take(P, near, axis=1)
+    q = P.take(near, axis=1)
     # the faces that can be above a near point: meeting the points' xy range, up to their height
     low, high = q.min(axis=1), q.max(axis=1)
     high[2] = np.inf
     faces = np.flatnonzero(_in_range(lo, hi, low, high))
-    a, b, c, lo, hi = (np.take(x, faces, axis=1) for x in (a, b, c, lo, hi))
+    a, b, c, lo, hi = (x.take(faces, axis=1) for x in (a, b, c, lo, hi))
     # faces whose projection on the xy plane has zero area never contain the displaced point
     up = _orient2d(a[:2], b[:2], c[:2])
     flat = np.flatnonzero(up)
-    a, b, c, lo, hi, up = (np.take(x, flat, axis=-1) for x in (a, b, c, lo, hi, up))
+    a, b, c, lo, hi, up = (x.take(flat, axis=-1) for x in (a, b, c, lo, hi, up))
     pi, ti = _box_pairs(q[:2], q[:2], lo[:2], hi[:2])
-    keep = np.take(hi[2], ti) >= np.take(q[2], pi)  # the face reaches the point's height
+    keep = hi[2].take(ti) >= q[2].take(pi)  # the face reaches the point's height
     pi, ti = pi[keep], ti[keep]
     # the displaced point strictly inside the projected face: on its inner side of each edge
     for start, end in ((a, b), (b, c), (c, a)):
-        s = _edge_side_2d(np.take(start[:2], ti, 1), np.take(end[:2], ti, 1), np.take(q[:2], pi, 1))
-        keep = s == np.take(up, ti)
+        s = _edge_side_2d(
+            start[:2].take(ti, axis=1), end[:2].take(ti, axis=1), q[:2].take(pi, axis=1)
+        )
+        keep = s == up.take(ti)
         pi, ti = pi[keep], ti[keep]
     # the face above the displaced point: (p - a) . n has the sign opposite to n_z
-    ta, tb, tc, p = np.take(a, ti, 1), np.take(b, ti, 1), np.take(c, ti, 1), np.take(q, pi, 1)
-    up = np.take(up, ti)
+    ta, tb, tc, p = a.take(ti, axis=1), b.take(ti, axis=1), c.take(ti, axis=1), q.take(pi, axis=1)
+    up = up.take(ti)
     s = _orient3d(ta, tb, tc, p)
     on_plane = np.flatnonzero(s == 0)
     if len(on_plane):
@@ -631,7 +648,7 @@ def _nearest_faces(P, a, b, c, faces) -> tuple[np.ndarray, np.ndarray]:
     The faces of the nearest few centroids give an upper bound ``d0`` per point; only faces whose
     centroid is within ``d0 + R`` (``R`` the largest centroid-to-corner distance) can be closer.
     """
-    a, b, c = (np.take(x, faces, axis=1) for x in (a, b, c))
+    a, b, c = (x.take(faces, axis=1) for x in (a, b, c))
     n = P.shape[1]
     centroid = (a + b + c) / 3.0
     reach = max(float(_dot(x - centroid, x - centroid).max()) for x in (a, b, c)) ** 0.5
@@ -639,7 +656,7 @@ def _nearest_faces(P, a, b, c, faces) -> tuple[np.ndarray, np.ndarray]:
     k = min(_NEAREST, len(faces))
     face = tree.query(P.T, k=k)[1].reshape(-1)
     d2 = _point_triangle_squared_distance(
-        np.repeat(P, k, axis=1), *(np.take(x, face, 1) for x in (a, b, c))
+        np.repeat(P, k, axis=1), *(x.take(face, axis=1) for x in (a, b, c))
     )
     radius = (np.sqrt(d2.reshape(n, k).min(axis=1)) + reach) * (1.0 + 1e-9) + 1e-300
     lists = tree.query_ball_point(P.T, radius, return_sorted=False)
@@ -647,7 +664,7 @@ def _nearest_faces(P, a, b, c, faces) -> tuple[np.ndarray, np.ndarray]:
     face = np.fromiter(chain.from_iterable(lists), dtype=np.int64, count=int(count.sum()))
     row = np.repeat(np.arange(n), count)
     d2 = _point_triangle_squared_distance(
-        np.take(P, row, 1), *(np.take(x, face, 1) for x in (a, b, c))
+        P.take(row, axis=1), *(x.take(face, axis=1) for x in (a, b, c))
     )
     order = np.lexsort((face, d2, row))
     first = order[np.searchsorted(row[order], np.arange(n))]
@@ -701,25 +718,25 @@ def edge_triangle_crossings(vertices_a, edges_a, vertices_b, faces_b) -> np.ndar
     none = np.zeros((0, 2), dtype=np.int64)
     if not E.shape[1] or not F.shape[1]:
         return none
-    p, q = np.take(Va, E[0], 1), np.take(Va, E[1], 1)
+    p, q = Va.take(E[0], axis=1), Va.take(E[1], axis=1)
     a, b, c = _corners(Vb, F)
     lo_e, hi_e = np.minimum(p, q), np.maximum(p, q)
     lo_t, hi_t = np.minimum(np.minimum(a, b), c), np.maximum(np.maximum(a, b), c)
     ek = np.flatnonzero(_in_range(lo_e, hi_e, lo_t.min(axis=1), hi_t.max(axis=1)))
     if not len(ek):
         return none
-    lo_e, hi_e = np.take(lo_e, ek, 1), np.take(hi_e, ek, 1)
+    lo_e, hi_e = lo_e.take(ek, axis=1), hi_e.take(ek, axis=1)
     tk = np.flatnonzero(_in_range(lo_t, hi_t, lo_e.min(axis=1), hi_e.max(axis=1)))
-    i, j = _box_pairs(lo_e, hi_e, np.take(lo_t, tk, 1), np.take(hi_t, tk, 1))
+    i, j = _box_pairs(lo_e, hi_e, lo_t.take(tk, axis=1), hi_t.take(tk, axis=1))
     ei, ti = ek[i], tk[j]
     # the ends against the triangle's plane
-    P, Q, A, B, C = (np.take(x, r, 1) for x, r in ((p, ei), (q, ei), (a, ti), (b, ti), (c, ti)))
+    P, Q, A, B, C = (x.take(r, axis=1) for x, r in ((p, ei), (q, ei), (a, ti), (b, ti), (c, ti)))
     normal, permanent = _normals(A, B, C)
     sp = _side(A, normal, permanent, P, lambda r: (A[:, r], B[:, r], C[:, r], P[:, r]))
     sq = _side(A, normal, permanent, Q, lambda r: (A[:, r], B[:, r], C[:, r], Q[:, r]))
     keep = np.flatnonzero(sp * sq <= 0)
     ei, ti, coplanar = ei[keep], ti[keep], (sp[keep] == 0) & (sq[keep] == 0)
-    P, Q, A, B, C = (np.take(x, keep, 1) for x in (P, Q, A, B, C))
+    P, Q, A, B, C = (x.take(keep, axis=1) for x in (P, Q, A, B, C))
     # the segment's line against the triangle's edges
     u, v, w = _orient3d(P, Q, A, B), _orient3d(P, Q, B, C), _orient3d(P, Q, C, A)
     hit = ((u >= 0) & (v >= 0) & (w >= 0)) | ((u <= 0) & (v <= 0) & (w <= 0))

@@ -291,13 +291,15 @@ def test_orientation_signs_are_exact_on_nearly_degenerate_input(seed, offset):
 @given(seed=st.integers(0, 2**31 - 1), dims=st.sampled_from([2, 3]))
 def test_box_pairs_reports_every_overlapping_pair_exactly_once(seed, dims):
     """Invariant: the grid broad phase returns the overlapping closed boxes, each pair once,
-    including boxes that touch and zero-size boxes."""
+    including boxes that touch, zero-size boxes and a box spanning everything."""
     rng = np.random.default_rng(seed)
     n1, n2 = rng.integers(0, 40, 2)
     lo1 = np.round(rng.uniform(0, 10, (dims, n1)), 1)
     lo2 = np.round(rng.uniform(0, 10, (dims, n2)), 1)
     hi1 = lo1 + np.round(rng.exponential(1.0, (dims, n1)), 1) * (rng.random(n1) < 0.8)
     hi2 = lo2 + np.round(rng.exponential(1.5, (dims, n2)), 1)
+    if n2 and seed % 2:  # one huge box among small ones: the grid's cells grow
+        lo2[:, 0], hi2[:, 0] = -5.0, 20.0
     i, j = geometry._box_pairs(lo1, hi1, lo2, hi2)
     got = list(zip(i.tolist(), j.tolist(), strict=True))
     overlap = np.all(
@@ -505,6 +507,33 @@ def test_exact_contacts_with_an_axis_aligned_box(offset):
     assert set(per_segment[5]) <= set(top) and per_segment[5]  # a point on the face
     at_vertex = [f for f in range(12) if (offset + 0.5 == v[box.faces[f]]).all(axis=1).any()]
     assert per_segment[0] == sorted(at_vertex)
+
+
+def test_boxes_in_exact_face_contact():
+    """Two subdivided boxes stacked exactly (the upper one's bottom vertices on the lower one's
+    top face): the rule puts points on a face with normal +z outside and on one with normal -z
+    inside (at depth 0), checked exactly; the edges lying in the contact plane count as
+    crossings (conservative)."""
+    lower = trimesh.creation.box().subdivide()
+    upper = lower.copy()
+    upper.apply_translation([0.0, 0.0, 1.0])
+    assert not winding_number(upper.vertices, lower.vertices, lower.faces).any()
+    w = winding_number(lower.vertices, upper.vertices, upper.faces)
+    top = np.flatnonzero(lower.vertices[:, 2] == 0.5)
+    assert w[top].tolist() == [exact_winding(displaced(p), upper.vertices, upper.faces)
+                               for p in lower.vertices[top]]  # fmt: skip
+    corner = lower.vertices[top]
+    assert w[top].tolist() == ((corner[:, 0] < 0.5) & (corner[:, 1] < 0.5)).astype(int).tolist()
+    assert not np.delete(w, top).any()
+    d, _ = distance_to_surface(lower.vertices[top], upper.vertices, upper.faces)
+    assert np.all(d == 0)
+    got = assert_crossings_exact(upper.vertices, surface_edges(upper.faces), lower.vertices,
+                                 lower.faces)  # fmt: skip
+    in_plane = [
+        e for e, _ in got
+        if np.all(upper.vertices[surface_edges(upper.faces)[e], 2] == 0.5)
+    ]  # fmt: skip
+    assert in_plane
 
 
 # --- the paper's kind of state ------------------------------------------------------------------

@@ -209,7 +209,8 @@ def _side(a, normal, permanent, d, corners) -> np.ndarray:
 
     The float evaluation has the structure of Shewchuk's orient3d (a row of differences times
     the 2x2 minors of two other rows), so his bound applies. ``corners(rows) -> (a, b, c, d)``
-    gives the float corners of the rows that need the exact fallback.
+    gives the float corners of the rows within the bound: those whose every term has an exactly
+    zero factor are zero (points on an axis-aligned face), the others are computed exactly.
     """
     w = d - a
     det = w[0] * normal[0] + w[1] * normal[1] + w[2] * normal[2]
@@ -218,7 +219,16 @@ def _side(a, normal, permanent, d, corners) -> np.ndarray:
     sign = _sign(det)
     unsure = np.flatnonzero(np.abs(det) <= _ERR3 * bound + _UNDERFLOW)
     if len(unsure):
-        sign[unsure] = _exact_orient3d(*corners(unsure))
+        a, b, c, d = corners(unsure)
+        u, v, w = b - a, c - a, d - a  # zero exactly when the true differences are
+        zero = np.ones(len(unsure), dtype=bool)
+        for i, j, k in ((0, 1, 2), (1, 2, 0), (2, 0, 1)):
+            minor = ((u[j] == 0) | (v[k] == 0)) & ((u[k] == 0) | (v[j] == 0))
+            zero &= (w[i] == 0) | minor
+        sign[unsure[zero]] = 0
+        rest = np.flatnonzero(~zero)
+        if len(rest):
+            sign[unsure[rest]] = _exact_orient3d(a[:, rest], b[:, rest], c[:, rest], d[:, rest])
     return sign
 
 

@@ -266,13 +266,20 @@ def test_bad_input_names_the_argument_and_the_rule(call, message):
 # --- exact predicates ---------------------------------------------------------------------------
 
 
-@given(seed=st.integers(0, 2**31 - 1), offset=st.sampled_from([0.0, 1.0, 1e6, 1e15]))
-def test_orientation_signs_are_exact_on_nearly_degenerate_input(seed, offset):
+@given(
+    seed=st.integers(0, 2**31 - 1),
+    offset=st.sampled_from([0.0, 1.0, 1e6, 1e15]),
+    scale=st.sampled_from([1.0, 1e-80, 1e-110, 1e-160]),
+)
+def test_orientation_signs_are_exact_on_nearly_degenerate_input(seed, offset, scale):
     """Invariant: _orient2d / _orient3d equal the sign of the exact rational determinant, on
-    points rounded onto a common line or plane (the float determinant is then all rounding)."""
+    points rounded onto a common line or plane (the float determinant is then all rounding),
+    with exact coincidences of coordinates, and at scales where the products underflow."""
     rng = np.random.default_rng(seed)
     m = 64
-    a, b, c = (offset + rng.uniform(-1, 1, (m, 3)) for _ in range(3))
+    a, b, c = (scale * (offset + rng.uniform(-1, 1, (m, 3))) for _ in range(3))
+    b[1::5, 0] = a[1::5, 0]  # a zero difference in one product only
+    c[2::5, 1] = a[2::5, 1]
     t, s = rng.uniform(-2, 2, (2, m, 1))
     on_line = a + t * (b - a)  # rounded onto the line ab
     on_plane = a + t * (b - a) + s * (c - a)  # rounded onto the plane abc
@@ -286,6 +293,15 @@ def test_orientation_signs_are_exact_on_nearly_degenerate_input(seed, offset):
         cc = tuple(Fraction(float(x)) for x in c[k])
         det3 = _dot(_sub(D, A), _cross(_sub(B, A), _sub(cc, A)))
         assert three[k] == (det3 > 0) - (det3 < 0)
+
+
+def test_orient3d_sign_survives_an_underflowed_term():
+    """(d - a) . ((b - a) x (c - a)) = 1e90 * 1e-340 - 1e-10 * 1e-250 > 0, but 1e-170 * 1e-170
+    underflows to 0 in float64, leaving -1e-260 far outside Shewchuk's relative bound: only the
+    absolute underflow slack sends it to the exact fallback."""
+    a, b, c, d = ([[x], [y], [z]] for x, y, z in
+                  ((0, 0, 0), (0, 1e-170, 0), (-1e-80, 0, 1e-170), (1e90, 0, -1e-10)))  # fmt: skip
+    assert geometry._orient3d(*(np.array(x, dtype=float) for x in (a, b, c, d))).tolist() == [1]
 
 
 @given(seed=st.integers(0, 2**31 - 1), dims=st.sampled_from([2, 3]))
@@ -376,6 +392,12 @@ def test_axis_aligned_box_rule_on_faces_edges_and_vertices(offset):
          [0.1, 0.2, -0.5], [0.1, 0.2, 0.5]]
     )  # fmt: skip
     assert winding_number(centres, v, box.faces).tolist() == [1, 0, 1, 0, 1, 0]
+    # just inside and just outside each face: the bounding box culls nothing inside
+    for sign in (-1, 1):
+        for k in range(3):
+            near = np.full((2, 3), offset + 0.25 * sign)
+            near[:, k] = offset + sign * np.array([0.5 - 1e-9, 0.5 + 1e-9])
+            assert winding_number(near, v, box.faces).tolist() == [1, 0]
     e = surface_edges(box.faces)
     others = np.vstack([v, 0.5 * (v[e[:, 0]] + v[e[:, 1]]), v + [0, 0, 0.25], v + [0, 0, 2]])
     w = winding_number(others, v, box.faces)

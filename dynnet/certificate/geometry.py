@@ -18,10 +18,11 @@ Every decision is the sign of an orientation determinant of float64 coordinates,
 2x2 determinant of coordinate differences) or ``orient3d`` (3x3). Each is first evaluated in
 float64 and accepted when it exceeds Shewchuk's static error bound (``(3 + 16 eps) eps`` times
 the permanent in 2D, ``(7 + 56 eps) eps`` times it in 3D, eps = 2**-53, plus an absolute
-``1e-200`` that covers underflow); a 2D determinant whose products each have an exactly zero
-factor is exactly zero; the few others are recomputed exactly with Python integers (a float64 is
-an integer times a power of two, so scaling a batch by its smallest power of two makes the
-arithmetic exact). Coordinates must be finite with magnitude at most :data:`MAX_COORDINATE`
+``1e-200`` that covers underflow); a determinant whose every product has an exactly zero
+factor is zero (a float difference is zero exactly when the true one is: points on axis-aligned
+faces); the few others are recomputed exactly with Python integers (a float64 is an integer
+times a power of two, so scaling a batch by its smallest power of two makes the arithmetic
+exact). Coordinates must be finite with magnitude at most :data:`MAX_COORDINATE`
 (``1e90``: no product of three differences can overflow, and the underflow slack is valid).
 
 Degenerate cases

@@ -58,6 +58,7 @@ from __future__ import annotations
 from itertools import chain
 
 import numpy as np
+from numpy.typing import ArrayLike
 from scipy.spatial import cKDTree
 
 __all__ = [
@@ -324,7 +325,7 @@ def _box_pairs(lo1, hi1, lo2, hi2) -> tuple[np.ndarray, np.ndarray]:
 # --- meshes -------------------------------------------------------------------------------------
 
 
-def check_closed(faces) -> None:
+def check_closed(faces: ArrayLike) -> None:
     """Raise ValueError unless a triangle mesh is closed and consistently oriented.
 
     Closed and consistently oriented: every undirected edge is used by exactly two faces, once in
@@ -388,7 +389,7 @@ def check_closed(faces) -> None:
         )
 
 
-def surface_edges(faces) -> np.ndarray:
+def surface_edges(faces: ArrayLike) -> np.ndarray:
     """The undirected edges of a triangle mesh, each once, as sorted pairs.
 
     Parameters
@@ -419,7 +420,7 @@ def surface_edges(faces) -> np.ndarray:
 # --- inside -------------------------------------------------------------------------------------
 
 
-def winding_number(points, vertices, faces) -> np.ndarray:
+def winding_number(points: ArrayLike, vertices: ArrayLike, faces: ArrayLike) -> np.ndarray:
     """The exact winding number of points with respect to a closed triangle mesh.
 
     The signed count of crossings of the ray from each point in the +z direction (+1 where the
@@ -524,7 +525,7 @@ def _tilt(a: np.ndarray, b: np.ndarray, c: np.ndarray, up: np.ndarray) -> np.nda
     return np.where(s == 0, up, s).astype(np.int8)
 
 
-def inside(points, vertices, faces) -> np.ndarray:
+def inside(points: ArrayLike, vertices: ArrayLike, faces: ArrayLike) -> np.ndarray:
     """Whether each point is inside a closed triangle mesh (exact; nonzero winding number).
 
     See :func:`winding_number` for the method and the module docstring for the rule on points
@@ -595,7 +596,9 @@ def _point_triangle_squared_distance(p, a, b, c) -> np.ndarray:
     return np.where(within, np.minimum(h * h / np.where(within, nn, 1.0), d2), d2)
 
 
-def distance_to_surface(points, vertices, faces) -> tuple[np.ndarray, np.ndarray]:
+def distance_to_surface(
+    points: ArrayLike, vertices: ArrayLike, faces: ArrayLike
+) -> tuple[np.ndarray, np.ndarray]:
     """The unsigned distance from each point to a triangle mesh and the closest face.
 
     Exact point-triangle distances (every Voronoi region: face, edge, vertex). Only the faces near
@@ -685,7 +688,9 @@ def _nearest_faces(P, a, b, c, faces) -> tuple[np.ndarray, np.ndarray]:
 # --- crossings ----------------------------------------------------------------------------------
 
 
-def edge_triangle_crossings(vertices_a, edges_a, vertices_b, faces_b) -> np.ndarray:
+def edge_triangle_crossings(
+    vertices_a: ArrayLike, edges_a: ArrayLike, vertices_b: ArrayLike, faces_b: ArrayLike
+) -> np.ndarray:
     """The (edge, face) pairs where a closed segment of one mesh meets a closed triangle of another.
 
     Exact: the segment's ends are classified against the triangle's plane and, when they are not

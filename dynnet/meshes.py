@@ -36,6 +36,7 @@ __all__ = [
     "PAPER_SPHERE_CENTRE",
     "PAPER_SPHERE_RADIUS",
     "assemble",
+    "cylinder",
     "edges_from_faces",
     "edges_from_tetrahedra",
     "edges_within_distance",
@@ -289,6 +290,111 @@ def paper_cube(edge: float = PAPER_CUBE_EDGE) -> trimesh.Trimesh:
     (1538, 3072)
     """
     return subdivided_box(edge, divisions=16)
+
+
+def cylinder(
+    radius: float = 1.0,
+    height: float = 2.0,
+    segments: int = 32,
+    sections: int = 1,
+    cap_rings: int = 1,
+) -> trimesh.Trimesh:
+    """A closed cylinder centred at the origin, its axis on z, with sharp cap rims.
+
+    The side is ``sections`` bands between ``sections + 1`` rings of ``segments`` vertices (ring
+    ``i`` at ``z = -height/2 + height * i / sections``, vertex ``j`` at azimuth
+    ``2 pi j / segments``). Each cap is a disc of ``cap_rings`` bands: ``cap_rings - 1`` inner
+    rings of ``segments`` vertices (at radii ``radius * (cap_rings - k) / cap_rings``,
+    ``k = 1 .. cap_rings - 1``) and a centre vertex. The rims are the side's first and last
+    rings, shared by the side and the caps: nothing rounds or bevels them, so the dihedral angle
+    there is 90 degrees (the sharp edge the scenario ``cylinder-across-edge`` presses on).
+
+    Vertex order: the side rings from the bottom up, then the bottom cap's inner rings (outer to
+    inner) and its centre, then the top cap's likewise. ``segments * (sections + 1) +
+    2 * (segments * (cap_rings - 1) + 1)`` vertices, ``2 * segments * sections +
+    2 * segments * (2 * cap_rings - 1)`` triangles.
+
+    Parameters
+    ----------
+    radius : float
+        Of the rims (the side's vertices lie on it), finite and > 0.
+    height : float
+        Along z, finite and > 0.
+    segments : int
+        Vertices around each ring (the resolution along the rims), >= 3.
+    sections : int
+        Bands along the side, >= 1.
+    cap_rings : int
+        Bands from each cap's rim to its centre, >= 1 (1: a fan).
+
+    Returns
+    -------
+    trimesh.Trimesh
+        Watertight, outward winding (positive volume), no duplicate vertices (built with
+        ``process=False`` so the vertex order above is kept).
+
+    Examples
+    --------
+    >>> m = cylinder(2.0, 5.0, segments=12, sections=4, cap_rings=2)
+    >>> len(m.vertices), len(m.faces), m.is_watertight, bool(m.volume > 0)
+    (86, 168, True, True)
+    >>> bool(np.isclose(m.volume, 6 * 2.0**2 * np.sin(2 * np.pi / 12) * 5.0))  # the 12-gon prism
+    True
+    """
+    radius = _positive(radius, "radius")
+    height = _positive(height, "height")
+    s = _count(segments, "segments", 3)
+    n = _count(sections, "sections", 1)
+    c = _count(cap_rings, "cap_rings", 1)
+    n_vertices = s * (n + 1) + 2 * (s * (c - 1) + 1)
+    n_faces = 2 * s * n + 2 * s * (2 * c - 1)
+    require_memory(mesh_bytes(n_vertices, n_faces),
+                   f"cylinder(segments={s}, sections={n}, cap_rings={c})",
+                   "use fewer segments, sections or cap_rings")  # fmt: skip
+    phi = 2.0 * np.pi * np.arange(s) / s
+    circle = np.column_stack((np.cos(phi), np.sin(phi)))
+    z = -height / 2.0 + height * np.arange(n + 1) / n
+    side = np.column_stack(
+        (np.tile(radius * circle, (n + 1, 1)), np.repeat(z, s))
+    )  # ring i: rows i*s .. i*s+s-1
+    fractions = (c - np.arange(1, c)) / c  # inner ring radii / radius, outer to inner
+
+    def cap_vertices(height_z: float) -> np.ndarray:
+        rings = (fractions[:, None, None] * radius * circle[None]).reshape(-1, 2)
+        flat = np.vstack((rings, [[0.0, 0.0]]))
+        return np.column_stack((flat, np.full(len(flat), height_z)))
+
+    vertices = np.vstack((side, cap_vertices(-height / 2.0), cap_vertices(height / 2.0)))
+
+    j = np.arange(s)
+    jn = (j + 1) % s
+    i = np.arange(n)[:, None]
+    a, b = i * s + j, i * s + jn  # ring i
+    cc, d = (i + 1) * s + jn, (i + 1) * s + j  # ring i + 1
+    side_faces = np.concatenate(
+        (np.stack((a, b, cc), -1).reshape(-1, 3), np.stack((a, cc, d), -1).reshape(-1, 3))
+    )
+
+    def cap_faces(rim: int, first: int, top: bool) -> np.ndarray:
+        """Triangles of one cap: ``rim`` its rim ring's first vertex, ``first`` its first own
+        vertex; counter-clockwise seen from outside (+z for the top, -z for the bottom)."""
+        starts = [rim] + [first + k * s for k in range(c - 1)]  # rings, outer to inner
+        centre = first + (c - 1) * s
+        out = []
+        for outer, inner in zip(starts[:-1], starts[1:], strict=True):
+            o, on, m, mn = outer + j, outer + jn, inner + j, inner + jn
+            out += [np.column_stack((o, on, mn)), np.column_stack((o, mn, m))]
+        last = starts[-1]
+        out.append(np.column_stack((np.full(s, centre), last + j, last + jn)))
+        triangles = np.vstack(out)
+        return triangles if top else triangles[:, ::-1]
+
+    bottom_first = s * (n + 1)
+    top_first = bottom_first + s * (c - 1) + 1
+    faces = np.vstack(
+        (side_faces, cap_faces(0, bottom_first, False), cap_faces(n * s, top_first, True))
+    ).astype(np.int64)
+    return trimesh.Trimesh(vertices=vertices, faces=faces, process=False)
 
 
 # --------------------------------------------------------------------------------------------

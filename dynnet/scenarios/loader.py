@@ -31,6 +31,7 @@ from dynnet.material import Material
 __all__ = [
     "DETECTOR_KINDS",
     "MESH_PRIMITIVES",
+    "OverlapMove",
     "Scenario",
     "builtin_scenarios",
     "default_engine",
@@ -56,12 +57,18 @@ MESH_PRIMITIVES: dict[str, tuple[str, dict[str, str]]] = {
     "paper-cube": ("paper_cube", {"edge": "length"}),
     "uv-sphere": ("uv_sphere", {"radius": "length", "segments": "count", "rings": "count"}),
     "box": ("subdivided_box", {"edge": "length", "divisions": "count"}),
-}
-_COUNT_MINIMUM = {"segments": 3, "rings": 1, "divisions": 1}
+    "cylinder": ("cylinder", {"radius": "length", "height": "length", "segments": "count",
+                              "sections": "count", "cap_rings": "count"}),
+}  # fmt: skip
+_COUNT_MINIMUM = {"segments": 3, "rings": 1, "divisions": 1, "sections": 1, "cap_rings": 1}
 
-_TOP_KEYS = ("name", "description", "seed", "edge_rule", "detector", "solver", "objects")
-_OBJECT_KEYS = ("name", "mesh", "translation", "material", "fixed", "interior", "edge_rule",
-                "force")  # fmt: skip
+_TOP_KEYS = ("name", "description", "seed", "edge_rule", "detector", "solver", "overlap",
+             "objects")  # fmt: skip
+_OBJECT_KEYS = ("name", "mesh", "rotation", "translation", "material", "fixed", "interior",
+                "edge_rule", "force")  # fmt: skip
+_OVERLAP_KEYS = ("object", "direction", "depth")
+#: ``NAME@2x``: the scenario NAME at twice its overlap (:meth:`Scenario.at_overlap`)
+_OVERLAP_SUFFIX = re.compile(r"^(?P<factor>[+-]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][+-]?\d+)?)x$")
 _NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
 _BUILTIN_PACKAGE = "dynnet.scenarios"
 
@@ -359,6 +366,54 @@ class ObjectSpec:
     interior: dict | None
     edge_rule: Any
     force: tuple[float, float, float] | None
+    rotation: tuple[tuple[float, float, float], float] | None = None
+    """(unit axis, degrees), applied to the mesh about its own origin before the translation."""
+
+
+@dataclass(frozen=True)
+class OverlapMove:
+    """One validated ``[overlap]`` entry: ``object`` presses deeper when moved along the unit
+    vector ``direction``; ``depth`` is how far it overlaps the others along it at 1x."""
+
+    object: str
+    direction: tuple[float, float, float]
+    depth: float
+
+
+def _nonzero_vector(value: object, path: str, what: str) -> tuple[float, float, float]:
+    """A list of 3 finite numbers, not all 0, scaled to unit length."""
+    vector = _vector(value, path)
+    norm = math.sqrt(sum(x * x for x in vector))
+    if not norm > 0 or not math.isfinite(norm):
+        raise _fail(path, value, f"must be non-zero ({what})")
+    return tuple(x / norm for x in vector)  # type: ignore[return-value]
+
+
+def _check_rotation(value: object, path: str) -> tuple[tuple[float, float, float], float]:
+    table = _table(value, path)
+    _check_keys(table, ("axis", "degrees"), path)
+    for key in ("axis", "degrees"):
+        if key not in table:
+            raise _fail(f"{path}.{key}", None, "is required: rotation = {axis = [x, y, z], "
+                        "degrees = angle}")  # fmt: skip
+    axis = _nonzero_vector(table["axis"], f"{path}.axis", "the axis of the rotation")
+    return axis, _number(table["degrees"], f"{path}.degrees")
+
+
+def _rotation_matrix(axis: tuple[float, float, float], degrees: float) -> np.ndarray:
+    """The rotation by ``degrees`` about the unit ``axis`` (right-handed, Rodrigues' formula);
+    entries below 1e-15 in magnitude are set to 0, so quarter turns permute coordinates
+    exactly."""
+    x, y, z = axis
+    angle = math.radians(degrees)
+    c, s, t = math.cos(angle), math.sin(angle), 1.0 - math.cos(angle)
+    matrix = np.array([
+        [c + x * x * t, x * y * t - z * s, x * z * t + y * s],
+        [y * x * t + z * s, c + y * y * t, y * z * t - x * s],
+        [z * x * t - y * s, z * y * t + x * s, c + z * z * t],
+    ])  # fmt: skip
+    matrix[np.abs(matrix) < 1e-15] = 0.0
+    return matrix
 
 
 def _check_mesh(value: object, path: str, base_dir: Path | None) -> tuple[dict, Path | None]:
@@ -462,8 +517,10 @@ def _check_object(value: object, i: int, base_dir: Path | None) -> ObjectSpec:
         else None  # fmt: skip
     rule = _edge_rule(table["edge_rule"], f"{path}.edge_rule") if "edge_rule" in table else None
     force = _vector(table["force"], f"{path}.force") if "force" in table else None
+    rotation = _check_rotation(table["rotation"], f"{path}.rotation") if "rotation" in table \
+        else None  # fmt: skip
     return ObjectSpec(name, mesh, mesh_file, translation, Material(k, h), fixed, interior, rule,
-                      force)  # fmt: skip
+                      force, rotation)  # fmt: skip
 
 
 def _load_mesh(spec: ObjectSpec, path: str, repair: bool = False) -> tuple[Any, dict | None]:
@@ -477,7 +534,7 @@ def _load_mesh(spec: ObjectSpec, path: str, repair: bool = False) -> tuple[Any, 
         function, parameters = MESH_PRIMITIVES[spec.mesh["primitive"]]
         kwargs = {k: v for k, v in spec.mesh.items() if k in parameters}
         try:
-            return getattr(meshes, function)(**kwargs), None
+            return _rotated(getattr(meshes, function)(**kwargs), spec.rotation), None
         except InputError as error:
             raise type(error)(f"{path}: {error}") from None
     from dynnet.mesh_checks import repair_mesh, require_sound_mesh
@@ -488,7 +545,18 @@ def _load_mesh(spec: ObjectSpec, path: str, repair: bool = False) -> tuple[Any, 
         mesh, changes = repair_mesh(mesh)
     where = f"{path}.path" + (" (after --repair)" if repair else "")
     require_sound_mesh(mesh.vertices, mesh.faces, where, spec.mesh["path"])
-    return mesh, changes
+    return _rotated(mesh, spec.rotation), changes
+
+
+def _rotated(mesh, rotation: tuple[tuple[float, float, float], float] | None):
+    """``mesh`` turned by the object's ``rotation`` about its own origin (vertex and face
+    order kept), or ``mesh`` itself without one."""
+    import trimesh
+
+    if rotation is None:
+        return mesh
+    vertices = np.asarray(mesh.vertices, dtype=float) @ _rotation_matrix(*rotation).T
+    return trimesh.Trimesh(vertices, np.asarray(mesh.faces, dtype=np.int64), process=False)
 
 
 def _primitive_size(mesh: dict) -> tuple[int, int, float, float]:
@@ -498,6 +566,12 @@ def _primitive_size(mesh: dict) -> tuple[int, int, float, float]:
     function, _ = MESH_PRIMITIVES[mesh["primitive"]]
     parameters = inspect.signature(getattr(meshes, function)).parameters
     given = {**{k: p.default for k, p in parameters.items()}, **mesh}
+    if function == "cylinder":
+        s, n, c = given["segments"], given["sections"], given["cap_rings"]
+        radius, height = float(given["radius"]), float(given["height"])
+        extent = max(2.0 * radius, height)
+        return (s * (n + 1) + 2 * (s * (c - 1) + 1), 2 * s * n + 2 * s * (2 * c - 1), extent,
+                math.pi * radius**2 * height / extent**3)  # fmt: skip
     if "radius" in given:  # the UV spheres (the paper's: 32 x 32)
         s, r = given.get("segments", 32), given.get("rings", 32)
         return s * r + 2, 2 * s * r, 2.0 * float(given["radius"]), math.pi / 6.0
@@ -521,6 +595,77 @@ def _read_mesh_file(spec: ObjectSpec, path: str):
 
 
 # --------------------------------------------------------------------------------------------
+# Overlap levels
+# --------------------------------------------------------------------------------------------
+
+
+def _check_overlap(value: object, names: list[str]) -> tuple[OverlapMove, ...]:
+    """The ``[overlap]`` table (or array of tables) as :class:`OverlapMove` entries."""
+    if isinstance(value, dict):
+        entries = [(value, "overlap")]
+    elif isinstance(value, list) and value and all(isinstance(v, dict) for v in value):
+        entries = [(v, f"overlap[{i}]") for i, v in enumerate(value)]
+    else:
+        raise _fail("overlap", value, "must be a table {object, direction, depth} or an array "
+                    "of such tables ([[overlap]])")  # fmt: skip
+    moves: list[OverlapMove] = []
+    for table, path in entries:
+        _check_keys(table, _OVERLAP_KEYS, path)
+        for key in _OVERLAP_KEYS:
+            if key not in table:
+                raise _fail(f"{path}.{key}", None, "is required (object: the object that moves, "
+                            "direction: where it moves to press deeper, depth: its overlap "
+                            "along it)")  # fmt: skip
+        name = _string(table["object"], f"{path}.object")
+        if name not in names:
+            raise _fail(f"{path}.object", name, f"no such object{_suggest(name, names)} "
+                        f"(objects: {', '.join(names)})")  # fmt: skip
+        if any(move.object == name for move in moves):
+            raise _fail(f"{path}.object", name, "named twice: each object moves once")
+        direction = _nonzero_vector(table["direction"], f"{path}.direction",
+                                    "the direction the object moves to press deeper")  # fmt: skip
+        depth = _number(table["depth"], f"{path}.depth", positive=True)
+        moves.append(OverlapMove(name, direction, depth))
+    return tuple(moves)
+
+
+def _tidy(x: float) -> float:
+    """``x`` rounded to 12 significant digits (``-29.7 + 15.3`` is written ``-14.4``); a
+    translation and the bound of a half-space through the mesh's origin stay equal."""
+    return float(f"{x:.12g}")
+
+
+def _shifted_fixed(value: Any, shift: list[float]) -> Any:
+    """A ``fixed`` value with its half-spaces moved by ``shift``; "all", "none" and node
+    indices unchanged."""
+    from dynnet.meshes import _parse_half_space
+
+    def move(spec: str) -> str:
+        if spec.strip().lower() in ("all", "none"):
+            return spec
+        axis, op, bound = _parse_half_space(spec)
+        return f"{'xyz'[axis]} {op} {_tidy(bound + shift[axis])!r}"
+
+    if isinstance(value, str):
+        return move(value)
+    if isinstance(value, list) and all(isinstance(v, str) for v in value):
+        return [move(v) for v in value]
+    return value
+
+
+def _split_overlap_suffix(name: str) -> tuple[str, float | None]:
+    """``"paper@2x"`` -> ``("paper", 2.0)``; a name without ``@`` -> ``(name, None)``."""
+    base, at, suffix = name.rpartition("@")
+    if not at or "/" in suffix or "\\" in suffix:
+        return name, None
+    match = _OVERLAP_SUFFIX.match(suffix)
+    if match is None:
+        raise _fail(f"scenario {name!r}: overlap suffix", f"@{suffix}",
+                    f"must be @<factor>x with a number > 0, e.g. {base}@2x")  # fmt: skip
+    return base, float(match["factor"])
+
+
+# --------------------------------------------------------------------------------------------
 # The scenario
 # --------------------------------------------------------------------------------------------
 
@@ -540,7 +685,7 @@ class Scenario:
     source : str
         The TOML text as given.
     path : Path or None
-        The file it was read from (None for text or built-ins read from the package).
+        The file it was read from (a built-in's file in the package; None for text).
     objects : tuple of ObjectSpec
     edge_rule : "faces", "tetrahedra", ("distance", d) or None
     detector_kind : str or None
@@ -555,6 +700,10 @@ class Scenario:
     solver : dict
         The ``[solver]`` table, keys valid for :func:`dynnet.run`.
     seed : int
+    overlap : tuple of OverlapMove
+        The ``[overlap]`` entries (empty without the table): what :meth:`at_overlap` moves.
+    base_dir : Path or None
+        The directory relative mesh paths were resolved against (None: the current one).
     """
 
     name: str
@@ -570,6 +719,8 @@ class Scenario:
     description: str = ""
     detector_modes: tuple[str, ...] | None = None
     repair: bool = False
+    overlap: tuple[OverlapMove, ...] = ()
+    base_dir: Path | None = None
 
     def __eq__(self, other: object) -> bool:
         if not isinstance(other, Scenario):
@@ -591,6 +742,60 @@ class Scenario:
         """The scenario as TOML text (from :attr:`data`; comments are not kept, see
         :attr:`source` for the text as given). Parses back to an equal scenario."""
         return to_toml(self.data)
+
+    def at_overlap(self, factor: float) -> Scenario:
+        """This scenario at ``factor`` times its overlap (``load_scenario("NAME@2x")``).
+
+        Each ``[overlap]`` object is translated by ``(factor - 1) * depth * direction``, and its
+        half-space fixed regions with it (so the same nodes stay fixed); nothing else changes.
+        The result is parsed from the new file text (its :attr:`source`, which
+        ``dynnet scenario show NAME@2x`` prints): its ``name`` gets the suffix ``@<factor>x``
+        and its ``[overlap]`` depths are multiplied by ``factor`` (they are its own overlap).
+
+        Parameters
+        ----------
+        factor : float
+            Finite and > 0; 1 returns this scenario.
+
+        Raises
+        ------
+        InputError
+            ``factor`` is not a number > 0, or the scenario has no ``[overlap]`` table.
+        """
+        if not _is_number(factor) or not math.isfinite(factor) or not factor > 0:
+            raise _fail(f"{self.name}: overlap factor", factor, "must be a finite number > 0")
+        factor = float(factor)
+        if not self.overlap:
+            raise _fail(f"{self.name}: overlap factor", factor, "the scenario has no [overlap] "
+                        "table saying which object to move (docs/scenario-format.md)")  # fmt: skip
+        if factor == 1.0:
+            return self
+        data = self.as_dict()
+        index = {spec.name: i for i, spec in enumerate(self.objects)}
+        moved = []
+        for move in self.overlap:
+            i = index[move.object]
+            shift = [(factor - 1.0) * move.depth * d for d in move.direction]
+            table = data["objects"][i]
+            placed = zip(self.objects[i].translation, shift, strict=True)
+            table["translation"] = [_tidy(t + v) for t, v in placed]
+            if "fixed" in table:
+                table["fixed"] = _shifted_fixed(table["fixed"], shift)
+            moved.append(f"# moved: {move.object!r} by {[_tidy(v) for v in shift]}\n")
+        entries = data["overlap"] if isinstance(data["overlap"], list) else [data["overlap"]]
+        for entry in entries:
+            entry["depth"] = _tidy(factor * float(entry["depth"]))
+        name = f"{self.name}@{factor:g}x"
+        data["name"] = name
+        header = (
+            f"# {self.name} at {factor:g}x its overlap ({name}), written from its data: the "
+            f"comments of\n# the original are not kept (dynnet scenario show {self.name}). Each "
+            "[overlap] object is\n# translated by (factor - 1) * depth * direction, its fixed "
+            "half-spaces with it; the\n# [overlap] depths are this file's own overlap.\n"
+            f"{''.join(moved)}\n"
+        )
+        return parse_scenario(header + to_toml(data), base_dir=self.base_dir, name=name,
+                              path=self.path, repair=self.repair)  # fmt: skip
 
     def object_edge_rule(self, i: int):
         """The internal-edge rule of object ``i``: its own ``edge_rule``, else the top-level one,
@@ -774,8 +979,9 @@ def parse_scenario(
         raise _fail("detector", None, f"is required: a [detector] table with a kind (one of "
                     f"{', '.join(DETECTOR_KINDS)})")  # fmt: skip
     solver = _check_solver(data.get("solver", {}))
+    overlap = _check_overlap(data["overlap"], names) if "overlap" in data else ()
     scenario = Scenario(scenario_name, data, text, path, specs, rule, kind, params, solver, seed,
-                        description, modes, bool(repair))  # fmt: skip
+                        description, modes, bool(repair), overlap, base)  # fmt: skip
     if kind is not None:  # validates the parameters (cheap: detectors are built lazily)
         _build_detector(kind, params)
     return scenario
@@ -803,14 +1009,34 @@ def builtin_source(name: str) -> str:
     return resources.files(_BUILTIN_PACKAGE).joinpath(f"{name}.toml").read_text(encoding="utf-8")
 
 
+def _builtin_file(name: str) -> Path | None:
+    """The file of built-in ``name`` when the package lies on the file system (as installed
+    by pip), else None; its mesh files are relative to it (``dynnet/scenarios/meshes/``)."""
+    entry = resources.files(_BUILTIN_PACKAGE).joinpath(f"{name}.toml")
+    return entry if isinstance(entry, Path) else None
+
+
 def load_scenario(name_or_path: str | Path, *, repair: bool = False) -> Scenario:
     """A built-in scenario by name (see :func:`builtin_scenarios`), or a TOML file by path.
 
     A string that names an existing file, ends in ``.toml`` or contains a path separator is a
-    path; mesh paths inside the file are relative to the file's directory. Mesh files must be
-    sound closed surfaces; with ``repair`` damaged ones are repaired instead
-    (:meth:`Scenario.mesh_repairs` says what changed).
+    path; mesh paths inside the file are relative to the file's directory (a built-in's: the
+    package's ``dynnet/scenarios/``). Mesh files must be sound closed surfaces; with ``repair``
+    damaged ones are repaired instead (:meth:`Scenario.mesh_repairs` says what changed).
+
+    A suffix ``@<factor>x`` (``"paper@2x"``, ``"my.toml@1.5x"``) gives the scenario at
+    ``factor`` times its overlap (:meth:`Scenario.at_overlap`, the ``[overlap]`` table).
+
+    Examples
+    --------
+    >>> deeper = load_scenario("paper@2x")
+    >>> deeper.name, deeper.objects[1].translation, deeper.objects[1].fixed
+    ('paper@2x', (0.0, 0.0, 29.7), 'z >= 29.7')
     """
+    if isinstance(name_or_path, str) and not Path(name_or_path).is_file():
+        base, factor = _split_overlap_suffix(name_or_path)
+        if factor is not None:
+            return load_scenario(base, repair=repair).at_overlap(factor)
     if isinstance(name_or_path, Path):
         is_path = True
     elif isinstance(name_or_path, str):
@@ -819,7 +1045,10 @@ def load_scenario(name_or_path: str | Path, *, repair: bool = False) -> Scenario
     else:
         raise InputTypeError(f"name_or_path = {name_or_path!r}: must be a str or Path")
     if not is_path:
-        return parse_scenario(builtin_source(name_or_path), name=name_or_path, repair=repair)
+        text = builtin_source(name_or_path)
+        file = _builtin_file(name_or_path)
+        return parse_scenario(text, name=name_or_path, repair=repair, path=file,
+                              base_dir=None if file is None else file.parent)  # fmt: skip
     file = Path(name_or_path).expanduser()
     if file.is_dir():
         raise InputError(f"scenario file {str(name_or_path)!r}: is a directory, not a .toml file")

@@ -33,6 +33,10 @@ EXPECTED = {
     "sphere-into-corner": {"sphere": 266 + 56, "cube": 866 + 512},
     "three-objects": {"lower": 386 + 64, "ball": 266 + 56, "upper": 386 + 64},
     "mixed-materials": {"ball": 266 + 56, "block": 866 + 512},
+    "block-edge-into-face": {"lower": 866 + 512, "upper": 218 + 48},
+    "box-corner-into-sphere": {"sphere": 452 + 192, "box": 218 + 38},
+    "cylinder-across-edge": {"block": 866 + 512, "cylinder": 646 + 160},
+    "mesh-into-block": {"block": 866 + 512, "nut": 523 + 112},
 }
 
 #: scenarios that take more than ~5 s each (build, run, write, check) on 2 cores; none does
@@ -43,8 +47,23 @@ SLOW: set[str] = set()
 PAPER_SCENES = {"paper", "paper-rigid-sphere"}
 
 
+#: built-ins that do not converge yet in the default mode, kept as strict expected failures: when
+#: the contact model handles them, these tests say so (docs/scenarios.md, "Baseline")
+NOT_YET = {
+    "block-edge-into-face": "the rounds cycle at max_rounds (force ~500 eps2): face vertices of "
+    "the lower block under the edge hop between the wedge's two faces, 90 degrees apart",
+    "mesh-into-block": "the rounds cycle at max_rounds (force ~340 eps2) at the nut's crease",
+}
+
+
 def _params(names):
-    return [pytest.param(n, marks=pytest.mark.slow) if n in SLOW else n for n in names]
+    out = []
+    for n in names:
+        marks = [pytest.mark.slow] if n in SLOW else []
+        if n in NOT_YET:
+            marks.append(pytest.mark.xfail(strict=True, reason=NOT_YET[n]))
+        out.append(pytest.param(n, marks=marks))
+    return out
 
 
 # --- what every built-in is -------------------------------------------------------------------
@@ -203,7 +222,7 @@ def test_two_spheres_deeper_converges():
         ("[-25.0, 0.0, 0.0]", "[-23.0, 0.0, 0.0]"),
         ("x <= -25.0", "x <= -23.0"),
         ("[15.0, 0.0, 0.0]", "[13.0, 0.0, 0.0]"),
-        ("x >= 15.0", "x >= 13.0"),
+        ("x >= 14.5", "x >= 12.5"),
     ):
         assert old in text
         text = text.replace(old, new)

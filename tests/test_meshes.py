@@ -648,3 +648,52 @@ def test_paper_scene_and_assembly_are_fast_and_deterministic(scene):
     _, first = scene
     assert np.array_equal(asm.internal_edges, first.internal_edges)
     assert np.array_equal(asm.rest_positions, first.rest_positions)
+
+
+# ------------------------------------------------------------------ the cylinder
+
+
+@pytest.mark.parametrize("segments, sections, cap_rings", [(3, 1, 1), (12, 4, 2), (28, 16, 4)])
+def test_cylinder_counts_closed_outward(segments, sections, cap_rings):
+    m = M.cylinder(2.0, 5.0, segments, sections, cap_rings)
+    s, n, c = segments, sections, cap_rings
+    assert len(m.vertices) == s * (n + 1) + 2 * (s * (c - 1) + 1)
+    assert len(m.faces) == 2 * s * n + 2 * s * (2 * c - 1)
+    assert_closed_outward(m)
+    assert m.euler_number == 2
+    polygon = 0.5 * s * 2.0**2 * np.sin(2 * np.pi / s)
+    assert m.volume == pytest.approx(polygon * 5.0, rel=1e-12)
+    np.testing.assert_allclose(m.bounds[:, 2], [-2.5, 2.5])
+    # the side's vertices on the radius, rings evenly along z
+    side = m.vertices[: s * (n + 1)]
+    np.testing.assert_allclose(np.hypot(side[:, 0], side[:, 1]), 2.0)
+    np.testing.assert_allclose(np.unique(side[:, 2]), np.linspace(-2.5, 2.5, n + 1))
+
+
+def test_cylinder_rims_are_sharp():
+    s, n = 16, 3
+    m = M.cylinder(1.0, 3.0, segments=s, sections=n, cap_rings=3)
+    angles = np.degrees(m.face_adjacency_angles)
+    rims = np.r_[0:s, n * s : (n + 1) * s]  # the side's first and last rings
+    rim = np.isin(m.face_adjacency_edges, rims).all(axis=1)
+    assert rim.sum() == 2 * s  # the rim edges of both caps, between a side and a cap triangle
+    np.testing.assert_allclose(angles[rim], 90.0)
+    assert (angles[~rim] < 360 / s + 1e-9).all()  # elsewhere at most one facet's turn
+
+
+@pytest.mark.parametrize(
+    "kwargs",
+    [
+        {"radius": 0.0},
+        {"height": -1.0},
+        {"segments": 2},
+        {"sections": 0},
+        {"cap_rings": 0},
+        {"segments": 4.5},
+        {"radius": float("inf")},
+    ],
+)
+def test_cylinder_rejects_bad_input(kwargs):
+    name = next(iter(kwargs))
+    with pytest.raises(InputError, match=rf"^{name}"):
+        M.cylinder(**kwargs)

@@ -765,11 +765,11 @@ class Scenario:
         if not _is_number(factor) or not math.isfinite(factor) or not factor > 0:
             raise _fail(f"{self.name}: overlap factor", factor, "must be a finite number > 0")
         factor = float(factor)
+        if factor == 1.0:
+            return self
         if not self.overlap:
             raise _fail(f"{self.name}: overlap factor", factor, "the scenario has no [overlap] "
                         "table saying which object to move (docs/scenario-format.md)")  # fmt: skip
-        if factor == 1.0:
-            return self
         data = self.as_dict()
         index = {spec.name: i for i, spec in enumerate(self.objects)}
         moved = []

@@ -222,7 +222,7 @@ def test_two_spheres_deeper_converges():
         ("[-25.0, 0.0, 0.0]", "[-23.0, 0.0, 0.0]"),
         ("x <= -25.0", "x <= -23.0"),
         ("[15.0, 0.0, 0.0]", "[13.0, 0.0, 0.0]"),
-        ("x >= 14.5", "x >= 12.5"),
+        ("x >= 14.5", "x >= 13.0"),  # the scene of the finding (docs/scenarios.md)
     ):
         assert old in text
         text = text.replace(old, new)

@@ -709,7 +709,8 @@ def test_cli_debug_shows_the_traceback(tmp_path):
         code == 2
         and "Traceback" in err
         and err.rstrip().endswith(
-            "(allowed: name, mesh, translation, material, fixed, interior, edge_rule, force)"
+            "(allowed: name, mesh, rotation, translation, material, fixed, interior, edge_rule, "
+            "force)"
         )
     )
 

@@ -368,3 +368,28 @@ def test_a_builtin_mesh_is_found_from_any_directory(tmp_path, monkeypatch):
     np.testing.assert_array_equal(replayed.bodies()[1].world_vertices, nut.world_vertices)
     deeper = load_scenario("mesh-into-block@2x")
     assert deeper.objects[1].mesh_file == scenario.objects[1].mesh_file
+
+
+def test_a_run_of_a_level_of_a_builtin_with_a_mesh_file_is_replayed(tmp_path, monkeypatch):
+    """report.json records the effective text and the built-in's file: a replay (dynnet inspect
+    --round, explain) rebuilds the same deeper scene, its mesh found beside the built-in."""
+    from dynnet.explain import replay
+    from dynnet.results import read_results
+
+    out = tmp_path / "out"
+    argv = ["run", "mesh-into-block@2x", "--out", str(out), "--no-figures", "--quiet",
+            "--max-rounds", "2", "--trace", "none"]  # fmt: skip
+    monkeypatch.chdir(tmp_path)
+    assert main(argv) == 0
+    saved = read_results(out)
+    assert saved.report["scenario"]["name"] == "mesh-into-block@2x"
+    assert saved.report["scenario"]["path"].endswith("mesh-into-block.toml")
+    np.testing.assert_array_equal(
+        saved.rest_positions, load_scenario("mesh-into-block@2x").network().rest_positions
+    )
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    monkeypatch.chdir(elsewhere)
+    again = replay(out, 2)
+    assert again.rounds == 2
+    np.testing.assert_array_equal(again.network.rest_positions, saved.rest_positions)

@@ -1,7 +1,8 @@
 """Scenarios: whole experiments as TOML files, and the built-in ones of the paper.
 
 ``load_scenario("paper")`` is the paper's Figure 6 experiment, ``"paper-rigid-sphere"`` its
-Figure 7; ``load_scenario("my.toml")`` reads a file. The format is documented in
+Figure 7; ``load_scenario("my.toml")`` reads a file; ``load_scenario("paper@2x")`` is a scene at
+twice its overlap (its ``[overlap]`` table). The format is documented in
 ``docs/scenario-format.md``; the built-ins are ``dynnet/scenarios/*.toml``
 (``dynnet scenario show paper`` prints one).
 """
@@ -10,6 +11,7 @@ from dynnet.scenarios.loader import (
     DETECTOR_KINDS,
     MESH_PRIMITIVES,
     ObjectSpec,
+    OverlapMove,
     Scenario,
     builtin_scenarios,
     builtin_source,
@@ -22,7 +24,7 @@ from dynnet.scenarios.loader import (
 )
 
 __all__ = [
-    "DETECTOR_KINDS", "MESH_PRIMITIVES", "ObjectSpec", "Scenario", "builtin_scenarios",
-    "builtin_source", "default_engine", "detector_classes", "load_scenario", "parse_scenario",
-    "solver_keys", "to_toml",
+    "DETECTOR_KINDS", "MESH_PRIMITIVES", "ObjectSpec", "OverlapMove", "Scenario",
+    "builtin_scenarios", "builtin_source", "default_engine", "detector_classes", "load_scenario",
+    "parse_scenario", "solver_keys", "to_toml",
 ]  # fmt: skip

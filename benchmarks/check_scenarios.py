@@ -1,6 +1,7 @@
 """Every built-in scenario through ``dynnet run``, then the independent checker on its results.
 
-    python benchmarks/check_scenarios.py [--engine vectorized] [--scenarios paper two-spheres ...]
+    python benchmarks/check_scenarios.py [--engine vectorized] [--max-rounds N]
+        [--scenarios paper two-spheres@2x ...]
 
 For each scenario: ``python -m dynnet run NAME --out DIR --no-figures`` in a subprocess (the
 command's wall time is measured around it), then ``dynnet.testing.check_all`` on ``DIR`` with the
@@ -42,10 +43,12 @@ def _ratio(result) -> str:
     return text if result.ok else f"{text} FAIL"
 
 
-def row(name: str, engine: str, out: Path) -> list[str]:
+def row(name: str, engine: str, out: Path, max_rounds: int | None = None) -> list[str]:
     start = time.perf_counter()
-    subprocess.run([sys.executable, "-m", "dynnet", "run", name, "--out", str(out),
-                    "--engine", engine, "--no-figures", "--quiet"], check=False)  # fmt: skip
+    limit = [] if max_rounds is None else ["--max-rounds", str(max_rounds)]
+    argv = [sys.executable, "-m", "dynnet", "run", name, "--out", str(out), "--engine", engine,
+            "--no-figures", "--quiet", *limit]  # fmt: skip
+    subprocess.run(argv, check=False)
     command = time.perf_counter() - start
     report = json.loads((out / "report.json").read_text())
     checked = check_all(out, report["eps1"], report["eps2"])
@@ -67,7 +70,9 @@ def row(name: str, engine: str, out: Path) -> list[str]:
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--engine", default="vectorized")
-    parser.add_argument("--scenarios", nargs="*", default=sorted(builtin_scenarios()))
+    parser.add_argument("--max-rounds", type=int, help="passed to dynnet run (default: the file's)")
+    parser.add_argument("--scenarios", nargs="*", default=sorted(builtin_scenarios()),
+                        help="built-in names or files, NAME@2x for a level")  # fmt: skip
     args = parser.parse_args(argv)
     header = ["scenario", "rounds", "status", "solve s", "command s",
               *(f"{c} (value/tol)" for c in CHECKS), "checker", "edge-triangle crossings",
@@ -75,7 +80,7 @@ def main(argv=None) -> None:
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     with tempfile.TemporaryDirectory() as tmp:
         for name in args.scenarios:
-            cells = row(name, args.engine, Path(tmp) / name)
+            cells = row(name, args.engine, Path(tmp) / name, args.max_rounds)
             lines.append("| " + " | ".join(cells) + " |")
             print(lines[-1], file=sys.stderr, flush=True)
     print("\n".join(lines))

@@ -246,6 +246,7 @@ def load(path: str | os.PathLike) -> Checkpoint:
                          f"{meta.get('format_version')!r}; this dynnet reads {FORMAT_NAME!r} "
                          f"version {FORMAT_VERSION}")  # fmt: skip
     state = {key: meta[key] for key in ("rounds", "status", "momentum", "step_rule", "spectrum")}
+    state["warnings"] = meta.get("warnings", [])
     state["arrays"] = arrays
     return Checkpoint(path, meta, state)
 

@@ -32,6 +32,7 @@ import signal
 import sys
 import time
 import traceback
+import warnings
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -263,8 +264,12 @@ def _command_run(args, stdout, stderr) -> int:
         raise _UsageError("--engine direct solves the equilibrium without rounds: there is "
                           "nothing to checkpoint or resume")  # fmt: skip
     check_out_dir(out)
-    with _figure_writer(args) as figures:  # after the checks: bad input costs no process
-        return _solve(args, stdout, stderr, scenario, settings, out, saved, figures)
+    from dynnet.diagnostics import SetupWarning
+
+    with warnings.catch_warnings():  # printed below in the command's own words
+        warnings.simplefilter("ignore", SetupWarning)
+        with _figure_writer(args) as figures:  # after the checks: bad input costs no process
+            return _solve(args, stdout, stderr, scenario, settings, out, saved, figures)
 
 
 def _figure_writer(args):
@@ -313,6 +318,8 @@ def _solve(args, stdout, stderr, scenario, settings, out, saved, figures) -> int
         )
         if result.certificate is not None:
             print(result.certificate.summary(), file=stdout)
+        for message in result.warnings:
+            print(f"{PROG}: warning: {message}", file=stderr)
     if args.require_converged and not result.converged:
         print(f"{PROG}: not converged ({result.status}) and --require-converged: exit status "
               f"{EXIT_NOT_CONVERGED}", file=stderr)  # fmt: skip

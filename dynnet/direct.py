@@ -50,6 +50,7 @@ import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 from scipy.sparse.linalg import splu
 
+from dynnet import diagnostics
 from dynnet.collision.base import Correspondences, FunctionDetector
 from dynnet.contact.force import ForceContact, carried_forces, contact_nodes, forces_on_nodes
 from dynnet.engines.object import ObjectEngine
@@ -486,6 +487,7 @@ def solve_equilibrium(
     d = np.zeros((model.n, 3))
     found = _detect(detector, network, P, None)
     refuse_unresolvable(network, found, eps1)
+    warned = diagnostics.before_run(network, found)
     previous_found, previous_lam = None, None
     history: list[RoundRecord] = []
     status = "max_rounds"
@@ -564,4 +566,5 @@ def solve_equilibrium(
             },
         },
         certificate=certificate,
+        warnings=warned,
     )

@@ -96,6 +96,9 @@ class DynamicNetwork(Inspectable):
         #: the :class:`dynnet.meshes.Assembly` the network was built from, if any
         self.assembly = None
         self._mean_edge_length: float | None = None
+        #: warnings about its setup found while building it (e.g. by a scenario: a fixed region
+        #: that matches no node), repeated in every run's ``warnings`` (:mod:`dynnet.diagnostics`)
+        self.setup_warnings: list[str] = []
         surface = np.zeros(len(rest_positions), dtype=bool)
         if faces is None:
             surface[:] = True

@@ -30,7 +30,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from dynnet import formulas
+from dynnet import diagnostics, formulas
 from dynnet.certificate import Certificate, certify
 from dynnet.collision.base import Correspondences, Detector, FunctionDetector
 from dynnet.collision.detectors import NearestVertexDetector
@@ -185,6 +185,8 @@ class RunResult(Inspectable):
     trace: object = None
     #: the :class:`~dynnet.certificate.Certificate` of the final state
     certificate: Certificate | None = None
+    #: setups that are probably wrong (:mod:`dynnet.diagnostics`), one sentence each
+    warnings: list[str] = field(default_factory=list)
 
     @property
     def converged(self) -> bool:
@@ -480,6 +482,8 @@ class Scheduler:
         self.status: str | None = None
         #: the judge's verdict on the final state, set by :meth:`finish`
         self.certificate: Certificate | None = None
+        #: the setup warnings issued (:mod:`dynnet.diagnostics`)
+        self.warnings: list[str] = []
         self._best = (math.inf, 0)  # the best stall merit and the round it was reached
         self._detected = np.zeros(0)
         #: depths below this count as touching, not penetrating (rounding of a closed gap)
@@ -575,6 +579,7 @@ class Scheduler:
         rest = self.network.rest_positions
         found = self.detect(rest)
         refuse_unresolvable(self.network, found, self.eps1)
+        self.warnings = diagnostics.before_run(self.network, found)
         self._settle(rest, 0, self.step_rule(0, []), found)
         if self.trace is not None:
             self.trace.begin(self.network)
@@ -671,6 +676,7 @@ class Scheduler:
         self.certificate = judge(state, self.eps1, self.eps2, self.status)
         if self.status == "converged" and not self.certificate.passed:
             self.status = "uncertified"
+        self.warnings += diagnostics.after_run(self.network, state["positions"])
 
     def state(self) -> dict:
         """Everything the next rounds depend on, after a completed round (a checkpoint,
@@ -704,6 +710,7 @@ class Scheduler:
             "step_rule": {"kind": type(rule).__name__, **dataclasses.asdict(rule)},
             "spectrum": None if self._spectrum is None
             else [self._spectrum.lambda_max, self._spectrum.lambda_min],
+            "warnings": list(self.warnings),
             "arrays": arrays,
         }  # fmt: skip
 
@@ -725,6 +732,7 @@ class Scheduler:
         if state["spectrum"] is not None:
             self._spectrum = Spectrum(*state["spectrum"])
         self.rounds, self.status = int(state["rounds"]), state["status"]
+        self.warnings = list(state.get("warnings", []))
         kinds = typing.get_type_hints(RoundRecord)  # {field: int or float}
         self.history = [
             RoundRecord(**{name: kinds[name](arrays[f"history_{name}"][i]) for name in kinds})
@@ -759,6 +767,7 @@ class Scheduler:
             settings=self.settings(),
             trace=self.trace,
             certificate=self.certificate,
+            warnings=list(self.warnings),
         )
 
     def run(self, callback: Callable[[RoundRecord], None] | None = None) -> RunResult:

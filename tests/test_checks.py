@@ -398,13 +398,17 @@ def test_vectorized_engine_three_objects_pass():
     assert sum(p["applicable"] for p in report["action_equals_reaction"].details["pairs"]) == 2
 
 
-def test_rigid_sphere_action_reaction_not_applicable():
+def test_rigid_sphere_action_reaction_compares_the_contact_forces_on_the_held_side():
+    """Figure 7's rigid sphere: its nodes are all fixed, so its side of the contact counts by
+    the contact forces it takes (its support's reaction is unknown), the cube's by its elastic
+    load; the two cancel."""
     net = DynamicNetwork.from_meshes(scenes.sphere_into_box(rigid_sphere=True))
     result = dynnet.run(net, max_rounds=500, engine="vectorized")
     report = check_all(result)
     assert report.ok, str(report)
     r = report["action_equals_reaction"]
-    assert "one side fixed" in r.message and r.value is None
+    assert r.applicable and r.value < 0.01
+    assert result.certificate["third_law"].passed
 
 
 # no shrinking: each example is a run; a failure prints its example and the checker's table

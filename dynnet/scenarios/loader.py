@@ -843,6 +843,7 @@ class Scenario:
             except InputError as error:
                 raise type(error)(f"{path}: {error}") from None
         self.__dict__["_mesh_repairs"] = repairs
+        self.__dict__["_setup_warnings"] = _empty_fixed_regions(self.objects, bodies)
         return bodies
 
     def require_memory(self) -> None:
@@ -896,9 +897,11 @@ class Scenario:
         bodies = self.bodies()
         try:
             # each body carries its rule (its own, else the top-level one, else "faces")
-            return DynamicNetwork.from_meshes(bodies, None, self.external_input(bodies))
+            network = DynamicNetwork.from_meshes(bodies, None, self.external_input(bodies))
         except InputError as error:
             raise type(error)(f"objects: {error}") from None
+        network.setup_warnings = list(self.__dict__.get("_setup_warnings", []))
+        return network
 
     def mode(self, settings: Mapping | None = None) -> str:
         """The mode a run with ``settings`` (default: :attr:`solver`) uses: its ``mode``, else
@@ -937,6 +940,30 @@ class Scenario:
         if trace is not None:
             settings["trace"] = trace
         return run(network, detector, callback=callback, **settings)
+
+
+def _empty_fixed_regions(specs, bodies) -> list[str]:
+    """A warning (:mod:`dynnet.diagnostics`) for every fixed region that matches no node."""
+    from dynnet import diagnostics
+    from dynnet.meshes import fixed_mask
+
+    found: list[str] = []
+    for i, (spec, body) in enumerate(zip(specs, bodies, strict=True)):
+        if isinstance(spec.fixed, str) and spec.fixed.strip().lower() in ("none", "all"):
+            continue
+        points = body.world_vertices
+        if body.interior is not None:
+            points = np.vstack([points, body.interior])
+        if not fixed_mask(points, spec.fixed).any():
+            lo, hi = points.min(axis=0), points.max(axis=0)
+            span = ", ".join(f"{axis} {a:.4g} .. {b:.4g}" for axis, a, b in zip("xyz", lo, hi,
+                                                                                strict=True))
+            diagnostics.warn(
+                f"objects[{i}].fixed = {spec.fixed!r} matches no node of {spec.name!r} (its "
+                f"nodes span {span}): nothing of it is fixed",
+                found,
+            )
+    return found
 
 
 def parse_scenario(

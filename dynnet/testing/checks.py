@@ -504,10 +504,12 @@ def action_equals_reaction(state, tolerance: float = 0.05) -> CheckResult:
     other): the sum of the non-contact forces (internal, plus external input) on a's contact
     nodes must equal minus the sum on b's, within ``tolerance`` relative to the larger of the
     two (but to no less than ``n eps2 / tolerance`` for ``n`` contact nodes: each may be off
-    balance by ``eps2``). A pair where one side is held by a support (its contact nodes all
-    fixed, or some of its loaded ones) is not applicable: the support takes an unknown share. A
-    node in two pairs has its load split in proportion to the contact forces (or correspondence
-    weights) it gets from each. When the state carries contact forces, each contact's forces
+    balance by ``eps2``). A fixed contact node's support takes an unknown share of its load:
+    when the state carries contact forces, such a node counts by ``-(its contact force)`` (the
+    load the contact puts through it, what it would hold without the support); without contact
+    forces (the paper's transmitted contact) a pair with fixed loaded contact nodes is not
+    applicable. A node in two pairs has its load split in proportion to the contact forces (or
+    correspondence weights) it gets from each. When the state carries contact forces, each contact's forces
     (``+lambda n`` and ``-beta_m lambda n``) must also sum to zero, and ``lambda >= 0``.
     """
     s = _S(state)
@@ -539,6 +541,9 @@ def action_equals_reaction(state, tolerance: float = 0.05) -> CheckResult:
             pairs_of[node] = pairs_of.get(node, 0) + 1
     f = forces(s)
     load = f.internal + f.external
+    if s.has_contacts:  # a support's reaction is unknown: a fixed node counts by its contact force
+        fixed = s.status == 0
+        load[fixed] = -f.contact[fixed]
     per_pair = []
     worst_rel, worst_pair, worst_node = -1.0, None, None
     ok = True
@@ -562,10 +567,9 @@ def action_equals_reaction(state, tolerance: float = 0.05) -> CheckResult:
         # not applicable: a side held by a support (all its contact nodes fixed: one side fixed;
         # some: the support takes an unknown share), or a load below what the force tolerance
         # resolves (each contact node may be off balance by eps2)
-        loaded = np.array([d[i] > 0 for i in nodes]) if s.has_contacts else True
-        held = bool(np.any((s.status[nodes] == 0) & loaded))
+        held = bool(np.any(s.status[nodes] == 0)) and not s.has_contacts
         reason = (
-            "one side fixed" if (fixed_a or fixed_b)
+            "one side fixed" if (fixed_a or fixed_b) and not s.has_contacts
             else "fixed contact nodes" if held
             else None
         )  # fmt: skip

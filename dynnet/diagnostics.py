@@ -1,0 +1,79 @@
+"""Warnings for setups that are probably wrong: the run goes on, and says what to change.
+
+Each warning is a :class:`SetupWarning` (a ``UserWarning``) issued with :func:`warnings.warn`, so a
+library user sees it once and can filter it, and it is recorded in ``RunResult.warnings`` and
+``report.json``'s ``warnings`` (``dynnet run`` prints it on stderr too):
+
+* an object with no fixed node and no external input: nothing holds it, so the contacts move it
+  away as a rigid body instead of deforming it; after the run, by how much it moved;
+* objects that do not touch at rest: there is nothing to resolve;
+* (from the scenario loader) a fixed region that matches no node of its object.
+
+Scenes that cannot be resolved at all are not warned about but refused
+(:func:`dynnet.scheduler.refuse_unresolvable`).
+"""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+
+__all__ = ["SetupWarning", "after_run", "before_run", "warn"]
+
+
+class SetupWarning(UserWarning):
+    """A setup that is probably wrong (the run goes on)."""
+
+
+def warn(message: str, collected: list[str] | None = None) -> None:
+    """Issue ``message`` as a :class:`SetupWarning` and append it to ``collected``."""
+    if collected is not None:
+        collected.append(message)
+    warnings.warn(message, SetupWarning, stacklevel=3)
+
+
+def unheld_objects(network) -> list[int]:
+    """Objects with no fixed node and no external input on any node."""
+    held = np.zeros(network.n_objects, dtype=bool)
+    np.logical_or.at(held, network.object_index, network.status == 0)
+    pushed = np.zeros(network.n_objects, dtype=bool)
+    external = np.any(np.asarray(network.external_input) != 0, axis=1)
+    np.logical_or.at(pushed, network.object_index, external)
+    return [b for b in range(network.n_objects) if not held[b] and not pushed[b]]
+
+
+def before_run(network, correspondences) -> list[str]:
+    """The warnings a network and its rest-state correspondences call for, issued."""
+    found: list[str] = list(getattr(network, "setup_warnings", []))  # the scenario's, issued
+    names = network.names
+    for b in unheld_objects(network):
+        warn(
+            f"object {names[b]!r} has no fixed node and no external input: nothing holds it, so "
+            "the contacts push it away as a rigid body instead of deforming it; fix part of it "
+            "(fixed = ...) away from the contact",
+            found,
+        )
+    if network.n_objects > 1 and not len(correspondences):
+        warn(
+            "the objects do not touch at rest (no vertex in contact with another object): there "
+            "is nothing to resolve; move them so that they overlap",
+            found,
+        )
+    return found
+
+
+def after_run(network, positions: np.ndarray) -> list[str]:
+    """After a run: how far each unheld object moved as a rigid body (its mean displacement)."""
+    found: list[str] = []
+    displacement = np.asarray(positions) - network.rest_positions
+    for b in unheld_objects(network):
+        mean = displacement[network.object_index == b].mean(axis=0)
+        if np.linalg.norm(mean) > 0.01 * network.mean_edge_length():
+            x, y, z = (float(c) for c in mean)
+            warn(
+                f"object {network.names[b]!r} moved as a rigid body by ({x:.3g}, {y:.3g}, "
+                f"{z:.3g}) (its mean displacement): it slid away instead of deforming",
+                found,
+            )
+    return found

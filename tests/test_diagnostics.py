@@ -1,0 +1,74 @@
+"""Warnings for setups that are probably wrong (dynnet.diagnostics): each fires on a scene made
+for it, as a Python warning, in ``RunResult.warnings``, in report.json and on the command's stderr;
+a sound scene gets none."""
+
+from __future__ import annotations
+
+import io
+import json
+import warnings
+
+import pytest
+
+import dynnet
+from dynnet.cli import main
+from dynnet.diagnostics import SetupWarning
+from dynnet.meshes import Body, subdivided_box
+from dynnet.testing import scenes
+
+
+def _boxes(upper_fixed: str, translation=(0.1, 0.05, 0.8)) -> list[Body]:
+    mesh = subdivided_box(1.0, 3)
+    return [
+        Body("lower", mesh, dynnet.Material(1.0), fixed="z <= -0.4"),
+        Body("upper", mesh, dynnet.Material(1.0), fixed=upper_fixed, translation=translation),
+    ]
+
+
+def test_an_object_held_by_nothing_is_warned_about_and_its_slide_measured():
+    net = dynnet.DynamicNetwork.from_meshes(_boxes("none"))
+    with pytest.warns(SetupWarning) as caught:
+        result = dynnet.run(net, engine="vectorized", max_rounds=800)
+    messages = [str(w.message) for w in caught]
+    assert any("'upper' has no fixed node and no external input" in m for m in messages)
+    slid = [m for m in result.warnings if "moved as a rigid body" in m]
+    assert len(slid) == 1 and "'upper'" in slid[0]
+    assert result.warnings == messages
+
+
+def test_objects_that_do_not_touch_are_warned_about():
+    net = dynnet.DynamicNetwork.from_meshes(_boxes("z >= 3.4", translation=(0.0, 0.0, 3.0)))
+    with pytest.warns(SetupWarning, match="do not touch at rest"):
+        result = dynnet.run(net, engine="vectorized")
+    assert result.rounds == 0 and len(result.warnings) == 1
+
+
+def test_a_sound_scene_gets_no_warning():
+    net = dynnet.DynamicNetwork.from_meshes(scenes.two_boxes())
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", SetupWarning)
+        result = dynnet.run(net, engine="vectorized")
+    assert result.warnings == []
+
+
+def test_a_fixed_region_matching_no_node_is_named_in_the_report_and_on_stderr(tmp_path):
+    scenario = tmp_path / "slide.toml"
+    scenario.write_text(
+        'name = "slide"\nedge_rule = "faces"\n'
+        '[[objects]]\nname = "lower"\nmesh = { primitive = "box", edge = 1.0, divisions = 3 }\n'
+        'material = { k = 1.0 }\nfixed = "z <= -0.4"\n'
+        '[[objects]]\nname = "upper"\nmesh = { primitive = "box", edge = 1.0, divisions = 3 }\n'
+        'translation = [0.1, 0.05, 0.8]\nmaterial = { k = 1.0 }\nfixed = "z >= 300.0"\n'
+    )
+    out, stdout, stderr = tmp_path / "out", io.StringIO(), io.StringIO()
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", SetupWarning)  # the command prints them, never raises
+        status = main(["run", str(scenario), "--out", str(out), "--no-figures"],
+                      stdout=stdout, stderr=stderr)  # fmt: skip
+    assert status == 0
+    report = json.loads((out / "report.json").read_text())
+    assert report["warnings"][0].startswith("objects[1].fixed = 'z >= 300.0' matches no node")
+    assert "z 0.3 .. 1.3" in report["warnings"][0]
+    assert any("moved as a rigid body" in w for w in report["warnings"])
+    printed = [line for line in stderr.getvalue().splitlines() if "warning:" in line]
+    assert printed == [f"dynnet: warning: {w}" for w in report["warnings"]]

@@ -4,8 +4,8 @@ Each warning is a :class:`SetupWarning` (a ``UserWarning``) issued with :func:`w
 library user sees it once and can filter it, and it is recorded in ``RunResult.warnings`` and
 ``report.json``'s ``warnings`` (``dynnet run`` prints it on stderr too):
 
-* an object with no fixed node and no external input: nothing holds it, so the contacts move it
-  away as a rigid body instead of deforming it; after the run, by how much it moved;
+* an object with no fixed node and no external input that, held by the contacts alone, moved as
+  a rigid body (its mean displacement) by more than it deformed: it slid away;
 * objects that do not touch at rest: there is nothing to resolve;
 * (from the scenario loader) a fixed region that matches no node of its object.
 
@@ -46,14 +46,6 @@ def unheld_objects(network) -> list[int]:
 def before_run(network, correspondences) -> list[str]:
     """The warnings a network and its rest-state correspondences call for, issued."""
     found: list[str] = list(getattr(network, "setup_warnings", []))  # the scenario's, issued
-    names = network.names
-    for b in unheld_objects(network):
-        warn(
-            f"object {names[b]!r} has no fixed node and no external input: nothing holds it, so "
-            "the contacts push it away as a rigid body instead of deforming it; fix part of it "
-            "(fixed = ...) away from the contact",
-            found,
-        )
     if network.n_objects > 1 and not len(correspondences):
         warn(
             "the objects do not touch at rest (no vertex in contact with another object): there "
@@ -64,16 +56,22 @@ def before_run(network, correspondences) -> list[str]:
 
 
 def after_run(network, positions: np.ndarray) -> list[str]:
-    """After a run: how far each unheld object moved as a rigid body (its mean displacement)."""
+    """After a run: every object held by nothing but the contacts whose rigid motion (its mean
+    displacement) is larger than both its deformation and a tenth of the mean edge length."""
     found: list[str] = []
     displacement = np.asarray(positions) - network.rest_positions
     for b in unheld_objects(network):
-        mean = displacement[network.object_index == b].mean(axis=0)
-        if np.linalg.norm(mean) > 0.01 * network.mean_edge_length():
+        own = displacement[network.object_index == b]
+        mean = own.mean(axis=0)
+        deformed = float(np.linalg.norm(own - mean, axis=1).max(initial=0.0))
+        moved = float(np.linalg.norm(mean))
+        if moved > max(deformed, 0.1 * network.mean_edge_length()):
             x, y, z = (float(c) for c in mean)
             warn(
-                f"object {network.names[b]!r} moved as a rigid body by ({x:.3g}, {y:.3g}, "
-                f"{z:.3g}) (its mean displacement): it slid away instead of deforming",
+                f"object {network.names[b]!r} has no fixed node and no external input: held by "
+                f"the contacts alone, it moved as a rigid body by ({x:.3g}, {y:.3g}, {z:.3g}) "
+                f"(its mean displacement), more than it deformed (at most {deformed:.3g}): it "
+                "slid away; fix part of it (fixed = ...) away from the contact",
                 found,
             )
     return found

@@ -418,9 +418,14 @@ def test_property_converged_runs_pass_the_checker(bodies):
     net = DynamicNetwork.from_meshes(bodies)
     assert net.n_nodes <= 300
     result = dynnet.run(net, max_rounds=500, engine="vectorized")
+    report = check_all(result)
+    # converged means certified; the checks (a second, independent judge) must agree with it
+    assert result.converged == (result.certificate.passed and result.status == "converged")
     if result.converged:
-        report = check_all(result)
         assert report.ok, str(report)
+    else:
+        assert result.status in ("uncertified", "stalled", "max_rounds", "diverged")
+        assert result.status != "uncertified" or not result.certificate.passed
 
 
 # ------------------------------------------------------------------------------------------------

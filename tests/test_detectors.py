@@ -343,7 +343,8 @@ def test_a_new_topology_is_not_served_from_the_cache():
 
 @pytest.fixture(scope="module")
 def paper():
-    meshes = pytest.importorskip("dynnet.meshes")
+    from dynnet import meshes
+
     sphere, cube = meshes.paper_scene(interior=False, edge_rule="faces")
     return scene([sphere.world_mesh, cube.world_mesh])
 

@@ -30,10 +30,19 @@ def test_an_object_held_by_nothing_is_warned_about_and_its_slide_measured():
     with pytest.warns(SetupWarning) as caught:
         result = dynnet.run(net, engine="vectorized", max_rounds=800)
     messages = [str(w.message) for w in caught]
-    assert any("'upper' has no fixed node and no external input" in m for m in messages)
-    slid = [m for m in result.warnings if "moved as a rigid body" in m]
-    assert len(slid) == 1 and "'upper'" in slid[0]
-    assert result.warnings == messages
+    assert result.warnings == messages and len(messages) == 1
+    assert "'upper' has no fixed node and no external input" in messages[0]
+    mean = (result.network.positions() - net.rest_positions)[net.object_index == 1].mean(axis=0)
+    assert f"({mean[0]:.3g}, {mean[1]:.3g}, {mean[2]:.3g})" in messages[0]
+
+
+def test_a_free_body_held_between_two_others_is_not_warned_about():
+    """three-objects: the ball has no fixed node, but the two blocks hold it where it is."""
+    net = dynnet.DynamicNetwork.from_meshes(scenes.three_objects())
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", SetupWarning)
+        result = dynnet.run(net, engine="vectorized")
+    assert result.warnings == []
 
 
 def test_objects_that_do_not_touch_are_warned_about():
@@ -69,6 +78,6 @@ def test_a_fixed_region_matching_no_node_is_named_in_the_report_and_on_stderr(tm
     report = json.loads((out / "report.json").read_text())
     assert report["warnings"][0].startswith("objects[1].fixed = 'z >= 300.0' matches no node")
     assert "z 0.3 .. 1.3" in report["warnings"][0]
-    assert any("moved as a rigid body" in w for w in report["warnings"])
+    assert any("moved as a rigid body" in w for w in report["warnings"][1:])
     printed = [line for line in stderr.getvalue().splitlines() if "warning:" in line]
     assert printed == [f"dynnet: warning: {w}" for w in report["warnings"]]

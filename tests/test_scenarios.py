@@ -317,9 +317,7 @@ def test_mesh_file_is_loaded_without_processing(tmp_path):
 
 
 def test_mode_and_options_are_validated_early():
-    if "mode" not in solver_keys():
-        pytest.skip("dynnet.run() has no modes yet")
-    pytest.importorskip("dynnet.modes")
+    assert "mode" in solver_keys()
     message = error_of(SMALL.replace("max_rounds = 3", 'mode = "papr"'))
     assert message.startswith("solver.mode") and "'paper'" in message
     message = error_of(SMALL.replace("max_rounds = 3", "options = { splitt = 'paper' }"))

@@ -302,6 +302,7 @@ class _S:
         self.cv = _get(s, "contact_vertices", (), np.int64, np.zeros(0, np.int64)).reshape(-1)
         self.cf = _get(s, "contact_forces", (), np.float64, np.zeros(0)).reshape(-1)
         self.cn = _get(s, "contact_normals", (3,), np.float64, np.zeros((0, 3))).reshape(-1, 3)
+        self.margin = float(np.asarray(s.get("contact_margin", 0.0)))
         if "surface" in s:
             self.surface = np.asarray(s["surface"], dtype=bool)
         else:
@@ -648,8 +649,9 @@ def assert_action_equals_reaction(state, tolerance: float = 0.05) -> CheckResult
 def contacts_closed(state, tolerance: float | None = None) -> CheckResult:
     """Contact forces only where the bodies touch: for every contact vertex with ``lambda > 0``,
     the gap ``n . (x_v - sum beta_m x_m)`` recomputed from the positions is within
-    ``tolerance`` of zero (default ``0.02 L``); a positive gap there means a force pushing bodies
-    apart that no longer touch. Not applicable without contact forces.
+    ``tolerance`` (default ``0.02 L``) of the gap the contact holds (``contact_margin`` of the
+    state, 0 without one); a larger gap there means a force pushing bodies apart that no longer
+    touch. Not applicable without contact forces.
     """
     s = _S(state)
     name = "contacts_closed"
@@ -668,13 +670,14 @@ def contacts_closed(state, tolerance: float | None = None) -> CheckResult:
         return CheckResult(name, 0.0, tolerance, True, None, True,
                            f"{len(s.cv)} contacts, none carries a force",
                            {"gaps": gaps, "active": 0})  # fmt: skip
-    open_gap = np.where(active, np.abs(gaps), -1.0)
+    margin = s.margin
+    open_gap = np.where(active, np.abs(gaps - margin), -1.0)
     c = int(np.argmax(open_gap))
     value = float(open_gap[c])
     ok = value <= tolerance
     msg = (
-        f"{int(active.sum())} of {len(s.cv)} contacts carry force; max |gap| there {value:.3g} "
-        f"at vertex {int(s.cv[c])} (lambda = {s.cf[c]:.4g})"
+        f"{int(active.sum())} of {len(s.cv)} contacts carry force; max |gap - margin| there "
+        f"{value:.3g} at vertex {int(s.cv[c])} (lambda = {s.cf[c]:.4g}, margin {margin:.3g})"
     )
     return CheckResult(name, value, tolerance, ok, int(s.cv[c]), True, msg,
                        {"gaps": gaps, "active": int(active.sum())})  # fmt: skip

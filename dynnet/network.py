@@ -1,11 +1,20 @@
-"""Sections 2.3-2.5: the dynamic network as a networkx graph of node and edge objects."""
+"""Sections 2.3-2.5: the dynamic network as a networkx graph of node and edge objects.
+
+The network keeps its constants as arrays; the :class:`~dynnet.nodes.Node` objects and the
+networkx graph of every edge are built the first time something asks for them (``net.graph``,
+``net.node(i)``, ``net.nodes``, the object engine). An engine that keeps its state as arrays (the
+vectorised engine) hands the network its committed state as :class:`NodeArrays`, written into the
+nodes and the graph's external edges when they are built, so the state they show is the same
+whenever they are built.
+"""
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import dataclasses
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from itertools import combinations
 
-import networkx as nx
 import numpy as np
 
 from dynnet import formulas
@@ -16,7 +25,7 @@ from dynnet.inspection import Inspectable, Table, fields
 from dynnet.limits import network_bytes, require_memory
 from dynnet.material import Material
 from dynnet.mesh_checks import require_outward
-from dynnet.nodes import Node
+from dynnet.nodes import ContactPoint, Node
 
 #: refuse to materialise more external edges than this (each is a Python object on the graph)
 MAX_MATERIALISED_EXTERNAL_EDGES = 200_000
@@ -46,6 +55,88 @@ def _array(value, name: str, dtype, shape: tuple) -> np.ndarray:
     return array
 
 
+def _chi2_rows(correspondences: Correspondences) -> dict[int, dict[int, float]]:
+    """``{vertex: {target: weight}}`` of every row (what a node stores as ``chi2_weights``)."""
+    targets = correspondences.targets.tolist()
+    weights = correspondences.weights.tolist()
+    offsets = correspondences.offsets.tolist()
+    return {
+        v: dict(zip(targets[a:b], weights[a:b], strict=True))
+        for v, a, b in zip(correspondences.vertices.tolist(), offsets[:-1], offsets[1:],
+                           strict=True)
+    }  # fmt: skip
+
+
+def _contact_points(correspondences: Correspondences, forces: np.ndarray) -> dict:
+    """``{vertex: ContactPoint}`` of every row of surface correspondences (none otherwise),
+    ``forces`` the contact force of every row."""
+    if not correspondences.on_surface:
+        return {}
+    faces = correspondences.faces.tolist()
+    gaps = correspondences.gaps.tolist()
+    forces = np.asarray(forces, dtype=float).tolist()
+    normals = correspondences.normals
+    return {
+        v: ContactPoint(faces[r], normals[r].copy(), gaps[r], forces[r])
+        for r, v in enumerate(correspondences.vertices.tolist())
+    }
+
+
+@dataclass(frozen=True, eq=False)
+class NodeArrays:
+    """The committed state of every node as arrays, as an engine that keeps arrays holds it.
+
+    A network whose nodes and graph are not built yet keeps it and writes it into them when they
+    are (:meth:`write`); until then it answers :meth:`DynamicNetwork.positions`,
+    :meth:`DynamicNetwork.correspondences` and the results from it.
+
+    Attributes
+    ----------
+    chi1, chi1_previous : (n, 3) float, read-only
+        The committed positions and those of one commit earlier (momentum).
+    chi3 : int
+        The counter of every node.
+    correspondences : Correspondences
+        ``chi2`` of every node (with weights, and the contact triangles, normals and gaps).
+    contact_forces : (c,) float
+        The contact force of every row of ``correspondences``.
+    model : contact model or None
+        Its ``edge_pairs`` / ``make_edge`` give the graph's external edges (None: no external
+        edges, as a new engine leaves the graph before its first commit).
+    """
+
+    chi1: np.ndarray
+    chi1_previous: np.ndarray
+    chi3: int
+    correspondences: Correspondences
+    contact_forces: np.ndarray
+    model: object = None
+
+    def chi2(self) -> dict[int, dict[int, float]]:
+        """``{vertex: {target: weight}}`` of the nodes with a non-empty ``chi2``, by id."""
+        rows = _chi2_rows(self.correspondences)
+        return {v: rows[v] for v in sorted(rows) if rows[v]}
+
+    def contacts(self) -> dict:
+        """``{vertex: ContactPoint}`` of the contact vertices."""
+        return _contact_points(self.correspondences, self.contact_forces)
+
+    def write(self, nodes: Sequence[Node], graph, all_external_edges: bool) -> None:
+        """Write the state into ``nodes`` (at rest, as just built) and materialise the model's
+        external edges in ``graph`` (unless all ``2 N1 N2`` are)."""
+        rows = _chi2_rows(self.correspondences)
+        contacts = self.contacts()
+        for node, row, previous in zip(nodes, self.chi1, self.chi1_previous, strict=True):
+            node._advance(row, previous, self.chi3)
+        for v in sorted(rows.keys() | contacts.keys()):
+            nodes[v]._correspond(rows.get(v, {}), contacts.get(v))
+        if self.model is None or all_external_edges:
+            return
+        for source, target in sorted(self.model.edge_pairs(self.correspondences)):
+            edge = self.model.make_edge(nodes[source], nodes[target])
+            graph.add_edge(source, target, edge=edge, kind="external")
+
+
 def _is_empty(value) -> bool:
     """True for ``[]``, ``()`` and arrays of size 0 (``np.zeros((0, 2))``)."""
     try:
@@ -64,6 +155,9 @@ class DynamicNetwork(Inspectable):
     ``u -> v`` carries a force on ``v``. Internal edges exist in both directions. External edges
     are materialised where ``omega = 1`` (the source is in the target's ``chi2``) and change every
     round; with ``all_external_edges=True`` all ``2 N1 N2`` of them are (small networks only).
+    The graph and the node objects are built on first access (``net.graph``, ``net.node(i)``,
+    ``net.nodes``): the vectorised engine and the direct solver run on arrays without them, and
+    :meth:`positions`, :meth:`correspondences` and the results read the state without them.
 
     Build it with :meth:`from_arrays` (or ``from_meshes``). Run it with :func:`dynnet.run`.
     """
@@ -103,24 +197,36 @@ class DynamicNetwork(Inspectable):
             surface[faces.ravel()] = True
         surface.setflags(write=False)
         self.topology = Topology(object_index, faces, face_object, surface)
-        self.graph = nx.DiGraph()
-        K_inv = [m.K_inv for m in materials]
-        self._nodes = [
-            Node(i, object_index[i], rest_positions[i], status[i], K_inv[object_index[i]],
-                 external_input[i])
-            for i in range(len(rest_positions))
-        ]  # fmt: skip
-        self.graph.add_nodes_from(
-            (node.id, {"node": node, "object": node.object, "status": node.status})
-            for node in self._nodes
-        )
-        K = [m.K for m in materials]
         i, j = internal_edges.T
-        weights = np.asarray(formulas.internal_weight(status[i], status[j]), dtype=float)
-        nodes = self._nodes
-        self.graph.add_edges_from(
+        #: the factor of every row of ``internal_edges`` that the graph's edges carry
+        self._weights = np.asarray(formulas.internal_weight(status[i], status[j]), dtype=float)
+        self._graph = None  # with _node_list: built by _build on first access
+        self._node_list: list[Node] | None = None
+        #: the state to write into the nodes when they are built (NodeArrays), or None: at rest
+        self._shown: NodeArrays | None = None
+
+    def _build(self) -> None:
+        """Make the :class:`~dynnet.nodes.Node` objects and the graph of their edges, with the
+        state :meth:`show` was given."""
+        import networkx as nx
+
+        object_index, status = self.object_index, self.status
+        K_inv = [m.K_inv for m in self.materials]
+        nodes = [
+            Node(i, object_index[i], self.rest_positions[i], status[i],
+                 K_inv[object_index[i]], self.external_input[i])
+            for i in range(len(self.rest_positions))
+        ]  # fmt: skip
+        graph = nx.DiGraph()
+        graph.add_nodes_from(
+            (node.id, {"node": node, "object": node.object, "status": node.status})
+            for node in nodes
+        )
+        K = [m.K for m in self.materials]
+        i, j = self.internal_edges.T
+        graph.add_edges_from(
             edge
-            for a, b, w in zip(i.tolist(), j.tolist(), weights.tolist(), strict=True)
+            for a, b, w in zip(i.tolist(), j.tolist(), self._weights.tolist(), strict=True)
             for edge in (
                 (a, b, {"edge": InternalEdge(nodes[a], nodes[b], K[object_index[a]], w),
                         "kind": "internal"}),
@@ -128,12 +234,61 @@ class DynamicNetwork(Inspectable):
                         "kind": "internal"}),
             )
         )  # fmt: skip
-        if all_external_edges:
+        if self.all_external_edges:
             for a, b in combinations(range(self.n_objects), 2):
                 for i in np.flatnonzero(object_index == a):
                     for j in np.flatnonzero(object_index == b):
-                        self._add_external(int(i), int(j))
-                        self._add_external(int(j), int(i))
+                        for u, v in ((int(i), int(j)), (int(j), int(i))):
+                            edge = ExternalEdge(nodes[u], nodes[v])
+                            graph.add_edge(u, v, edge=edge, kind="external")
+        self._node_list, self._graph = nodes, graph
+        shown, self._shown = self._shown, None
+        if shown is not None:
+            shown.write(nodes, graph, self.all_external_edges)
+
+    @property
+    def graph(self):
+        """The :class:`networkx.DiGraph` of the nodes and edges (built on first access)."""
+        if self._graph is None:
+            self._build()
+        return self._graph
+
+    @property
+    def _nodes(self) -> list[Node]:
+        if self._node_list is None:
+            self._build()
+        return self._node_list
+
+    @property
+    def _built(self) -> bool:
+        return self._graph is not None
+
+    def _show(self, state: NodeArrays) -> None:
+        """Keep ``state`` (an engine's committed state) for the nodes and the graph of a network
+        not built yet: written into them when they are (a built network's engine writes them
+        itself)."""
+        self._shown = state
+
+    def _forget_external_edges(self) -> None:
+        """Remove the external edges a contact model wired (a new engine wires its own), unless
+        all ``2 N1 N2`` are materialised; the nodes keep their state."""
+        if self.all_external_edges:
+            return
+        if self._built:
+            self._graph.remove_edges_from(self.external_graph_edges())
+        elif self._shown is not None:
+            self._shown = dataclasses.replace(self._shown, model=None)
+
+    def _set_internal_weights(self, weights) -> None:
+        """Give the internal edges the factors ``weights`` (one per row of ``internal_edges``,
+        both directions), as an engine with a mode's weights does."""
+        weights = np.asarray(weights, dtype=float).reshape(len(self.internal_edges))
+        self._weights = weights
+        if self._built:
+            graph = self._graph
+            for (i, j), w in zip(self.internal_edges.tolist(), weights.tolist(), strict=True):
+                graph.edges[i, j]["edge"].weight = w
+                graph.edges[j, i]["edge"].weight = w
 
     # -- construction ----------------------------------------------------------------------------
     @classmethod
@@ -316,7 +471,7 @@ class DynamicNetwork(Inspectable):
 
     @property
     def n_nodes(self) -> int:
-        return len(self._nodes)
+        return len(self.rest_positions)
 
     @property
     def n_objects(self) -> int:
@@ -334,29 +489,53 @@ class DynamicNetwork(Inspectable):
 
     def positions(self) -> np.ndarray:
         """Current ``chi1`` of every node, ``(n, 3)``."""
-        return np.array([node.chi1 for node in self._nodes])
+        if self._built:
+            return np.array([node.chi1 for node in self._node_list])
+        return np.array(self.rest_positions if self._shown is None else self._shown.chi1)
+
+    def _chi2(self) -> tuple[dict[int, Mapping[int, float]], dict[int, ContactPoint]]:
+        """``({vertex: {target: weight}}, {vertex: ContactPoint})``: the nodes with a non-empty
+        ``chi2`` (by id) and those with a contact point, from the nodes or the state kept for
+        them."""
+        if self._built:
+            nodes = self._node_list
+            return ({n.id: n.chi2_weights for n in nodes if n.chi2},
+                    {n.id: n.contact for n in nodes if n.contact is not None})  # fmt: skip
+        if self._shown is None:
+            return {}, {}
+        return self._shown.chi2(), self._shown.contacts()
+
+    def _counters(self) -> np.ndarray:
+        """``chi3`` of every node, ``(n,)`` int."""
+        if self._built:
+            return np.array([node.chi3 for node in self._node_list], dtype=np.int64)
+        chi3 = 0 if self._shown is None else self._shown.chi3
+        return np.full(self.n_nodes, chi3, dtype=np.int64)
 
     def correspondences(self) -> Correspondences:
         """Current ``chi2`` of every node, with weights (and, in the converging mode, each contact
         vertex's triangle, normal and gap)."""
-        rows = [n for n in self._nodes if n.chi2]
-        targets = [np.array(sorted(n.chi2)) for n in rows]
-        weights = [np.array([n.chi2_weights[t] for t in sorted(n.chi2)]) for n in rows]
-        vertices = np.array([n.id for n in rows], dtype=np.int64)
-        if rows and all(n.contact is not None and len(n.chi2) == 3 for n in rows):
-            faces = np.array([n.contact.face for n in rows], dtype=np.int64)
+        rows, contacts = self._chi2()
+        chi2 = list(rows.values())
+        targets = [np.array(sorted(w)) for w in chi2]
+        weights = [np.array([w[t] for t in sorted(w)]) for w in chi2]
+        vertices = np.array(list(rows), dtype=np.int64)
+        if rows and all(contacts.get(v) is not None and len(w) == 3 for v, w in rows.items()):
+            touching = [contacts[v] for v in rows]
+            faces = np.array([c.face for c in touching], dtype=np.int64)
             corners = self.faces[faces]  # the triangle's corners in its own order
-            barycentric = np.array([[n.chi2_weights[int(m)] for m in corner]
-                                    for n, corner in zip(rows, corners, strict=True)])  # fmt: skip
+            barycentric = np.array([[w[int(m)] for m in corner]
+                                    for w, corner in zip(chi2, corners, strict=True)])  # fmt: skip
             return Correspondences.on_triangles(
                 vertices, corners, barycentric, faces,
-                np.array([n.contact.normal for n in rows]),
-                np.array([n.contact.gap for n in rows]),
+                np.array([c.normal for c in touching]), np.array([c.gap for c in touching]),
             )  # fmt: skip
         return Correspondences.from_rows(vertices, targets, weights)
 
     def internal_weights(self) -> np.ndarray:
         """The factor ``(1/2)^(Status_i Status_j)`` of each row of ``internal_edges``."""
+        if not self._built:
+            return np.array(self._weights)
         return np.array([self.graph.edges[i, j]["edge"].weight for i, j in self.internal_edges])
 
     @property
@@ -369,7 +548,7 @@ class DynamicNetwork(Inspectable):
     @property
     def active_external_edges(self) -> int:
         """External edges with ``omega = 1``: one per (vertex, corresponding vertex) pair."""
-        return sum(len(node.chi2) for node in self._nodes)
+        return sum(len(w) for w in self._chi2()[0].values())
 
     def mean_edge_length(self) -> float:
         """The length scale of default tolerances: the mean rest length of the surface mesh's
@@ -399,10 +578,6 @@ class DynamicNetwork(Inspectable):
             return []
         return [(u, v) for u, v, kind in self.graph.edges(data="kind") if kind == "external"]
 
-    def _add_external(self, source: int, target: int) -> None:
-        edge = ExternalEdge(self._nodes[source], self._nodes[target])
-        self.graph.add_edge(source, target, edge=edge, kind="external")
-
     def _tables(self):
         obj, status = self.object_index, self.status
         surface = self.topology.surface
@@ -429,10 +604,22 @@ class DynamicNetwork(Inspectable):
             ("internal edges", len(self.internal_edges)),
             ("external edges (conceptual, 2 N1 N2)", self.external_edges_conceptual),
             ("active external edges", self.active_external_edges),
-            ("graph edges (materialised)", self.graph.number_of_edges()),
+            ("graph edges (materialised)", self._graph_edges()),
         ])  # fmt: skip
         return [summary, Table("objects", ("object", "name", "nodes", "surface", "fixed",
                                            "faces", "k", "h"), rows)]  # fmt: skip
+
+    def _graph_edges(self) -> int:
+        """How many edges :attr:`graph` holds, or will hold when built."""
+        if self._built:
+            return self._graph.number_of_edges()
+        if self.all_external_edges:
+            external = self.external_edges_conceptual
+        elif self._shown is None or self._shown.model is None:
+            external = 0
+        else:
+            external = len(self._shown.model.edge_pairs(self._shown.correspondences))
+        return 2 * len(self.internal_edges) + external
 
     def __repr__(self) -> str:
         return (

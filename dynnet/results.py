@@ -106,7 +106,7 @@ def network_arrays(net) -> dict[str, np.ndarray]:
         "internal_weights": np.asarray(net.internal_weights(), dtype=np.float64).reshape(-1),
         "correspondences": np.asarray(corr.pairs(), dtype=np.int64).reshape(-1, 2),
         "correspondence_weights": np.asarray(corr.weights, dtype=np.float64).reshape(-1),
-        "chi3": np.array([node.chi3 for node in net.nodes], dtype=np.int64),
+        "chi3": net._counters(),
         "external_input": np.asarray(net.external_input, dtype=np.float64),
         "faces": np.asarray(faces, dtype=np.int64).reshape(-1, 3),
         "face_object": np.asarray(face_object, dtype=np.int64),
@@ -116,10 +116,11 @@ def network_arrays(net) -> dict[str, np.ndarray]:
         arrays["correspondence_normals"] = np.asarray(corr.normals, dtype=np.float64)
         arrays["correspondence_gaps"] = np.asarray(corr.gaps, dtype=np.float64)
         # the converging mode's contact forces, one per contact vertex (lambda >= 0)
-        nodes = [net.node(int(v)) for v in corr.vertices]
+        contacts = net._chi2()[1]
+        forces = [contacts.get(v) for v in corr.vertices.tolist()]
         arrays["contact_vertices"] = np.asarray(corr.vertices, dtype=np.int64)
         arrays["contact_forces"] = np.array(
-            [0.0 if n.contact is None else n.contact.force for n in nodes], dtype=np.float64
+            [0.0 if c is None else c.force for c in forces], dtype=np.float64
         )
         arrays["contact_normals"] = np.asarray(corr.normals, dtype=np.float64).reshape(-1, 3)
     return arrays

@@ -106,3 +106,83 @@ def test_duplicate_and_reversed_edges_are_merged():
     net = four(internal_edges=[[1, 0], [0, 1], [2, 3]])
     np.testing.assert_array_equal(net.internal_edges, [[0, 1], [2, 3]])
     np.testing.assert_array_equal(net.internal_weights(), [1.0, 1.0])
+
+
+# --- the graph and the node objects are built on first access ---------------------------------
+
+
+def _scene():
+    from dynnet.testing.scenes import sphere_into_box
+
+    return DynamicNetwork.from_meshes(sphere_into_box())
+
+
+def _node_states(net):
+    return [
+        (n.chi1.tolist(), n.chi1_previous.tolist(), dict(n.chi2_weights), n.chi3,
+         None if n.contact is None else (n.contact.face, n.contact.normal.tolist(),
+                                         n.contact.gap, n.contact.force), sorted(n.chi4))
+        for n in net.nodes
+    ]  # fmt: skip
+
+
+def _graph_edges(net):
+    return [(u, v, kind, type(e).__name__, getattr(e, "weight", None))
+            for u, v, kind, e in ((u, v, d["kind"], d["edge"]) for u, v, d in
+                                  net.graph.edges(data=True))]  # fmt: skip
+
+
+def test_a_new_network_builds_no_graph_until_asked():
+    net = _scene()
+    assert net._graph is None and net.n_nodes == 184
+    np.testing.assert_array_equal(net.positions(), net.rest_positions)
+    assert net.active_external_edges == 0 and not len(net.correspondences())
+    assert net._graph is None
+    assert net.graph.number_of_edges() == 2 * len(net.internal_edges)
+    assert net.graph.nodes[3]["node"] is net.node(3)
+
+
+@pytest.mark.parametrize(
+    "settings",
+    [
+        {"engine": "vectorized"},
+        {"engine": "vectorized", "mode": "paper", "max_rounds": 5},
+        {"engine": "vectorized", "options": {"internal_weights": "newton"}, "max_rounds": 8},
+        {"engine": "direct"},
+        {"engine": "object", "max_rounds": 3},
+    ],
+    ids=["vectorized", "paper", "newton", "direct", "object"],
+)
+def test_a_graph_built_after_a_run_shows_what_one_built_before_it_does(settings):
+    """The state every accessor and the results give is the same whether the graph and the
+    nodes were built before the run (written as it went) or only afterwards (written from the
+    arrays the run left); the vectorised engine and the direct solver do not build them."""
+    from dynnet import run
+    from dynnet.results import network_arrays
+
+    eager, lazy = _scene(), _scene()
+    eager.graph  # noqa: B018 - built before the run
+    run(eager, **settings)
+    result = run(lazy, **settings)
+    assert result.rounds > 0 and len(lazy.correspondences()) > 0
+    assert (lazy._graph is None) == (settings["engine"] != "object")
+    a, b = network_arrays(eager), network_arrays(lazy)
+    assert sorted(a) == sorted(b)
+    for name in a:
+        np.testing.assert_array_equal(a[name], b[name], err_msg=name)
+    assert lazy.active_external_edges == eager.active_external_edges > 0
+    assert str(lazy) == str(eager)  # the tables count the graph's edges without building it
+    assert _node_states(lazy) == _node_states(eager)
+    assert _graph_edges(lazy) == _graph_edges(eager)
+
+
+def test_a_second_engine_on_an_unbuilt_network_drops_the_first_runs_external_edges():
+    from dynnet import Scheduler, run
+
+    net = _scene()
+    run(net, engine="vectorized")
+    kept = net.positions()
+    Scheduler(net, engine="vectorized")  # a new engine: its own edges from its first commit
+    np.testing.assert_array_equal(net.positions(), kept)
+    assert [e for e in net.graph.edges(data="kind") if e[2] == "external"] == []
+    np.testing.assert_array_equal(net.positions(), kept)

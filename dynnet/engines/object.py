@@ -13,7 +13,7 @@ import numpy as np
 from dynnet import formulas
 from dynnet.collision.base import Correspondences
 from dynnet.contact.force import contact_nodes
-from dynnet.network import DynamicNetwork
+from dynnet.network import DynamicNetwork, NodeArrays
 from dynnet.nodes import ContactPoint
 
 
@@ -38,17 +38,14 @@ class ObjectEngine:
     def __init__(self, network: DynamicNetwork, model, internal_weights: np.ndarray | None = None):
         self.network = network
         self.model = model
-        graph = network.graph
         if internal_weights is not None:
-            for (i, j), w in zip(network.internal_edges.tolist(), internal_weights, strict=True):
-                graph.edges[i, j]["edge"].weight = float(w)
-                graph.edges[j, i]["edge"].weight = float(w)
-        nodes = network.nodes
-        for u, v in network.external_graph_edges():
-            if network.all_external_edges:  # every 2 N1 N2 edge, with this model's output
+            network._set_internal_weights(internal_weights)
+        if network.all_external_edges:  # every 2 N1 N2 edge, with this model's output
+            graph, nodes = network.graph, network.nodes
+            for u, v in network.external_graph_edges():
                 graph.edges[u, v]["edge"] = model.make_edge(nodes[u], nodes[v])
-            else:  # left by an earlier run: this model wires its own
-                graph.remove_edge(u, v)
+        else:  # left by an earlier run: this model wires its own
+            network._forget_external_edges()
         self.correspondences = Correspondences.empty()
         self.contact_forces = np.zeros(0)
 
@@ -141,7 +138,11 @@ class ObjectEngine:
     def commit(
         self, chi1: np.ndarray, correspondences: Correspondences, contact_forces, chi3: int
     ) -> None:
-        """Write the new state of every node at once, then re-wire the external edges."""
+        """Write the new state of every node at once, then re-wire the external edges (of a
+        network whose nodes are not built yet: hand it the state, written when they are)."""
+        if not self.network._built:
+            self._show(chi1, correspondences, contact_forces, chi3)
+            return
         weights, contact = {}, {}
         for row, v in enumerate(correspondences.vertices.tolist()):
             a, b = correspondences.offsets[row], correspondences.offsets[row + 1]
@@ -157,6 +158,18 @@ class ObjectEngine:
         self.correspondences = correspondences
         self.contact_forces = np.asarray(contact_forces, dtype=float)
         self._rewire(correspondences)
+
+    def _show(self, chi1, correspondences: Correspondences, contact_forces, chi3: int) -> None:
+        """:meth:`commit` for a network not built: the state as arrays
+        (:class:`~dynnet.network.NodeArrays`), ``chi1_previous`` the positions it replaces."""
+        net = self.network
+        chi1 = np.array(chi1, dtype=float).reshape(net.n_nodes, 3)
+        chi1.setflags(write=False)
+        previous = net.rest_positions if net._shown is None else net._shown.chi1
+        self.correspondences = correspondences
+        self.contact_forces = np.asarray(contact_forces, dtype=float)
+        net._show(NodeArrays(chi1, previous, int(chi3), correspondences, self.contact_forces,
+                             self.model))  # fmt: skip
 
     def _rewire(self, correspondences: Correspondences) -> None:
         """Materialise exactly the external edges the contact model needs now (2.4.2)."""

@@ -34,7 +34,10 @@ so after every round ``network.node(i)`` and ``network.graph`` show the engine's
 ``chi4``, which this engine never builds: it is left empty). That costs about 0.5-1 ms a round on
 the paper's scene (``chi1`` rows are handed to the nodes as read-only views, ``chi2`` rebuilt only
 where it changed); ``Node._commit`` on every node would cost ~10 ms, twice the engine's whole
-round. ``tests/test_engine_equivalence.py`` checks round by round that both engines agree, and
+round. While the network's nodes and graph are not built (nothing has asked for them: they are
+built on first access), a commit only hands the network its arrays
+(:class:`~dynnet.network.NodeArrays`), which it writes into them when they are built.
+``tests/test_engine_equivalence.py`` checks round by round that both engines agree, and
 ``benchmarks/bench_engines.py`` times them.
 """
 
@@ -48,8 +51,7 @@ from dynnet.collision.base import Correspondences
 from dynnet.contact.force import contact_nodes
 from dynnet.contact.transmitted import TransmittedContact
 from dynnet.errors import require
-from dynnet.network import DynamicNetwork
-from dynnet.nodes import ContactPoint
+from dynnet.network import DynamicNetwork, NodeArrays, _chi2_rows, _contact_points
 
 
 def _read_only(array: np.ndarray) -> np.ndarray:
@@ -82,18 +84,6 @@ def _row_targets(positions: np.ndarray, correspondences: Correspondences) -> np.
             positions, correspondences.targets[entries], correspondences.weights[entries]
         )
     return out
-
-
-def _chi2_rows(correspondences: Correspondences) -> dict[int, dict[int, float]]:
-    """``{vertex: {target: weight}}`` of every row (what a node stores as ``chi2_weights``)."""
-    targets = correspondences.targets.tolist()
-    weights = correspondences.weights.tolist()
-    offsets = correspondences.offsets.tolist()
-    return {
-        v: dict(zip(targets[a:b], weights[a:b], strict=True))
-        for v, a, b in zip(correspondences.vertices.tolist(), offsets[:-1], offsets[1:],
-                           strict=True)
-    }  # fmt: skip
 
 
 class VectorizedEngine:
@@ -410,15 +400,23 @@ class VectorizedEngine:
 
         Every node gets its ``chi1`` (a read-only view of the committed array), ``chi1_previous``
         and ``chi3``; only nodes whose ``chi2`` row exists now or existed at the last sync get
-        their ``chi2`` and contact point rewritten (every node at the first sync).
+        their ``chi2`` and contact point rewritten (every node at the first sync). A network
+        whose nodes are not built yet is handed the arrays instead
+        (:class:`~dynnet.network.NodeArrays`), written when they are built.
         """
-        nodes = self.network._nodes
         chi3 = int(self.chi3[0]) if len(self.chi3) else 0
+        if not self.network._built:
+            self.network._show(NodeArrays(self.chi1, self.chi1_previous, chi3,
+                                          self.correspondences, self.contact_forces,
+                                          self.model))  # fmt: skip
+            self._shown, self._wired = None, self.correspondences  # as the graph will be built
+            return
+        nodes = self.network._nodes
         for node, row, previous in zip(nodes, self.chi1, self.chi1_previous, strict=True):
             node._advance(row, previous, chi3)
         corr = self.correspondences
         rows = _chi2_rows(corr)
-        contacts = self._contact_points(corr, self.contact_forces) if corr.on_surface else {}
+        contacts = _contact_points(corr, self.contact_forces)
         if self._shown is None:  # the first sync: every node; this engine never builds chi4
             for node in nodes:
                 node._snapshot({})
@@ -433,28 +431,16 @@ class VectorizedEngine:
 
     finish = sync
 
-    @staticmethod
-    def _contact_points(correspondences: Correspondences, forces: np.ndarray) -> dict:
-        """``{vertex: ContactPoint}`` of every surface correspondence row."""
-        faces = correspondences.faces.tolist()
-        gaps = correspondences.gaps.tolist()
-        forces = forces.tolist()
-        normals = correspondences.normals
-        return {
-            v: ContactPoint(faces[r], normals[r].copy(), gaps[r], forces[r])
-            for r, v in enumerate(correspondences.vertices.tolist())
-        }
-
     def _replace_external_edges(self) -> None:
         """Give the graph the model's external edges (as the object engine does): all ``2 N1 N2``
         with the model's output function, or none (the model wires its own each commit)."""
         net, model = self.network, self.model
+        if not net.all_external_edges:
+            net._forget_external_edges()
+            return
         graph, nodes = net.graph, net.nodes
         for u, v in net.external_graph_edges():
-            if net.all_external_edges:
-                graph.edges[u, v]["edge"] = model.make_edge(nodes[u], nodes[v])
-            else:
-                graph.remove_edge(u, v)
+            graph.edges[u, v]["edge"] = model.make_edge(nodes[u], nodes[v])
 
     def _rewire(self, old: Correspondences, new: Correspondences) -> None:
         """Materialise the external edges ``new`` needs in ``network.graph``, touching only the

@@ -18,7 +18,8 @@ lists are certified to give the answer without them; ``tests/test_resume.py`` ch
 dropping them every round changes no bit).
 
 The ``dynnet run`` command uses this module (``--checkpoint-every``, ``--resume``; signals are
-turned into a checkpoint and a distinct exit status): docs/interruption.md.
+turned into a checkpoint and a distinct exit status): docs/interruption.md. It imports numpy
+only where a checkpoint is written or read, so the command's parser can use its constants.
 """
 
 from __future__ import annotations
@@ -27,13 +28,9 @@ import json
 import os
 import signal
 import time
-import zipfile
 from collections.abc import Callable
 from dataclasses import dataclass
-from hashlib import sha256
 from pathlib import Path
-
-import numpy as np
 
 from dynnet.errors import InputError
 
@@ -132,6 +129,10 @@ class SignalGuard:
 def network_fingerprint(network) -> str:
     """A SHA-256 of the arrays that define ``network`` (rest positions, status, objects,
     materials, internal edges, external input, faces): equal only for the same network."""
+    from hashlib import sha256
+
+    import numpy as np
+
     digest = sha256()
     for array in (network.rest_positions, network.status, network.object_index, network.k,
                   network.h, network.internal_edges, network.external_input,
@@ -207,6 +208,8 @@ def save(path: str | os.PathLike, scheduler, run_identity: dict, elapsed_s: floa
 
     ``elapsed_s`` (the solve time so far) is recorded so a resumed run can report the total.
     """
+    import numpy as np
+
     path = Path(path)
     state = scheduler.state()
     arrays = state.pop("arrays")
@@ -228,6 +231,10 @@ def save(path: str | os.PathLike, scheduler, run_identity: dict, elapsed_s: floa
 
 def load(path: str | os.PathLike) -> Checkpoint:
     """Read a checkpoint written by :func:`save` (pickles refused); a clear error otherwise."""
+    import zipfile
+
+    import numpy as np
+
     path = Path(path)
     if path.is_dir():
         path = path / CHECKPOINT
@@ -281,11 +288,14 @@ def differing_arrays(a: dict, b: dict) -> list[str]:
     a NaN equals the same NaN), or present in one only. An empty list is what a resumed run
     promises against an uninterrupted one.
 
+    >>> import numpy as np
     >>> differing_arrays({"x": np.array([1.0, np.nan])}, {"x": np.array([1.0, np.nan])})
     []
     >>> differing_arrays({"x": np.zeros(2), "y": np.ones(1)}, {"x": np.array([0.0, -0.0])})
     ['x', 'y']
     """
+    import numpy as np
+
     differ = set(a) ^ set(b)
     for name in set(a) & set(b):
         x, y = np.asarray(a[name]), np.asarray(b[name])

@@ -18,15 +18,19 @@
 when the run finished (converged or not: the report says which), 2 on bad input, with one line
 ``dynnet: error: ...`` on stderr (``--debug`` shows the traceback), 1 on an internal error, 3 when
 ``--require-converged`` is given and the run did not converge (``converged`` means certified:
-an ``uncertified``, ``stalled``, ``max_rounds`` or ``diverged`` run exits 3), 130 / 143 on SIGINT / SIGTERM
-after writing a checkpoint that ``--resume DIR`` continues (docs/interruption.md).
+an ``uncertified``, ``stalled``, ``max_rounds`` or ``diverged`` run exits 3), 130 / 143 on
+SIGINT / SIGTERM after writing a checkpoint that ``--resume DIR`` continues
+(docs/interruption.md).
+
+Until a command runs, this module imports only what the parser needs (the engine names, the
+export formats and the checkpoint's constants, none of which imports numpy), so ``dynnet --help``
+and an error in the arguments answer at once.
 """
 
 from __future__ import annotations
 
 import argparse
 import importlib.util
-import inspect
 import math
 import signal
 import sys
@@ -54,15 +58,17 @@ class _Parser(argparse.ArgumentParser):
 
 
 def _run_accepts(name: str) -> bool:
+    import inspect
+
     from dynnet.scheduler import run
 
     return name in inspect.signature(run).parameters
 
 
 def _engine_names() -> list[str]:
-    from dynnet.scheduler import engine_names
+    from dynnet.engines import ENGINE_NAMES
 
-    return list(engine_names())
+    return list(ENGINE_NAMES)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -239,7 +245,6 @@ def _resume_target(args):
 
 
 def _command_run(args, stdout, stderr) -> int:
-    from dynnet.results import check_out_dir
     from dynnet.scenarios import load_scenario
 
     if not args.no_figures and importlib.util.find_spec("matplotlib") is None:
@@ -262,6 +267,8 @@ def _command_run(args, stdout, stderr) -> int:
     if settings["engine"] == "direct" and (saved is not None or every):
         raise _UsageError("--engine direct solves the equilibrium without rounds: there is "
                           "nothing to checkpoint or resume")  # fmt: skip
+    from dynnet.results import check_out_dir
+
     check_out_dir(out)
     with _figure_writer(args) as figures:  # after the checks: bad input costs no process
         return _solve(args, stdout, stderr, scenario, settings, out, saved, figures)

@@ -17,19 +17,22 @@ Examples
 'rest_z', 'status', 'x', 'y', 'z']
 >>> graph.edges[0, 1]
 {'kind': 'internal', 'weight': 1.0}
+
+numpy and networkx are imported where they are used: the command's parser reads :data:`FORMATS`.
 """
 
 from __future__ import annotations
 
 import os
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-import networkx as nx
-import numpy as np
-
-from dynnet import formulas
 from dynnet.atomic import write_atomically
 from dynnet.errors import InputError
+
+if TYPE_CHECKING:
+    import networkx as nx
+    import numpy as np
 
 __all__ = ["FORMATS", "MESH_FORMATS", "export", "node_state", "network_graph", "write_meshes"]
 
@@ -58,6 +61,10 @@ def _arrays(source) -> dict[str, np.ndarray]:
 def node_state(arrays: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
     """Per node, ``(n,)`` each: ``chi2_count``, ``depth`` (section 2.12, at the current
     positions, 0 where not penetrating) and ``contact_force`` (0 without a contact)."""
+    import numpy as np
+
+    from dynnet import formulas
+
     n = len(arrays["positions"])
     positions = arrays["positions"]
     pairs = arrays["correspondences"]
@@ -83,6 +90,8 @@ def network_graph(source, *, gephi: bool = False) -> nx.DiGraph:
     :class:`~dynnet.results.Results` or a results directory (the saved final state). ``gephi``
     adds Gephi's ``viz`` position (GEXF only: GraphML has no nested attributes).
     """
+    import networkx as nx
+
     a = _arrays(source)
     state = node_state(a)
     names = [str(x) for x in a["object_names"]]
@@ -139,6 +148,8 @@ def export(directory: str | os.PathLike, format: str, out: str | os.PathLike | N
     ``DIR/network.<format>``), ``ply`` / ``obj`` / ``glb`` (two files per object into ``out``,
     default ``DIR/meshes``) or ``csv`` (the trace, default ``DIR/trace.csv``). Returns the paths
     written."""
+    import networkx as nx
+
     from dynnet.results import read_results
 
     if format not in FORMATS:

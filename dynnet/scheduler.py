@@ -21,6 +21,7 @@ is listed in :mod:`dynnet.modes`; the engines (who computes the per-node and per
 from __future__ import annotations
 
 import dataclasses
+import importlib
 import inspect
 import math
 import typing
@@ -36,7 +37,7 @@ from dynnet.collision.base import Correspondences, Detector, FunctionDetector
 from dynnet.collision.detectors import NearestVertexDetector
 from dynnet.collision.surface import SurfacePointDetector
 from dynnet.contact import CONTACT_MODELS
-from dynnet.engines.object import ObjectEngine
+from dynnet.engines import ENGINE_NAMES, ROUND_ENGINES
 from dynnet.errors import InputError, InputTypeError, require
 from dynnet.inspection import Inspectable, fields, history_table
 from dynnet.modes import resolve
@@ -49,15 +50,14 @@ class StabilityWarning(UserWarning):
 
 
 def _engine_classes() -> dict[str, type]:
-    from dynnet.engines.vectorized import VectorizedEngine
-
-    return {"object": ObjectEngine, "vectorized": VectorizedEngine}
+    return {name: getattr(importlib.import_module(module), cls)
+            for name, (module, cls) in ROUND_ENGINES.items()}  # fmt: skip
 
 
 def engine_names() -> tuple[str, ...]:
     """What :func:`run`'s ``engine`` takes: the round engines, and "direct" (no rounds: the
     equilibrium solved directly, :func:`dynnet.direct.solve_equilibrium`)."""
-    return (*_engine_classes(), "direct")
+    return ENGINE_NAMES
 
 
 # --- step size (section 2.9 and section 4's future work) --------------------------------------
@@ -455,8 +455,8 @@ class Scheduler:
                 and max_rounds >= 0, "max_rounds", max_rounds, "must be an int >= 0")  # fmt: skip
         self.max_rounds = max_rounds
         require(stall_rounds is None or (isinstance(stall_rounds, int)
-                and not isinstance(stall_rounds, bool) and stall_rounds >= 1),
-                "stall_rounds", stall_rounds, "must be None (never stall) or an int >= 1")  # fmt: skip
+                and not isinstance(stall_rounds, bool) and stall_rounds >= 1), "stall_rounds",
+                stall_rounds, "must be None (never stall) or an int >= 1")  # fmt: skip
         self.stall_rounds = stall_rounds
         GammaBetaStep(gamma, beta)  # section 2.9's ranges hold whichever step rule is used
         self._step_arguments = {"alpha": alpha, "gamma": gamma, "beta": beta}

@@ -1,1 +1,10 @@
 """Engines: who computes a round's per-node and per-edge steps (the scheduler runs the rounds)."""
+
+#: the engines of the rounds by name, each ``(module, class)``: imported when a scheduler uses one
+ROUND_ENGINES = {
+    "object": ("dynnet.engines.object", "ObjectEngine"),
+    "vectorized": ("dynnet.engines.vectorized", "VectorizedEngine"),
+}
+#: what :func:`dynnet.run`'s ``engine`` takes: the round engines, and "direct" (no rounds: the
+#: equilibrium solved directly, :func:`dynnet.direct.solve_equilibrium`)
+ENGINE_NAMES = (*ROUND_ENGINES, "direct")

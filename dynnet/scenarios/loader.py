@@ -5,7 +5,8 @@ The format is documented in ``docs/scenario-format.md``. A scenario is parsed wi
 parsed by :func:`dynnet.meshes.fixed_mask`'s regular expression, detectors are looked up in
 :data:`DETECTOR_KINDS`, solver keys are checked against :func:`dynnet.run`'s signature). Every
 error is a :class:`dynnet.errors.InputError` naming the key path (``objects[1].material.k``), the
-value and the rule.
+value and the rule. numpy, the meshes and the materials are imported where a scenario needs
+them, so an error in a file (or a missing one) is reported without them.
 """
 
 from __future__ import annotations
@@ -21,12 +22,14 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
-from typing import Any
-
-import numpy as np
+from typing import TYPE_CHECKING, Any
 
 from dynnet.errors import InputError, InputTypeError
-from dynnet.material import Material
+
+if TYPE_CHECKING:
+    import numpy as np
+
+    from dynnet.material import Material
 
 __all__ = [
     "DETECTOR_KINDS",
@@ -405,6 +408,8 @@ def _check_fixed(value: object, path: str):
     ):
         if any(v < 0 for v in value):
             raise _fail(path, value, "node indices must be >= 0")
+        import numpy as np
+
         spec = np.asarray(value, dtype=np.int64)
     else:
         raise _fail(path, value, 'must be "all", "none", a half-space such as "z >= 45", a list '
@@ -462,6 +467,8 @@ def _check_object(value: object, i: int, base_dir: Path | None) -> ObjectSpec:
         else None  # fmt: skip
     rule = _edge_rule(table["edge_rule"], f"{path}.edge_rule") if "edge_rule" in table else None
     force = _vector(table["force"], f"{path}.force") if "force" in table else None
+    from dynnet.material import Material
+
     return ObjectSpec(name, mesh, mesh_file, translation, Material(k, h), fixed, interior, rule,
                       force)  # fmt: skip
 
@@ -507,6 +514,7 @@ def _primitive_size(mesh: dict) -> tuple[int, int, float, float]:
 
 def _read_mesh_file(spec: ObjectSpec, path: str):
     """The file mesh as it is in the file (no processing: the vertex order is kept)."""
+    import numpy as np
     import trimesh
 
     try:
@@ -677,6 +685,8 @@ class Scenario:
         """``s(v,in)`` (section 2.8) of every node from the objects' ``force``, or None."""
         if all(spec.force is None for spec in self.objects):
             return None
+        import numpy as np
+
         bodies = self.bodies() if bodies is None else bodies
         rows = [
             np.tile(np.asarray(spec.force or (0.0, 0.0, 0.0)), (body.n_nodes, 1))

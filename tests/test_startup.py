@@ -1,0 +1,84 @@
+"""What ``import dynnet`` and the command's start cost: the public names are imported on first
+use, and the parser, ``--help``, ``--version`` and an error on a missing scenario file need none
+of numpy, scipy, networkx, trimesh and matplotlib (each checked in a fresh interpreter)."""
+
+from __future__ import annotations
+
+import importlib
+import json
+import subprocess
+import sys
+
+import pytest
+
+import dynnet
+
+HEAVY = ("numpy", "scipy", "networkx", "trimesh", "matplotlib")
+
+#: prints the heavy packages a piece of code imported, as JSON, after it ran
+PROBE = """
+import contextlib, io, json, sys
+with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(io.StringIO()):
+    try:
+{code}
+    except SystemExit:  # argparse's --help and --version
+        pass
+print(json.dumps([m for m in {heavy!r} if m in sys.modules]))
+"""
+
+
+def imported_by(code: str) -> list[str]:
+    """The packages of HEAVY that ``code`` (run in a fresh interpreter) imported."""
+    body = "\n".join("        " + line for line in code.strip().splitlines())
+    probe = PROBE.format(code=body, heavy=HEAVY)
+    proc = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True,
+                          check=True)  # fmt: skip
+    return json.loads(proc.stdout.strip().splitlines()[-1])
+
+
+@pytest.mark.parametrize(
+    "code",
+    [
+        "import dynnet",
+        "import dynnet.cli",
+        "import dynnet.cli\ndynnet.cli.build_parser()",
+        "from dynnet.cli import main\nmain(['--version'])",
+        "from dynnet.cli import main\nmain(['--help'])",
+        "from dynnet.cli import main\nassert main(['run', 'missing.toml', '--out', 'x']) == 2",
+    ],
+    ids=["import dynnet", "import dynnet.cli", "parser", "--version", "--help", "missing file"],
+)
+def test_the_command_starts_without_the_heavy_packages(code):
+    assert imported_by(code) == []
+
+
+def test_a_public_name_imports_what_it_needs_on_first_use():
+    assert imported_by("import dynnet\ndynnet.Material") == ["numpy"]
+    assert imported_by("from dynnet import run") == ["numpy", "scipy"]  # no graph: no networkx
+
+
+def test_every_public_name_is_the_object_its_module_defines():
+    assert sorted(dynnet._HOME) == sorted(dynnet.__all__)
+    for name in dynnet.__all__:
+        home = importlib.import_module(dynnet._HOME[name])
+        assert getattr(dynnet, name) is getattr(home, name), name
+    assert set(dynnet.__all__) <= set(dir(dynnet))
+    assert "__version__" in dir(dynnet)
+
+
+def test_submodules_are_attributes_and_unknown_names_are_not():
+    assert dynnet.meshes is importlib.import_module("dynnet.meshes")
+    from dynnet import run as imported
+
+    assert imported is dynnet.scheduler.run
+    with pytest.raises(AttributeError, match="no attribute 'no_such_name'"):
+        dynnet.no_such_name  # noqa: B018
+    with pytest.raises(AttributeError):
+        dynnet._private_name  # noqa: B018
+
+
+def test_a_submodule_imported_first_does_not_hide_the_name_it_shares():
+    code = ("import dynnet.explain, dynnet\nfrom dynnet import explain\n"
+            "assert callable(explain) and dynnet.explain is explain\n"
+            "assert explain is sys.modules['dynnet.explain'].explain")  # fmt: skip
+    assert "numpy" in imported_by(code)  # the probe ran to its end: the assertions held

@@ -270,7 +270,8 @@ def _command_run(args, stdout, stderr) -> int:
     from dynnet.results import check_out_dir
 
     check_out_dir(out)
-    with _figure_writer(args) as figures:  # after the checks: bad input costs no process
+    # after the checks: bad input costs no process and no import of numpy
+    with _blas_threads(), _figure_writer(args) as figures:
         return _solve(args, stdout, stderr, scenario, settings, out, saved, figures)
 
 
@@ -482,8 +483,7 @@ def main(argv: Sequence[str] | None = None, *, stdout=None, stderr=None) -> int:
         args = build_parser().parse_args(argv)
         debug = args.debug
         if args.command == "run":
-            with _blas_threads():
-                return _command_run(args, stdout, stderr)
+            return _command_run(args, stdout, stderr)
         if args.command == "plot":
             return _command_plot(args, stdout)
         if args.command == "view":
@@ -526,13 +526,16 @@ def _blas_threads():
     """One BLAS thread for the run unless the environment sets a number (``OMP_NUM_THREADS``,
     ``OPENBLAS_NUM_THREADS``, ``MKL_NUM_THREADS``): the rounds' products are small and tall, and
     on 2 cores a second BLAS thread made them slower, never faster (a direct solve of the paper's
-    scene took 2.6 s with it and 0.35 s without, benchmarks/README.md)."""
+    scene took 2.6 s with it and 0.35 s without, benchmarks/README.md). threadpoolctl limits
+    the libraries loaded when it is called: numpy's and scipy's BLAS are loaded first."""
     import contextlib
     import os
 
     names = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
     if any(os.environ.get(name) for name in names):
         return contextlib.nullcontext()
+    import numpy  # noqa: F401 - loads numpy's BLAS
+    import scipy.linalg  # noqa: F401 - loads scipy's
     from threadpoolctl import threadpool_limits
 
     return threadpool_limits(limits=1, user_api="blas")

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import importlib
 import json
+import os
 import subprocess
 import sys
 
@@ -82,3 +83,23 @@ def test_a_submodule_imported_first_does_not_hide_the_name_it_shares():
             "assert callable(explain) and dynnet.explain is explain\n"
             "assert explain is sys.modules['dynnet.explain'].explain")  # fmt: skip
     assert "numpy" in imported_by(code)  # the probe ran to its end: the assertions held
+
+
+def test_the_run_limits_blas_to_one_thread_though_numpy_is_imported_later():
+    """threadpoolctl limits the BLAS libraries loaded when it is called: the command's limit
+    loads numpy's and scipy's first (the start imported neither)."""
+    code = """
+import json, sys
+import dynnet.cli as cli
+with cli._blas_threads():
+    import numpy, scipy.linalg
+    from threadpoolctl import threadpool_info
+    print(json.dumps([lib["num_threads"] for lib in threadpool_info()
+                      if lib["user_api"] == "blas"]))
+"""
+    env = {k: v for k, v in os.environ.items()
+           if k not in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")}  # fmt: skip
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          check=True, env=env)  # fmt: skip
+    threads = json.loads(proc.stdout.strip().splitlines()[-1])
+    assert len(threads) >= 2 and set(threads) == {1}  # numpy's and scipy's BLAS

@@ -12,7 +12,6 @@ Node numbering, everywhere: bodies in the order given; inside a body, its surfac
 from __future__ import annotations
 
 import math
-import re
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
@@ -20,6 +19,7 @@ import numpy as np
 import trimesh
 from scipy.spatial import Delaunay, cKDTree
 
+from dynnet import regions
 from dynnet.errors import InputError, require
 from dynnet.limits import mesh_bytes, require_memory
 from dynnet.material import Material
@@ -686,37 +686,10 @@ def edges_from_tetrahedra(points: np.ndarray, mesh: trimesh.Trimesh) -> np.ndarr
 
 
 # --------------------------------------------------------------------------------------------
-# Fixed regions (section 2.5, Status)
+# Fixed regions (section 2.5, Status; the spec's grammar is dynnet.regions)
 # --------------------------------------------------------------------------------------------
 
-_NUMBER = r"[+-]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][+-]?\d+)?"
-_HALF_SPACE = re.compile(rf"^\s*([xyz])\s*(<=|>=|<|>)\s*({_NUMBER})\s*$")
-_ACCEPTED = (
-    '"all", "none", a half-space "x|y|z <|<=|>|>= number" (e.g. "z >= 45"), a list of '
-    "half-space strings (their union), a boolean mask of shape (n,), or an array of node indices"
-)
-
 FixedSpec = str | Sequence[str] | np.ndarray | Sequence[int] | Sequence[bool]
-
-
-def _parse_half_space(spec: str) -> tuple[int, str, float]:
-    match = _HALF_SPACE.match(spec)
-    if match is None:
-        raise InputError(f"fixed = {spec!r}: not a valid fixed region; accepted: {_ACCEPTED}")
-    axis, op, number = match.groups()
-    value = float(number)
-    require(math.isfinite(value), "fixed", spec, "the half-space bound must be finite")
-    return "xyz".index(axis), op, value
-
-
-def _check_fixed_spec(spec: object) -> None:
-    """Validate the parts of a spec that do not depend on the number of points."""
-    if isinstance(spec, str):
-        if spec.strip().lower() not in ("all", "none"):
-            _parse_half_space(spec)
-    elif isinstance(spec, (list, tuple)) and spec and all(isinstance(s, str) for s in spec):
-        for s in spec:
-            _parse_half_space(s)
 
 
 def fixed_mask(points: np.ndarray, spec: FixedSpec) -> np.ndarray:
@@ -764,7 +737,7 @@ def fixed_mask(points: np.ndarray, spec: FixedSpec) -> np.ndarray:
             return np.ones(n, dtype=bool)
         if word == "none":
             return np.zeros(n, dtype=bool)
-        axis, op, value = _parse_half_space(spec)
+        axis, op, value = regions.parse_half_space(spec)
         coord = pts[:, axis]
         if op == "<":
             return coord < value
@@ -777,7 +750,7 @@ def fixed_mask(points: np.ndarray, spec: FixedSpec) -> np.ndarray:
         mask = np.zeros(n, dtype=bool)
         for s in spec:
             require(s.strip().lower() not in ("all", "none"), "fixed", spec,
-                    f"a list holds half-spaces only; accepted: {_ACCEPTED}")  # fmt: skip
+                    f"a list holds half-spaces only; accepted: {regions.ACCEPTED}")  # fmt: skip
             mask |= fixed_mask(pts, s)
         return mask
     if isinstance(spec, (list, tuple)) and len(spec) == 0:
@@ -789,7 +762,8 @@ def fixed_mask(points: np.ndarray, spec: FixedSpec) -> np.ndarray:
             arr = np.asarray([], dtype=object)
         if arr.dtype == bool:
             require(arr.shape == (n,), "fixed", f"boolean mask of shape {arr.shape}",
-                    f"must have shape ({n},), one per node; accepted: {_ACCEPTED}")  # fmt: skip
+                    f"must have shape ({n},), one per node; accepted: "
+                    f"{regions.ACCEPTED}")  # fmt: skip
             return arr.copy()
         if np.issubdtype(arr.dtype, np.integer) and arr.ndim == 1:
             require(bool(((arr >= 0) & (arr < n)).all()), "fixed", f"indices {arr.tolist()[:8]}",
@@ -797,7 +771,7 @@ def fixed_mask(points: np.ndarray, spec: FixedSpec) -> np.ndarray:
             mask = np.zeros(n, dtype=bool)
             mask[arr] = True
             return mask
-    raise InputError(f"fixed = {spec!r}: not a valid fixed region; accepted: {_ACCEPTED}")
+    raise InputError(f"fixed = {spec!r}: not a valid fixed region; accepted: {regions.ACCEPTED}")
 
 
 # --------------------------------------------------------------------------------------------
@@ -886,7 +860,7 @@ class Body:
             p.setflags(write=False)
             object.__setattr__(self, "interior", p)
         try:
-            _check_fixed_spec(self.fixed)
+            regions.check_spec(self.fixed)
         except InputError as exc:
             raise InputError(f"{where}: {exc}") from None
         if self.edge_rule is not None:

@@ -397,7 +397,7 @@ def _check_mesh(value: object, path: str, base_dir: Path | None) -> tuple[dict, 
 
 
 def _check_fixed(value: object, path: str):
-    from dynnet.meshes import _check_fixed_spec
+    from dynnet.regions import check_spec
 
     if isinstance(value, str):
         spec = value
@@ -415,7 +415,7 @@ def _check_fixed(value: object, path: str):
         raise _fail(path, value, 'must be "all", "none", a half-space such as "z >= 45", a list '
                     "of half-spaces, or a list of node indices")  # fmt: skip
     try:
-        _check_fixed_spec(spec)
+        check_spec(spec)
     except InputError as error:
         raise type(error)(f"{path}: {error}") from None
     return spec

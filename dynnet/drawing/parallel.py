@@ -2,12 +2,13 @@
 
 Importing matplotlib and drawing the five figures takes longer than the paper's scene takes to
 solve (about 0.5 s + 1.1 s against 0.5 s, benchmarks/README.md). :class:`ParallelFigures` forks
-a process when it is made, before the scenario is loaded: it imports matplotlib while the main
-process builds and solves, and forks a second one from itself (the import paid once). Each
-draws its share of :data:`~dynnet.drawing.FIGURE_FILES` when :meth:`~ParallelFigures.start`
-hands it the finished results, while the main process writes the rest of the results
-directory. The files are the same bytes as
-:func:`~dynnet.drawing.write_figures` writes in one process.
+a process when it is made, once the input is checked: it imports matplotlib and the drawing
+code while the main process builds and solves, and forks a second one from itself (the imports
+paid once). Each draws its share of :data:`~dynnet.drawing.FIGURE_FILES` when
+:meth:`~ParallelFigures.start` hands it the finished results, while the main process writes the
+rest of the results directory. A job travels as a file (a pipe holds 64 kB: sending the arrays
+through it would wait until the process, perhaps still drawing, reads them). The files are the
+same bytes as :func:`~dynnet.drawing.write_figures` writes in one process.
 
 The processes ignore SIGINT and SIGTERM (the main process handles them, docs/interruption.md)
 and end with :meth:`~ParallelFigures.close`, or when the main process ends: a process whose pipe
@@ -18,6 +19,7 @@ from __future__ import annotations
 
 import multiprocessing
 import os
+import pickle
 import shutil
 import signal
 import sys
@@ -66,7 +68,9 @@ def _lead(connections) -> None:
         signal.signal(number, signal.SIG_IGN)
     signal.pthread_sigmask(signal.SIG_UNBLOCK, _SIGNALS)
     _own_group()
+    from dynnet.drawing import convergence, figures, meshes  # noqa: F401 - imported once here
     from dynnet.drawing._canvas import new_axes
+    from dynnet.results import Results  # noqa: F401 - as _serve needs it
 
     new_axes("3d")  # imports matplotlib, its Agg canvas and mplot3d before any job comes
     children = []
@@ -104,13 +108,12 @@ def _serve(connection) -> None:
             return
         if job is None:
             return
-        report, arrays, directory, names = job
+        file, directory, names = job
         try:
             if not Path(directory).is_dir():
                 raise FileNotFoundError(f"{directory}: the results directory is gone")
-            if isinstance(arrays, str):  # a file of arrays (ParallelFigures.start_early)
-                with np.load(arrays, allow_pickle=False) as stored:
-                    arrays = {name: stored[name] for name in stored.files}
+            with open(file, "rb") as stored:  # written by ParallelFigures._hand_over
+                report, arrays = pickle.load(stored)
             data = Results(report=report, arrays=arrays, meshes={}, directory=Path(directory))
             written = figures.write_figures(data, directory, names)
             connection.send(("ok", sorted(written)))
@@ -132,7 +135,10 @@ class ParallelFigures:
         pipes = [context.Pipe() for _ in self.shares]
         self._connections = [parent for parent, _ in pipes]
         self._pending = []
-        self._early: Path | None = None
+        self._jobs = 0
+        #: a directory of our own beside the results: the jobs' files, the early figures
+        self._scratch: Path | None = None
+        self._early = False
         self._directory: Path | None = None
         self._process = context.Process(target=_lead, args=([child for _, child in pipes],),
                                         daemon=True, name="dynnet-figures")  # fmt: skip
@@ -156,26 +162,40 @@ class ParallelFigures:
             "object_names": np.asarray(network.names, dtype=str),
         }
         early["positions"] = early["rest_positions"]
-        Path(directory).mkdir(parents=True, exist_ok=True)
-        self._early = Path(tempfile.mkdtemp(prefix=".dynnet-figures-", dir=directory))
-        # a file, not the pipe: the process reads only once matplotlib is imported, and a pipe
-        # holds 64 kB, so sending the arrays would wait for it
-        np.savez(self._early / "network.npz", **early)
-        self._connections[0].send(({}, str(self._early / "network.npz"), str(self._early), EARLY))
-        self._pending.append(self._connections[0])
+        scratch = self._scratch_in(Path(directory))
+        self._hand_over(self._connections[0], {}, early, scratch, EARLY)
+        self._early = True
 
     def start(self, report: dict, arrays: dict, directory: Path) -> None:
         """Hand every process its share of the figures of these results (not waiting)."""
         self._directory = directory
         shares = list(self.shares)
-        if self._early is None:  # no start_early: the first process draws those figures too
+        if not self._early:  # no start_early: the first process draws those figures too
             shares[0] = EARLY + shares[0]
+        self._scratch_in(Path(directory).absolute().parent)
         for connection, names in zip(self._connections, shares, strict=True):
-            try:
-                connection.send((report, arrays, str(directory), names))
-            except OSError as error:
-                raise FigureProcessError(f"a figure process died: {error!r}") from None
-            self._pending.append(connection)
+            self._hand_over(connection, report, arrays, directory, names)
+
+    def _scratch_in(self, parent: Path) -> Path:
+        """The directory of our own (made in ``parent`` the first time)."""
+        if self._scratch is None:
+            parent.mkdir(parents=True, exist_ok=True)
+            self._scratch = Path(tempfile.mkdtemp(prefix=".dynnet-figures-", dir=parent))
+        return self._scratch
+
+    def _hand_over(self, connection, report: dict, arrays: dict, directory: Path, names) -> None:
+        """Send ``connection``'s process a job: draw ``names`` from ``report`` and ``arrays``
+        (written to a file in the scratch directory: the message itself is small) into
+        ``directory``."""
+        self._jobs += 1
+        file = self._scratch / f"job-{self._jobs}.pickle"
+        with open(file, "wb") as stored:
+            pickle.dump((report, arrays), stored, protocol=pickle.HIGHEST_PROTOCOL)
+        try:
+            connection.send((str(file), str(directory), names))
+        except OSError as error:
+            raise FigureProcessError(f"a figure process died: {error!r}") from None
+        self._pending.append(connection)
 
     def wait(self) -> list[str]:
         """The file names written by the jobs :meth:`start` gave; raises
@@ -190,21 +210,23 @@ class ParallelFigures:
             if reply[0] != "ok":
                 raise FigureProcessError(f"drawing the figures failed: {reply[1]}\n{reply[2]}")
             written.extend(reply[1])
-        if self._early is not None:  # drawn before the directory existed: moved into it
+        if self._early:  # drawn before the directory existed: moved into it
             for name in EARLY:
-                os.replace(self._early / name, Path(self._directory) / name)
-            shutil.rmtree(self._early, ignore_errors=True)
-            self._early = None
+                os.replace(self._scratch / name, Path(self._directory) / name)
+        self._remove_scratch()
         return sorted(written)
+
+    def _remove_scratch(self) -> None:
+        if self._scratch is not None:
+            shutil.rmtree(self._scratch, ignore_errors=True)
+        self._scratch, self._early = None, False
 
     def close(self) -> None:
         """Stop the processes: at once if they are still drawing (a failed or interrupted write
         is being cleaned up), else when they have read the stop."""
         drawing = bool(self._pending)
         self._pending = []
-        if self._early is not None:
-            shutil.rmtree(self._early, ignore_errors=True)
-            self._early = None
+        self._remove_scratch()
         if drawing:  # both, at once: nothing more may be written into the directory
             try:
                 os.killpg(self._process.pid, signal.SIGKILL)

@@ -281,10 +281,12 @@ def _figure_writer(args):
     possible; else True (drawn in this process at the end) or False (``--no-figures``)."""
     import contextlib
 
+    if args.no_figures:
+        return contextlib.nullcontext(False)
     from dynnet.drawing import parallel
 
-    if args.no_figures or not parallel.available():
-        return contextlib.nullcontext(not args.no_figures)
+    if not parallel.available():
+        return contextlib.nullcontext(True)
     return parallel.ParallelFigures()
 
 

@@ -42,7 +42,7 @@ def _state(data) -> dict:
             "names": tuple(data.names),
             "internal_edges": np.asarray(data.internal_edges).reshape(-1, 2),
             "correspondences": np.asarray(corr.pairs()).reshape(-1, 2),
-            "chi3": np.array([n.chi3 for n in data.nodes], dtype=np.int64),
+            "chi3": data._counters(),  # without building the network's graph
         }
     res = as_results(data)
     return {

@@ -80,10 +80,13 @@ fixed = "z >= 45.0"
 """
 
 
-def _environment(tree: str, before: Path | None) -> dict:
+def _environment(tree: str, before: Path | None, work: Path) -> dict:
+    """The environment of a child importing ``tree``'s dynnet; it runs in ``work`` (a child's
+    current directory comes first on ``python -c``'s path: not a source tree's)."""
     env = dict(os.environ)
     source = ROOT if tree == "after" else before
     env["PYTHONPATH"] = os.pathsep.join(filter(None, [str(source), env.get("PYTHONPATH")]))
+    env["BENCH_CWD"] = str(work)
     return env
 
 
@@ -120,7 +123,9 @@ def commands(work: Path, args) -> dict[str, tuple[list[str], tuple[int, ...]]]:
 def timed(argv: list[str], accepted: tuple[int, ...], env: dict) -> tuple[float, float]:
     """``(wall s, peak RSS MB)`` of one run of ``argv`` (``os.wait4``: this child's own peak)."""
     start = time.perf_counter()
-    proc = subprocess.Popen(argv, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    proc = subprocess.Popen(
+        argv, env=env, cwd=env["BENCH_CWD"], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE
+    )
     stderr = proc.stderr.read()
     _, status, usage = os.wait4(proc.pid, 0)
     wall = time.perf_counter() - start
@@ -142,7 +147,9 @@ def timing_table(args, work: Path) -> list[str]:
             argv, accepted = table[name]
             for tree in trees:
                 shutil.rmtree(work / "out", ignore_errors=True)
-                runs[name, tree].append(timed(argv, accepted, _environment(tree, args.before)))
+                runs[name, tree].append(
+                    timed(argv, accepted, _environment(tree, args.before, work))
+                )
     head = "| command | " + " | ".join(f"{t} median s" for t in trees)
     rule = "|---|" + "---:|" * len(trees)
     if len(trees) == 2:
@@ -167,7 +174,9 @@ def importtime(argv: list[str], env: dict, count: int) -> list[tuple[float, str]
     """The ``count`` largest cumulative imports of ``argv``: packages where first imported (at
     any depth) and dynnet's own modules."""
     command = [sys.executable, "-X", "importtime", *argv]
-    proc = subprocess.run(command, env=env, capture_output=True, text=True, check=False)
+    proc = subprocess.run(
+        command, env=env, cwd=env["BENCH_CWD"], capture_output=True, text=True, check=False
+    )
     rows = []
     for line in proc.stderr.splitlines():
         match = re.match(r"import time:\s+(\d+) \|\s+(\d+) \|( *)(\S+)", line)
@@ -187,7 +196,7 @@ def importtime_lines(args, work: Path) -> list[str]:
     lines = []
     for label, argv in cases.items():
         for tree in trees:
-            rows = importtime(argv, _environment(tree, args.before), 12)
+            rows = importtime(argv, _environment(tree, args.before, work), 12)
             lines += ["", f"largest imports of `{label}` ({tree}; -X importtime, cumulative s):",
                       "", "| cumulative s | module |", "|---:|---|"]  # fmt: skip
             lines += [f"| {t:.3f} | {name} |" for t, name in rows]
@@ -202,8 +211,8 @@ def profile_lines(args, work: Path, count: int = 25) -> list[str]:
         shutil.rmtree(work / "out", ignore_errors=True)
         argv = [sys.executable, "-m", "cProfile", "-o", str(stats_file), "-m", "dynnet", "run",
                 "paper", "--out", str(work / "out"), "--quiet"]  # fmt: skip
-        subprocess.run(argv, env=_environment(tree, args.before), check=True,
-                       capture_output=True)  # fmt: skip
+        env = _environment(tree, args.before, work)
+        subprocess.run(argv, env=env, cwd=work, check=True, capture_output=True)
         for order in ("cumulative", "tottime"):
             stream = io.StringIO()
             stats = pstats.Stats(str(stats_file), stream=stream)

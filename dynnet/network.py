@@ -207,7 +207,7 @@ class DynamicNetwork(Inspectable):
 
     def _build(self) -> None:
         """Make the :class:`~dynnet.nodes.Node` objects and the graph of their edges, with the
-        state :meth:`show` was given."""
+        state :meth:`_show` was given."""
         import networkx as nx
 
         object_index, status = self.object_index, self.status

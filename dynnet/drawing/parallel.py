@@ -6,7 +6,7 @@ a process when it is made, once the input is checked: it imports matplotlib and 
 code while the main process builds and solves, and forks a second one from itself (the imports
 paid once). Each draws its share of :data:`~dynnet.drawing.FIGURE_FILES` when
 :meth:`~ParallelFigures.start` hands it the finished results, while the main process writes the
-rest of the results directory. A job travels as a file (a pipe holds 64 kB: sending the arrays
+rest of the results directory. A job's arrays travel as a file (a pipe holds 64 kB: sending them
 through it would wait until the process, perhaps still drawing, reads them). The files are the
 same bytes as :func:`~dynnet.drawing.write_figures` writes in one process.
 
@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import multiprocessing
 import os
-import pickle
 import shutil
 import signal
 import sys
@@ -108,12 +107,12 @@ def _serve(connection) -> None:
             return
         if job is None:
             return
-        file, directory, names = job
+        report, file, directory, names = job
         try:
             if not Path(directory).is_dir():
                 raise FileNotFoundError(f"{directory}: the results directory is gone")
-            with open(file, "rb") as stored:  # written by ParallelFigures._hand_over
-                report, arrays = pickle.load(stored)
+            with np.load(file, allow_pickle=False) as stored:  # ParallelFigures._hand_over's
+                arrays = {name: stored[name] for name in stored.files}
             data = Results(report=report, arrays=arrays, meshes={}, directory=Path(directory))
             written = figures.write_figures(data, directory, names)
             connection.send(("ok", sorted(written)))
@@ -163,7 +162,7 @@ class ParallelFigures:
         }
         early["positions"] = early["rest_positions"]
         scratch = self._scratch_in(Path(directory))
-        self._hand_over(self._connections[0], {}, early, scratch, EARLY)
+        self._send(self._connections[0], ({}, self._arrays_file(early), str(scratch), EARLY))
         self._early = True
 
     def start(self, report: dict, arrays: dict, directory: Path) -> None:
@@ -173,8 +172,9 @@ class ParallelFigures:
         if not self._early:  # no start_early: the first process draws those figures too
             shares[0] = EARLY + shares[0]
         self._scratch_in(Path(directory).absolute().parent)
+        file = self._arrays_file(arrays)
         for connection, names in zip(self._connections, shares, strict=True):
-            self._hand_over(connection, report, arrays, directory, names)
+            self._send(connection, (report, file, str(directory), names))
 
     def _scratch_in(self, parent: Path) -> Path:
         """The directory of our own (made in ``parent`` the first time)."""
@@ -183,16 +183,18 @@ class ParallelFigures:
             self._scratch = Path(tempfile.mkdtemp(prefix=".dynnet-figures-", dir=parent))
         return self._scratch
 
-    def _hand_over(self, connection, report: dict, arrays: dict, directory: Path, names) -> None:
-        """Send ``connection``'s process a job: draw ``names`` from ``report`` and ``arrays``
-        (written to a file in the scratch directory: the message itself is small) into
-        ``directory``."""
+    def _arrays_file(self, arrays: dict) -> str:
+        """``arrays`` written to a new file in the scratch directory (a job names it: the
+        message itself stays small)."""
         self._jobs += 1
-        file = self._scratch / f"job-{self._jobs}.pickle"
-        with open(file, "wb") as stored:
-            pickle.dump((report, arrays), stored, protocol=pickle.HIGHEST_PROTOCOL)
+        file = self._scratch / f"arrays-{self._jobs}.npz"
+        np.savez(file, **arrays)
+        return str(file)
+
+    def _send(self, connection, job: tuple) -> None:
+        """Send ``connection``'s process ``job``: ``(report, arrays file, directory, names)``."""
         try:
-            connection.send((str(file), str(directory), names))
+            connection.send(job)
         except OSError as error:
             raise FigureProcessError(f"a figure process died: {error!r}") from None
         self._pending.append(connection)

@@ -18,15 +18,19 @@
 when the run finished (converged or not: the report says which), 2 on bad input, with one line
 ``dynnet: error: ...`` on stderr (``--debug`` shows the traceback), 1 on an internal error, 3 when
 ``--require-converged`` is given and the run did not converge (``converged`` means certified:
-an ``uncertified``, ``stalled``, ``max_rounds`` or ``diverged`` run exits 3), 130 / 143 on SIGINT / SIGTERM
-after writing a checkpoint that ``--resume DIR`` continues (docs/interruption.md).
+an ``uncertified``, ``stalled``, ``max_rounds`` or ``diverged`` run exits 3), 130 / 143 on
+SIGINT / SIGTERM after writing a checkpoint that ``--resume DIR`` continues
+(docs/interruption.md).
+
+Until a command runs, this module imports only what the parser needs (the engine names, the
+export formats and the checkpoint's constants, none of which imports numpy), so ``dynnet --help``
+and an error in the arguments answer at once.
 """
 
 from __future__ import annotations
 
 import argparse
 import importlib.util
-import inspect
 import math
 import signal
 import sys
@@ -55,15 +59,17 @@ class _Parser(argparse.ArgumentParser):
 
 
 def _run_accepts(name: str) -> bool:
+    import inspect
+
     from dynnet.scheduler import run
 
     return name in inspect.signature(run).parameters
 
 
 def _engine_names() -> list[str]:
-    from dynnet.scheduler import engine_names
+    from dynnet.engines import ENGINE_NAMES
 
-    return list(engine_names())
+    return list(ENGINE_NAMES)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -240,7 +246,6 @@ def _resume_target(args):
 
 
 def _command_run(args, stdout, stderr) -> int:
-    from dynnet.results import check_out_dir
     from dynnet.scenarios import load_scenario
 
     if not args.no_figures and importlib.util.find_spec("matplotlib") is None:
@@ -263,12 +268,15 @@ def _command_run(args, stdout, stderr) -> int:
     if settings["engine"] == "direct" and (saved is not None or every):
         raise _UsageError("--engine direct solves the equilibrium without rounds: there is "
                           "nothing to checkpoint or resume")  # fmt: skip
+    from dynnet.results import check_out_dir
+
     check_out_dir(out)
     from dynnet.diagnostics import SetupWarning
 
-    with warnings.catch_warnings():  # printed below in the command's own words
+    # after the checks: bad input costs no process and no import of numpy
+    with warnings.catch_warnings():  # the setup warnings are printed below in the command's words
         warnings.simplefilter("ignore", SetupWarning)
-        with _figure_writer(args) as figures:  # after the checks: bad input costs no process
+        with _blas_threads(), _figure_writer(args) as figures:
             return _solve(args, stdout, stderr, scenario, settings, out, saved, figures)
 
 
@@ -278,10 +286,12 @@ def _figure_writer(args):
     possible; else True (drawn in this process at the end) or False (``--no-figures``)."""
     import contextlib
 
+    if args.no_figures:
+        return contextlib.nullcontext(False)
     from dynnet.drawing import parallel
 
-    if args.no_figures or not parallel.available():
-        return contextlib.nullcontext(not args.no_figures)
+    if not parallel.available():
+        return contextlib.nullcontext(True)
     return parallel.ParallelFigures()
 
 
@@ -482,8 +492,7 @@ def main(argv: Sequence[str] | None = None, *, stdout=None, stderr=None) -> int:
         args = build_parser().parse_args(argv)
         debug = args.debug
         if args.command == "run":
-            with _blas_threads():
-                return _command_run(args, stdout, stderr)
+            return _command_run(args, stdout, stderr)
         if args.command == "plot":
             return _command_plot(args, stdout)
         if args.command == "view":
@@ -526,13 +535,16 @@ def _blas_threads():
     """One BLAS thread for the run unless the environment sets a number (``OMP_NUM_THREADS``,
     ``OPENBLAS_NUM_THREADS``, ``MKL_NUM_THREADS``): the rounds' products are small and tall, and
     on 2 cores a second BLAS thread made them slower, never faster (a direct solve of the paper's
-    scene took 2.6 s with it and 0.35 s without, benchmarks/README.md)."""
+    scene took 2.6 s with it and 0.35 s without, benchmarks/README.md). threadpoolctl limits
+    the libraries loaded when it is called: numpy's and scipy's BLAS are loaded first."""
     import contextlib
     import os
 
     names = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
     if any(os.environ.get(name) for name in names):
         return contextlib.nullcontext()
+    import numpy  # noqa: F401 - loads numpy's BLAS
+    import scipy.linalg  # noqa: F401 - loads scipy's
     from threadpoolctl import threadpool_limits
 
     return threadpool_limits(limits=1, user_api="blas")

@@ -5,7 +5,8 @@ The format is documented in ``docs/scenario-format.md``. A scenario is parsed wi
 parsed by :func:`dynnet.meshes.fixed_mask`'s regular expression, detectors are looked up in
 :data:`DETECTOR_KINDS`, solver keys are checked against :func:`dynnet.run`'s signature). Every
 error is a :class:`dynnet.errors.InputError` naming the key path (``objects[1].material.k``), the
-value and the rule.
+value and the rule. numpy, the meshes and the materials are imported where a scenario needs
+them, so an error in a file (or a missing one) is reported without them.
 """
 
 from __future__ import annotations
@@ -21,12 +22,14 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
-from typing import Any
-
-import numpy as np
+from typing import TYPE_CHECKING, Any
 
 from dynnet.errors import InputError, InputTypeError
-from dynnet.material import Material
+
+if TYPE_CHECKING:
+    import numpy as np
+
+    from dynnet.material import Material
 
 __all__ = [
     "DETECTOR_KINDS",
@@ -404,6 +407,8 @@ def _rotation_matrix(axis: tuple[float, float, float], degrees: float) -> np.nda
     """The rotation by ``degrees`` about the unit ``axis`` (right-handed, Rodrigues' formula);
     entries below 1e-15 in magnitude are set to 0, so quarter turns permute coordinates
     exactly."""
+    import numpy as np
+
     x, y, z = axis
     angle = math.radians(degrees)
     c, s, t = math.cos(angle), math.sin(angle), 1.0 - math.cos(angle)
@@ -449,7 +454,7 @@ def _check_mesh(value: object, path: str, base_dir: Path | None) -> tuple[dict, 
 
 
 def _check_fixed(value: object, path: str):
-    from dynnet.meshes import _check_fixed_spec
+    from dynnet.regions import check_spec
 
     if isinstance(value, str):
         spec = value
@@ -460,12 +465,14 @@ def _check_fixed(value: object, path: str):
     ):
         if any(v < 0 for v in value):
             raise _fail(path, value, "node indices must be >= 0")
+        import numpy as np
+
         spec = np.asarray(value, dtype=np.int64)
     else:
         raise _fail(path, value, 'must be "all", "none", a half-space such as "z >= 45", a list '
                     "of half-spaces, or a list of node indices")  # fmt: skip
     try:
-        _check_fixed_spec(spec)
+        check_spec(spec)
     except InputError as error:
         raise type(error)(f"{path}: {error}") from None
     return spec
@@ -519,6 +526,8 @@ def _check_object(value: object, i: int, base_dir: Path | None) -> ObjectSpec:
     force = _vector(table["force"], f"{path}.force") if "force" in table else None
     rotation = _check_rotation(table["rotation"], f"{path}.rotation") if "rotation" in table \
         else None  # fmt: skip
+    from dynnet.material import Material
+
     return ObjectSpec(name, mesh, mesh_file, translation, Material(k, h), fixed, interior, rule,
                       force, rotation)  # fmt: skip
 
@@ -551,6 +560,7 @@ def _load_mesh(spec: ObjectSpec, path: str, repair: bool = False) -> tuple[Any, 
 def _rotated(mesh, rotation: tuple[tuple[float, float, float], float] | None):
     """``mesh`` turned by the object's ``rotation`` about its own origin (vertex and face
     order kept), or ``mesh`` itself without one."""
+    import numpy as np
     import trimesh
 
     if rotation is None:
@@ -581,6 +591,7 @@ def _primitive_size(mesh: dict) -> tuple[int, int, float, float]:
 
 def _read_mesh_file(spec: ObjectSpec, path: str):
     """The file mesh as it is in the file (no processing: the vertex order is kept)."""
+    import numpy as np
     import trimesh
 
     try:
@@ -638,12 +649,12 @@ def _tidy(x: float) -> float:
 def _shifted_fixed(value: Any, shift: list[float]) -> Any:
     """A ``fixed`` value with its half-spaces moved by ``shift``; "all", "none" and node
     indices unchanged."""
-    from dynnet.meshes import _parse_half_space
+    from dynnet.regions import parse_half_space
 
     def move(spec: str) -> str:
         if spec.strip().lower() in ("all", "none"):
             return spec
-        axis, op, bound = _parse_half_space(spec)
+        axis, op, bound = parse_half_space(spec)
         return f"{'xyz'[axis]} {op} {_tidy(bound + shift[axis])!r}"
 
     if isinstance(value, str):
@@ -883,6 +894,8 @@ class Scenario:
         """``s(v,in)`` (section 2.8) of every node from the objects' ``force``, or None."""
         if all(spec.force is None for spec in self.objects):
             return None
+        import numpy as np
+
         bodies = self.bodies() if bodies is None else bodies
         rows = [
             np.tile(np.asarray(spec.force or (0.0, 0.0, 0.0)), (body.n_nodes, 1))
@@ -944,6 +957,8 @@ class Scenario:
 
 def _empty_fixed_regions(specs, bodies) -> list[str]:
     """A warning (:mod:`dynnet.diagnostics`) for every fixed region that matches no node."""
+    import numpy as np
+
     from dynnet import diagnostics
     from dynnet.meshes import fixed_mask
 
@@ -956,8 +971,9 @@ def _empty_fixed_regions(specs, bodies) -> list[str]:
             points = np.vstack([points, body.interior])
         if not fixed_mask(points, spec.fixed).any():
             lo, hi = points.min(axis=0), points.max(axis=0)
-            span = ", ".join(f"{axis} {a:.4g} .. {b:.4g}" for axis, a, b in zip("xyz", lo, hi,
-                                                                                strict=True))
+            span = ", ".join(
+                f"{axis} {a:.4g} .. {b:.4g}" for axis, a, b in zip("xyz", lo, hi, strict=True)
+            )
             diagnostics.warn(
                 f"objects[{i}].fixed = {spec.fixed!r} matches no node of {spec.name!r} (its "
                 f"nodes span {span}): nothing of it is fixed",

@@ -323,7 +323,8 @@ def test_gaps_are_negative_exactly_for_the_inside_vertices(fast):
 
 
 @pytest.mark.parametrize("fast", [True, False])
-def test_normals_are_unit_and_outward(fast):
+def test_normals_are_unit_outward_and_the_gaps_gradient(fast):
+    features = set()
     for seed in range(4):
         _, meshes = random_scene(seed)
         x, topology = scene(meshes)
@@ -335,10 +336,21 @@ def test_normals_are_unit_and_outward(fast):
         centres = np.array([x[topology.object_index == b].mean(axis=0) for b in body])
         away = np.einsum("ij,ij->i", found.normals, corners.mean(axis=1) - centres)
         assert np.all(away > 0)
-        # and the normal is the triangle's: perpendicular to its edges
+        # n = sign (x - c) / |x - c| and g = sign |x - c|: g = n . (x - c) = +-distance
+        targets, weights = found.padded()
+        offset = x[found.vertices] - np.einsum("rk,rkx->rx", weights, x[targets])
+        np.testing.assert_allclose(np.einsum("ij,ij->i", found.normals, offset), found.gaps,
+                                   rtol=0, atol=1e-12)  # fmt: skip
+        np.testing.assert_allclose(np.abs(found.gaps), np.linalg.norm(offset, axis=1), rtol=0,
+                                   atol=1e-12)  # fmt: skip
+        # where the point is in a face's interior, the normal is the triangle's
+        interior = np.all(found.weights.reshape(-1, 3) > 1e-9, axis=1)
+        features |= set(interior.tolist())
         for k in (1, 2):
-            edge = corners[:, k] - corners[:, 0]
-            np.testing.assert_allclose(np.einsum("ij,ij->i", found.normals, edge), 0, atol=1e-9)
+            edge = corners[interior, k] - corners[interior, 0]
+            np.testing.assert_allclose(np.einsum("ij,ij->i", found.normals[interior], edge), 0,
+                                       atol=1e-9)  # fmt: skip
+    assert features == {True, False}  # face interiors, and edges or corners
 
 
 @pytest.mark.parametrize("fast", [True, False])
@@ -383,30 +395,183 @@ def test_three_objects_one_row_per_vertex_the_smaller_gap_wins(fast):
     assert hits > 0  # some vertex was near two objects
 
 
+def _probe(mesh, points):
+    """A scene of ``mesh`` (object 0) and the ``points`` (object 1, no faces)."""
+    points = np.asarray(points, dtype=float).reshape(-1, 3)
+    x, topology = scene([(mesh.vertices, mesh.faces), (points, np.zeros((0, 3), dtype=np.int64))])
+    return x, topology, len(mesh.vertices) + np.arange(len(points))
+
+
 @pytest.mark.parametrize("fast", [True, False])
-def test_hysteresis_keeps_the_old_triangle_within_it_and_switches_beyond(fast):
-    """A vertex 0.1 below a flat grid face: last round's triangle was a neighbour of the closest."""
+def test_hysteresis_keeps_the_old_face_within_it_and_switches_beyond(fast):
+    """A vertex inside a box near its edge x = z = 1: 0.1 from the side, 0.15 from the top. Last
+    round's triangle was the top one above it (its closest point in its interior)."""
     box = subdivided_box(2.0, 4)  # spacing 0.5
-    point = np.array([[0.1, 0.2, 0.9]])
-    x, topology = scene([(box.vertices, box.faces), (point, np.zeros((0, 3), dtype=np.int64))])
-    v = len(box.vertices)
-    d, closest_face, _ = point_mesh_distance(point, box.vertices, box.faces)
-    single = np.array([point_mesh_distance(point, box.vertices, box.faces[[f]])[0][0]
+    x, topology, (v,) = _probe(box, [0.9, 0.2, 0.85])
+    d, closest_face, _ = point_mesh_distance(x[[v]], box.vertices, box.faces)
+    assert d[0] == pytest.approx(0.1)
+    above = [f for f in range(len(box.faces))
+             if point_mesh_distance(x[[v]], box.vertices, box.faces[[f]])[0][0]
+             == pytest.approx(0.15)]  # fmt: skip
+    assert len(above) == 1
+    old = above[0]
+    previous = Correspondences.on_triangles([v], box.faces[[old]], [[1 / 3, 1 / 3, 1 / 3]], [old],
+                                            [[0.0, 0.0, 1.0]], [-0.15])  # fmt: skip
+    for h, face, gap, normal in ((0.0505, old, -0.15, [0, 0, 1]),
+                                 (0.0495, int(closest_face[0]), -0.1, [1, 0, 0])):  # fmt: skip
+        found = SurfacePointDetector(0.0, h, fast=fast)(x, topology, previous)
+        assert found.faces.tolist() == [face]
+        assert found.gaps[0] == pytest.approx(gap, abs=1e-12)
+        np.testing.assert_allclose(found.normals[0], normal, atol=1e-12)
+    # without previous the closest triangle
+    found = SurfacePointDetector(0.0, 0.0505, fast=fast)(x, topology)
+    assert found.faces.tolist() == [int(closest_face[0])]
+
+
+@pytest.mark.parametrize("fast", [True, False])
+def test_hysteresis_lets_go_of_a_triangle_the_vertex_slid_off(fast):
+    """A vertex 0.1 below a flat grid face, last round's triangle a neighbour of the one above it:
+    its closest point is on its border, so the vertex moved on (one and the same plane contact)
+    and the closest triangle is taken, however large the hysteresis."""
+    box = subdivided_box(2.0, 4)
+    x, topology, (v,) = _probe(box, [0.1, 0.2, 0.9])
+    d, closest_face, _ = point_mesh_distance(x[[v]], box.vertices, box.faces)
+    single = np.array([point_mesh_distance(x[[v]], box.vertices, box.faces[[f]])[0][0]
                        for f in range(len(box.faces))])  # fmt: skip
-    # a neighbouring triangle of the same (top) face, farther than the closest
     top = np.flatnonzero(np.all(np.isclose(box.vertices[box.faces][:, :, 2], 1.0), axis=1))
-    others = top[(single[top] > d[0] + 0.05) & (single[top] < d[0] + 0.4)]
-    old = int(others[0])
-    extra = single[old] - d[0]
+    old = int(top[(single[top] > d[0] + 0.05) & (single[top] < d[0] + 0.4)][0])
     previous = Correspondences.on_triangles([v], box.faces[[old]], [[1 / 3, 1 / 3, 1 / 3]], [old],
                                             [[0.0, 0.0, 1.0]], [-0.1])  # fmt: skip
-    for h, expected in ((extra * 1.01, old), (extra * 0.99, int(closest_face[0]))):
-        found = SurfacePointDetector(0.0, h, fast=fast)(x, topology, previous)
-        assert found.faces.tolist() == [expected]
-        assert found.gaps[0] == pytest.approx(-0.1, abs=1e-12)  # both in the plane z = 1
-    # without previous the closest triangle
-    found = SurfacePointDetector(0.0, extra * 1.01, fast=fast)(x, topology)
+    found = SurfacePointDetector(0.0, 1.0, fast=fast)(x, topology, previous)
     assert found.faces.tolist() == [int(closest_face[0])]
+    assert found.gaps[0] == pytest.approx(-0.1, abs=1e-12)
+    np.testing.assert_allclose(found.normals[0], [0, 0, 1], atol=1e-12)
+
+
+# --- closest features: edges and corners ---------------------------------------------------------
+
+
+def _wedge():
+    """A prism along y whose edge along the top, x = 0, z = sqrt(3), is 60 degrees sharp (the
+    faces' normals 120 degrees apart): a point near one face's side of the edge's region is more
+    than 90 degrees from the other face's normal."""
+    import trimesh
+
+    h = np.sqrt(3.0)
+    section = [(-1.0, 0.0), (1.0, 0.0), (0.0, h)]
+    vertices = [(px, y, pz) for y in (-2.0, 2.0) for px, pz in section]
+    faces = [(0, 1, 2), (3, 5, 4), (0, 3, 4), (0, 4, 1), (1, 4, 5), (1, 5, 2), (2, 5, 3),
+             (2, 3, 0)]  # fmt: skip
+    mesh = trimesh.Trimesh(vertices, faces, process=False)
+    mesh.fix_normals()
+    assert mesh.is_watertight and mesh.volume > 0
+    return mesh
+
+
+@pytest.mark.parametrize("fast", [True, False])
+def test_outside_a_sharp_edge_the_gap_is_positive_along_x_minus_c(fast):
+    mesh = _wedge()
+    apex = np.array([0.0, 0.3, np.sqrt(3.0)])
+    # the faces' outward normals at the edge: (+-sqrt(3), 0, 1) / 2; points in the edge's region,
+    # at 0.2, in directions from one face's normal to the other's
+    n_right, n_left = np.array([np.sqrt(3), 0, 1]) / 2, np.array([-np.sqrt(3), 0, 1]) / 2
+    turns = np.linspace(0.02, 0.98, 9)
+    directions = [(1 - t) * n_right + t * n_left for t in turns]
+    directions = np.array([u / np.linalg.norm(u) for u in directions])
+    x, topology, probes = _probe(mesh, apex + 0.2 * directions)
+    found = SurfacePointDetector(0.5, fast=fast)(x, topology)
+    assert found.vertices.tolist() == probes.tolist()
+    np.testing.assert_allclose(found.gaps, 0.2, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(found.normals, directions, rtol=0, atol=1e-12)
+    # a single face's normal would make some of these gaps negative (the old rule)
+    tri = x[topology.faces[found.faces]]
+    face_normals = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    face_normals /= np.linalg.norm(face_normals, axis=1)[:, None]
+    assert np.any(np.einsum("ij,ij->i", face_normals, 0.2 * directions) < 0)
+
+
+@pytest.mark.parametrize("fast", [True, False])
+def test_inside_near_an_edge_the_gap_is_minus_the_depth_along_the_face_normal(fast):
+    box = subdivided_box(2.0, 4)
+    points = [[0.95, 0.2, 0.9], [0.9, 0.2, 0.95], [0.97, -0.3, 0.97]]
+    x, topology, probes = _probe(box, points)
+    for band in (0.0, 0.5):
+        found = SurfacePointDetector(band, fast=fast)(x, topology)
+        assert found.vertices.tolist() == probes.tolist()
+        np.testing.assert_allclose(found.gaps, [-0.05, -0.05, -0.03], rtol=0, atol=1e-12)
+        np.testing.assert_allclose(found.normals[:2], [[1, 0, 0], [0, 0, 1]], atol=1e-12)
+        # on the bisector (the medial axis) two faces are equally close, not the edge: one of
+        # their normals (the smaller face index), never a blend
+        assert min(np.abs(found.normals[2] - [1, 0, 0]).max(),
+                   np.abs(found.normals[2] - [0, 0, 1]).max()) < 1e-12  # fmt: skip
+
+
+@pytest.mark.parametrize("fast", [True, False])
+def test_corners_outside_a_box_corner_and_a_sharp_apex(fast):
+    box = subdivided_box(2.0, 2)
+    offset = np.array([0.1, 0.2, 0.3])
+    x, topology, probes = _probe(box, [1.0 + offset, -1.0 - offset])
+    found = SurfacePointDetector(0.5, fast=fast)(x, topology)
+    assert found.vertices.tolist() == probes.tolist()
+    np.testing.assert_allclose(found.gaps, np.linalg.norm(offset), rtol=0, atol=1e-12)
+    unit = offset / np.linalg.norm(offset)
+    np.testing.assert_allclose(found.normals, [unit, -unit], atol=1e-12)
+    assert np.all(found.weights.reshape(-1, 3).max(axis=1) == 1.0)  # on a vertex
+    # the apex of a thin pyramid: its faces' normals more than 90 degrees from some directions
+    # of the apex's region
+    import trimesh
+
+    cone = trimesh.creation.cone(radius=0.3, height=2.0, sections=6)
+    tip = np.array([0.0, 0.0, 2.0])
+    up = [[0.0, 0.0, 1.0], [0.3, 0.0, 0.95], [0.0, -0.3, 0.95]]
+    up = np.array([u / np.linalg.norm(u) for u in up])
+    x, topology, probes = _probe(cone, tip + 0.1 * up)
+    found = SurfacePointDetector(0.5, fast=fast)(x, topology)
+    assert found.vertices.tolist() == probes.tolist()
+    np.testing.assert_allclose(found.gaps, 0.1, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(found.normals, up, atol=1e-12)
+    # a point just inside, below the tip: negative, pushed out toward the tip's pseudo-normal side
+    x, topology, probes = _probe(cone, tip - [0.0, 0.0, 0.05])
+    found = SurfacePointDetector(0.5, fast=fast)(x, topology)
+    assert found.gaps[0] < 0 and found.gaps[0] == pytest.approx(
+        -point_mesh_distance(x[probes], cone.vertices, cone.faces)[0][0], abs=1e-12
+    )
+
+
+@pytest.mark.parametrize("fast", [True, False])
+def test_on_the_surface_the_direction_is_the_features_pseudo_normal(fast):
+    box = subdivided_box(2.0, 2)
+    x, topology, probes = _probe(box, [[1.0, 1.0, 1.0], [1.0, 0.3, 1.0], [0.4, 0.3, 1.0]])
+    found = SurfacePointDetector(0.5, fast=fast)(x, topology)
+    np.testing.assert_allclose(found.gaps, 0.0, atol=1e-15)
+    expected = [np.ones(3) / np.sqrt(3), [1 / np.sqrt(2), 0, 1 / np.sqrt(2)], [0, 0, 1]]
+    np.testing.assert_allclose(found.normals, expected, atol=1e-12)
+
+
+@pytest.mark.parametrize("fast", [True, False])
+def test_the_direction_turns_continuously_around_an_edge_of_a_box(fast):
+    """A point moved in steps across the edge x = z = 1 of a box, 0.1 outside: over the top face
+    the normal is the top's, beside the side face the side's, and in between it turns with the
+    point; no step turns it more than the step seen from the edge (the old rule jumped 90 deg)."""
+    box = subdivided_box(2.0, 4)
+    step = 0.01
+    over = [(t, 0.2, 1.1) for t in np.arange(0.7, 1.1, step)]  # over the top, past the edge
+    down = [(1.1, 0.2, t) for t in np.arange(1.1, 0.7 - step / 2, -step)]  # down the side
+    path = np.array(over + down)
+    detector = SurfacePointDetector(0.3, 0.0, fast=fast)
+    normals, previous = [], None
+    for point in path:
+        x, topology, _ = _probe(box, point)
+        found = detector(x, topology, previous)
+        previous = found
+        normals.append(found.normals[0])
+    normals = np.array(normals)
+    np.testing.assert_allclose(normals[0], [0, 0, 1], atol=1e-12)
+    np.testing.assert_allclose(normals[-1], [1, 0, 0], atol=1e-12)
+    turn = np.arccos(np.clip(np.einsum("ij,ij->i", normals[1:], normals[:-1]), -1, 1))
+    # a step of 0.01 at 0.1 from the edge turns the direction by at most 0.01 / 0.1 rad
+    assert turn.max() <= step / 0.1 + 1e-9
+    assert turn.sum() == pytest.approx(np.pi / 2, abs=1e-9)
 
 
 def test_reference_with_library_closest_points_agrees_up_to_ties():

@@ -77,6 +77,18 @@ from dynnet.errors import require
 #: distance plus the vertex's largest coordinate (far above rounding, far below any real gap).
 TIE_TOLERANCE = 1e-9
 
+#: A closest point's barycentric weight at or below this counts as zero: the point lies on the
+#: triangle's edge opposite that corner, or (two of them) on its third corner. The point-triangle
+#: kernel gives exact zeros off the interior; this only absorbs rounding (a projection that lands
+#: on an edge), and misreading a point that near an edge changes neither the sign nor the
+#: direction of its contact (see :func:`_pseudo_normals`).
+FEATURE_TOLERANCE = 1e-9
+
+#: Below this distance to its closest point, relative to the triangle's longest edge, a vertex
+#: counts as on the surface: its contact direction is the feature's pseudo-normal instead of
+#: ``(x - c) / |x - c|``.
+DIRECTION_TOLERANCE = 1e-6
+
 #: Default skin, as a fraction of the median surface edge length.
 SKIN_FRACTION = 0.2
 
@@ -245,6 +257,7 @@ class SurfacePointDetector:
         self.fast = fast
         self.skin = None if skin is None else float(skin)
         self._static: _Static | None = None
+        self._adjacency: tuple[Topology, _Adjacency] | None = None
         self._epoch: _Epoch | None = None
         self.builds = 0
 
@@ -320,6 +333,7 @@ class SurfacePointDetector:
             topology.object_faces(0)  # raises the "needs faces" error
         positions = topology.check_positions(positions)
         keep_previous = self._keeps(previous)
+        adjacency = self._adjacency_for(topology)
         found = []
         for other in range(topology.n_objects):
             face_ids = np.flatnonzero(topology.face_object == other)
@@ -339,42 +353,58 @@ class SurfacePointDetector:
                 local = geometry.closest_points_on_triangles(points, positions, faces,
                                                              backend=closest)[0]  # fmt: skip
                 d2, bary = _closest_points(points, *_corners(positions, faces, local), True)
-            if keep_previous:
-                local, bary, d2 = self._keep_previous(candidates, points, positions, face_ids,
-                                                      previous, faces, local, bary, d2)  # fmt: skip
             a, b, c = _corners(positions, faces, local)
             near = bary[:, 0:1] * a + bary[:, 1:2] * b + bary[:, 2:3] * c
             within = d2 < self.band**2 if self.band > 0 else np.zeros(len(points), dtype=bool)
             inner = geometry.inside(points, positions, faces, backend=self.backend)
-            found.append(_rows(candidates, points, positions, faces, face_ids, local, bary, near,
-                               inner | within))  # fmt: skip
+            contact = inner | within
+            face = face_ids[local]
+            sign = np.zeros(len(points))
+            sign[contact] = _signs(positions, faces_all, adjacency, points[contact],
+                                   face[contact], bary[contact], near[contact],
+                                   (inner & ~within)[contact])  # fmt: skip
+            if keep_previous:
+                face, bary, near = self._keep_previous(candidates, points, positions, face_ids,
+                                                       previous, faces_all, face, bary, d2, near,
+                                                       sign, contact)  # fmt: skip
+            found.append(_rows(candidates, points, positions, faces_all, adjacency, face, bary,
+                               near, contact, sign))  # fmt: skip
         return _combine(found, faces_all)
+
+    def _adjacency_for(self, topology: Topology) -> _Adjacency:
+        """The topology's edge and vertex adjacency (:class:`_Adjacency`), built once."""
+        cached = self._adjacency
+        if cached is None or cached[0] is not topology:
+            faces = np.asarray(topology.faces, dtype=np.int64)
+            self._adjacency = cached = (topology, _adjacency(faces, topology.n_nodes))
+        return cached[1]
 
     def _keeps(self, previous) -> bool:
         return bool(
             self.hysteresis > 0 and previous is not None and previous.on_surface and len(previous)
         )
 
-    def _keep_previous(self, candidates, points, positions, face_ids, previous, faces, local,
-                       bary, d2):  # fmt: skip
-        """Where last round's triangle is within ``hysteresis`` of the closest, keep it."""
-        local, bary, d2 = local.copy(), bary.copy(), d2.copy()
+    def _keep_previous(self, candidates, points, positions, face_ids, previous, faces_all, face,
+                       bary, d2, near, sign, contact):  # fmt: skip
+        """The rows in ``contact`` whose last round's triangle :func:`_kept` keeps, on it."""
+        face, bary, near = face.copy(), bary.copy(), near.copy()
         row = np.searchsorted(previous.vertices, candidates)
         row = np.minimum(row, max(len(previous) - 1, 0))
-        had = (previous.vertices[row] == candidates) if len(previous) else row < 0
+        had = (previous.vertices[row] == candidates) & contact if len(previous) else row < 0
         old_face = previous.faces[row[had]]
         slot = np.searchsorted(face_ids, old_face)
         slot = np.minimum(slot, len(face_ids) - 1)
         same_object = face_ids[slot] == old_face
         rows = np.flatnonzero(had)[same_object]
         if rows.size == 0:
-            return local, bary, d2
-        old = slot[same_object]
-        old_d2, old_bary = _closest_points(points[rows], *_corners(positions, faces, old), True)
-        keep = np.sqrt(old_d2) <= np.sqrt(d2[rows]) + self.hysteresis
+            return face, bary, near
+        old = face_ids[slot[same_object]]
+        old_d2, old_bary = _closest_points(points[rows], *_corners(positions, faces_all, old), True)
+        keep, old_near = _kept(self.hysteresis, points[rows], positions, faces_all, old, old_bary,
+                               old_d2, d2[rows], sign[rows])  # fmt: skip
         r = rows[keep]
-        local[r], bary[r], d2[r] = old[keep], old_bary[keep], old_d2[keep]
-        return local, bary, d2
+        face[r], bary[r], near[r] = old[keep], old_bary[keep], old_near[keep]
+        return face, bary, near
 
     # --- the fast path ------------------------------------------------------------------------
 
@@ -671,12 +701,6 @@ class SurfacePointDetector:
         best[which] = dist[pick]
         best_face = m.f0.copy()
         best_face[which] = gface
-        if previous is not None and rows.size:
-            old_d2 = d2_all[at]
-            near = np.sqrt(old_d2) <= np.sqrt(d2[rows]) + self.hysteresis
-            keep = (old_face != gface[rows]) & near
-            r = rows[keep]
-            gface[r], bary[r], d2[r] = old_face[keep], bary_all[at[keep]], old_d2[keep]
         tri = [X[col[gface]] for col in columns]
         closest = bary[:, 0:1] * tri[0] + bary[:, 1:2] * tri[1] + bary[:, 2:3] * tri[2]
 
@@ -715,7 +739,21 @@ class SurfacePointDetector:
         chain.positions, chain.lower, chain.upper, chain.face = X.copy(), lower, best, best_face
         chain.status = status
         inner = status[which] == _INSIDE
-        rows = _rows(candidates, points, X, faces_all, None, gface, bary, closest, inner | within)
+        contact = inner | within
+        adjacency = self._adjacency_for(static.topology)
+        sign = np.zeros(which.size)
+        sign[contact] = _signs(X, faces_all, adjacency, points[contact], gface[contact],
+                               bary[contact], closest[contact],
+                               (inner & ~within)[contact])  # fmt: skip
+        if previous is not None and rows.size:
+            in_contact = contact[rows]
+            rows, old_face, at = rows[in_contact], old_face[in_contact], at[in_contact]
+            keep, old_near = _kept(self.hysteresis, points[rows], X, faces_all, old_face,
+                                   bary_all[at], d2_all[at], d2[rows], sign[rows])  # fmt: skip
+            r = rows[keep]
+            gface[r], bary[r], closest[r] = old_face[keep], bary_all[at[keep]], old_near[keep]
+        rows = _rows(candidates, points, X, faces_all, adjacency, gface, bary, closest, contact,
+                     sign)  # fmt: skip
         return _combine([rows], faces_all, unique=static.unique)
 
     def __repr__(self) -> str:
@@ -809,17 +847,194 @@ def _inside(body: _Body, X, vertices, distances, slack) -> np.ndarray:
     return result
 
 
-def _rows(candidates, points, positions, faces, face_ids, local, bary, closest, contact):
-    """The rows (vertex, face, weights, normal, gap) of the candidates in ``contact``."""
+def _rows(candidates, points, positions, faces_all, adjacency, face, bary, closest, contact,
+          sign):  # fmt: skip
+    """The rows (vertex, face, weights, normal, gap) of the candidates in ``contact``.
+
+    ``face``, ``bary``, ``closest``: each candidate's row triangle (global face id), its
+    barycentric weights and the point they give (the closest triangle, or last round's kept by
+    :func:`_kept`); ``sign``: :func:`_signs`. Direction and gap by :func:`_normals_and_gaps`.
+    """
     if not contact.any():
         return _empty_rows()
-    corners = faces[local[contact]]
-    a, b, c = positions[corners[:, 0]], positions[corners[:, 1]], positions[corners[:, 2]]
+    normal, gap = _normals_and_gaps(positions, faces_all, adjacency, points[contact],
+                                    face[contact], bary[contact], closest[contact],
+                                    sign[contact])  # fmt: skip
+    return candidates[contact], face[contact], bary[contact], normal, gap
+
+
+# --- closest features -------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, eq=False)
+class _Adjacency:
+    """Which faces meet at each edge and at each vertex of the surfaces (per topology).
+
+    Edges are the unordered corner pairs of the faces; a closed manifold surface has two faces at
+    every edge, an open one has one at its border (its pseudo-normal is then that face's normal).
+    """
+
+    edge_of: np.ndarray  # (f, 3) the edge opposite each corner of each face
+    edge_start: np.ndarray  # (e + 1,) offsets into edge_faces
+    edge_faces: np.ndarray  # the faces at each edge, edge by edge
+    vertex_start: np.ndarray  # (n + 1,) offsets into vertex_faces
+    vertex_faces: np.ndarray  # the faces at each vertex, vertex by vertex
+    vertex_corner: np.ndarray  # the vertex's corner (0, 1, 2) in each of those faces
+
+
+def _adjacency(faces: np.ndarray, n_nodes: int) -> _Adjacency:
+    """The edge -> faces and vertex -> faces tables of ``faces`` ``(f, 3)``."""
+    f = faces.shape[0]
+    # the edge opposite corner k joins the other two corners
+    pairs = np.stack([faces[:, [1, 2]], faces[:, [2, 0]], faces[:, [0, 1]]], axis=1)  # (f, 3, 2)
+    pairs = np.sort(pairs.reshape(-1, 2), axis=1)
+    unique, edge = np.unique(pairs, axis=0, return_inverse=True)
+    edge = edge.reshape(-1)
+    order = np.argsort(edge, kind="stable")
+    edge_start = np.searchsorted(edge[order], np.arange(unique.shape[0] + 1))
+    corner_face = np.repeat(np.arange(f, dtype=np.int64), 3)
+    nodes = faces.reshape(-1)
+    by_vertex = np.argsort(nodes, kind="stable")
+    vertex_start = np.searchsorted(nodes[by_vertex], np.arange(n_nodes + 1))
+    return _Adjacency(edge.reshape(f, 3), edge_start, corner_face[order], vertex_start,
+                      corner_face[by_vertex], np.tile(np.arange(3), f)[by_vertex])  # fmt: skip
+
+
+def _face_normals(positions: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """Unit outward normals of the triangles ``faces`` ``(m, 3)`` (zero for a degenerate one)."""
+    a, b, c = positions[faces[:, 0]], positions[faces[:, 1]], positions[faces[:, 2]]
     normal = _cross(b - a, c - a)
-    normal /= np.sqrt(_norm2(normal))[:, None]
-    gap = np.einsum("ij,ij->i", normal, points[contact] - closest[contact])
-    face = local[contact] if face_ids is None else face_ids[local[contact]]
-    return candidates[contact], face, bary[contact], normal, gap
+    length = np.sqrt(_norm2(normal))
+    return normal / np.where(length > 0, length, 1.0)[:, None]
+
+
+def _gather(start: np.ndarray, items: np.ndarray, keys: np.ndarray):
+    """The items ``items[start[k]:start[k + 1]]`` of every key, and the row each belongs to."""
+    first, count = start[keys], start[keys + 1] - start[keys]
+    owner = np.repeat(np.arange(keys.size), count)
+    at = np.repeat(first - np.cumsum(count) + count, count) + np.arange(int(count.sum()))
+    return owner, at
+
+
+def _pseudo_normals(positions, faces_all, adjacency: _Adjacency, face, bary) -> np.ndarray:
+    """The angle-weighted pseudo-normal (not normalised) of the feature each point lies on.
+
+    Baerentzen and Aanaes, "Signed distance computation using the angle weighted pseudonormal"
+    (IEEE TVCG 11(3), 2005): a point of face ``face`` with barycentric weights ``bary`` lies on
+    the face's interior (all weights above :data:`FEATURE_TOLERANCE`), on the edge opposite the
+    one corner whose weight is not (its pseudo-normal: the sum of the unit normals of the faces
+    at the edge, each weighted by its angle pi), or on the corner whose weight is the only one
+    above it (the sum of the unit normals of the faces at the vertex, each weighted by its angle
+    there, from the current positions). For a closed surface, the sign of that pseudo-normal
+    dotted with ``x - c``, ``c`` the closest point of ``x``, is the sign of ``x``'s signed
+    distance (their Theorem 1).
+    """
+    out = _face_normals(positions, faces_all[face])
+    on = bary > FEATURE_TOLERANCE  # (m, 3)
+    count = on.sum(axis=1)
+    edge_rows = np.flatnonzero(count == 2)
+    if edge_rows.size:
+        opposite = np.argmin(on[edge_rows], axis=1)
+        edge = adjacency.edge_of[face[edge_rows], opposite]
+        owner, at = _gather(adjacency.edge_start, adjacency.edge_faces, edge)
+        normals = _face_normals(positions, faces_all[adjacency.edge_faces[at]])
+        total = np.zeros((edge_rows.size, 3))
+        np.add.at(total, owner, normals)
+        out[edge_rows] = total
+    vertex_rows = np.flatnonzero(count == 1)
+    if vertex_rows.size:
+        corner = np.argmax(on[vertex_rows], axis=1)
+        vertex = faces_all[face[vertex_rows], corner]
+        owner, at = _gather(adjacency.vertex_start, adjacency.vertex_faces, vertex)
+        incident = faces_all[adjacency.vertex_faces[at]]
+        k = adjacency.vertex_corner[at]
+        rows = np.arange(at.size)
+        p = positions[incident[rows, k]]
+        u = positions[incident[rows, (k + 1) % 3]] - p
+        w = positions[incident[rows, (k + 2) % 3]] - p
+        cross = _cross(u, w)
+        area = np.sqrt(_norm2(cross))
+        angle = np.arctan2(area, np.einsum("ij,ij->i", u, w))
+        total = np.zeros((vertex_rows.size, 3))
+        np.add.at(total, owner, (angle / np.where(area > 0, area, 1.0))[:, None] * cross)
+        out[vertex_rows] = total
+    return out
+
+
+def _unit(vectors: np.ndarray, fallback: np.ndarray) -> np.ndarray:
+    """``vectors`` normalised; ``fallback`` (unit) where a vector is zero."""
+    length = np.sqrt(_norm2(vectors))
+    zero = length <= 0
+    unit = vectors / np.where(zero, 1.0, length)[:, None]
+    unit[zero] = fallback[zero]
+    return unit
+
+
+def _signs(positions, faces_all, adjacency, points, face, bary, closest, inside) -> np.ndarray:
+    """Each vertex's side of the other surface, -1 (inside) or +1, from its closest point.
+
+    -1 where the vertex is known to be inside (a contact beyond the band, found by the inside
+    test); else the sign of ``p . (x - c)``, ``c`` the closest point (face ``face``, weights
+    ``bary``) and ``p`` the angle-weighted pseudo-normal of its feature (:func:`_pseudo_normals`),
+    + on a tie (a vertex on the surface).
+    """
+    pseudo = _pseudo_normals(positions, faces_all, adjacency, face, bary)
+    outward = np.einsum("ij,ij->i", pseudo, points - closest) >= 0
+    return np.where(inside | ~outward, -1.0, 1.0)
+
+
+def _kept(hysteresis, points, positions, faces_all, old_face, old_bary, old_d2, d2, sign):
+    """Which vertices keep last round's triangle ``old_face`` (the hysteresis), and its point.
+
+    Kept while (1) its distance is within ``hysteresis`` of the closest one's (``d2``, squared),
+    (2) its closest point lies in its interior (every weight above :data:`FEATURE_TOLERANCE`):
+    then that point is a local closest point of the surface and ``x - c`` lies along the
+    triangle's normal, and (3) that normal agrees with the vertex's ``sign``,
+    ``sign n . (x - c) >= 0``. The kept contact is then that face's: direction its normal, gap
+    ``n . (x - c)``. A triangle whose closest point is on its border is not kept: the vertex has
+    moved off it, to a neighbour that meets it there (one and the same contact), or around an
+    edge or a corner (the closest feature's contact is the right one).
+    """
+    a, b, c = _corners(positions, faces_all, old_face)
+    near = old_bary[:, 0:1] * a + old_bary[:, 1:2] * b + old_bary[:, 2:3] * c
+    normal = _face_normals(positions, faces_all[old_face])
+    keep = (
+        (np.sqrt(old_d2) <= np.sqrt(d2) + hysteresis)
+        & np.all(old_bary > FEATURE_TOLERANCE, axis=1)
+        & (sign * np.einsum("ij,ij->i", normal, points - near) >= 0)
+    )
+    return keep, near
+
+
+def _normals_and_gaps(positions, faces_all, adjacency, points, face, bary, closest, sign):
+    """The contact direction and signed gap of each row (the closest-feature rule).
+
+    With ``s`` the vertex's side (:func:`_signs`) and ``c`` the row's point (the closest, or on
+    last round's triangle kept by :func:`_kept`):
+
+    * direction ``n = s (x - c) / |x - c|`` while ``|x - c|`` is above
+      :data:`DIRECTION_TOLERANCE` times the row triangle's longest edge; below, the normalised
+      pseudo-normal of ``c``'s feature (:func:`_pseudo_normals`; the face's normal where that is
+      zero);
+    * gap ``g = s |x - c|``, so ``g = n . (x - c)`` (up to the tolerance) and ``n`` is the
+      gradient of ``g`` in ``x``: both are continuous as ``x`` moves across an edge or around a
+      corner of the other surface, ``n`` is the face normal where ``c`` is in a face's interior,
+      and ``g > 0`` exactly outside.
+    """
+    diff = points - closest
+    distance = np.sqrt(_norm2(diff))
+    tri = positions[faces_all[face]]
+    sides = tri - tri[:, [1, 2, 0]]
+    longest = np.sqrt(np.einsum("rkx,rkx->rk", sides, sides).max(axis=1))
+    far = distance > DIRECTION_TOLERANCE * longest
+    normal = np.empty_like(diff)
+    normal[far] = (sign[far] / distance[far])[:, None] * diff[far]
+    near = np.flatnonzero(~far)
+    if near.size:
+        fallback = _face_normals(positions, faces_all[face[near]])
+        pseudo = _pseudo_normals(positions, faces_all, adjacency, face[near], bary[near])
+        normal[near] = _unit(pseudo, fallback)
+    return normal, sign * distance
 
 
 def _empty_rows():

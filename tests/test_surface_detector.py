@@ -118,12 +118,13 @@ def walk(rng, shape, calls, scale):
 
 
 @given(seed=st.integers(0, 2**32 - 1), band=st.sampled_from([0.0, 0.03, 0.15]),
-       hysteresis=st.sampled_from([0.0, 0.02, 0.2]))  # fmt: skip
-def test_fast_equals_reference_on_random_deformed_scenes(seed, band, hysteresis):
+       hysteresis=st.sampled_from([0.0, 0.02, 0.2]),
+       normals=st.sampled_from(["smooth", "feature"]))  # fmt: skip
+def test_fast_equals_reference_on_random_deformed_scenes(seed, band, hysteresis, normals):
     rng, meshes = random_scene(seed)
     x, topology = scene(meshes)
     steps = [np.zeros_like(x)] + walk(rng, x.shape, 4, 0.004)
-    fast, answers = run_both(x, topology, steps, band, hysteresis)
+    fast, answers = run_both(x, topology, steps, band, hysteresis, normals=normals)
     assert fast.builds >= 1
 
 
@@ -322,13 +323,14 @@ def test_gaps_are_negative_exactly_for_the_inside_vertices(fast):
         np.testing.assert_array_equal(found.gaps < 0, inside)
 
 
+@pytest.mark.parametrize("normals", ["smooth", "feature"])
 @pytest.mark.parametrize("fast", [True, False])
-def test_normals_are_unit_outward_and_the_gaps_gradient(fast):
+def test_normals_are_unit_and_outward_and_the_gaps_signed_distances(fast, normals):
     features = set()
     for seed in range(4):
         _, meshes = random_scene(seed)
         x, topology = scene(meshes)
-        found = SurfacePointDetector(0.15, fast=fast)(x, topology)
+        found = SurfacePointDetector(0.15, fast=fast, normals=normals)(x, topology)
         np.testing.assert_allclose(np.linalg.norm(found.normals, axis=1), 1.0, atol=1e-12)
         # the meshes are (nearly) convex: outward = away from the body's centre
         corners = x[topology.faces[found.faces]]
@@ -336,21 +338,48 @@ def test_normals_are_unit_outward_and_the_gaps_gradient(fast):
         centres = np.array([x[topology.object_index == b].mean(axis=0) for b in body])
         away = np.einsum("ij,ij->i", found.normals, corners.mean(axis=1) - centres)
         assert np.all(away > 0)
-        # n = sign (x - c) / |x - c| and g = sign |x - c|: g = n . (x - c) = +-distance
+        # g = sign |x - c|, whatever the direction
         targets, weights = found.padded()
         offset = x[found.vertices] - np.einsum("rk,rkx->rx", weights, x[targets])
-        np.testing.assert_allclose(np.einsum("ij,ij->i", found.normals, offset), found.gaps,
-                                   rtol=0, atol=1e-12)  # fmt: skip
         np.testing.assert_allclose(np.abs(found.gaps), np.linalg.norm(offset, axis=1), rtol=0,
                                    atol=1e-12)  # fmt: skip
-        # where the point is in a face's interior, the normal is the triangle's
         interior = np.all(found.weights.reshape(-1, 3) > 1e-9, axis=1)
         features |= set(interior.tolist())
-        for k in (1, 2):
-            edge = corners[interior, k] - corners[interior, 0]
-            np.testing.assert_allclose(np.einsum("ij,ij->i", found.normals[interior], edge), 0,
-                                       atol=1e-9)  # fmt: skip
+        if normals == "feature":
+            # n = sign (x - c) / |x - c|: the gradient of g, g = n . (x - c)
+            np.testing.assert_allclose(np.einsum("ij,ij->i", found.normals, offset), found.gaps,
+                                       rtol=0, atol=1e-12)  # fmt: skip
+            # where the point is in a face's interior, the normal is the triangle's
+            for k in (1, 2):
+                edge = corners[interior, k] - corners[interior, 0]
+                np.testing.assert_allclose(np.einsum("ij,ij->i", found.normals[interior], edge),
+                                           0, atol=1e-9)  # fmt: skip
     assert features == {True, False}  # face interiors, and edges or corners
+
+
+@pytest.mark.parametrize("fast", [True, False])
+def test_both_normal_rules_give_the_same_rows_and_gaps(fast):
+    """The rule only changes the direction: vertices, triangles, weights and gaps agree."""
+    for seed in range(4):
+        rng, meshes = random_scene(seed)
+        x, topology = scene(meshes)
+        answers = []
+        for normals in ("smooth", "feature"):
+            previous, found_all = None, []
+            detector = SurfacePointDetector(0.15, 0.05, fast=fast, normals=normals)
+            step_rng = np.random.default_rng(seed)
+            y = x
+            for _ in range(3):
+                found = detector(y, topology, previous)
+                found_all.append(found)
+                previous = found
+                y = y + step_rng.normal(scale=0.004, size=y.shape)
+            answers.append(found_all)
+        for smooth, feature in zip(*answers, strict=True):
+            np.testing.assert_array_equal(smooth.vertices, feature.vertices)
+            np.testing.assert_array_equal(smooth.faces, feature.faces)
+            np.testing.assert_array_equal(smooth.weights, feature.weights)
+            np.testing.assert_array_equal(smooth.gaps, feature.gaps)
 
 
 @pytest.mark.parametrize("fast", [True, False])
@@ -468,55 +497,68 @@ def _wedge():
     return mesh
 
 
-@pytest.mark.parametrize("fast", [True, False])
-def test_outside_a_sharp_edge_the_gap_is_positive_along_x_minus_c(fast):
-    mesh = _wedge()
+def _wedge_probes():
+    """Points 0.2 from the wedge's edge, in directions from one face's normal to the other's."""
     apex = np.array([0.0, 0.3, np.sqrt(3.0)])
-    # the faces' outward normals at the edge: (+-sqrt(3), 0, 1) / 2; points in the edge's region,
-    # at 0.2, in directions from one face's normal to the other's
     n_right, n_left = np.array([np.sqrt(3), 0, 1]) / 2, np.array([-np.sqrt(3), 0, 1]) / 2
     turns = np.linspace(0.02, 0.98, 9)
-    directions = [(1 - t) * n_right + t * n_left for t in turns]
-    directions = np.array([u / np.linalg.norm(u) for u in directions])
-    x, topology, probes = _probe(mesh, apex + 0.2 * directions)
-    found = SurfacePointDetector(0.5, fast=fast)(x, topology)
+    directions = np.array([(1 - t) * n_right + t * n_left for t in turns])
+    directions /= np.linalg.norm(directions, axis=1)[:, None]
+    return apex + 0.2 * directions, directions
+
+
+@pytest.mark.parametrize("normals", ["smooth", "feature"])
+@pytest.mark.parametrize("fast", [True, False])
+def test_outside_a_sharp_edge_the_gap_is_the_positive_distance(fast, normals):
+    mesh = _wedge()
+    points, directions = _wedge_probes()
+    x, topology, probes = _probe(mesh, points)
+    found = SurfacePointDetector(0.5, fast=fast, normals=normals)(x, topology)
     assert found.vertices.tolist() == probes.tolist()
     np.testing.assert_allclose(found.gaps, 0.2, rtol=0, atol=1e-12)
-    np.testing.assert_allclose(found.normals, directions, rtol=0, atol=1e-12)
-    # a single face's normal would make some of these gaps negative (the old rule)
+    # a single face's normal would make some of these gaps negative (the rule before)
     tri = x[topology.faces[found.faces]]
     face_normals = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
     face_normals /= np.linalg.norm(face_normals, axis=1)[:, None]
     assert np.any(np.einsum("ij,ij->i", face_normals, 0.2 * directions) < 0)
+    if normals == "feature":  # along x - c
+        np.testing.assert_allclose(found.normals, directions, rtol=0, atol=1e-12)
+    else:  # the edge's pseudo-normal, straight up (the closest point is on the edge)
+        np.testing.assert_allclose(found.normals, np.tile([0.0, 0.0, 1.0], (9, 1)), atol=1e-12)
 
 
+@pytest.mark.parametrize("normals", ["smooth", "feature"])
 @pytest.mark.parametrize("fast", [True, False])
-def test_inside_near_an_edge_the_gap_is_minus_the_depth_along_the_face_normal(fast):
+def test_inside_near_an_edge_the_gap_is_minus_the_depth(fast, normals):
     box = subdivided_box(2.0, 4)
-    points = [[0.95, 0.2, 0.9], [0.9, 0.2, 0.95], [0.97, -0.3, 0.97]]
+    points = [[0.95, 0.2, 0.85], [0.85, 0.2, 0.95], [0.97, -0.3, 0.97]]
     x, topology, probes = _probe(box, points)
     for band in (0.0, 0.5):
-        found = SurfacePointDetector(band, fast=fast)(x, topology)
+        found = SurfacePointDetector(band, fast=fast, normals=normals)(x, topology)
         assert found.vertices.tolist() == probes.tolist()
         np.testing.assert_allclose(found.gaps, [-0.05, -0.05, -0.03], rtol=0, atol=1e-12)
         np.testing.assert_allclose(found.normals[:2], [[1, 0, 0], [0, 0, 1]], atol=1e-12)
-        # on the bisector (the medial axis) two faces are equally close, not the edge: one of
-        # their normals (the smaller face index), never a blend
-        assert min(np.abs(found.normals[2] - [1, 0, 0]).max(),
-                   np.abs(found.normals[2] - [0, 0, 1]).max()) < 1e-12  # fmt: skip
+        third = found.normals[2]
+        if normals == "feature":
+            # on the bisector (the medial axis) two faces are equally close, not the edge: one of
+            # their normals (the smaller face index), never a blend
+            assert min(np.abs(third - [1, 0, 0]).max(), np.abs(third - [0, 0, 1]).max()) < 1e-12
+        else:  # 0.06 of a face's height from the box's edge: turned toward its pseudo-normal
+            assert third[0] > 0.9 and 0.1 < third[2] < 0.5 and abs(third[1]) < 1e-12
 
 
+@pytest.mark.parametrize("normals", ["smooth", "feature"])
 @pytest.mark.parametrize("fast", [True, False])
-def test_corners_outside_a_box_corner_and_a_sharp_apex(fast):
+def test_corners_outside_a_box_corner_and_a_sharp_apex(fast, normals):
     box = subdivided_box(2.0, 2)
     offset = np.array([0.1, 0.2, 0.3])
     x, topology, probes = _probe(box, [1.0 + offset, -1.0 - offset])
-    found = SurfacePointDetector(0.5, fast=fast)(x, topology)
+    found = SurfacePointDetector(0.5, fast=fast, normals=normals)(x, topology)
     assert found.vertices.tolist() == probes.tolist()
     np.testing.assert_allclose(found.gaps, np.linalg.norm(offset), rtol=0, atol=1e-12)
-    unit = offset / np.linalg.norm(offset)
-    np.testing.assert_allclose(found.normals, [unit, -unit], atol=1e-12)
     assert np.all(found.weights.reshape(-1, 3).max(axis=1) == 1.0)  # on a vertex
+    unit = offset / np.linalg.norm(offset) if normals == "feature" else np.ones(3) / np.sqrt(3)
+    np.testing.assert_allclose(found.normals, [unit, -unit], atol=1e-12)
     # the apex of a thin pyramid: its faces' normals more than 90 degrees from some directions
     # of the apex's region
     import trimesh
@@ -526,13 +568,14 @@ def test_corners_outside_a_box_corner_and_a_sharp_apex(fast):
     up = [[0.0, 0.0, 1.0], [0.3, 0.0, 0.95], [0.0, -0.3, 0.95]]
     up = np.array([u / np.linalg.norm(u) for u in up])
     x, topology, probes = _probe(cone, tip + 0.1 * up)
-    found = SurfacePointDetector(0.5, fast=fast)(x, topology)
+    found = SurfacePointDetector(0.5, fast=fast, normals=normals)(x, topology)
     assert found.vertices.tolist() == probes.tolist()
     np.testing.assert_allclose(found.gaps, 0.1, rtol=0, atol=1e-12)
-    np.testing.assert_allclose(found.normals, up, atol=1e-12)
-    # a point just inside, below the tip: negative, pushed out toward the tip's pseudo-normal side
+    expected = up if normals == "feature" else np.tile([0.0, 0.0, 1.0], (3, 1))
+    np.testing.assert_allclose(found.normals, expected, atol=1e-12)
+    # a point just inside, below the tip: negative, minus its distance
     x, topology, probes = _probe(cone, tip - [0.0, 0.0, 0.05])
-    found = SurfacePointDetector(0.5, fast=fast)(x, topology)
+    found = SurfacePointDetector(0.5, fast=fast, normals=normals)(x, topology)
     assert found.gaps[0] < 0 and found.gaps[0] == pytest.approx(
         -point_mesh_distance(x[probes], cone.vertices, cone.faces)[0][0], abs=1e-12
     )
@@ -542,36 +585,84 @@ def test_corners_outside_a_box_corner_and_a_sharp_apex(fast):
 def test_on_the_surface_the_direction_is_the_features_pseudo_normal(fast):
     box = subdivided_box(2.0, 2)
     x, topology, probes = _probe(box, [[1.0, 1.0, 1.0], [1.0, 0.3, 1.0], [0.4, 0.3, 1.0]])
-    found = SurfacePointDetector(0.5, fast=fast)(x, topology)
-    np.testing.assert_allclose(found.gaps, 0.0, atol=1e-15)
     expected = [np.ones(3) / np.sqrt(3), [1 / np.sqrt(2), 0, 1 / np.sqrt(2)], [0, 0, 1]]
-    np.testing.assert_allclose(found.normals, expected, atol=1e-12)
+    for normals in ("smooth", "feature"):
+        found = SurfacePointDetector(0.5, fast=fast, normals=normals)(x, topology)
+        np.testing.assert_allclose(found.gaps, 0.0, atol=1e-15)
+        np.testing.assert_allclose(found.normals, expected, atol=1e-12)
 
 
+@pytest.mark.parametrize("normals", ["smooth", "feature"])
 @pytest.mark.parametrize("fast", [True, False])
-def test_the_direction_turns_continuously_around_an_edge_of_a_box(fast):
+def test_the_direction_turns_continuously_around_an_edge_of_a_box(fast, normals):
     """A point moved in steps across the edge x = z = 1 of a box, 0.1 outside: over the top face
     the normal is the top's, beside the side face the side's, and in between it turns with the
-    point; no step turns it more than the step seen from the edge (the old rule jumped 90 deg)."""
+    point; no step turns it more than the geometry implies (the rule before jumped 90 degrees).
+
+    ``"feature"``: a step of 0.01 at 0.1 from the edge turns the direction by at most 0.1 rad.
+    ``"smooth"``: it turns while the closest point is within ``SMOOTHING`` of a face's height
+    (0.5 here) of the edge: the weight of the edge's pseudo-normal changes at most 1.5 / 0.05 per
+    unit length (the smoothstep's slope), the blend of two unit vectors 45 degrees apart turns at
+    most ``sin 45 / (1/2 + cos 45 / 2)`` per unit of weight: 0.25 rad a step.
+    """
     box = subdivided_box(2.0, 4)
     step = 0.01
     over = [(t, 0.2, 1.1) for t in np.arange(0.7, 1.1, step)]  # over the top, past the edge
     down = [(1.1, 0.2, t) for t in np.arange(1.1, 0.7 - step / 2, -step)]  # down the side
     path = np.array(over + down)
-    detector = SurfacePointDetector(0.3, 0.0, fast=fast)
-    normals, previous = [], None
+    detector = SurfacePointDetector(0.3, 0.0, fast=fast, normals=normals)
+    normals_seen, previous = [], None
     for point in path:
         x, topology, _ = _probe(box, point)
         found = detector(x, topology, previous)
         previous = found
-        normals.append(found.normals[0])
-    normals = np.array(normals)
-    np.testing.assert_allclose(normals[0], [0, 0, 1], atol=1e-12)
-    np.testing.assert_allclose(normals[-1], [1, 0, 0], atol=1e-12)
-    turn = np.arccos(np.clip(np.einsum("ij,ij->i", normals[1:], normals[:-1]), -1, 1))
-    # a step of 0.01 at 0.1 from the edge turns the direction by at most 0.01 / 0.1 rad
-    assert turn.max() <= step / 0.1 + 1e-9
+        normals_seen.append(found.normals[0])
+    seen = np.array(normals_seen)
+    np.testing.assert_allclose(seen[0], [0, 0, 1], atol=1e-12)
+    np.testing.assert_allclose(seen[-1], [1, 0, 0], atol=1e-12)
+    turn = np.arccos(np.clip(np.einsum("ij,ij->i", seen[1:], seen[:-1]), -1, 1))
+    blend = np.sin(np.pi / 4) / (0.5 + 0.5 * np.cos(np.pi / 4))
+    bound = step / 0.1 if normals == "feature" else blend * 1.5 * step / 0.05
+    assert turn.max() <= bound + 1e-9
     assert turn.sum() == pytest.approx(np.pi / 2, abs=1e-9)
+
+
+def test_smooth_normals_agree_across_every_edge_and_corner_and_are_exact_on_flat_parts():
+    """The smoothed normal field (surface._smooth_normals): on a deformed mesh, the faces at an
+    edge give the same normal at every point of it, and the faces at a vertex the same at it; on
+    a flat subdivided face, the face's normal everywhere away from the box's edges."""
+    from dynnet.collision import surface
+
+    rng = np.random.default_rng(4)
+    mesh = subdivided_box(2.0, 3)
+    x = np.array(mesh.vertices) + rng.normal(scale=0.05, size=(len(mesh.vertices), 3))
+    faces = np.array(mesh.faces)
+    adjacency = surface._adjacency(faces, len(x))
+    # every face's edge opposite each corner k, at points along it; the other face at the edge
+    # runs through its corners the other way round, so the same point has t and 1 - t swapped.
+    # At t = 0 and 1 the points are corners: edge by edge, every face at a corner agrees.
+    f = np.repeat(np.arange(len(faces)), 3)
+    k = np.tile(np.arange(3), len(faces))
+    edge = adjacency.edge_of[f, k]
+    rows = np.arange(f.size)
+    for t in (0.0, 0.03, 0.15, 0.3, 0.5, 0.85, 1.0):
+        here, there = np.zeros((f.size, 3)), np.zeros((f.size, 3))
+        here[rows, (k + 1) % 3], here[rows, (k + 2) % 3] = 1.0 - t, t
+        there[rows, (k + 1) % 3], there[rows, (k + 2) % 3] = t, 1.0 - t
+        n = surface._smooth_normals(x, faces, adjacency, f, here)
+        m = surface._smooth_normals(x, faces, adjacency, f, there)
+        for e in np.unique(edge):
+            i, j = np.flatnonzero(edge == e)
+            np.testing.assert_allclose(n[i], m[j], rtol=0, atol=1e-12)
+    # flat: a box face's interior, including its inner edges and vertices
+    box = subdivided_box(2.0, 4)
+    xb, fb = np.array(box.vertices), np.array(box.faces)
+    adjacency = surface._adjacency(fb, len(xb))
+    top = np.flatnonzero(np.all(np.isclose(xb[fb][:, :, 2], 1.0), axis=1)
+                         & np.all(np.abs(xb[fb][:, :, :2]) < 0.99, axis=(1, 2)))  # fmt: skip
+    samples = rng.dirichlet([0.3, 0.3, 0.3], size=top.size)
+    n = surface._smooth_normals(xb, fb, adjacency, top, samples)
+    np.testing.assert_allclose(n, np.tile([0.0, 0.0, 1.0], (top.size, 1)), atol=1e-12)
 
 
 def test_reference_with_library_closest_points_agrees_up_to_ties():

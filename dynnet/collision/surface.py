@@ -3,8 +3,8 @@
 The paper's ``Cv`` (section 2.2) maps a penetrating vertex to the nearest *vertices* of the other
 object. On meshes whose vertices do not line up, that "depth" contains a sideways offset of about
 half a grid spacing (paper-findings item 6). :class:`SurfacePointDetector` maps it instead to the
-closest *point* of the other surface: the three corners of the hit triangle with barycentric
-weights, the triangle's unit outward normal ``n`` and the signed gap ``g = n . (x_v - point)``.
+closest *point* ``c`` of the other surface: the three corners of the hit triangle with barycentric
+weights, a unit outward contact direction ``n`` and the signed gap ``g`` (the signed distance).
 
 Two more fixes live here, each a parameter:
 
@@ -12,7 +12,35 @@ Two more fixes live here, each a parameter:
   its surface, so a resolved contact keeps its correspondence instead of flipping every round
   (paper-findings item 7). ``band = 0`` is the paper: only penetrating vertices correspond.
 * ``hysteresis``: a vertex keeps last round's triangle while that triangle is within
-  ``hysteresis`` of the closest one (without it the contact set can cycle).
+  ``hysteresis`` of the closest one, its closest point lies in its interior and its normal agrees
+  with the vertex's side (:func:`_kept`; without it the contact set can cycle).
+
+Edges and corners
+-----------------
+The closest point lies in a face's interior, on an edge or on a vertex of the other surface; the
+barycentric weights say which (a weight at or below :data:`FEATURE_TOLERANCE` is zero). Then:
+
+* the *sign* ``s``: -1 for a vertex found inside beyond the band (the inside test), else the sign
+  of ``p . (x - c)`` with ``p`` the angle-weighted pseudo-normal of that feature (the face's
+  normal; an edge's two faces' normals summed; a vertex's faces' normals weighted by their angles
+  there; Baerentzen and Aanaes, IEEE TVCG 2005: for a closed surface this is the sign of the
+  signed distance, also where a single face's normal gets it wrong, outside a sharp edge);
+* the *gap* ``g = s |x - c|``;
+* the *direction*, by ``normals``: ``"smooth"`` (the default) the other surface's smoothed
+  normal at ``c`` (:func:`_smooth_normals`: the face's normal in its interior, turning to the
+  edges' and corners' pseudo-normals within :data:`SMOOTHING` of them, continuous over the whole
+  surface); ``"feature"`` the gradient of the signed distance, ``s (x - c) / |x - c|`` (the
+  pseudo-normal when ``|x - c|`` is below :data:`DIRECTION_TOLERANCE` of a face's size).
+
+``"feature"`` turns continuously as a vertex moves around an edge or a corner at a fixed distance,
+but not where the distance goes to 0 there (it is undefined at the feature itself, and the rounds
+drive contacts to gaps near 0), nor where the closest point jumps between two faces of a dent (a
+vertex pressed into a surface dents it around itself; its closest point then hops between the
+dent's faces and their normals kick it to and fro): the rounds did not settle on a cube pressed
+on its corner, a cylinder across an edge, or four of the seven built-in scenarios. The smoothed
+normal depends only on the closest point, is defined on the surface, and changes little when the
+closest point hops between neighbouring faces of a shallow dent: the rounds settle there
+(benchmarks/bench_contact_features.py).
 
 The answer
 ----------
@@ -20,14 +48,16 @@ The answer
 ``B`` and each surface vertex ``x`` of the other objects within ``band`` of ``B``'s bounding box:
 the closest triangle of ``B`` (every triangle tried; on ties, which are common where the closest
 point lies on an edge or a vertex shared by several triangles, the smallest face index among the
-triangles within a relative :data:`TIE_TOLERANCE` of the closest distance); last round's triangle
-instead while it is within ``hysteresis``; in contact when inside ``B``
-(:func:`~dynnet.collision.geometry.inside`) or closer than ``band``; one row per vertex, the
+triangles within a relative :data:`TIE_TOLERANCE` of the closest distance); in contact when inside
+``B`` (:func:`~dynnet.collision.geometry.inside`) or closer than ``band``; its sign; last round's
+triangle instead where :func:`_kept` keeps it; its direction and gap; one row per vertex, the
 object with the smallest gap. Both paths measure with one point-triangle kernel
 (:func:`_closest_points`, row by row, so a distance is the same number whichever pairs it is
 computed with) and give the ``"crossings"`` inside test the same query points (its answer for a
-vertex exactly on the surface depends on them): ties, the band and the hysteresis are decided
-alike, and the rows agree to the last bit in practice (the tests ask 1e-9).
+vertex exactly on the surface depends on them): ties, the band, the signs and the hysteresis are
+decided alike, and the rows agree to the last bit in practice (the tests ask 1e-9). The edge and
+vertex adjacency of the topology (:class:`_Adjacency`) is built once and cached; the normals and
+angles come from the current positions, for the rows' triangles only.
 
 How the default is fast (it runs once a round)
 ----------------------------------------------
@@ -88,6 +118,14 @@ FEATURE_TOLERANCE = 1e-9
 #: counts as on the surface: its contact direction is the feature's pseudo-normal instead of
 #: ``(x - c) / |x - c|``.
 DIRECTION_TOLERANCE = 1e-6
+
+#: The contact direction rules (:func:`_normals_and_gaps`).
+NORMALS = ("smooth", "feature")
+
+#: Width of the smoothed normals' turns, in barycentric weight (:func:`_smooth_normals`): within
+#: it of an edge the contact direction turns from the face's normal to the edge's pseudo-normal,
+#: within it of a corner (and fading over as much again) to the corner's.
+SMOOTHING = 0.1
 
 #: Default skin, as a fraction of the median surface edge length.
 SKIN_FRACTION = 0.2
@@ -206,6 +244,10 @@ class SurfacePointDetector:
     skin : float, optional
         The neighbour lists' skin (a distance > 0): longer lists, built less often. Default:
         :data:`SKIN_FRACTION` of the median surface edge length.
+    normals : {"smooth", "feature"}
+        The contact direction: the other surface's smoothed normal at the closest point
+        (continuous over edges and corners; the default), or the gradient of the signed distance,
+        ``(x - c) / |x - c|`` with its sign (see the module notes, "Edges and corners").
 
     Notes
     -----
@@ -242,6 +284,7 @@ class SurfacePointDetector:
         *,
         fast: bool = True,
         skin: float | None = None,
+        normals: str = "smooth",
     ):
         for name, value in (("band", band), ("hysteresis", hysteresis)):
             require(isinstance(value, (int, float)) and np.isfinite(value) and value >= 0,
@@ -256,6 +299,8 @@ class SurfacePointDetector:
         self.backend = backend
         self.fast = fast
         self.skin = None if skin is None else float(skin)
+        require(normals in NORMALS, "normals", normals, f"one of {NORMALS}")
+        self.normals = normals
         self._static: _Static | None = None
         self._adjacency: tuple[Topology, _Adjacency] | None = None
         self._epoch: _Epoch | None = None
@@ -368,7 +413,7 @@ class SurfacePointDetector:
                                                        previous, faces_all, face, bary, d2, near,
                                                        sign, contact)  # fmt: skip
             found.append(_rows(candidates, points, positions, faces_all, adjacency, face, bary,
-                               near, contact, sign))  # fmt: skip
+                               near, contact, sign, self.normals))  # fmt: skip
         return _combine(found, faces_all)
 
     def _adjacency_for(self, topology: Topology) -> _Adjacency:
@@ -753,11 +798,12 @@ class SurfacePointDetector:
             r = rows[keep]
             gface[r], bary[r], closest[r] = old_face[keep], bary_all[at[keep]], old_near[keep]
         rows = _rows(candidates, points, X, faces_all, adjacency, gface, bary, closest, contact,
-                     sign)  # fmt: skip
+                     sign, self.normals)  # fmt: skip
         return _combine([rows], faces_all, unique=static.unique)
 
     def __repr__(self) -> str:
-        return f"SurfacePointDetector(band={self.band:g}, hysteresis={self.hysteresis:g})"
+        return (f"SurfacePointDetector(band={self.band:g}, hysteresis={self.hysteresis:g}, "
+                f"normals={self.normals!r})")  # fmt: skip
 
 
 def _chain_part(epoch: _Epoch, i: int):
@@ -848,18 +894,19 @@ def _inside(body: _Body, X, vertices, distances, slack) -> np.ndarray:
 
 
 def _rows(candidates, points, positions, faces_all, adjacency, face, bary, closest, contact,
-          sign):  # fmt: skip
+          sign, rule):  # fmt: skip
     """The rows (vertex, face, weights, normal, gap) of the candidates in ``contact``.
 
     ``face``, ``bary``, ``closest``: each candidate's row triangle (global face id), its
     barycentric weights and the point they give (the closest triangle, or last round's kept by
-    :func:`_kept`); ``sign``: :func:`_signs`. Direction and gap by :func:`_normals_and_gaps`.
+    :func:`_kept`); ``sign``: :func:`_signs`. Direction (by ``rule``) and gap by
+    :func:`_normals_and_gaps`.
     """
     if not contact.any():
         return _empty_rows()
     normal, gap = _normals_and_gaps(positions, faces_all, adjacency, points[contact],
                                     face[contact], bary[contact], closest[contact],
-                                    sign[contact])  # fmt: skip
+                                    sign[contact], rule)  # fmt: skip
     return candidates[contact], face[contact], bary[contact], normal, gap
 
 
@@ -936,29 +983,94 @@ def _pseudo_normals(positions, faces_all, adjacency: _Adjacency, face, bary) -> 
     if edge_rows.size:
         opposite = np.argmin(on[edge_rows], axis=1)
         edge = adjacency.edge_of[face[edge_rows], opposite]
-        owner, at = _gather(adjacency.edge_start, adjacency.edge_faces, edge)
-        normals = _face_normals(positions, faces_all[adjacency.edge_faces[at]])
-        total = np.zeros((edge_rows.size, 3))
-        np.add.at(total, owner, normals)
-        out[edge_rows] = total
+        out[edge_rows] = _edge_pseudo_normals(positions, faces_all, adjacency, edge)
     vertex_rows = np.flatnonzero(count == 1)
     if vertex_rows.size:
         corner = np.argmax(on[vertex_rows], axis=1)
         vertex = faces_all[face[vertex_rows], corner]
-        owner, at = _gather(adjacency.vertex_start, adjacency.vertex_faces, vertex)
-        incident = faces_all[adjacency.vertex_faces[at]]
-        k = adjacency.vertex_corner[at]
-        rows = np.arange(at.size)
-        p = positions[incident[rows, k]]
-        u = positions[incident[rows, (k + 1) % 3]] - p
-        w = positions[incident[rows, (k + 2) % 3]] - p
-        cross = _cross(u, w)
-        area = np.sqrt(_norm2(cross))
-        angle = np.arctan2(area, np.einsum("ij,ij->i", u, w))
-        total = np.zeros((vertex_rows.size, 3))
-        np.add.at(total, owner, (angle / np.where(area > 0, area, 1.0))[:, None] * cross)
-        out[vertex_rows] = total
+        out[vertex_rows] = _vertex_pseudo_normals(positions, faces_all, adjacency, vertex)
     return out
+
+
+def _edge_pseudo_normals(positions, faces_all, adjacency: _Adjacency, edges) -> np.ndarray:
+    """The pseudo-normals (not normalised) of ``edges``: the sum of the unit normals of the faces
+    at each (each weighted by its angle, pi, there; Baerentzen and Aanaes)."""
+    owner, at = _gather(adjacency.edge_start, adjacency.edge_faces, edges)
+    total = np.zeros((len(edges), 3))
+    np.add.at(total, owner, _face_normals(positions, faces_all[adjacency.edge_faces[at]]))
+    return total
+
+
+def _vertex_pseudo_normals(positions, faces_all, adjacency: _Adjacency, vertices) -> np.ndarray:
+    """The angle-weighted pseudo-normals (not normalised) of ``vertices``: the sum of the unit
+    normals of the faces at each, weighted by the face's angle there (Baerentzen and Aanaes)."""
+    owner, at = _gather(adjacency.vertex_start, adjacency.vertex_faces, vertices)
+    incident = faces_all[adjacency.vertex_faces[at]]
+    k = adjacency.vertex_corner[at]
+    rows = np.arange(at.size)
+    p = positions[incident[rows, k]]
+    u = positions[incident[rows, (k + 1) % 3]] - p
+    w = positions[incident[rows, (k + 2) % 3]] - p
+    cross = _cross(u, w)
+    area = np.sqrt(_norm2(cross))
+    angle = np.arctan2(area, np.einsum("ij,ij->i", u, w))
+    total = np.zeros((len(vertices), 3))
+    np.add.at(total, owner, (angle / np.where(area > 0, area, 1.0))[:, None] * cross)
+    return total
+
+
+def _smoothstep(t: np.ndarray) -> np.ndarray:
+    """``3 t^2 - 2 t^3`` of ``t`` clipped to [0, 1]: 0, 1 and flat at both ends."""
+    t = np.clip(t, 0.0, 1.0)
+    return t * t * (3.0 - 2.0 * t)
+
+
+def _unit_rows(vectors: np.ndarray) -> np.ndarray:
+    length = np.sqrt(_norm2(vectors))
+    return vectors / np.where(length > 0, length, 1.0)[:, None]
+
+
+def _smooth_normals(positions, faces_all, adjacency: _Adjacency, face, bary) -> np.ndarray:
+    """The smoothed unit outward normal of the other surface at each point (face, weights).
+
+    A field over the surface that is continuous across edges and corners and exact on its flat
+    parts, built from the unit normal ``n_f`` of the face, the unit pseudo-normals ``N_e`` of its
+    edges and ``N_k`` of its corners (:func:`_edge_pseudo_normals`,
+    :func:`_vertex_pseudo_normals`; Baerentzen and Aanaes 2005). With ``d`` =
+    :data:`SMOOTHING`, ``S`` the smoothstep and ``b_k`` the barycentric weights:
+
+    * corner weights ``v_k = 1 - S((1 - d - b_k) / d)``: 1 within ``d`` of corner ``k`` (in
+      barycentric weight), 0 beyond ``2 d``;
+    * edge weights ``e_k = 1 - S(b_k / d)`` for the edge opposite corner ``k``: 1 on it, 0
+      beyond ``d``;
+    * ``n = unit(sum_k v_k N_k + (1 - sum_k v_k) unit(sum_k e_k N_e_k + max(0, 1 - sum_k e_k)
+      n_f))``.
+
+    On an edge it depends only on the edge's own pseudo-normal and its two corners' (where a
+    second edge's weight is not zero the corner's weight is 1), so the two faces at an edge give
+    the same normal there, and every face at a corner gives ``N_k`` at it. In a face's interior it
+    is ``n_f``; near an edge it turns to ``N_e``, near a corner to ``N_k``: a crease or a corner
+    of the other surface is rounded over ``d`` of a face's height, so the contact direction of a
+    vertex turns continuously as its closest point moves over it.
+    """
+    corners = faces_all[face]
+    face_normal = _face_normals(positions, corners)
+    unique, inverse = np.unique(corners, return_inverse=True)
+    vertex_normal = _unit_rows(_vertex_pseudo_normals(positions, faces_all, adjacency, unique))
+    vertex_normal = vertex_normal[inverse.reshape(corners.shape)]  # (r, 3 corners, 3)
+    edges = adjacency.edge_of[face]
+    unique, inverse = np.unique(edges, return_inverse=True)
+    edge_normal = _unit_rows(_edge_pseudo_normals(positions, faces_all, adjacency, unique))
+    edge_normal = edge_normal[inverse.reshape(edges.shape)]  # (r, 3 edges, 3)
+    d = SMOOTHING
+    corner_weight = 1.0 - _smoothstep((1.0 - d - bary) / d)
+    edge_weight = 1.0 - _smoothstep(bary / d)
+    rest = np.maximum(0.0, 1.0 - edge_weight.sum(axis=1))
+    edge_part = np.einsum("rk,rkx->rx", edge_weight, edge_normal) + rest[:, None] * face_normal
+    edge_part = _unit(edge_part, face_normal)
+    normal = (np.einsum("rk,rkx->rx", corner_weight, vertex_normal)
+              + (1.0 - corner_weight.sum(axis=1))[:, None] * edge_part)  # fmt: skip
+    return _unit(normal, face_normal)
 
 
 def _unit(vectors: np.ndarray, fallback: np.ndarray) -> np.ndarray:
@@ -1006,23 +1118,28 @@ def _kept(hysteresis, points, positions, faces_all, old_face, old_bary, old_d2, 
     return keep, near
 
 
-def _normals_and_gaps(positions, faces_all, adjacency, points, face, bary, closest, sign):
-    """The contact direction and signed gap of each row (the closest-feature rule).
+def _normals_and_gaps(positions, faces_all, adjacency, points, face, bary, closest, sign, rule):
+    """The contact direction and signed gap of each row.
 
     With ``s`` the vertex's side (:func:`_signs`) and ``c`` the row's point (the closest, or on
-    last round's triangle kept by :func:`_kept`):
+    last round's triangle kept by :func:`_kept`), the gap is the signed distance
+    ``g = s |x - c|`` (``g > 0`` exactly outside) and the direction, by ``rule``:
 
-    * direction ``n = s (x - c) / |x - c|`` while ``|x - c|`` is above
-      :data:`DIRECTION_TOLERANCE` times the row triangle's longest edge; below, the normalised
-      pseudo-normal of ``c``'s feature (:func:`_pseudo_normals`; the face's normal where that is
-      zero);
-    * gap ``g = s |x - c|``, so ``g = n . (x - c)`` (up to the tolerance) and ``n`` is the
-      gradient of ``g`` in ``x``: both are continuous as ``x`` moves across an edge or around a
-      corner of the other surface, ``n`` is the face normal where ``c`` is in a face's interior,
-      and ``g > 0`` exactly outside.
+    * ``"smooth"``: the other surface's smoothed normal at ``c`` (:func:`_smooth_normals`),
+      continuous as ``c`` moves across an edge or around a corner, defined on the surface itself;
+    * ``"feature"``: the gradient of ``g``, ``n = s (x - c) / |x - c|``, while ``|x - c|`` is
+      above :data:`DIRECTION_TOLERANCE` times the row triangle's longest edge; below, the
+      normalised pseudo-normal of ``c``'s feature (:func:`_pseudo_normals`; the face's normal
+      where that is zero). Then ``g = n . (x - c)`` (up to the tolerance), and ``n`` is
+      continuous as ``x`` moves around an edge or a corner, but not as ``g`` goes to 0 there nor
+      where the closest point jumps (the medial axis).
+
+    Where ``c`` is in a face's interior both give that face's normal on flat parts of a surface.
     """
     diff = points - closest
     distance = np.sqrt(_norm2(diff))
+    if rule == "smooth":
+        return _smooth_normals(positions, faces_all, adjacency, face, bary), sign * distance
     tri = positions[faces_all[face]]
     sides = tri - tri[:, [1, 2, 0]]
     longest = np.sqrt(np.einsum("rkx,rkx->rk", sides, sides).max(axis=1))

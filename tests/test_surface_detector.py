@@ -338,17 +338,18 @@ def test_normals_are_unit_and_outward_and_the_gaps_signed_distances(fast, normal
         centres = np.array([x[topology.object_index == b].mean(axis=0) for b in body])
         away = np.einsum("ij,ij->i", found.normals, corners.mean(axis=1) - centres)
         assert np.all(away > 0)
-        # g = sign |x - c|, whatever the direction
+        # g = n . (x - c), negative exactly inside (test below), at most the distance
         targets, weights = found.padded()
         offset = x[found.vertices] - np.einsum("rk,rkx->rx", weights, x[targets])
-        np.testing.assert_allclose(np.abs(found.gaps), np.linalg.norm(offset, axis=1), rtol=0,
-                                   atol=1e-12)  # fmt: skip
+        distance = np.linalg.norm(offset, axis=1)
+        np.testing.assert_allclose(np.einsum("ij,ij->i", found.normals, offset), found.gaps,
+                                   rtol=0, atol=1e-12)  # fmt: skip
+        assert np.all(np.abs(found.gaps) <= distance + 1e-12)
         interior = np.all(found.weights.reshape(-1, 3) > 1e-9, axis=1)
         features |= set(interior.tolist())
         if normals == "feature":
-            # n = sign (x - c) / |x - c|: the gradient of g, g = n . (x - c)
-            np.testing.assert_allclose(np.einsum("ij,ij->i", found.normals, offset), found.gaps,
-                                       rtol=0, atol=1e-12)  # fmt: skip
+            # n = sign (x - c) / |x - c|: the gradient of the signed distance
+            np.testing.assert_allclose(np.abs(found.gaps), distance, rtol=0, atol=1e-12)
             # where the point is in a face's interior, the normal is the triangle's
             for k in (1, 2):
                 edge = corners[interior, k] - corners[interior, 0]
@@ -358,8 +359,9 @@ def test_normals_are_unit_and_outward_and_the_gaps_signed_distances(fast, normal
 
 
 @pytest.mark.parametrize("fast", [True, False])
-def test_both_normal_rules_give_the_same_rows_and_gaps(fast):
-    """The rule only changes the direction: vertices, triangles, weights and gaps agree."""
+def test_both_normal_rules_give_the_same_rows_and_signs(fast):
+    """The rule changes the direction and the gap's size, not the rows nor the gap's sign; the
+    smoothed gap is at most the distance, and equal to it where the direction is the face's."""
     for seed in range(4):
         rng, meshes = random_scene(seed)
         x, topology = scene(meshes)
@@ -371,15 +373,23 @@ def test_both_normal_rules_give_the_same_rows_and_gaps(fast):
             y = x
             for _ in range(3):
                 found = detector(y, topology, previous)
-                found_all.append(found)
+                found_all.append((y, found))
                 previous = found
                 y = y + step_rng.normal(scale=0.004, size=y.shape)
             answers.append(found_all)
-        for smooth, feature in zip(*answers, strict=True):
+        for (y, smooth), (_, feature) in zip(*answers, strict=True):
             np.testing.assert_array_equal(smooth.vertices, feature.vertices)
             np.testing.assert_array_equal(smooth.faces, feature.faces)
             np.testing.assert_array_equal(smooth.weights, feature.weights)
-            np.testing.assert_array_equal(smooth.gaps, feature.gaps)
+            np.testing.assert_array_equal(np.sign(smooth.gaps), np.sign(feature.gaps))
+            assert np.all(np.abs(smooth.gaps) <= np.abs(feature.gaps) + 1e-12)
+            tri = y[topology.faces[smooth.faces]]
+            own = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+            own /= np.linalg.norm(own, axis=1)[:, None]
+            face_like = np.einsum("ij,ij->i", own, smooth.normals) > 1 - 1e-12
+            assert face_like.any()
+            np.testing.assert_allclose(smooth.gaps[face_like], feature.gaps[face_like], rtol=0,
+                                       atol=1e-12)  # fmt: skip
 
 
 @pytest.mark.parametrize("fast", [True, False])
@@ -515,7 +525,10 @@ def test_outside_a_sharp_edge_the_gap_is_the_positive_distance(fast, normals):
     x, topology, probes = _probe(mesh, points)
     found = SurfacePointDetector(0.5, fast=fast, normals=normals)(x, topology)
     assert found.vertices.tolist() == probes.tolist()
-    np.testing.assert_allclose(found.gaps, 0.2, rtol=0, atol=1e-12)
+    # the distance with "feature"; along the edge's pseudo-normal (straight up) with "smooth"
+    expected = 0.2 if normals == "feature" else 0.2 * directions[:, 2]
+    np.testing.assert_allclose(found.gaps, expected, rtol=0, atol=1e-12)
+    assert np.all(found.gaps > 0.05)
     # a single face's normal would make some of these gaps negative (the rule before)
     tri = x[topology.faces[found.faces]]
     face_normals = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
@@ -536,9 +549,11 @@ def test_inside_near_an_edge_the_gap_is_minus_the_depth(fast, normals):
     for band in (0.0, 0.5):
         found = SurfacePointDetector(band, fast=fast, normals=normals)(x, topology)
         assert found.vertices.tolist() == probes.tolist()
-        np.testing.assert_allclose(found.gaps, [-0.05, -0.05, -0.03], rtol=0, atol=1e-12)
+        np.testing.assert_allclose(found.gaps[:2], [-0.05, -0.05], rtol=0, atol=1e-12)
         np.testing.assert_allclose(found.normals[:2], [[1, 0, 0], [0, 0, 1]], atol=1e-12)
         third = found.normals[2]
+        # -0.03 from the side face (x = 1) or the top (z = 1), along the normal
+        assert found.gaps[2] == pytest.approx(-0.03 * max(third[0], third[2]), abs=1e-12)
         if normals == "feature":
             # on the bisector (the medial axis) two faces are equally close, not the edge: one of
             # their normals (the smaller face index), never a blend
@@ -555,10 +570,10 @@ def test_corners_outside_a_box_corner_and_a_sharp_apex(fast, normals):
     x, topology, probes = _probe(box, [1.0 + offset, -1.0 - offset])
     found = SurfacePointDetector(0.5, fast=fast, normals=normals)(x, topology)
     assert found.vertices.tolist() == probes.tolist()
-    np.testing.assert_allclose(found.gaps, np.linalg.norm(offset), rtol=0, atol=1e-12)
     assert np.all(found.weights.reshape(-1, 3).max(axis=1) == 1.0)  # on a vertex
     unit = offset / np.linalg.norm(offset) if normals == "feature" else np.ones(3) / np.sqrt(3)
     np.testing.assert_allclose(found.normals, [unit, -unit], atol=1e-12)
+    np.testing.assert_allclose(found.gaps, unit @ offset, rtol=0, atol=1e-12)
     # the apex of a thin pyramid: its faces' normals more than 90 degrees from some directions
     # of the apex's region
     import trimesh
@@ -570,15 +585,17 @@ def test_corners_outside_a_box_corner_and_a_sharp_apex(fast, normals):
     x, topology, probes = _probe(cone, tip + 0.1 * up)
     found = SurfacePointDetector(0.5, fast=fast, normals=normals)(x, topology)
     assert found.vertices.tolist() == probes.tolist()
-    np.testing.assert_allclose(found.gaps, 0.1, rtol=0, atol=1e-12)
     expected = up if normals == "feature" else np.tile([0.0, 0.0, 1.0], (3, 1))
     np.testing.assert_allclose(found.normals, expected, atol=1e-12)
-    # a point just inside, below the tip: negative, minus its distance
+    np.testing.assert_allclose(found.gaps, np.einsum("ij,ij->i", expected, 0.1 * up), rtol=0,
+                               atol=1e-12)  # fmt: skip
+    # a point just inside, below the tip: negative; minus its distance with "feature"
     x, topology, probes = _probe(cone, tip - [0.0, 0.0, 0.05])
     found = SurfacePointDetector(0.5, fast=fast, normals=normals)(x, topology)
-    assert found.gaps[0] < 0 and found.gaps[0] == pytest.approx(
-        -point_mesh_distance(x[probes], cone.vertices, cone.faces)[0][0], abs=1e-12
-    )
+    depth = point_mesh_distance(x[probes], cone.vertices, cone.faces)[0][0]
+    assert -depth - 1e-12 <= found.gaps[0] < 0
+    if normals == "feature":
+        assert found.gaps[0] == pytest.approx(-depth, abs=1e-12)
 
 
 @pytest.mark.parametrize("fast", [True, False])

@@ -4,7 +4,7 @@ The paper's ``Cv`` (section 2.2) maps a penetrating vertex to the nearest *verti
 object. On meshes whose vertices do not line up, that "depth" contains a sideways offset of about
 half a grid spacing (paper-findings item 6). :class:`SurfacePointDetector` maps it instead to the
 closest *point* ``c`` of the other surface: the three corners of the hit triangle with barycentric
-weights, a unit outward contact direction ``n`` and the signed gap ``g`` (the signed distance).
+weights, a unit outward contact direction ``n`` and the signed gap ``g = n . (x - c)`` (< 0 inside).
 
 Two more fixes live here, each a parameter:
 
@@ -25,12 +25,14 @@ barycentric weights say which (a weight at or below :data:`FEATURE_TOLERANCE` is
   normal; an edge's two faces' normals summed; a vertex's faces' normals weighted by their angles
   there; Baerentzen and Aanaes, IEEE TVCG 2005: for a closed surface this is the sign of the
   signed distance, also where a single face's normal gets it wrong, outside a sharp edge);
-* the *gap* ``g = s |x - c|``;
-* the *direction*, by ``normals``: ``"smooth"`` (the default) the other surface's smoothed
-  normal at ``c`` (:func:`_smooth_normals`: the face's normal in its interior, turning to the
-  edges' and corners' pseudo-normals within :data:`SMOOTHING` of them, continuous over the whole
-  surface); ``"feature"`` the gradient of the signed distance, ``s (x - c) / |x - c|`` (the
-  pseudo-normal when ``|x - c|`` is below :data:`DIRECTION_TOLERANCE` of a face's size).
+* the *direction* ``n``, by ``normals``: ``"smooth"`` (the default) the other surface's
+  smoothed normal at ``c`` (:func:`_smooth_normals`: the face's normal in its interior, turning
+  to the edges' and corners' pseudo-normals within :data:`SMOOTHING` of them, continuous over
+  the whole surface); ``"feature"`` the gradient of the signed distance, ``s (x - c) / |x - c|``
+  (the pseudo-normal when ``|x - c|`` is below :data:`DIRECTION_TOLERANCE` of a face's size);
+* the *gap* ``g = n . (x - c)``, of sign ``s``: ``s |x - c|`` with ``"feature"``, and with
+  ``"smooth"`` where the direction is the face's; less where the smoothed normal turns
+  (:func:`_normals_and_gaps`).
 
 ``"feature"`` turns continuously as a vertex moves around an edge or a corner at a fixed distance,
 but not where the distance goes to 0 there (it is undefined at the feature itself, and the rounds
@@ -39,7 +41,9 @@ vertex pressed into a surface dents it around itself; its closest point then hop
 dent's faces and their normals kick it to and fro): the rounds did not settle on a cube pressed
 on its corner, a cylinder across an edge, or four of the seven built-in scenarios. The smoothed
 normal depends only on the closest point, is defined on the surface, and changes little when the
-closest point hops between neighbouring faces of a shallow dent: the rounds settle there
+closest point hops between neighbouring faces of a shallow dent; measuring the gap along it keeps
+the force update's model right where it turns (outside an edge, with the signed distance as the
+gap, a vertex held at a margin oscillated slowly): the rounds settle on all of them
 (benchmarks/bench_contact_features.py).
 
 The answer
@@ -1119,27 +1123,47 @@ def _kept(hysteresis, points, positions, faces_all, old_face, old_bary, old_d2, 
 
 
 def _normals_and_gaps(positions, faces_all, adjacency, points, face, bary, closest, sign, rule):
-    """The contact direction and signed gap of each row.
+    """The contact direction ``n`` and signed gap ``g`` of each row, ``g = n . (x - c)``.
 
     With ``s`` the vertex's side (:func:`_signs`) and ``c`` the row's point (the closest, or on
-    last round's triangle kept by :func:`_kept`), the gap is the signed distance
-    ``g = s |x - c|`` (``g > 0`` exactly outside) and the direction, by ``rule``:
+    last round's triangle kept by :func:`_kept`), by ``rule``:
 
-    * ``"smooth"``: the other surface's smoothed normal at ``c`` (:func:`_smooth_normals`),
-      continuous as ``c`` moves across an edge or around a corner, defined on the surface itself;
-    * ``"feature"``: the gradient of ``g``, ``n = s (x - c) / |x - c|``, while ``|x - c|`` is
-      above :data:`DIRECTION_TOLERANCE` times the row triangle's longest edge; below, the
-      normalised pseudo-normal of ``c``'s feature (:func:`_pseudo_normals`; the face's normal
-      where that is zero). Then ``g = n . (x - c)`` (up to the tolerance), and ``n`` is
-      continuous as ``x`` moves around an edge or a corner, but not as ``g`` goes to 0 there nor
-      where the closest point jumps (the medial axis).
+    * ``"smooth"``: ``n`` the other surface's smoothed normal at ``c`` (:func:`_smooth_normals`),
+      ``g = n . (x - c)``: the offset measured along the direction the contact force acts in, so
+      the gap changes as the force update expects it to (its gradient in ``x`` is ``n`` while
+      ``c`` stays on a flat face, an edge or a corner). Its sign is ``s`` (outside a convex edge
+      or corner the smoothed normal lies within 90 degrees of ``x - c``; inside or in a dent,
+      near the face's); its size is ``|x - c|`` where the direction is the face's, less (by the
+      cosine of the angle between them) where it turns. Where ``n`` would put the vertex on the
+      wrong side (``s g < 0``: a degenerate, knife-sharp feature), the ``"feature"`` row instead.
+    * ``"feature"``: the gradient of the signed distance, ``n = s (x - c) / |x - c|``, while
+      ``|x - c|`` is above :data:`DIRECTION_TOLERANCE` times the row triangle's longest edge;
+      below, the normalised pseudo-normal of ``c``'s feature (:func:`_pseudo_normals`; the face's
+      normal where that is zero); ``g = s |x - c|``. ``n`` is continuous as ``x`` moves around
+      an edge or a corner at a distance, but not as ``g`` goes to 0 there nor where the closest
+      point jumps (the medial axis).
 
-    Where ``c`` is in a face's interior both give that face's normal on flat parts of a surface.
+    Where ``c`` is in a face's interior both give that face's normal and the distance on flat
+    parts of a surface.
     """
     diff = points - closest
     distance = np.sqrt(_norm2(diff))
-    if rule == "smooth":
-        return _smooth_normals(positions, faces_all, adjacency, face, bary), sign * distance
+    if rule == "feature":
+        return _feature_normals(positions, faces_all, adjacency, face, bary, diff, distance,
+                                sign), sign * distance  # fmt: skip
+    normal = _smooth_normals(positions, faces_all, adjacency, face, bary)
+    gap = np.einsum("ij,ij->i", normal, diff)
+    wrong = np.flatnonzero(sign * gap < 0)
+    if wrong.size:
+        normal[wrong] = _feature_normals(positions, faces_all, adjacency, face[wrong],
+                                         bary[wrong], diff[wrong], distance[wrong],
+                                         sign[wrong])  # fmt: skip
+        gap[wrong] = sign[wrong] * distance[wrong]
+    return normal, gap
+
+
+def _feature_normals(positions, faces_all, adjacency, face, bary, diff, distance, sign):
+    """The ``"feature"`` direction of :func:`_normals_and_gaps`, ``diff = x - c``."""
     tri = positions[faces_all[face]]
     sides = tri - tri[:, [1, 2, 0]]
     longest = np.sqrt(np.einsum("rkx,rkx->rk", sides, sides).max(axis=1))
@@ -1151,7 +1175,7 @@ def _normals_and_gaps(positions, faces_all, adjacency, points, face, bary, close
         fallback = _face_normals(positions, faces_all[face[near]])
         pseudo = _pseudo_normals(positions, faces_all, adjacency, face[near], bary[near])
         normal[near] = _unit(pseudo, fallback)
-    return normal, sign * distance
+    return normal
 
 
 def _empty_rows():

@@ -23,6 +23,7 @@ the run's ``eps1`` and ``eps2``: ``no_vertex_inside`` (deepest vertex, and how m
 status, rounds (outer iterations for ``direct``), wall time of ``dynnet.run``, the largest force on
 a mobile node over ``eps2``, the deepest vertex over ``eps1`` (count inside), crossings.
 
+The direct solver refuses an object with no fixed node (``three-objects``' free ball): "refused".
 ``--json`` appends every run as a JSON line; ``--compare FILE`` reads such a file (e.g. from a run
 of the code before a change) and prints both side by side. Only the public API is used, so the
 script runs against older versions of dynnet too.
@@ -39,6 +40,7 @@ import numpy as np
 import trimesh
 
 from dynnet import DynamicNetwork, Material, run
+from dynnet.errors import InputError
 from dynnet.meshes import Body, interior_grid, subdivided_box
 from dynnet.scenarios import builtin_scenarios, load_scenario
 from dynnet.testing import check_all, state_from_run
@@ -115,7 +117,11 @@ def measure(name, build, engine, margin, max_rounds, direct_iterations) -> dict:
     network = build()
     limit = direct_iterations if engine == "direct" else max_rounds
     start = time.perf_counter()
-    result = run(network, engine=engine, max_rounds=limit, options={"margin": margin})
+    try:
+        result = run(network, engine=engine, max_rounds=limit, options={"margin": margin})
+    except InputError as error:  # the direct solver refuses an object without a fixed node
+        return {"scene": name, "engine": engine, "margin": margin, "status": "refused",
+                "reason": str(error), "nodes": network.n_nodes}  # fmt: skip
     wall = time.perf_counter() - start
     report = check_all(state_from_run(result), result.eps1, result.eps2)
     inside, crossings = report["no_vertex_inside"], report["surface_crossings"]
@@ -139,6 +145,8 @@ def measure(name, build, engine, margin, max_rounds, direct_iterations) -> dict:
 def _cells(row: dict | None) -> list[str]:
     if row is None:
         return ["", "", "", "", "", ""]
+    if row["status"] == "refused":
+        return ["refused", "", "", "", "", ""]
     return [
         row["status"],
         str(row["rounds"]),

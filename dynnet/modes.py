@@ -9,6 +9,8 @@ non-penetration (docs/converging.md).
 ('transmitted', 'force')
 >>> resolve("paper", {"split": "conserving"})["split"]
 'conserving'
+>>> resolve("converging")["margin"], resolve("converging", {"contact": "transmitted"})["margin"]
+(0.1, 0.0)
 """
 
 from __future__ import annotations
@@ -48,7 +50,9 @@ OPTIONS: dict[str, tuple] = {
     # heavy-ball momentum mu (0 = none; "auto" = from the spectrum)
     "momentum": (float, "auto"),
     # force contact only: hold every contact vertex this many mean edge lengths outside the
-    # other surface, so that edges between contact vertices stop crossing faces
+    # other surface, so that edges between contact vertices stop crossing faces (the
+    # converging default 0.1: no edge-triangle crossing on any scene measured, issue 10;
+    # benchmarks/bench_contact_features.py)
     "margin": float,
 }
 
@@ -79,7 +83,7 @@ MODES: dict[str, dict] = {
         "balance_over": "mobile",
         "step": "auto",
         "momentum": 0.7,
-        "margin": 0.0,
+        "margin": 0.1,
     },
 }
 
@@ -124,6 +128,8 @@ def resolve(mode: str, options: Mapping | None = None) -> dict:
             "options.contact = 'force' needs options.correspondence = 'surface': a contact force "
             "acts along the normal of the triangle a vertex touches"
         )
+    if resolved["contact"] != "force" and "margin" not in (options or {}):
+        resolved["margin"] = 0.0  # the mode's margin is the force contact's; none without it
     if resolved["margin"] > 0 and resolved["contact"] != "force":
         raise InputError(
             "options.margin > 0 needs options.contact = 'force': the margin is a target gap for "

@@ -78,6 +78,10 @@ def _jsonable(value: Any) -> Any:
 def state_arrays(result) -> dict[str, np.ndarray]:
     """The arrays of ``state.npz`` for a :class:`dynnet.RunResult` (no object arrays)."""
     arrays = network_arrays(result.network)
+    if "contact_vertices" in arrays:
+        # the gap the contacts are held at (options margin, in mean edge lengths)
+        margin = float(result.settings.get("options", {}).get("margin", 0.0))
+        arrays["contact_margin"] = np.array(margin * result.network.mean_edge_length())
     arrays["history_round"] = np.array([r.round for r in result.history], dtype=np.int64)
     for name, values in result.history_arrays().items():
         arrays[f"history_{name}"] = np.asarray(values)

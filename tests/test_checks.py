@@ -204,6 +204,13 @@ def test_open_contact_carrying_force_is_flagged():
     state["positions"][1, 2] -= 0.05  # the vertex moved away from the triangle: gap 0.05
     r = contacts_closed(state, tolerance=0.01)
     assert not r.ok and r.worst == 1 and r.value == pytest.approx(0.05)
+    # held at a margin of 0.05 (state "contact_margin", from the run's option): closed at it,
+    # and a contact that touches now is 0.05 off it
+    held = dict(state, contact_margin=np.array(0.05))
+    r = contacts_closed(held, tolerance=0.01)
+    assert r.ok and r.value == pytest.approx(0.0, abs=1e-12) and "margin 0.05" in r.message
+    r = contacts_closed(dict(_contact_state(), contact_margin=np.array(0.05)), tolerance=0.01)
+    assert not r.ok and r.value == pytest.approx(0.05)
 
 
 # ------------------------------------------------------------------------------------------------

@@ -7,7 +7,7 @@ import dynnet
 from dynnet.errors import InputError
 from dynnet.meshes import paper_scene
 from dynnet.modes import MODES, OPTIONS, resolve
-from dynnet.testing import sphere_into_box, surface_crossings, two_boxes
+from dynnet.testing import check_all, sphere_into_box, surface_crossings, two_boxes
 
 
 def test_every_mode_sets_every_option():
@@ -51,19 +51,34 @@ def test_constant_alpha_above_the_stability_limit_warns():
         dynnet.Scheduler(net, alpha=10.0)
 
 
-@pytest.mark.parametrize("scene, margin", [(sphere_into_box, 0.05), (two_boxes, 0.1)])
+@pytest.mark.parametrize("scene, margin", [(sphere_into_box, 0.05), (two_boxes, 0.1),
+                                           (two_boxes, None)])  # fmt: skip
 def test_margin_holds_contacts_outside_and_removes_crossings(scene, margin):
-    """With a margin the contact vertices settle that far outside the other surface: no edge
-    crosses a face, while without it the converged contact leaves crossings."""
-    plain = dynnet.run(dynnet.DynamicNetwork.from_meshes(scene()), engine="vectorized")
+    """With a margin (None: the converging mode's default, 0.1) the contact vertices settle that
+    far outside the other surface: no edge crosses a face, while without it (margin 0) the
+    converged contact leaves crossings. The checker holds the contacts to that gap."""
+    plain = dynnet.run(dynnet.DynamicNetwork.from_meshes(scene()), engine="vectorized",
+                       options={"margin": 0.0})  # fmt: skip
     net = dynnet.DynamicNetwork.from_meshes(scene())
-    held = dynnet.run(net, engine="vectorized", options={"margin": margin})
+    options = None if margin is None else {"margin": margin}
+    held = dynnet.run(net, engine="vectorized", options=options)
     assert plain.converged and held.converged
     assert surface_crossings(plain).value > 0
     assert surface_crossings(held).value == 0
-    margin = margin * net.mean_edge_length()
+    margin = (0.1 if margin is None else margin) * net.mean_edge_length()
     gaps = [n.contact.gap for n in net.nodes if n.contact is not None and n.contact.force > 0]
     assert gaps and np.allclose(gaps, margin, atol=0.1 * margin)
+    report = check_all(held)
+    assert report.ok and report["contacts_closed"].applicable, str(report)
+
+
+def test_the_converging_margin_is_the_force_contacts():
+    """The converging mode holds contacts 0.1 L apart; switched to the transmitted contact it has
+    none (a margin is a target gap for contact forces), unless one is asked for: refused."""
+    assert resolve("converging")["margin"] == 0.1
+    assert resolve("converging", {"contact": "transmitted"})["margin"] == 0.0
+    with pytest.raises(InputError, match="options.margin > 0 needs"):
+        resolve("converging", {"contact": "transmitted", "margin": 0.1})
 
 
 def test_paper_mode_reports_divergence_honestly_on_the_paper_scene():

@@ -227,9 +227,9 @@ def load_state(path_or_dir: str | os.PathLike) -> dict[str, np.ndarray]:
 def state_from_run(result) -> dict[str, np.ndarray]:
     """The state arrays of a :class:`dynnet.RunResult` in memory, with the contact forces.
 
-    Uses :func:`dynnet.results.state_arrays` and adds ``contact_vertices``, ``contact_forces``
-    and ``contact_normals`` from the nodes' ``contact`` (the converging mode) when they are not
-    already there.
+    Uses :func:`dynnet.results.state_arrays` and adds ``contact_vertices``, ``contact_forces``,
+    ``contact_normals`` (from the nodes' ``contact``, the converging mode) and ``contact_margin``
+    (the run's option ``margin`` times the mean edge length) when they are not already there.
     """
     from dynnet.results import state_arrays
 
@@ -244,6 +244,8 @@ def state_from_run(result) -> dict[str, np.ndarray]:
             arrays["contact_normals"] = np.array(
                 [np.asarray(c.normal, dtype=np.float64) for _, c in rows]
             ).reshape(-1, 3)
+            margin = float(result.settings.get("options", {}).get("margin", 0.0))
+            arrays["contact_margin"] = np.array(margin * net.mean_edge_length())
     return arrays
 
 
@@ -302,6 +304,7 @@ class _S:
         self.cv = _get(s, "contact_vertices", (), np.int64, np.zeros(0, np.int64)).reshape(-1)
         self.cf = _get(s, "contact_forces", (), np.float64, np.zeros(0)).reshape(-1)
         self.cn = _get(s, "contact_normals", (3,), np.float64, np.zeros((0, 3))).reshape(-1, 3)
+        self.margin = float(np.asarray(s.get("contact_margin", 0.0), dtype=np.float64))
         if "surface" in s:
             self.surface = np.asarray(s["surface"], dtype=bool)
         else:
@@ -644,8 +647,10 @@ def assert_action_equals_reaction(state, tolerance: float = 0.05) -> CheckResult
 def contacts_closed(state, tolerance: float | None = None) -> CheckResult:
     """Contact forces only where the bodies touch: for every contact vertex with ``lambda > 0``,
     the gap ``n . (x_v - sum beta_m x_m)`` recomputed from the positions is within
-    ``tolerance`` of zero (default ``0.02 L``); a positive gap there means a force pushing bodies
-    apart that no longer touch. Not applicable without contact forces.
+    ``tolerance`` of the gap the run holds contacts at (``contact_margin`` of the state: the
+    option ``margin`` times the mean edge length; 0 when absent; default tolerance ``0.02 L``); a
+    larger gap there means a force pushing bodies apart that no longer touch. Not applicable
+    without contact forces.
     """
     s = _S(state)
     name = "contacts_closed"
@@ -664,13 +669,14 @@ def contacts_closed(state, tolerance: float | None = None) -> CheckResult:
         return CheckResult(name, 0.0, tolerance, True, None, True,
                            f"{len(s.cv)} contacts, none carries a force",
                            {"gaps": gaps, "active": 0})  # fmt: skip
-    open_gap = np.where(active, np.abs(gaps), -1.0)
+    open_gap = np.where(active, np.abs(gaps - s.margin), -1.0)
     c = int(np.argmax(open_gap))
     value = float(open_gap[c])
     ok = value <= tolerance
+    target = f"gap - margin {s.margin:.3g}" if s.margin else "gap"
     msg = (
-        f"{int(active.sum())} of {len(s.cv)} contacts carry force; max |gap| there {value:.3g} "
-        f"at vertex {int(s.cv[c])} (lambda = {s.cf[c]:.4g})"
+        f"{int(active.sum())} of {len(s.cv)} contacts carry force; max |{target}| there "
+        f"{value:.3g} at vertex {int(s.cv[c])} (lambda = {s.cf[c]:.4g})"
     )
     return CheckResult(name, value, tolerance, ok, int(s.cv[c]), True, msg,
                        {"gaps": gaps, "active": int(active.sum())})  # fmt: skip

@@ -191,13 +191,10 @@ def test_paper_mode_runs_and_says_it_did_not_converge(tmp_path):
 # --- a finding, kept as a test ------------------------------------------------------------------
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "docs/scenarios.md 'Findings': at 14 units of overlap (2.6 L) two-spheres does not converge "
-    "with the default options; vertices near the rim hop between two neighbouring facets of the "
-    "other sphere (hysteresis = 0.02 L is too small; 0.1 L converges). If this passes, the "
-    "contact model got better: update the gallery and deepen the built-in."
-))  # fmt: skip
 def test_two_spheres_deeper_converges():
+    """docs/scenarios.md 'Findings': at 14 units of overlap (2.6 L) two-spheres cycled with the
+    triangle's normal as the contact direction (a rim vertex hopped between two neighbouring
+    facets); with the smoothed normals of issue 10 it converges, and passes the checker."""
     text = load_scenario("two-spheres").source
     for old, new in (
         ("[-25.0, 0.0, 0.0]", "[-23.0, 0.0, 0.0]"),
@@ -209,3 +206,6 @@ def test_two_spheres_deeper_converges():
         text = text.replace(old, new)
     result = parse_scenario(text).run(max_rounds=300)
     assert result.converged
+    report = check_all(result)
+    assert report.ok, str(report)
+    assert report["surface_crossings"].value == 0

@@ -85,13 +85,17 @@ def test_kkt_conditions(solved):
     assert residual < result.eps2
     assert math.isclose(residual, result.history[-1].max_force, rel_tol=1e-6, abs_tol=1e-12)
     lam = np.array([c[1] for c in contacts])
-    gap = np.array([c[2] for c in contacts])
+    shown = np.array([c[2] for c in contacts])
     assert len(lam) > 5 and (lam > 0).sum() > 3  # a real contact problem
     # the gap recomputed from chi1 and chi2's weights is the one the node shows
-    np.testing.assert_allclose(gap, [c[3] for c in contacts], atol=1e-12)
+    np.testing.assert_allclose(shown, [c[3] for c in contacts], atol=1e-12)
+    # measured from the gap the contacts are held at (the converging mode's margin, 0.1 L)
+    margin = result.settings["options"]["margin"] * length
+    assert margin == pytest.approx(0.1 * length)
+    gap = shown - margin
     assert (lam >= 0).all()
     assert gap.min() > -1e-3 * length  # no penetration beyond the compliance's share
-    # complementarity: pressed contacts are closed, open ones carry nothing
+    # complementarity: pressed contacts are at the margin, open ones carry nothing
     assert np.abs(gap[lam > 1e-3 * lam.max()]).max() < 1e-3 * length
     assert (lam[gap > 1e-3 * length] == 0).all()
     assert np.abs(lam * gap).max() < 1e-4 * lam.max() * length
@@ -182,7 +186,8 @@ def two_springs(k1, k2, h, overlap):
 def test_two_springs_split_the_overlap_by_compliance(k1, k2, h):
     overlap, eps = 0.1, 1e-3
     net = two_springs(k1, k2, h, overlap)
-    result = solve_equilibrium(net, TipDetector(), compliance=eps)
+    touching = {"margin": 0.0}  # the tips meet (the k2 / (k1 + k2) split of the overlap)
+    result = solve_equilibrium(net, TipDetector(), options=touching, compliance=eps)
     assert result.converged
     d = net.positions() - net.rest_positions
     n = np.array([0.0, 0.0, 1.0])
@@ -198,7 +203,7 @@ def test_two_springs_split_the_overlap_by_compliance(k1, k2, h):
     assert math.isclose(-d[3, 2] / overlap, (1 / k1) / (1 / k1 + 1 / k2) / (1 + eps), rel_tol=1e-9)
     assert math.isclose(-d[3, 2] / d[5, 2], k2 / k1, rel_tol=1e-9)
     # the rounds reach the same point (they have no compliance: off by ~eps * overlap)
-    rounds = dynnet.run(net, TipDetector(), max_rounds=2000)
+    rounds = dynnet.run(net, TipDetector(), options=touching, max_rounds=2000)
     assert rounds.converged
     np.testing.assert_allclose(net.positions()[[3, 5]], net.rest_positions[[3, 5]] + d[[3, 5]],
                                atol=rounds.eps1)  # fmt: skip

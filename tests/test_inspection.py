@@ -103,14 +103,15 @@ def test_explain_a_saved_run_matches_its_trace(saved_run, small_scenario, tmp_pa
 
 
 def test_explanation_shows_the_numbers_it_holds():
-    scheduler = scheduler_at(1, "converging", "vectorized")
+    # round 2: the first round's correction lifts every vertex past the band (the margin)
+    scheduler = scheduler_at(2, "converging", "vectorized")
     node = int(scheduler.engine.correspondences.vertices[0])
     e = explain(scheduler, node)
     text = str(e)
     for part in ("incoming signals (section 2.11)", "transition (section 2.9)", "correction",
                  f"{e.alpha:.6g}", "contact"):  # fmt: skip
         assert part in text, part
-    assert repr(e).startswith(f"Explanation(node={node}, round=1")
+    assert repr(e).startswith(f"Explanation(node={node}, round=2")
     assert e._repr_html_().count("<table>") == 5
 
 

@@ -29,8 +29,10 @@ from dynnet.testing import scenes
 
 ROOT = Path(__file__).resolve().parents[1]
 
-#: Two boxes pressed together, 154 nodes; alpha 0.05 makes it take 165 rounds (about a second
-#: with the vectorised engine): time to interrupt it after its first checkpoint.
+#: Two boxes pressed together, 154 nodes; alpha 0.05 makes it take 208 rounds (about a second
+#: with the vectorised engine): time to interrupt it after its first checkpoint. (At the default
+#: margin, 0.1 L, this membrane of two coarse boxes at that small a step does not settle in 1000
+#: rounds: the first rounds crumple it; at the automatic step it converges in 45.)
 SCENARIO = """
 name = "two-boxes"
 edge_rule = "faces"
@@ -38,6 +40,7 @@ edge_rule = "faces"
 [solver]
 alpha = 0.05
 engine = "vectorized"
+options = { margin = 0.05 }
 
 [[objects]]
 name = "lower"
@@ -172,7 +175,7 @@ def test_resumed_rounds_equal_the_uninterrupted_ones(engine, solver, stop, tmp_p
     """Both engines, the adaptive step rule (whose alpha is state) and the paper's mode (its
     contact model and detector): interrupted after round ``stop`` and resumed, the final state
     and every history record are the same bits."""
-    text = SCENARIO.replace('alpha = 0.05\nengine = "vectorized"',
+    text = SCENARIO.replace('alpha = 0.05\nengine = "vectorized"\noptions = { margin = 0.05 }',
                             f'engine = "{engine}"\n{solver}')  # fmt: skip
     text = text.replace("divisions = 3", "divisions = 2")  # 26 + 98 nodes
     scenario = parse_scenario(text)

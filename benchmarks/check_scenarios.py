@@ -1,4 +1,4 @@
-"""Every built-in scenario at every overlap level, through ``dynnet run``, judged by its certificate.
+"""Every built-in scenario at every overlap level through ``dynnet run``, judged by its certificate.
 
     python benchmarks/check_scenarios.py [--engines vectorized direct] [--levels 1 2 3]
         [--max-rounds N] [--scenarios paper two-spheres ...]
@@ -68,8 +68,9 @@ def row(name: str, engine: str, out: Path, max_rounds: int | None) -> tuple[list
     cert = report["certificate"]
     items = cert["items"]
     again = certificate_of(out)
-    agree = again.passed == cert["passed"] and again["edge_crossings"].value == (
-        items["edge_crossings"]["value"]
+    agree = (
+        again.passed == cert["passed"]
+        and again["edge_crossings"].value == (items["edge_crossings"]["value"])
     )
     solve = report["wall_time_s"] or float("nan")
     return [

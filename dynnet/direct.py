@@ -435,8 +435,9 @@ def solve_equilibrium(
         ``rounds`` = outer iterations, one history record per outer iteration (measured on a
         fresh detection at the new positions), ``engine = "direct"``; ``status`` "converged"
         only when the certificate (:func:`dynnet.certificate.certify`) of the final state passes,
-        "uncertified" when the solver's own test held and the certificate did not. The final state is
-        written into ``network``'s nodes; ``settings["solver"]`` has the timings and counts.
+        "uncertified" when the solver's own test held and the certificate did not. The final
+        state is written into ``network``'s nodes; ``settings["solver"]`` has the timings and
+        counts.
     """
     if not isinstance(network, DynamicNetwork):
         raise TypeError(f"network: {type(network).__name__} is not a DynamicNetwork")

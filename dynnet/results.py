@@ -208,6 +208,7 @@ def _report(result, scenario, arrays, wall_time_s: float, setup_time_s: float | 
         "active_external_edges": int(net.active_external_edges),
         "objects": objects,
         "certificate": certificate.as_dict(),
+        "certificate_time_s": float(certificate.seconds),
         "warnings": list(getattr(result, "warnings", [])),
         "surface_crossings": _crossings(result),
         "mesh_repairs": _jsonable(getattr(scenario, "mesh_repairs", dict)()),

@@ -47,21 +47,10 @@ SLOW: set[str] = set()
 PAPER_SCENES = {"paper", "paper-rigid-sphere"}
 
 
-#: built-ins that do not converge yet in the default mode, kept as strict expected failures: when
-#: the contact model handles them, these tests say so (docs/scenarios.md, "Baseline")
-NOT_YET = {
-    "block-edge-into-face": "the rounds cycle at max_rounds (force ~500 eps2): face vertices of "
-    "the lower block under the edge hop between the wedge's two faces, 90 degrees apart",
-    "mesh-into-block": "the rounds cycle at max_rounds (force ~340 eps2) at the nut's crease",
-}
-
-
 def _params(names):
     out = []
     for n in names:
         marks = [pytest.mark.slow] if n in SLOW else []
-        if n in NOT_YET:
-            marks.append(pytest.mark.xfail(strict=True, reason=NOT_YET[n]))
         out.append(pytest.param(n, marks=marks))
     return out
 

@@ -77,7 +77,11 @@ def test_a_moved_fixed_node_fails_fixed_nodes():
     state["positions"] = state["positions"].copy()
     state["positions"][2] += 1e-9
     item = certify(state, 0.01, 0.001)["fixed_nodes"]
-    assert not item.passed and item.where["node"] == 2 and item.value == pytest.approx(np.sqrt(3) * 1e-9)
+    assert (
+        not item.passed
+        and item.where["node"] == 2
+        and item.value == pytest.approx(np.sqrt(3) * 1e-9)
+    )
 
 
 def test_free_node_force_is_recomputed_from_the_positions():
@@ -179,8 +183,9 @@ def test_report_json_carries_the_certificate_and_the_cli_exits_3_unless_converge
     assert set(cert["items"]) == set(ITEMS)
     assert cert["passed"] == all(i["passed"] for i in cert["items"].values())
     assert report["converged"] == (report["status"] == "converged")
-    assert report["surface_crossings"]["edge_triangle_crossings"] == (
-        cert["items"]["edge_crossings"]["value"]
+    assert (
+        report["surface_crossings"]["edge_triangle_crossings"]
+        == (cert["items"]["edge_crossings"]["value"])
     )
     assert status == (0 if report["converged"] else EXIT_NOT_CONVERGED)
     if report["status"] == "converged":

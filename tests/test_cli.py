@@ -80,9 +80,11 @@ def test_run_end_to_end(finished):
     report = json.loads((directory / "report.json").read_text())
     assert report["rounds"] == 2 and report["scenario"]["text"] == SCENARIO
     assert report["engine"] == ("vectorized" if "vectorized" in _engines() else "object")
-    # one summary line on stdout: status, rounds, wall time, penetration, force, directory
-    assert out.count("\n") == 1
-    assert report["status"] in out and "2 rounds" in out and str(directory) in out
+    # two lines on stdout: status, rounds, wall time, penetration, force, directory; then the
+    # certificate's verdict
+    summary, verdict = out.splitlines()
+    assert report["status"] in summary and "2 rounds" in summary and str(directory) in summary
+    assert verdict.startswith("certified" if report["certificate"]["passed"] else "not certified")
     assert "max penetration" in out and "max residual force" in out
 
 
@@ -110,7 +112,7 @@ def test_quiet_run_prints_nothing_and_no_progress_off_a_terminal(scenario_file, 
     assert report["engine"] == "object" and report["rounds"] == 1
     code, out, err = call("run", str(scenario_file), "--out", str(tmp_path / "p"),
                           "--max-rounds", "0", "--no-figures", "--alpha", "0.01")  # fmt: skip
-    assert code == 0 and err == "" and out.count("\n") == 1
+    assert code == 0 and err == "" and out.count("\n") == 2
 
 
 def test_direct_engine_solves_from_the_command_and_refuses_checkpoints(scenario_file, tmp_path):

@@ -56,7 +56,7 @@ def test_another_process_with_another_hash_seed_gives_the_same_bits(paper_run, t
                    env=env, check=True, timeout=300)  # fmt: skip
     other = read_results(out)
     assert differing_arrays(other.arrays, paper_run.arrays) == []
-    timings = ("wall_time_s", "setup_time_s")
+    timings = ("wall_time_s", "setup_time_s", "certificate_time_s")
     strip = lambda report: {k: v for k, v in report.items() if k not in timings}  # noqa: E731
     assert json.dumps(strip(other.report)) == json.dumps(strip(paper_run.report))
 

@@ -56,13 +56,15 @@ def test_constant_alpha_above_the_stability_limit_warns():
 def test_margin_holds_contacts_outside_and_removes_crossings(scene, margin):
     """With a margin (None: the converging mode's default, 0.1) the contact vertices settle that
     far outside the other surface: no edge crosses a face, while without it (margin 0) the
-    converged contact leaves crossings. The checker holds the contacts to that gap."""
+    solver's own test holds but the contact leaves crossings, which the certificate refuses
+    ("uncertified"). The checker holds the contacts to that gap."""
     plain = dynnet.run(dynnet.DynamicNetwork.from_meshes(scene()), engine="vectorized",
                        options={"margin": 0.0})  # fmt: skip
     net = dynnet.DynamicNetwork.from_meshes(scene())
     options = None if margin is None else {"margin": margin}
     held = dynnet.run(net, engine="vectorized", options=options)
-    assert plain.converged and held.converged
+    assert plain.status == "uncertified" and held.converged
+    assert plain.certificate.failed()[0].name == "edge_crossings"
     assert surface_crossings(plain).value > 0
     assert surface_crossings(held).value == 0
     margin = (0.1 if margin is None else margin) * net.mean_edge_length()

@@ -64,7 +64,8 @@ def call(*argv: str) -> tuple[int, str, str]:
 
 
 def without_timings(report: dict) -> dict:
-    return {k: v for k, v in report.items() if k not in ("wall_time_s", "setup_time_s")}
+    timings = ("wall_time_s", "setup_time_s", "certificate_time_s")
+    return {k: v for k, v in report.items() if k not in timings}
 
 
 @pytest.fixture(scope="module")

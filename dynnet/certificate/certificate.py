@@ -109,12 +109,12 @@ class Certificate(Inspectable):
         return "not certified: " + "; ".join(f"{i.name}: {i.message}" for i in self.failed())
 
     def as_dict(self) -> dict:
-        """The ``certificate`` object of ``report.json`` (docs/results-format.md)."""
+        """The ``certificate`` object of ``report.json`` (docs/results-format.md); its time is
+        not in it (a run's report is deterministic but for its timings: ``certificate_time_s``)."""
         return {
             "passed": self.passed,
             "eps1": _plain(self.eps1),
             "eps2": _plain(self.eps2),
-            "seconds": _plain(self.seconds),
             "failed": [i.name for i in self.failed()],
             "items": {name: item.as_dict() for name, item in self.items.items()},
         }
@@ -126,8 +126,11 @@ class Certificate(Inspectable):
             for i in self.items.values()
         ]
         return [
-            Table(f"Certificate: {verdict} (eps1 = {self.eps1:.4g}, eps2 = {self.eps2:.4g})",
-                  ("item", "value", "limit", "result", "what"), rows)  # fmt: skip
+            Table(
+                f"Certificate: {verdict} (eps1 = {self.eps1:.4g}, eps2 = {self.eps2:.4g})",
+                ("item", "value", "limit", "result", "what"),
+                rows,
+            )  # fmt: skip
         ]
 
     def __repr__(self) -> str:
@@ -344,8 +347,10 @@ def _intersection_volume(s: _State, meshes) -> float | None:
         return None
     solids = []
     for ids, local in meshes.values():
-        mesh = manifold3d.Mesh64(vert_properties=np.ascontiguousarray(s.x[ids]),
-                                 tri_verts=np.ascontiguousarray(local, dtype=np.uint64))  # fmt: skip
+        mesh = manifold3d.Mesh64(
+            vert_properties=np.ascontiguousarray(s.x[ids]),
+            tri_verts=np.ascontiguousarray(local, dtype=np.uint64),
+        )
         try:
             solid = manifold3d.Manifold(mesh)
         except Exception:  # manifold3d.ManifoldError: not a valid solid
@@ -376,13 +381,16 @@ def _free_node_force(s: _State, eps2: float, total: np.ndarray) -> CertificateIt
     finite = np.isfinite(norms).all()
     value = float(norms.max(initial=0.0)) if finite else math.inf
     above = int(np.count_nonzero(~(norms < eps2)))
-    worst = int(nodes[np.argmax(np.where(np.isfinite(norms), norms, np.inf))]) if len(nodes) else None
+    worst = (
+        int(nodes[np.argmax(np.where(np.isfinite(norms), norms, np.inf))]) if len(nodes) else None
+    )
     which = "mobile nodes" if s.has_forces else "mobile nodes not in contact"
     message = f"max |F| = {value:.4g} over {len(nodes)} {which}, {above} above eps2"
     if worst is not None and above:
         message += f" (worst: node {worst} of {s.names[int(s.obj[worst])]})"
-    where = {} if worst is None or not above else {"node": worst,
-                                                    "object": s.names[int(s.obj[worst])]}
+    where = (
+        {} if worst is None or not above else {"node": worst, "object": s.names[int(s.obj[worst])]}
+    )
     return CertificateItem("free_node_force", above == 0 and finite, value, eps2, message, where,
                            {"over": which, "above": above})  # fmt: skip
 
@@ -438,8 +446,11 @@ def _third_law(s: _State, eps2: float, tolerance: float, internal, contact) -> C
             ok = False
         if worst is None or not relative <= worst["relative"]:
             worst = entry
-    how = ("mobile contact nodes by their elastic load, fixed ones by their contact force"
-           if s.has_forces else "mobile contact nodes by their elastic load")
+    how = (
+        "mobile contact nodes by their elastic load, fixed ones by their contact force"
+        if s.has_forces
+        else "mobile contact nodes by their elastic load"
+    )
     if worst is None:
         message = "no pair of objects comparable (contact nodes held by supports)"
         value = None
@@ -482,7 +493,8 @@ def certify(
     skip_geometry : str, optional
         A reason not to run the inside and crossing tests (a diverged run's meshes are torn
         apart: testing them costs without telling anything); those items then fail as "not
-        evaluated" with the reason.
+        evaluated" with the reason. So they do when a surface is not closed and consistently
+        oriented (inside it has no meaning).
 
     Returns
     -------
@@ -511,12 +523,18 @@ def certify(
     items: dict[str, CertificateItem] = {"fixed_nodes": _fixed_nodes(s)}
     finite = bool(np.isfinite(s.x).all())
     meshes = {}
+    open_surfaces = []
     if finite and skip_geometry is None:
         for b in range(s.n_objects):
             ids, local = s.surface(b)
             if len(local):
-                geometry.check_closed(local)
+                try:
+                    geometry.check_closed(local)
+                except ValueError as error:
+                    open_surfaces.append(f"the surface of {s.names[b]} is not closed ({error})")
                 meshes[b] = (ids, local)
+    if open_surfaces:  # inside an open surface has no meaning
+        skip_geometry = "; ".join(open_surfaces)
     if not finite or skip_geometry is not None:
         why = "the positions are not finite" if not finite else skip_geometry
         items["vertices_inside"] = _not_evaluated("vertices_inside", why, eps1)
@@ -530,4 +548,3 @@ def certify(
     items["free_node_force"] = _free_node_force(s, eps2, total)
     items["third_law"] = _third_law(s, eps2, third_law_tolerance, internal, contact)
     return Certificate(items, float(eps1), float(eps2), time.perf_counter() - started)
-

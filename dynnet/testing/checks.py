@@ -512,8 +512,9 @@ def action_equals_reaction(state, tolerance: float = 0.05) -> CheckResult:
     load the contact puts through it, what it would hold without the support); without contact
     forces (the paper's transmitted contact) a pair with fixed loaded contact nodes is not
     applicable. A node in two pairs has its load split in proportion to the contact forces (or
-    correspondence weights) it gets from each. When the state carries contact forces, each contact's forces
-    (``+lambda n`` and ``-beta_m lambda n``) must also sum to zero, and ``lambda >= 0``.
+    correspondence weights) it gets from each. When the state carries contact forces, each
+    contact's forces (``+lambda n`` and ``-beta_m lambda n``) must also sum to zero, and
+    ``lambda >= 0``.
     """
     s = _S(state)
     name = "action_equals_reaction"

@@ -84,7 +84,7 @@ def row(name: str, engine: str, out: Path, max_rounds: int | None) -> tuple[list
         _over(items["edge_crossings"]),
         _over(items["free_node_force"]),
         _over(items["third_law"]),
-        f"{100 * cert['seconds'] / solve:.1f} %" + ("" if agree else " (DISAGREE)"),
+        f"{100 * report['certificate_time_s'] / solve:.1f} %" + ("" if agree else " (DISAGREE)"),
         "",
     ], report["status"] == "converged"
 

@@ -6,6 +6,7 @@ nav:
   - worked-example.md
   - formalism.md
   - converging.md
+  - certificate.md
   - options.md
   - scenarios.md
   - scenario-format.md

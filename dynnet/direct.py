@@ -47,6 +47,7 @@ from collections.abc import Callable, Mapping
 import numpy as np
 import scipy.linalg
 import scipy.sparse as sp
+from cholespy import CholeskySolverD, MatrixType
 from scipy.sparse.csgraph import connected_components
 from scipy.sparse.linalg import splu
 
@@ -74,6 +75,74 @@ METHODS = ("schur", "kkt")
 # --- the linear model --------------------------------------------------------------------------
 
 
+class _Factor:
+    """A sparse Cholesky factor of a symmetric positive definite matrix (CHOLMOD through
+    :mod:`cholespy`): on the scalar Laplacians here its factorization took 0.4-0.7x and its
+    solves 0.3-0.5x the time of ``scipy.sparse.linalg.splu`` (benchmarks/README.md)."""
+
+    #: right-hand sides solved at once by :meth:`solve` (bounds the temporary memory)
+    CHUNK = 256
+
+    def __init__(self, matrix: sp.spmatrix):
+        coo = sp.coo_matrix(matrix)
+        self.n = matrix.shape[0]
+        self._solver = CholeskySolverD(self.n, coo.row.astype(np.int32), coo.col.astype(np.int32),
+                                       coo.data.astype(np.float64), MatrixType.COO)  # fmt: skip
+
+    def solve(self, rhs: np.ndarray) -> np.ndarray:
+        """``x`` with ``matrix @ x = rhs``, ``rhs`` of shape ``(n,)`` or ``(n, k)``."""
+        rhs = np.ascontiguousarray(rhs, dtype=np.float64)
+        out = np.empty_like(rhs)
+        if rhs.ndim == 1 or rhs.shape[1] <= self.CHUNK:
+            self._solver.solve(rhs, out)
+            return out
+        for start in range(0, rhs.shape[1], self.CHUNK):
+            part = np.ascontiguousarray(rhs[:, start : start + self.CHUNK])
+            solved = np.empty_like(part)
+            self._solver.solve(part, solved)
+            out[:, start : start + self.CHUNK] = solved
+        return out
+
+
+class _InverseBlock:
+    """The entries of ``L^-1`` among the nodes asked for so far (``L`` one object's scalar
+    Laplacian), grown as new nodes are asked for.
+
+    A new node costs one column solve; by symmetry its column also gives its row, so the block
+    ``T = (L^-1)_UU`` over the nodes ``U`` seen so far is all that is kept (``|U|^2`` floats,
+    not ``n |U|``). The contact nodes change little between outer iterations.
+    """
+
+    def __init__(self, factor: _Factor):
+        self.factor = factor
+        self.slot = np.full(factor.n, -1, dtype=np.int64)  # local node -> row of T
+        self.known = np.zeros(0, dtype=np.int64)
+        self.T = np.zeros((0, 0))
+
+    def block(self, local: np.ndarray) -> np.ndarray:
+        """``(L^-1)[local][:, local]`` for distinct local node indices ``local``."""
+        missing = local[self.slot[local] < 0]
+        if len(missing):
+            self._extend(missing)
+        where = self.slot[local]
+        return self.T[np.ix_(where, where)]
+
+    def _extend(self, missing: np.ndarray) -> None:
+        k, new = len(self.known), len(missing)
+        T = np.empty((k + new, k + new))
+        T[:k, :k] = self.T
+        rows = np.concatenate([self.known, missing])
+        for start in range(0, new, _Factor.CHUNK):
+            part = missing[start : start + _Factor.CHUNK]
+            rhs = np.zeros((self.factor.n, len(part)))
+            rhs[part, np.arange(len(part))] = 1.0
+            T[:, k + start : k + start + len(part)] = self.factor.solve(rhs)[rows]
+        T[k:, :k] = T[:k, k:].T
+        self.T = T
+        self.known = rows
+        self.slot[missing] = np.arange(k, k + new)
+
+
 class _Model:
     """``A`` (per object), the mobile numbering and the internal forces of a network."""
 
@@ -92,9 +161,10 @@ class _Model:
         self._check_regular()
         adjacency = sp.coo_matrix((np.r_[self.w, self.w], (np.r_[i, j], np.r_[j, i])),
                                   shape=(n, n)).tocsr()  # fmt: skip
-        laplacian = (sp.diags(np.asarray(adjacency.sum(axis=1)).ravel()) - adjacency).tocsr()
         self.degree = np.asarray(adjacency.sum(axis=1)).ravel()
-        # per object: its mobile nodes, the scalar Laplacian and its factor
+        #: the weighted Laplacian of every node: internal forces are ``-K (laplacian @ d)``
+        self.laplacian = (sp.diags(self.degree) - adjacency).tocsr()
+        # per object: its mobile nodes, the scalar Laplacian, its factor and L^-1's block
         self.objects = []
         obj_of = network.object_index
         for o in range(network.n_objects):
@@ -102,14 +172,18 @@ class _Model:
             if not len(ids):
                 self.objects.append(None)
                 continue
-            L = laplacian[ids][:, ids].tocsc()
-            lu = splu(L, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
-                      options={"SymmetricMode": True})  # fmt: skip
-            self.objects.append({"ids": ids, "L": L, "lu": lu, "cache": {}})
+            L = self.laplacian[ids][:, ids].tocsc()
+            factor = _Factor(L)
+            self.objects.append({"ids": ids, "L": L, "factor": factor,
+                                 "inverse": _InverseBlock(factor)})  # fmt: skip
         self.local = np.full(n, -1, dtype=np.int64)  # node -> slot within its object's block
         for entry in self.objects:
             if entry is not None:
                 self.local[entry["ids"]] = np.arange(len(entry["ids"]))
+        diagonal_inverse = np.zeros((n, 3, 3))
+        mob = self.mobile_ids
+        diagonal_inverse[mob] = self.K_inv[obj_of[mob]] / self.degree[mob][:, None, None]
+        self._diagonal_inverse = diagonal_inverse
         self._A = None
 
     def _check_regular(self) -> None:
@@ -155,11 +229,7 @@ class _Model:
 
     def A_diagonal_inverse(self) -> np.ndarray:
         """``(n, 3, 3)``: the inverse of each mobile node's diagonal block of ``A`` (0 if fixed)."""
-        out = np.zeros((self.n, 3, 3))
-        obj = self.network.object_index
-        mob = self.mobile_ids
-        out[mob] = self.K_inv[obj[mob]] / self.degree[mob][:, None, None]
-        return out
+        return self._diagonal_inverse
 
     def solve_A(self, force: np.ndarray) -> np.ndarray:
         """``d`` with ``A d = force`` on the mobile nodes, ``(n, 3)`` (0 on fixed nodes)."""
@@ -168,35 +238,19 @@ class _Model:
             if entry is None:
                 continue
             ids = entry["ids"]
-            d[ids] = entry["lu"].solve(np.ascontiguousarray(force[ids])) @ self.K_inv[o].T
+            d[ids] = entry["factor"].solve(force[ids]) @ self.K_inv[o].T
         return d
 
-    def inverse_columns(self, o: int, nodes: np.ndarray) -> np.ndarray:
-        """Columns of ``L_o^-1`` for the given nodes of object ``o``, ``(n_o, len(nodes))``
-        (cached: the contact nodes change little between outer iterations)."""
-        entry = self.objects[o]
-        cache = entry["cache"]
-        missing = [int(k) for k in nodes if int(k) not in cache]
-        if missing:
-            rhs = np.zeros((len(entry["ids"]), len(missing)))
-            rhs[self.local[missing], np.arange(len(missing))] = 1.0
-            solved = entry["lu"].solve(rhs)
-            for column, k in enumerate(missing):
-                cache[k] = solved[:, column]
-        if not len(nodes):
-            return np.zeros((len(entry["ids"]), 0))
-        return np.stack([cache[int(k)] for k in nodes], axis=1)
+    def inverse_block(self, o: int, nodes: np.ndarray) -> np.ndarray:
+        """``(L_o^-1)[nodes][:, nodes]`` for distinct nodes of object ``o`` (one blocked solve
+        for the nodes not asked for before)."""
+        return self.objects[o]["inverse"].block(self.local[nodes])
 
     # -- forces ----------------------------------------------------------------------------------
     def internal_forces(self, d: np.ndarray) -> np.ndarray:
-        """``-A d`` on every node, fixed ones included (the rounds' internal signals) ``(n, 3)``."""
-        i, j = self.edge_i, self.edge_j
-        K = self.K[self.network.object_index[i]]
-        on_i = self.w[:, None] * np.einsum("eab,eb->ea", K, d[j] - d[i])
-        out = np.zeros((self.n, 3))
-        np.add.at(out, i, on_i)
-        np.add.at(out, j, -on_i)
-        return out
+        """``-A d`` on every node, fixed ones included (the rounds' internal signals) ``(n, 3)``:
+        each edge joins two nodes of one object, so node ``v`` gets ``-K_v (laplacian @ d)_v``."""
+        return -np.einsum("nab,nb->na", self.K[self.network.object_index], self.laplacian @ d)
 
 
 # --- the contact block -------------------------------------------------------------------------
@@ -269,7 +323,8 @@ class _Contacts:
                              shape=(c, 3 * len(model.mobile_ids))).tocsr()  # fmt: skip
 
     def schur(self) -> np.ndarray:
-        """``S = G A^-1 G^T`` (dense ``c x c``): per object ``(B L^-1 B^T) o (N K^-1 N^T)``."""
+        """``S = G A^-1 G^T`` (dense ``c x c``): per object ``(B L^-1 B^T) o (N K^-1 N^T)`` with
+        ``B`` (sparse, ``c x u``) the coefficients of the object's ``u`` contact nodes."""
         model = self.model
         c = len(self)
         S = np.zeros((c, c))
@@ -281,13 +336,10 @@ class _Contacts:
             if not here.any():
                 continue
             unique, inverse = np.unique(self.nodes[here], return_inverse=True)
-            B = np.zeros((c, len(unique)))
             rows = np.nonzero(here)[0]
-            np.add.at(B, (rows, inverse), self.coefficients[here])
-            columns = model.inverse_columns(o, unique)  # (n_o, u)
-            Linv_uu = columns[model.local[unique]]  # (u, u)
-            nkn = self.normals @ model.K_inv[o] @ self.normals.T
-            S += (B @ Linv_uu @ B.T) * nkn
+            B = sp.csr_matrix((self.coefficients[here], (rows, inverse)), shape=(c, len(unique)))
+            BT = B @ model.inverse_block(o, unique)  # (c, u): B L^-1 on the contact nodes
+            S += (B @ BT.T) * (self.normals @ model.K_inv[o] @ self.normals.T)
         return S
 
 
@@ -433,9 +485,10 @@ def solve_equilibrium(
     RunResult
         ``rounds`` = outer iterations, one history record per outer iteration (measured on a
         fresh detection at the new positions), ``engine = "direct"``; ``status`` "converged"
-        only when the certificate (:func:`dynnet.certificate.certify`) of the final state passes,
-        "uncertified" when the solver's own test held and the certificate did not. The final state is
-        written into ``network``'s nodes; ``settings["solver"]`` has the timings and counts.
+        only when the certificate (:func:`dynnet.certificate.certify`) of the final state
+        passes, "uncertified" when the solver's own test held and the certificate did not. The
+        final state is written into ``network``'s nodes; ``settings["solver"]`` has the timings
+        and counts.
     """
     if not isinstance(network, DynamicNetwork):
         raise TypeError(f"network: {type(network).__name__} is not a DynamicNetwork")

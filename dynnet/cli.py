@@ -2,7 +2,8 @@
 
 ::
 
-    dynnet run SCENARIO --out DIR [--engine object|vectorized] [--mode MODE] [--max-rounds N]
+    dynnet run SCENARIO --out DIR [--engine auto|direct|vectorized|object] [--mode MODE]
+                                  [--max-rounds N]
                                   [--alpha A] [--repair] [--quiet] [--debug] [--checkpoint-every N]
                                   [--require-converged]
     dynnet run --resume DIR [--repair]
@@ -18,8 +19,8 @@
 when the run finished (converged or not: the report says which), 2 on bad input, with one line
 ``dynnet: error: ...`` on stderr (``--debug`` shows the traceback), 1 on an internal error, 3 when
 ``--require-converged`` is given and the run did not converge (``converged`` means certified:
-an ``uncertified``, ``stalled``, ``max_rounds`` or ``diverged`` run exits 3), 130 / 143 on SIGINT / SIGTERM
-after writing a checkpoint that ``--resume DIR`` continues (docs/interruption.md).
+an ``uncertified``, ``stalled``, ``max_rounds`` or ``diverged`` run exits 3), 130 / 143 on SIGINT /
+SIGTERM after writing a checkpoint that ``--resume DIR`` continues (docs/interruption.md).
 """
 
 from __future__ import annotations
@@ -87,7 +88,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     run.add_argument("--out", metavar="DIR", help="results directory (required without --resume)")
     run.add_argument("--engine", choices=_engine_names(),
-                     help="default: the scenario's, else vectorized when available")  # fmt: skip
+                     help="default: the scenario's, else auto (the direct solver or the "
+                     "vectorized rounds, by mode and size; the summary line says which "
+                     "ran)")  # fmt: skip
     run.add_argument("--mode", help="the formulation (run()'s mode); 'paper' is the literal one")
     run.add_argument("--max-rounds", type=int, metavar="N", help="limit on the rounds")
     run.add_argument("--alpha", type=float, metavar="A", help="constant step size")
@@ -98,7 +101,7 @@ def build_parser() -> argparse.ArgumentParser:
                      help="repair damaged mesh files (merge duplicate vertices, drop degenerate "
                      "faces, fix winding and normals, fill holes) and print what "
                      "changed")  # fmt: skip
-    run.add_argument("--trace", default="all", metavar="all|none|I,J,...",
+    run.add_argument("--trace", metavar="all|none|I,J,...",
                      help="record these nodes' state every round into trace.npz (default: all; "
                      "thinned above 20,000 nodes or 256 MB)")  # fmt: skip
     run.add_argument("--trace-every", type=int, metavar="K", help="record every K-th round")
@@ -284,10 +287,14 @@ def _solve(args, stdout, stderr, scenario, settings, out, saved, figures) -> int
     """Build the network, run it, write the results (the checks of :func:`_command_run` done)."""
     from dynnet.results import write_results
 
-    direct = settings["engine"] == "direct"
     start = time.perf_counter()
     network = scenario.network()
     setup = time.perf_counter() - start
+    choice = None
+    if settings["engine"] == "auto":  # chosen here: the rounds' path checkpoints and traces
+        choice = _choose_engine(args, scenario, network, settings, saved)
+        settings = {**settings, "engine": choice.engine}
+    direct = settings["engine"] == "direct"
     if figures not in (True, False):  # the scene at rest is drawn while the run solves
         figures.start_early(network, out.absolute().parent)
     if not args.quiet:
@@ -300,13 +307,16 @@ def _solve(args, stdout, stderr, scenario, settings, out, saved, figures) -> int
         progress = _Progress(stderr, settings.get("max_rounds"))
     if direct:
         result, wall = _solve_directly(scenario, network, settings, progress)
+        _note_choice(result, choice)
         out = write_results(result, scenario, out, wall, setup_time_s=setup, figures=figures)
     else:
         result, wall, out = _run_rounds(args, scenario, network, settings, trace, progress, out,
-                                        saved, setup, figures)  # fmt: skip
+                                        saved, setup, figures, choice)  # fmt: skip
     if not args.quiet:
+        engine = result.engine if choice is None else f"{result.engine}, auto: {choice.reason}"
+        unit = "outer iterations" if direct else "rounds"
         print(
-            f"{result.status}: {result.rounds} rounds in {wall:.2f} s, "
+            f"{result.status}: {result.rounds} {unit} ({engine}) in {wall:.2f} s, "
             f"max penetration {result.max_penetration:.4g}, "
             f"max residual force {result.max_residual_force:.4g} -> {out}",
             file=stdout,
@@ -339,6 +349,34 @@ def _command_view(args, stdout) -> int:
     return EXIT_OK
 
 
+def _choose_engine(args, scenario, network, settings, saved):
+    """``--engine auto``'s :class:`~dynnet.direct.EngineChoice`: rounds whenever an option that
+    only rounds have is given (a trace, checkpoints, a resumed run, a step size)."""
+    from dynnet.direct import choose_engine
+
+    traced = args.trace is not None and args.trace.strip().lower() != "none"
+    given = [
+        flag
+        for flag, present in (
+            ("--resume", saved is not None),
+            ("--checkpoint-every", args.checkpoint_every is not None),
+            ("--trace", traced), ("--trace-every", args.trace_every is not None),
+            ("--alpha", settings.get("alpha") is not None),
+        )
+        if present
+    ]  # fmt: skip
+    mode = scenario.mode(settings)
+    return choose_engine(network, scenario.detector(mode), mode=mode,
+                         options=settings.get("options"),
+                         rounds_for=given[0] if given else None)  # fmt: skip
+
+
+def _note_choice(result, choice) -> None:
+    """Record ``--engine auto``'s choice (or nothing) in the result's settings (report.json)."""
+    if choice is not None:
+        result.settings["engine_choice"] = choice.as_dict()
+
+
 def _solve_directly(scenario, network, settings, progress):
     """``(result, seconds)`` of ``--engine direct`` (:func:`dynnet.direct.solve_equilibrium`)."""
     start = time.perf_counter()
@@ -350,7 +388,9 @@ def _solve_directly(scenario, network, settings, progress):
     return result, time.perf_counter() - start
 
 
-def _run_rounds(args, scenario, network, settings, trace, progress, out, saved, setup, figures):
+def _run_rounds(
+    args, scenario, network, settings, trace, progress, out, saved, setup, figures, choice
+):
     """``(result, seconds, results directory)`` of the rounds, checkpointed every
     ``--checkpoint-every`` rounds and on SIGINT / SIGTERM (docs/interruption.md)."""
     from dynnet import checkpoint
@@ -375,6 +415,7 @@ def _run_rounds(args, scenario, network, settings, trace, progress, out, saved, 
             if progress is not None:
                 progress.close()
         guard.defer = False
+        _note_choice(result, choice)
         try:
             out = write_results(result, scenario, out, wall, setup_time_s=setup,
                                 figures=figures)  # fmt: skip
@@ -391,7 +432,7 @@ def _trace(args, network, settings):
     every = args.trace_every
     if every is not None and every < 1:
         raise _UsageError(f"--trace-every {every}: must be >= 1")
-    choice = args.trace.strip().lower()
+    choice = (args.trace or "all").strip().lower()
     if choice == "none":
         return None
     nodes = "all"

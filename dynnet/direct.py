@@ -43,6 +43,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable, Mapping
+from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg
@@ -70,6 +71,19 @@ from dynnet.scheduler import (
 )
 
 METHODS = ("schur", "kkt")
+
+
+def loose_nodes(network: DynamicNetwork) -> np.ndarray:
+    """``(n,) bool``: the mobile nodes that no path of internal edges ties to a fixed node (they
+    would move as a rigid body: the direct solver refuses them)."""
+    n = network.n_nodes
+    edges = network.internal_edges.reshape(-1, 2)
+    graph = sp.coo_matrix((np.ones(len(edges)), (edges[:, 0], edges[:, 1])), shape=(n, n))
+    count, label = connected_components(graph, directed=False)
+    mobile = network.status == 1
+    anchored = np.zeros(count, dtype=bool)
+    anchored[label[~mobile]] = True
+    return mobile & ~anchored[label]
 
 
 # --- the linear model --------------------------------------------------------------------------
@@ -190,13 +204,7 @@ class _Model:
         """Every mobile node must be tied to a fixed node by internal edges, or ``A`` is singular
         (a free-floating object, or a loose piece, moves as a rigid body)."""
         net = self.network
-        n = self.n
-        graph = sp.coo_matrix((np.ones(len(self.edge_i)), (self.edge_i, self.edge_j)),
-                              shape=(n, n))  # fmt: skip
-        count, label = connected_components(graph, directed=False)
-        anchored = np.zeros(count, dtype=bool)
-        anchored[label[~self.mobile]] = True
-        loose = self.mobile & ~anchored[label]
+        loose = loose_nodes(net)
         if loose.any():
             first = int(np.flatnonzero(loose)[0])
             name = net.names[net.object_index[first]]
@@ -618,3 +626,87 @@ def solve_equilibrium(
         },
         certificate=certificate,
     )
+
+
+# --- engine="auto" -------------------------------------------------------------------------------
+
+#: ``engine="auto"`` runs the direct solver on networks of at least this many nodes (and rounds
+#: below), where it applies. Measured side by side (benchmarks/bench_direct.py ``--auto``, the
+#: built-in scenarios, margin 0.05): direct / rounds time 1.1-1.9 on two-spheres (996 nodes: 23-29
+#: outer iterations), 0.5-1.0 on the 1700-node scenarios, 0.35-0.47 on the paper's scene (3236),
+#: 0.4 at 4x its surface (12836).
+AUTO_DIRECT_NODES = 1500
+
+
+@dataclass(frozen=True)
+class EngineChoice:
+    """What ``engine="auto"`` picked (:func:`choose_engine`) and why, in a few words."""
+
+    engine: str
+    reason: str
+
+    def as_dict(self) -> dict:
+        return {"asked": "auto", "engine": self.engine, "reason": self.reason}
+
+
+def choose_engine(
+    network: DynamicNetwork,
+    detector=None,
+    *,
+    mode: str = "converging",
+    options: Mapping | None = None,
+    rounds_for: str | None = None,
+) -> EngineChoice:
+    """The engine :func:`dynnet.run` uses for ``engine="auto"``.
+
+    The direct solver (:func:`solve_equilibrium`) where it applies and was measured faster, the
+    vectorised rounds otherwise. In order, the rounds are chosen when
+
+    1. the caller needs rounds (``rounds_for``: a trace, checkpoints, a step size);
+    2. ``mode`` is not "converging" (the literal paper mode always runs rounds);
+    3. the contact model is not "force", or the detector does not give surface points (a
+       detector other than :class:`~dynnet.collision.surface.SurfacePointDetector`);
+    4. some mobile node is tied to no fixed node (:func:`loose_nodes`: ``A`` would be singular);
+    5. the network has fewer than :data:`AUTO_DIRECT_NODES` nodes.
+
+    Parameters
+    ----------
+    network : DynamicNetwork
+    detector : Detector or callable, optional
+        What the run will be given (None: the mode's default).
+    mode : str
+    options : mapping, optional
+        The run's options (validated by :func:`dynnet.modes.resolve`).
+    rounds_for : str, optional
+        Why the caller needs rounds, if it does (e.g. "a trace").
+
+    Returns
+    -------
+    EngineChoice
+    """
+    from dynnet.collision.surface import SurfacePointDetector
+    from dynnet.scheduler import _engine_classes
+
+    rounds = "vectorized" if "vectorized" in _engine_classes() else "object"
+    if rounds_for is not None:
+        return EngineChoice(rounds, f"{rounds_for} needs rounds")
+    if mode != "converging":
+        return EngineChoice(rounds, f"mode {mode!r} runs rounds")
+    opts = resolve(mode, options)
+    if opts["contact"] != "force":
+        return EngineChoice(rounds, f"contact {opts['contact']!r} runs rounds")
+    surface = (
+        opts["correspondence"] == "surface"
+        if detector is None
+        else isinstance(detector, SurfacePointDetector)
+    )
+    if not surface:
+        return EngineChoice(rounds, "the detector gives no surface points")
+    loose = loose_nodes(network)
+    if loose.any():
+        name = network.names[network.object_index[int(np.flatnonzero(loose)[0])]]
+        return EngineChoice(rounds, f"object {name!r} is not held by a fixed node")
+    n = network.n_nodes
+    if n < AUTO_DIRECT_NODES:
+        return EngineChoice(rounds, f"{n} nodes < {AUTO_DIRECT_NODES}")
+    return EngineChoice("direct", f"converging, force contact, {n} nodes >= {AUTO_DIRECT_NODES}")

@@ -55,9 +55,10 @@ def _engine_classes() -> dict[str, type]:
 
 
 def engine_names() -> tuple[str, ...]:
-    """What :func:`run`'s ``engine`` takes: the round engines, and "direct" (no rounds: the
-    equilibrium solved directly, :func:`dynnet.direct.solve_equilibrium`)."""
-    return (*_engine_classes(), "direct")
+    """What :func:`run`'s ``engine`` takes: the round engines, "direct" (no rounds: the
+    equilibrium solved directly, :func:`dynnet.direct.solve_equilibrium`) and "auto" (one of
+    them, chosen by :func:`dynnet.direct.choose_engine`)."""
+    return (*_engine_classes(), "direct", "auto")
 
 
 # --- step size (section 2.9 and section 4's future work) --------------------------------------
@@ -821,9 +822,12 @@ def run(
         of the mean internal edge length and ``1e-3 * min(k) * mean edge length``.
     max_rounds : int
         The limit on ``chi3`` the paper mentions (section 2.12).
-    engine : {"object", "vectorized", "direct"}
+    engine : {"object", "vectorized", "direct", "auto"}
         Node-by-node over the graph (inspectable), or whole arrays (fast); same results. Or the
-        equilibrium solved directly (a sparse factorisation with an active set of contacts).
+        equilibrium solved directly (a sparse factorisation with an active set of contacts). Or
+        "auto": the direct solver where it applies and was measured faster, else the vectorised
+        rounds (:func:`dynnet.direct.choose_engine`); ``result.engine`` is the one that ran and
+        ``result.settings["engine_choice"]`` says why.
     callback : callable, optional
         Called with each :class:`RoundRecord` (progress reporting).
     trace : dynnet.trace.Trace, optional
@@ -852,6 +856,18 @@ def run(
     rounds (:func:`dynnet.direct.solve_equilibrium`; ``alpha``, ``gamma``, ``beta`` do not apply).
     """
     _check_callback(callback)
+    if engine == "auto":
+        from dynnet.direct import choose_engine
+
+        needs = "a trace" if trace is not None else None
+        if alpha is not None:
+            needs = "a step size (alpha)"
+        choice = choose_engine(network, detector, mode=mode, options=options, rounds_for=needs)
+        result = run(network, detector, mode=mode, options=options, alpha=alpha, gamma=gamma,
+                     beta=beta, eps1=eps1, eps2=eps2, max_rounds=max_rounds, engine=choice.engine,
+                     callback=callback, trace=trace, stall_rounds=stall_rounds)  # fmt: skip
+        result.settings["engine_choice"] = choice.as_dict()
+        return result
     if engine == "direct":
         from dynnet.direct import solve_equilibrium
 

@@ -187,10 +187,9 @@ def _check_mode(table: dict, path: str) -> None:
 
 
 def default_engine() -> str:
-    """``"vectorized"`` when that engine is available, else ``"object"``."""
-    from dynnet.scheduler import _engine_classes
-
-    return "vectorized" if "vectorized" in _engine_classes() else "object"
+    """``"auto"``: :func:`dynnet.run` picks the direct solver or the vectorised rounds
+    (:func:`dynnet.direct.choose_engine`)."""
+    return "auto"
 
 
 def detector_classes() -> dict[str, type]:

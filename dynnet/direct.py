@@ -695,12 +695,8 @@ def choose_engine(
     opts = resolve(mode, options)
     if opts["contact"] != "force":
         return EngineChoice(rounds, f"contact {opts['contact']!r} runs rounds")
-    surface = (
-        opts["correspondence"] == "surface"
-        if detector is None
-        else isinstance(detector, SurfacePointDetector)
-    )
-    if not surface:
+    # the force contact's own default detector gives surface points (modes.resolve insists)
+    if detector is not None and not isinstance(detector, SurfacePointDetector):
         return EngineChoice(rounds, "the detector gives no surface points")
     loose = loose_nodes(network)
     if loose.any():

@@ -33,9 +33,9 @@ Algorithm (:func:`solve_equilibrium`):
   factored) and solves the dense contact block ``(G A^-1 G^T + C) lambda = -q``; ``method="kkt"``
   factors the whole sparse KKT matrix each inner step with ``scipy.sparse.linalg.splu``.
 
-The final state is written into the network's nodes by an
-:class:`~dynnet.engines.object.ObjectEngine`, as the rounds would (``chi1``, ``chi2`` with weights,
-``chi3`` = outer iterations, the contact point with its force).
+The final state is written into the network's nodes by a
+:class:`~dynnet.engines.vectorized.VectorizedEngine`, as the vectorised rounds would (``chi1``,
+``chi2`` with weights, ``chi3`` = outer iterations, the contact point with its force).
 """
 
 from __future__ import annotations
@@ -54,7 +54,7 @@ from scipy.sparse.linalg import splu
 
 from dynnet.collision.base import Correspondences, FunctionDetector
 from dynnet.contact.force import ForceContact, carried_forces, contact_nodes, forces_on_nodes
-from dynnet.engines.object import ObjectEngine
+from dynnet.engines.vectorized import VectorizedEngine
 from dynnet.errors import InputError, require
 from dynnet.modes import resolve
 from dynnet.network import DynamicNetwork
@@ -596,8 +596,9 @@ def solve_equilibrium(
             status = "converged"
             break
     solve_time = time.perf_counter() - started
-    engine = ObjectEngine(network, ForceContact(margin=margin), weights)
-    engine.commit(P + d, final_found, final_lam, chi3=iteration)
+    # the nodes get the final state as after the vectorised rounds (arrays written at once)
+    engine = VectorizedEngine(network, ForceContact(margin=margin), weights)
+    engine.commit(P + d, final_found, final_lam, iteration)
     certificate = judge(final_state(network, P + d, final_found, final_lam, weights), eps1, eps2,
                         status)  # fmt: skip
     if status == "converged" and not certificate.passed:

@@ -354,6 +354,69 @@ class _Contacts:
 # --- the solver --------------------------------------------------------------------------------
 
 
+class _ActiveBlock:
+    """Solves ``M_II x = b`` for the active sets ``I`` of one active-set loop, refactoring only
+    when ``I`` changed much.
+
+    With a Cholesky factor of ``M_{I0 I0}`` (an earlier set ``I0``), the set
+    ``I = (I0 - D) + A`` is solved exactly on ``J = I0 + A`` by block elimination (the factor,
+    and a factor of the Schur complement of the ``|A|`` added rows) with ``x_D = 0`` imposed by
+    a capacitance matrix (``|D| x |D|``): ``|A| + |D| + 1`` solves with the factor instead of a
+    new factorization, cheaper while ``|A| + |D| <= |I0| / 8`` (a factor costs ``|I|^3 / 3``,
+    a solve ``2 |I0|^2`` per right-hand side).
+    """
+
+    def __init__(self, M: np.ndarray):
+        self.M = M
+        self.base = None  # I0
+        self.factor = None
+
+    def solve(self, idx: np.ndarray, b: np.ndarray) -> np.ndarray:
+        if self.base is not None:
+            added = idx[~np.isin(idx, self.base, assume_unique=True)]
+            dropped = self.base[~np.isin(self.base, idx, assume_unique=True)]
+            if len(added) + len(dropped) <= len(self.base) // 8:
+                return self._bordered(idx, b, added, dropped)
+        sub = self.M[np.ix_(idx, idx)]
+        try:
+            self.factor = scipy.linalg.cho_factor(sub, check_finite=False)
+        except np.linalg.LinAlgError:
+            self.base = self.factor = None
+            return scipy.linalg.lstsq(sub, b, check_finite=False)[0]
+        self.base = idx
+        return scipy.linalg.cho_solve(self.factor, b, check_finite=False)
+
+    def _bordered(self, idx, b, added, dropped):
+        M, base, factor = self.M, self.base, self.factor
+        n0 = len(base)
+        joined = np.concatenate([base, added])
+        where = np.full(len(M), -1, dtype=np.int64)
+        where[joined] = np.arange(len(joined))
+        rhs = np.zeros((len(joined), 1))
+        rhs[where[idx], 0] = b
+        border = M[np.ix_(base, added)]
+        if len(added):
+            X = scipy.linalg.cho_solve(factor, border, check_finite=False)
+            schur = scipy.linalg.cho_factor(M[np.ix_(added, added)] - border.T @ X,
+                                            check_finite=False)  # fmt: skip
+
+        def solve_joined(R):
+            y = scipy.linalg.cho_solve(factor, R[:n0], check_finite=False)
+            if not len(added):
+                return y
+            tail = scipy.linalg.cho_solve(schur, R[n0:] - border.T @ y, check_finite=False)
+            return np.vstack([y - X @ tail, tail])
+
+        x = solve_joined(rhs)[:, 0]
+        if len(dropped):
+            at = where[dropped]
+            unit = np.zeros((len(joined), len(dropped)))
+            unit[at, np.arange(len(dropped))] = 1.0
+            Y = solve_joined(unit)
+            x = x - Y @ np.linalg.solve(Y[at], x[at])  # x_D = 0
+        return x[where[idx]]
+
+
 def _active_set(S, C, q, start, tol, max_steps=200):
     """``lambda >= 0``, ``w = q + S lambda + C lambda >= 0`` on active rows, complementarity
     (primal-dual active set, single changes once it repeats a set). Returns lambda, steps."""
@@ -364,16 +427,12 @@ def _active_set(S, C, q, start, tol, max_steps=200):
     lam = np.zeros(c)
     careful = False
     M = S + np.diag(C)
+    block = _ActiveBlock(M)
     for step in range(1, max_steps + 1):
         lam = np.zeros(c)
         idx = np.flatnonzero(active)
         if idx.size:
-            sub = M[np.ix_(idx, idx)]
-            try:
-                factor = scipy.linalg.cho_factor(sub, check_finite=False)
-                lam[idx] = scipy.linalg.cho_solve(factor, -q[idx], check_finite=False)
-            except np.linalg.LinAlgError:
-                lam[idx] = scipy.linalg.lstsq(sub, -q[idx], check_finite=False)[0]
+            lam[idx] = block.solve(idx, -q[idx])
         g = q + S @ lam
         negative = active & (lam < 0)
         violated = ~active & (g < -tol)

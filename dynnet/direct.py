@@ -30,8 +30,16 @@ Algorithm (:func:`solve_equilibrium`):
   tested from both objects are partly redundant; the compliance keeps the system regular);
 * each active-set system is ``[[A, G^T], [G, -C]]``. ``method="schur"`` (default) factors ``A``
   once (it never changes: per object ``A^-1 = L^-1 kron K^-1``, so only the scalar Laplacian is
-  factored) and solves the dense contact block ``(G A^-1 G^T + C) lambda = -q``; ``method="kkt"``
-  factors the whole sparse KKT matrix each inner step with ``scipy.sparse.linalg.splu``.
+  factored, by CHOLMOD) and solves the dense contact block ``(G A^-1 G^T + C) lambda = -q``:
+  ``G A^-1 G^T`` from the block of ``L^-1`` over the contact nodes (one blocked solve for the
+  nodes not seen before, kept across outer iterations), the active rows factored once per
+  outer iteration and again only when the active set changed by more than an eighth
+  (:class:`_ActiveBlock`); ``method="kkt"`` factors the whole sparse KKT matrix each inner step
+  with ``scipy.sparse.linalg.splu``.
+
+Cost: the contact block is dense, ``c x c`` for ``c`` contacts, and each outer iteration factors
+its active rows (``|I|^3 / 3``): on the paper's scene refined by f (``c ~ 260 f^2``) this grows
+faster than the surface (benchmarks/bench_direct.py: time ~ vertices^1.6-1.8 from f = 1 to 4).
 
 The final state is written into the network's nodes by a
 :class:`~dynnet.engines.vectorized.VectorizedEngine`, as the vectorised rounds would (``chi1``,
@@ -332,11 +340,15 @@ class _Contacts:
 
     def schur(self) -> np.ndarray:
         """``S = G A^-1 G^T`` (dense ``c x c``): per object ``(B L^-1 B^T) o (N K^-1 N^T)`` with
-        ``B`` (sparse, ``c x u``) the coefficients of the object's ``u`` contact nodes."""
+        ``B`` (sparse, ``c x u``) the coefficients of the object's ``u`` contact nodes.
+
+        Objects whose ``K^-1`` are multiples ``kappa K0`` of one matrix share one product and one
+        elementwise one: ``([B_1 ... B_k] diag(kappa_i L_i^-1) [B_1 ... B_k]^T) o (N K0 N^T)``
+        (the paper's scene: two ``c x c`` products instead of four)."""
         model = self.model
         c = len(self)
-        S = np.zeros((c, c))
         obj = model.network.object_index
+        groups: dict[bytes, tuple[np.ndarray, list, list]] = {}
         for o, entry in enumerate(model.objects):
             if entry is None:
                 continue
@@ -346,8 +358,18 @@ class _Contacts:
             unique, inverse = np.unique(self.nodes[here], return_inverse=True)
             rows = np.nonzero(here)[0]
             B = sp.csr_matrix((self.coefficients[here], (rows, inverse)), shape=(c, len(unique)))
-            BT = B @ model.inverse_block(o, unique)  # (c, u): B L^-1 on the contact nodes
-            S += (B @ BT.T) * (self.normals @ model.K_inv[o] @ self.normals.T)
+            kappa = float(np.trace(model.K_inv[o])) / 3.0
+            shape = model.K_inv[o] / kappa
+            _, Bs, BTs = groups.setdefault(np.round(shape, 12).tobytes(), (shape, [], []))
+            Bs.append(B)
+            BTs.append(kappa * (B @ model.inverse_block(o, unique)))  # (c, u): B L^-1
+        S = np.zeros((c, c))
+        for shape, Bs, BTs in groups.values():
+            product = sp.hstack(Bs, format="csr") @ np.ascontiguousarray(np.hstack(BTs).T)
+            product *= self.normals @ shape @ self.normals.T
+            if len(groups) == 1:
+                return product
+            S += product
         return S
 
 
@@ -426,7 +448,8 @@ def _active_set(S, C, q, start, tol, max_steps=200):
     seen = set()
     lam = np.zeros(c)
     careful = False
-    M = S + np.diag(C)
+    M = S.copy()
+    M.flat[:: c + 1] += C  # S + diag(C) without a dense diag(C)
     block = _ActiveBlock(M)
     for step in range(1, max_steps + 1):
         lam = np.zeros(c)

@@ -286,6 +286,10 @@ def _change_active_set(active, negative, violated, lam, g, careful: bool) -> Non
         active[violated] = True
 
 
+#: rows of the dense contact block handled at once where a whole ``c x c`` temporary is not needed
+_ROWS = 512
+
+
 class _Contacts:
     """The contacts of one detection: ``G``, the compliance ``C`` and the rest gaps."""
 
@@ -348,7 +352,7 @@ class _Contacts:
         model = self.model
         c = len(self)
         obj = model.network.object_index
-        groups: dict[bytes, tuple[np.ndarray, list, list]] = {}
+        groups: dict[bytes, tuple[np.ndarray, list, list]] = {}  # shape -> (shape, B, kappa)
         for o, entry in enumerate(model.objects):
             if entry is None:
                 continue
@@ -360,13 +364,23 @@ class _Contacts:
             B = sp.csr_matrix((self.coefficients[here], (rows, inverse)), shape=(c, len(unique)))
             kappa = float(np.trace(model.K_inv[o])) / 3.0
             shape = model.K_inv[o] / kappa
-            _, Bs, BTs = groups.setdefault(np.round(shape, 12).tobytes(), (shape, [], []))
+            _, Bs, members = groups.setdefault(np.round(shape, 12).tobytes(), (shape, [], []))
             Bs.append(B)
-            BTs.append(kappa * (B @ model.inverse_block(o, unique)))  # (c, u): B L^-1
+            members.append((o, unique, kappa))
         S = np.zeros((c, c))
-        for shape, Bs, BTs in groups.values():
-            product = sp.hstack(Bs, format="csr") @ np.ascontiguousarray(np.hstack(BTs).T)
-            product *= self.normals @ shape @ self.normals.T
+        for shape, Bs, members in groups.values():
+            # kappa L^-1 B^T of every member, stacked (sum of u) x c, written block by block
+            stacked = np.empty((sum(len(unique) for _, unique, _ in members), c))
+            start = 0
+            for B, (o, unique, kappa) in zip(Bs, members, strict=True):
+                block = model.inverse_block(o, unique)
+                stacked[start : start + len(unique)] = kappa * (B @ block).T
+                start += len(unique)
+            product = sp.hstack(Bs, format="csr") @ stacked
+            del stacked
+            weights = self.normals @ shape
+            for rows in range(0, c, _ROWS):  # o (N K0 N^T), a band of rows at a time
+                product[rows : rows + _ROWS] *= weights[rows : rows + _ROWS] @ self.normals.T
             if len(groups) == 1:
                 return product
             S += product
@@ -399,12 +413,12 @@ class _ActiveBlock:
             dropped = self.base[~np.isin(self.base, idx, assume_unique=True)]
             if len(added) + len(dropped) <= len(self.base) // 8:
                 return self._bordered(idx, b, added, dropped)
-        sub = self.M[np.ix_(idx, idx)]
-        try:
-            self.factor = scipy.linalg.cho_factor(sub, check_finite=False)
+        try:  # factored in the copy the indexing makes
+            self.factor = scipy.linalg.cho_factor(self.M[np.ix_(idx, idx)], overwrite_a=True,
+                                                  check_finite=False)  # fmt: skip
         except np.linalg.LinAlgError:
             self.base = self.factor = None
-            return scipy.linalg.lstsq(sub, b, check_finite=False)[0]
+            return scipy.linalg.lstsq(self.M[np.ix_(idx, idx)], b, check_finite=False)[0]
         self.base = idx
         return scipy.linalg.cho_solve(self.factor, b, check_finite=False)
 
@@ -441,22 +455,24 @@ class _ActiveBlock:
 
 def _active_set(S, C, q, start, tol, max_steps=200):
     """``lambda >= 0``, ``w = q + S lambda + C lambda >= 0`` on active rows, complementarity
-    (primal-dual active set, single changes once it repeats a set). Returns lambda, steps."""
+    (primal-dual active set, single changes once it repeats a set). Returns lambda, steps.
+
+    ``S`` is overwritten (by ``S + diag(C)``: one ``c x c`` array less at the peak)."""
     c = len(q)
     active = np.zeros(c, dtype=bool)
     active[start] = True
     seen = set()
     lam = np.zeros(c)
     careful = False
-    M = S.copy()
-    M.flat[:: c + 1] += C  # S + diag(C) without a dense diag(C)
+    M = S
+    M.flat[:: c + 1] += C  # S + diag(C), in place
     block = _ActiveBlock(M)
     for step in range(1, max_steps + 1):
         lam = np.zeros(c)
         idx = np.flatnonzero(active)
         if idx.size:
             lam[idx] = block.solve(idx, -q[idx])
-        g = q + S @ lam
+        g = q + M @ lam - C * lam  # q + S lambda
         negative = active & (lam < 0)
         violated = ~active & (g < -tol)
         if not negative.any() and not violated.any():

@@ -453,6 +453,24 @@ class _ActiveBlock:
         return x[where[idx]]
 
 
+def _start(carried: np.ndarray, penetrating: np.ndarray, owner: np.ndarray) -> np.ndarray:
+    """The active-set loop's first set: the contacts whose vertex pressed last time, and of the
+    penetrating others those of one object, the one with fewest.
+
+    Contacts are tested from both objects, so an overlap appears twice (A's vertices inside B,
+    B's inside A) and the two halves are partly redundant: starting from both made the first
+    factorizations twice as large and dropped a third of the set at the next step (on the
+    paper's scene at f = 4: 6182 rows, then 4106); the loop adds whatever of the other object
+    is still violated. The solution does not depend on it (the problem is strictly convex);
+    the factorization work does (f = 2, 4: 0.50, 0.53x the flops)."""
+    fresh = np.flatnonzero(penetrating & (carried <= 0))
+    if len(fresh):
+        counts = np.bincount(owner[fresh])
+        fewest = np.argmin(np.where(counts > 0, counts, len(owner) + 1))
+        fresh = fresh[owner[fresh] == fewest]
+    return np.union1d(np.flatnonzero(carried > 0), fresh)
+
+
 def _active_set(S, C, q, start, tol, max_steps=200):
     """``lambda >= 0``, ``w = q + S lambda + C lambda >= 0`` on active rows, complementarity
     (primal-dual active set, single changes once it repeats a set). Returns lambda, steps.
@@ -654,9 +672,9 @@ def solve_equilibrium(
     iteration = 0
     for iteration in range(1, max_iterations + 1):
         contacts = _Contacts(model, found, margin)
-        # warm start: contacts whose vertex was active last time, plus penetrating ones
         carried = carried_forces(previous_found, previous_lam, found)[contacts.rows]
-        start = np.flatnonzero((carried > 0) | (contacts.gaps(d) < -tol))
+        start = _start(carried, contacts.gaps(d) < -tol,
+                       network.object_index[found.vertices[contacts.rows]])  # fmt: skip
         C = compliance * contacts.jacobi
         if method == "schur":
             S = contacts.schur()

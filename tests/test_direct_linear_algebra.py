@@ -1,12 +1,12 @@
 """The direct solver's linear algebra against plain dense numpy: the block of ``L^-1`` kept over
-the contact nodes, the Schur complement ``G A^-1 G^T``, and the active-set solves on an old
-factor."""
+the contact nodes, the Schur complement ``G A^-1 G^T``, the active-set solves on an old factor;
+and the active set's first guess."""
 
 import numpy as np
 import pytest
 
 from dynnet import DynamicNetwork, Material
-from dynnet.direct import _ActiveBlock, _Contacts, _detect, _detector, _Model
+from dynnet.direct import _ActiveBlock, _Contacts, _detect, _detector, _Model, _start
 from dynnet.meshes import Body, subdivided_box, uv_sphere
 from dynnet.modes import resolve
 from dynnet.scheduler import internal_weights
@@ -91,3 +91,14 @@ def test_active_block_refactors_after_large_changes():
     np.testing.assert_allclose(block.solve(changed, b),
                                np.linalg.solve(M[np.ix_(changed, changed)], b))  # fmt: skip
     assert block.base is changed
+
+
+def test_the_first_active_set_takes_one_object_of_the_new_contacts():
+    carried = np.array([0.0, 2.0, 0.0, 0.0, 0.0, 1.0, 0.0])
+    penetrating = np.array([True, True, True, True, True, False, False])
+    owner = np.array([0, 0, 1, 1, 1, 1, 0])
+    # pressed before: 1 and 5; new and penetrating: 0 (object 0), 2, 3, 4 (object 1)
+    np.testing.assert_array_equal(_start(carried, penetrating, owner), [0, 1, 5])
+    # nothing pressed before: of 0, 1 (object 1 here) and 2, 3, 4 (object 0), the fewer
+    np.testing.assert_array_equal(_start(np.zeros(7), penetrating, 1 - owner), [0, 1])
+    np.testing.assert_array_equal(_start(carried, np.zeros(7, bool), owner), [1, 5])

@@ -453,6 +453,14 @@ class _ActiveBlock:
         return x[where[idx]]
 
 
+#: active-set steps from :func:`_start`'s set before starting again from every penetrating contact
+#: (from it the loop settled in 1-9 steps on the paper's scene at f = 1, 2, 4 and the other
+#: built-in scenarios; on the rigid-sphere variant, whose contacts tested from both sides act on
+#: the same cube nodes, it wandered for 200 steps without settling, and took 21-37 from every
+#: penetrating contact)
+QUICK_STEPS = 30
+
+
 def _start(carried: np.ndarray, penetrating: np.ndarray, owner: np.ndarray) -> np.ndarray:
     """The active-set loop's first set: the contacts whose vertex pressed last time, and of the
     penetrating others those of one object, the one with fewest.
@@ -462,7 +470,8 @@ def _start(carried: np.ndarray, penetrating: np.ndarray, owner: np.ndarray) -> n
     factorizations twice as large and dropped a third of the set at the next step (on the
     paper's scene at f = 4: 6182 rows, then 4106); the loop adds whatever of the other object
     is still violated. The solution does not depend on it (the problem is strictly convex);
-    the factorization work does (f = 2, 4: 0.50, 0.53x the flops)."""
+    the factorization work does (f = 2, 4: 0.50, 0.53x the flops). The loop does not always
+    settle from it: after :data:`QUICK_STEPS` it starts again from every penetrating contact."""
     fresh = np.flatnonzero(penetrating & (carried <= 0))
     if len(fresh):
         counts = np.bincount(owner[fresh])
@@ -471,19 +480,16 @@ def _start(carried: np.ndarray, penetrating: np.ndarray, owner: np.ndarray) -> n
     return np.union1d(np.flatnonzero(carried > 0), fresh)
 
 
-def _active_set(S, C, q, start, tol, max_steps=200):
+def _active_set(M, C, q, start, tol, max_steps=200):
     """``lambda >= 0``, ``w = q + S lambda + C lambda >= 0`` on active rows, complementarity
-    (primal-dual active set, single changes once it repeats a set). Returns lambda, steps.
-
-    ``S`` is overwritten (by ``S + diag(C)``: one ``c x c`` array less at the peak)."""
+    (primal-dual active set, single changes once it repeats a set), with ``M = S + diag(C)``.
+    Returns lambda, the steps and whether it settled within ``max_steps``."""
     c = len(q)
     active = np.zeros(c, dtype=bool)
     active[start] = True
     seen = set()
     lam = np.zeros(c)
     careful = False
-    M = S
-    M.flat[:: c + 1] += C  # S + diag(C), in place
     block = _ActiveBlock(M)
     for step in range(1, max_steps + 1):
         lam = np.zeros(c)
@@ -494,14 +500,14 @@ def _active_set(S, C, q, start, tol, max_steps=200):
         negative = active & (lam < 0)
         violated = ~active & (g < -tol)
         if not negative.any() and not violated.any():
-            return lam, step
+            return lam, step, True
         key = active.tobytes()
         if key in seen:
             careful = True
         seen.add(key)
         _change_active_set(active, negative, violated, lam, g, careful)
     lam = np.maximum(lam, 0.0)
-    return lam, max_steps
+    return lam, max_steps, False
 
 
 def _kkt_active_set(model, contacts, C, s_in, start, tol, max_steps=200):
@@ -673,16 +679,22 @@ def solve_equilibrium(
     for iteration in range(1, max_iterations + 1):
         contacts = _Contacts(model, found, margin)
         carried = carried_forces(previous_found, previous_lam, found)[contacts.rows]
-        start = _start(carried, contacts.gaps(d) < -tol,
-                       network.object_index[found.vertices[contacts.rows]])  # fmt: skip
+        penetrating = contacts.gaps(d) < -tol
+        full_start = np.flatnonzero((carried > 0) | penetrating)
         C = compliance * contacts.jacobi
         if method == "schur":
-            S = contacts.schur()
+            M = contacts.schur()
+            M.flat[:: len(C) + 1] += C  # S + diag(C), in place
             q = contacts.gaps(d_free)
-            lam, steps = _active_set(S, C, q, start, tol)
+            owner = network.object_index[found.vertices[contacts.rows]]
+            lam, steps, settled = _active_set(M, C, q, _start(carried, penetrating, owner), tol,
+                                              QUICK_STEPS)  # fmt: skip
+            if not settled:  # the loop wandered from the one-object start: from every contact
+                lam, more, _ = _active_set(M, C, q, full_start, tol)
+                steps += more
             d_new = d_free + model.solve_A(contacts.forces(lam))
         else:
-            lam, d_new, steps = _kkt_active_set(model, contacts, C, s_in, start, tol)
+            lam, d_new, steps = _kkt_active_set(model, contacts, C, s_in, full_start, tol)
         inner_steps.append(steps)
         lam_found = np.zeros(len(found))
         lam_found[contacts.rows] = lam

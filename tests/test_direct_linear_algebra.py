@@ -6,9 +6,19 @@ import numpy as np
 import pytest
 
 from dynnet import DynamicNetwork, Material
-from dynnet.direct import _ActiveBlock, _Contacts, _detect, _detector, _Model, _start
+from dynnet.direct import (
+    QUICK_STEPS,
+    _ActiveBlock,
+    _Contacts,
+    _detect,
+    _detector,
+    _Model,
+    _start,
+    solve_equilibrium,
+)
 from dynnet.meshes import Body, subdivided_box, uv_sphere
 from dynnet.modes import resolve
+from dynnet.scenarios import load_scenario
 from dynnet.scheduler import internal_weights
 
 #: relative agreement of the fast and the plain computations
@@ -102,3 +112,13 @@ def test_the_first_active_set_takes_one_object_of_the_new_contacts():
     # nothing pressed before: of 0, 1 (object 1 here) and 2, 3, 4 (object 0), the fewer
     np.testing.assert_array_equal(_start(np.zeros(7), penetrating, 1 - owner), [0, 1])
     np.testing.assert_array_equal(_start(carried, np.zeros(7, bool), owner), [1, 5])
+
+
+def test_the_active_set_starts_again_when_the_one_object_start_wanders():
+    """The rigid sphere's contacts tested from both sides act on the same cube nodes: from one
+    object's penetrating contacts the loop does not settle, from all of them it does."""
+    net = load_scenario("paper-rigid-sphere").network()
+    result = solve_equilibrium(net, options={"margin": 0.05})
+    assert result.converged
+    steps = result.settings["solver"]["inner_steps"]
+    assert steps[0] > QUICK_STEPS  # the first outer iteration started again

@@ -458,7 +458,7 @@ class _ActiveBlock:
 #: built-in scenarios; on the rigid-sphere variant, whose contacts tested from both sides act on
 #: the same cube nodes, it wandered for 200 steps without settling, and took 21-37 from every
 #: penetrating contact)
-QUICK_STEPS = 30
+QUICK_STEPS = 12
 
 
 def _start(carried: np.ndarray, penetrating: np.ndarray, owner: np.ndarray) -> np.ndarray:

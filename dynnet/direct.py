@@ -38,8 +38,9 @@ Algorithm (:func:`solve_equilibrium`):
   with ``scipy.sparse.linalg.splu``.
 
 Cost: the contact block is dense, ``c x c`` for ``c`` contacts, and each outer iteration factors
-its active rows (``|I|^3 / 3``): on the paper's scene refined by f (``c ~ 260 f^2``) this grows
-faster than the surface (benchmarks/bench_direct.py: time ~ vertices^1.6-1.8 from f = 1 to 4).
+its active rows (``|I|^3 / 3``): on the paper's scene refined by f (``c ~ 250 f^2``) this grows
+faster than the surface (benchmarks/bench_direct.py: time ~ vertices^1.4 from f = 1 to 2,
+^2.0-2.2 from 2 to 4; 0.17, 1.2-1.5 and 25-31 s at f = 1, 2, 4, peak 1.6 GB at f = 4).
 
 The final state is written into the network's nodes by a
 :class:`~dynnet.engines.vectorized.VectorizedEngine`, as the vectorised rounds would (``chi1``,
@@ -760,10 +761,13 @@ def solve_equilibrium(
 # --- engine="auto" -------------------------------------------------------------------------------
 
 #: ``engine="auto"`` runs the direct solver on networks of at least this many nodes (and rounds
-#: below), where it applies. Measured side by side (benchmarks/bench_direct.py ``--auto``, the
-#: built-in scenarios, margin 0.05): direct / rounds time 1.1-1.9 on two-spheres (996 nodes: 23-29
-#: outer iterations), 0.5-1.0 on the 1700-node scenarios, 0.35-0.47 on the paper's scene (3236),
-#: 0.4 at 4x its surface (12836).
+#: below), where it applies. Measured side by side (benchmarks/bench_direct.py and its
+#: ``--auto``, margin 0.05, medians), direct / rounds time: 0.4-0.6 on the 1700-node scenarios,
+#: 0.35-0.40 on the paper's scene and its rigid-sphere variant (3236), 0.31-0.33 at 4x its
+#: surface (12836), 0.53-0.66 at 16x (52612, where the rounds stall uncertified after 1200);
+#: 0.95-1.5 on two-spheres (996 nodes, 23-29 outer iterations). Smaller scenes (196-964 nodes)
+#: were also solved faster directly (0.3-0.5), but there the rounds take at most ~0.25 s and
+#: record the per-round trace that ``dynnet inspect``, ``plot --animate`` and ``view`` read.
 AUTO_DIRECT_NODES = 1500
 
 

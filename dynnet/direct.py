@@ -100,8 +100,9 @@ def loose_nodes(network: DynamicNetwork) -> np.ndarray:
 
 class _Factor:
     """A sparse Cholesky factor of a symmetric positive definite matrix (CHOLMOD through
-    :mod:`cholespy`): on the scalar Laplacians here its factorization took 0.4-0.7x and its
-    solves 0.3-0.5x the time of ``scipy.sparse.linalg.splu`` (benchmarks/README.md)."""
+    :mod:`cholespy`). On this solver's scalar Laplacians, against ``scipy.sparse.linalg.splu``
+    (benchmarks/README.md, issue 11): its solves took 0.2-0.4x the time (3 to 1024 right-hand
+    sides), its factorization 0.4-0.7x at f = 4 and 1.3-1.6x on the paper's scene (9 ms)."""
 
     #: right-hand sides solved at once by :meth:`solve` (bounds the temporary memory)
     CHUNK = 256

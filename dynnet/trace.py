@@ -292,7 +292,9 @@ class Trace(Inspectable):
         path = Path(path)
         if not path.is_file():
             raise InputError(
-                f"{str(path)!r}: no such trace file (dynnet run writes one unless --trace none)"
+                f"{str(path)!r}: no such trace file (dynnet run writes one when it runs rounds, "
+                "unless --trace none: --engine vectorized, or --trace all with --engine auto; the "
+                "direct solver runs no rounds)"
             )
         with np.load(path, allow_pickle=False) as data:
             missing = sorted(set(ARRAYS) - set(data.files))

@@ -99,7 +99,7 @@ def finished(request, tmp_path_factory):
     network = scenario.network()
     setup = time.perf_counter() - start
     start = time.perf_counter()
-    result = scenario.run(network=network)
+    result = scenario.run(network=network, engine="vectorized")
     wall = time.perf_counter() - start
     out = write_results(result, scenario, tmp_path_factory.mktemp(name) / "results", wall,
                         setup_time_s=setup, figures=False)  # fmt: skip

@@ -412,6 +412,13 @@ def replay(directory: str | os.PathLike, round: int) -> Scheduler:
 
     results = read_results(directory)
     report = results.report
+    if report.get("engine") == "direct":
+        auto = "engine_choice" in report.get("settings", {})
+        chosen = " (--engine auto chose it)" if auto else ""
+        raise InputError(
+            f"{str(directory)!r}: a run of the direct solver{chosen} has no rounds to replay; "
+            "run the scenario with --engine vectorized to explain its rounds"
+        )
     saved = report.get("scenario") or {}
     if not saved.get("text"):
         raise InputError(f"{str(directory)!r}: report.json holds no scenario text to rebuild the "

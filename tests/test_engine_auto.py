@@ -176,3 +176,13 @@ def test_the_command_picks_direct_unless_rounds_are_needed(scenario_file, tmp_pa
     assert code == 0, err
     written = report(tmp_path / "o")
     assert written["engine"] == "object" and "engine_choice" not in written["settings"]
+
+
+@pytest.mark.usefixtures("small_threshold")
+def test_a_direct_run_has_no_rounds_to_explain(scenario_file, tmp_path):
+    code, _, err = call("run", str(scenario_file), "--out", str(tmp_path / "d"), "--no-figures")
+    assert code == 0, err
+    code, _, err = call("inspect", str(tmp_path / "d"), "--node", "0", "--round", "1")
+    assert code == 2
+    assert "direct solver (--engine auto chose it) has no rounds to replay" in err
+    assert "--engine vectorized" in err

@@ -30,12 +30,21 @@ Algorithm (:func:`solve_equilibrium`):
   tested from both objects are partly redundant; the compliance keeps the system regular);
 * each active-set system is ``[[A, G^T], [G, -C]]``. ``method="schur"`` (default) factors ``A``
   once (it never changes: per object ``A^-1 = L^-1 kron K^-1``, so only the scalar Laplacian is
-  factored) and solves the dense contact block ``(G A^-1 G^T + C) lambda = -q``; ``method="kkt"``
-  factors the whole sparse KKT matrix each inner step with ``scipy.sparse.linalg.splu``.
+  factored, by CHOLMOD) and solves the dense contact block ``(G A^-1 G^T + C) lambda = -q``:
+  ``G A^-1 G^T`` from the block of ``L^-1`` over the contact nodes (one blocked solve for the
+  nodes not seen before, kept across outer iterations), the active rows factored once per
+  outer iteration and again only when the active set changed by more than an eighth
+  (:class:`_ActiveBlock`); ``method="kkt"`` factors the whole sparse KKT matrix each inner step
+  with ``scipy.sparse.linalg.splu``.
 
-The final state is written into the network's nodes by an
-:class:`~dynnet.engines.object.ObjectEngine`, as the rounds would (``chi1``, ``chi2`` with weights,
-``chi3`` = outer iterations, the contact point with its force).
+Cost: the contact block is dense, ``c x c`` for ``c`` contacts, and each outer iteration factors
+its active rows (``|I|^3 / 3``): on the paper's scene refined by f (``c ~ 250 f^2``) this grows
+faster than the surface (benchmarks/bench_direct.py: time ~ vertices^1.4 from f = 1 to 2,
+^2.0-2.2 from 2 to 4; 0.17, 1.2-1.5 and 25-31 s at f = 1, 2, 4, peak 1.6 GB at f = 4).
+
+The final state is written into the network's nodes by a
+:class:`~dynnet.engines.vectorized.VectorizedEngine`, as the vectorised rounds would (``chi1``,
+``chi2`` with weights, ``chi3`` = outer iterations, the contact point with its force).
 """
 
 from __future__ import annotations
@@ -43,17 +52,19 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable, Mapping
+from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg
 import scipy.sparse as sp
+from cholespy import CholeskySolverD, MatrixType
 from scipy.sparse.csgraph import connected_components
 from scipy.sparse.linalg import splu
 
 from dynnet import diagnostics
 from dynnet.collision.base import Correspondences, FunctionDetector
 from dynnet.contact.force import ForceContact, carried_forces, contact_nodes, forces_on_nodes
-from dynnet.engines.object import ObjectEngine
+from dynnet.engines.vectorized import VectorizedEngine
 from dynnet.errors import InputError, require
 from dynnet.modes import resolve
 from dynnet.network import DynamicNetwork
@@ -67,12 +78,104 @@ from dynnet.scheduler import (
     judge,
     penetrations,
     refuse_unresolvable,
+    stall_merit,
 )
 
 METHODS = ("schur", "kkt")
 
+#: Outer iterations without a 1 % improvement of the residual (the larger of penetration / eps1
+#: and force / eps2) after which the outer update is under-relaxed by :data:`RELAXATION`: where
+#: the contact directions turn with the contact points (the smoothed normals at edges and
+#: corners), the full re-linearisation can cycle between contact sets.
+RELAX_AFTER = 3
+RELAXATION = 0.5
+#: ... and after which the solve ends "stalled" (as the rounds' ``stall_rounds``).
+STALL_ITERATIONS = 30
+
+
+def loose_nodes(network: DynamicNetwork) -> np.ndarray:
+    """``(n,) bool``: the mobile nodes that no path of internal edges ties to a fixed node (they
+    would move as a rigid body: the direct solver refuses them)."""
+    n = network.n_nodes
+    edges = network.internal_edges.reshape(-1, 2)
+    graph = sp.coo_matrix((np.ones(len(edges)), (edges[:, 0], edges[:, 1])), shape=(n, n))
+    count, label = connected_components(graph, directed=False)
+    mobile = network.status == 1
+    anchored = np.zeros(count, dtype=bool)
+    anchored[label[~mobile]] = True
+    return mobile & ~anchored[label]
+
 
 # --- the linear model --------------------------------------------------------------------------
+
+
+class _Factor:
+    """A sparse Cholesky factor of a symmetric positive definite matrix (CHOLMOD through
+    :mod:`cholespy`). On this solver's scalar Laplacians, against ``scipy.sparse.linalg.splu``
+    (benchmarks/README.md, issue 11): its solves took 0.2-0.4x the time (3 to 1024 right-hand
+    sides), its factorization 0.4-0.7x at f = 4 and 1.3-1.6x on the paper's scene (9 ms)."""
+
+    #: right-hand sides solved at once by :meth:`solve` (bounds the temporary memory)
+    CHUNK = 256
+
+    def __init__(self, matrix: sp.spmatrix):
+        coo = sp.coo_matrix(matrix)
+        self.n = matrix.shape[0]
+        self._solver = CholeskySolverD(self.n, coo.row.astype(np.int32), coo.col.astype(np.int32),
+                                       coo.data.astype(np.float64), MatrixType.COO)  # fmt: skip
+
+    def solve(self, rhs: np.ndarray) -> np.ndarray:
+        """``x`` with ``matrix @ x = rhs``, ``rhs`` of shape ``(n,)`` or ``(n, k)``."""
+        rhs = np.ascontiguousarray(rhs, dtype=np.float64)
+        out = np.empty_like(rhs)
+        if rhs.ndim == 1 or rhs.shape[1] <= self.CHUNK:
+            self._solver.solve(rhs, out)
+            return out
+        for start in range(0, rhs.shape[1], self.CHUNK):
+            part = np.ascontiguousarray(rhs[:, start : start + self.CHUNK])
+            solved = np.empty_like(part)
+            self._solver.solve(part, solved)
+            out[:, start : start + self.CHUNK] = solved
+        return out
+
+
+class _InverseBlock:
+    """The entries of ``L^-1`` among the nodes asked for so far (``L`` one object's scalar
+    Laplacian), grown as new nodes are asked for.
+
+    A new node costs one column solve; by symmetry its column also gives its row, so the block
+    ``T = (L^-1)_UU`` over the nodes ``U`` seen so far is all that is kept (``|U|^2`` floats,
+    not ``n |U|``). The contact nodes change little between outer iterations.
+    """
+
+    def __init__(self, factor: _Factor):
+        self.factor = factor
+        self.slot = np.full(factor.n, -1, dtype=np.int64)  # local node -> row of T
+        self.known = np.zeros(0, dtype=np.int64)
+        self.T = np.zeros((0, 0))
+
+    def block(self, local: np.ndarray) -> np.ndarray:
+        """``(L^-1)[local][:, local]`` for distinct local node indices ``local``."""
+        missing = local[self.slot[local] < 0]
+        if len(missing):
+            self._extend(missing)
+        where = self.slot[local]
+        return self.T[np.ix_(where, where)]
+
+    def _extend(self, missing: np.ndarray) -> None:
+        k, new = len(self.known), len(missing)
+        T = np.empty((k + new, k + new))
+        T[:k, :k] = self.T
+        rows = np.concatenate([self.known, missing])
+        for start in range(0, new, _Factor.CHUNK):
+            part = missing[start : start + _Factor.CHUNK]
+            rhs = np.zeros((self.factor.n, len(part)))
+            rhs[part, np.arange(len(part))] = 1.0
+            T[:, k + start : k + start + len(part)] = self.factor.solve(rhs)[rows]
+        T[k:, :k] = T[:k, k:].T
+        self.T = T
+        self.known = rows
+        self.slot[missing] = np.arange(k, k + new)
 
 
 class _Model:
@@ -93,9 +196,10 @@ class _Model:
         self._check_regular()
         adjacency = sp.coo_matrix((np.r_[self.w, self.w], (np.r_[i, j], np.r_[j, i])),
                                   shape=(n, n)).tocsr()  # fmt: skip
-        laplacian = (sp.diags(np.asarray(adjacency.sum(axis=1)).ravel()) - adjacency).tocsr()
         self.degree = np.asarray(adjacency.sum(axis=1)).ravel()
-        # per object: its mobile nodes, the scalar Laplacian and its factor
+        #: the weighted Laplacian of every node: internal forces are ``-K (laplacian @ d)``
+        self.laplacian = (sp.diags(self.degree) - adjacency).tocsr()
+        # per object: its mobile nodes, the scalar Laplacian, its factor and L^-1's block
         self.objects = []
         obj_of = network.object_index
         for o in range(network.n_objects):
@@ -103,27 +207,25 @@ class _Model:
             if not len(ids):
                 self.objects.append(None)
                 continue
-            L = laplacian[ids][:, ids].tocsc()
-            lu = splu(L, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
-                      options={"SymmetricMode": True})  # fmt: skip
-            self.objects.append({"ids": ids, "L": L, "lu": lu, "cache": {}})
+            L = self.laplacian[ids][:, ids].tocsc()
+            factor = _Factor(L)
+            self.objects.append({"ids": ids, "L": L, "factor": factor,
+                                 "inverse": _InverseBlock(factor)})  # fmt: skip
         self.local = np.full(n, -1, dtype=np.int64)  # node -> slot within its object's block
         for entry in self.objects:
             if entry is not None:
                 self.local[entry["ids"]] = np.arange(len(entry["ids"]))
+        diagonal_inverse = np.zeros((n, 3, 3))
+        mob = self.mobile_ids
+        diagonal_inverse[mob] = self.K_inv[obj_of[mob]] / self.degree[mob][:, None, None]
+        self._diagonal_inverse = diagonal_inverse
         self._A = None
 
     def _check_regular(self) -> None:
         """Every mobile node must be tied to a fixed node by internal edges, or ``A`` is singular
         (a free-floating object, or a loose piece, moves as a rigid body)."""
         net = self.network
-        n = self.n
-        graph = sp.coo_matrix((np.ones(len(self.edge_i)), (self.edge_i, self.edge_j)),
-                              shape=(n, n))  # fmt: skip
-        count, label = connected_components(graph, directed=False)
-        anchored = np.zeros(count, dtype=bool)
-        anchored[label[~self.mobile]] = True
-        loose = self.mobile & ~anchored[label]
+        loose = loose_nodes(net)
         if loose.any():
             first = int(np.flatnonzero(loose)[0])
             name = net.names[net.object_index[first]]
@@ -156,11 +258,7 @@ class _Model:
 
     def A_diagonal_inverse(self) -> np.ndarray:
         """``(n, 3, 3)``: the inverse of each mobile node's diagonal block of ``A`` (0 if fixed)."""
-        out = np.zeros((self.n, 3, 3))
-        obj = self.network.object_index
-        mob = self.mobile_ids
-        out[mob] = self.K_inv[obj[mob]] / self.degree[mob][:, None, None]
-        return out
+        return self._diagonal_inverse
 
     def solve_A(self, force: np.ndarray) -> np.ndarray:
         """``d`` with ``A d = force`` on the mobile nodes, ``(n, 3)`` (0 on fixed nodes)."""
@@ -169,35 +267,19 @@ class _Model:
             if entry is None:
                 continue
             ids = entry["ids"]
-            d[ids] = entry["lu"].solve(np.ascontiguousarray(force[ids])) @ self.K_inv[o].T
+            d[ids] = entry["factor"].solve(force[ids]) @ self.K_inv[o].T
         return d
 
-    def inverse_columns(self, o: int, nodes: np.ndarray) -> np.ndarray:
-        """Columns of ``L_o^-1`` for the given nodes of object ``o``, ``(n_o, len(nodes))``
-        (cached: the contact nodes change little between outer iterations)."""
-        entry = self.objects[o]
-        cache = entry["cache"]
-        missing = [int(k) for k in nodes if int(k) not in cache]
-        if missing:
-            rhs = np.zeros((len(entry["ids"]), len(missing)))
-            rhs[self.local[missing], np.arange(len(missing))] = 1.0
-            solved = entry["lu"].solve(rhs)
-            for column, k in enumerate(missing):
-                cache[k] = solved[:, column]
-        if not len(nodes):
-            return np.zeros((len(entry["ids"]), 0))
-        return np.stack([cache[int(k)] for k in nodes], axis=1)
+    def inverse_block(self, o: int, nodes: np.ndarray) -> np.ndarray:
+        """``(L_o^-1)[nodes][:, nodes]`` for distinct nodes of object ``o`` (one blocked solve
+        for the nodes not asked for before)."""
+        return self.objects[o]["inverse"].block(self.local[nodes])
 
     # -- forces ----------------------------------------------------------------------------------
     def internal_forces(self, d: np.ndarray) -> np.ndarray:
-        """``-A d`` on every node, fixed ones included (the rounds' internal signals) ``(n, 3)``."""
-        i, j = self.edge_i, self.edge_j
-        K = self.K[self.network.object_index[i]]
-        on_i = self.w[:, None] * np.einsum("eab,eb->ea", K, d[j] - d[i])
-        out = np.zeros((self.n, 3))
-        np.add.at(out, i, on_i)
-        np.add.at(out, j, -on_i)
-        return out
+        """``-A d`` on every node, fixed ones included (the rounds' internal signals) ``(n, 3)``:
+        each edge joins two nodes of one object, so node ``v`` gets ``-K_v (laplacian @ d)_v``."""
+        return -np.einsum("nab,nb->na", self.K[self.network.object_index], self.laplacian @ d)
 
 
 # --- the contact block -------------------------------------------------------------------------
@@ -215,6 +297,10 @@ def _change_active_set(active, negative, violated, lam, g, careful: bool) -> Non
     else:
         active[negative] = False
         active[violated] = True
+
+
+#: rows of the dense contact block handled at once where a whole ``c x c`` temporary is not needed
+_ROWS = 512
 
 
 class _Contacts:
@@ -270,11 +356,16 @@ class _Contacts:
                              shape=(c, 3 * len(model.mobile_ids))).tocsr()  # fmt: skip
 
     def schur(self) -> np.ndarray:
-        """``S = G A^-1 G^T`` (dense ``c x c``): per object ``(B L^-1 B^T) o (N K^-1 N^T)``."""
+        """``S = G A^-1 G^T`` (dense ``c x c``): per object ``(B L^-1 B^T) o (N K^-1 N^T)`` with
+        ``B`` (sparse, ``c x u``) the coefficients of the object's ``u`` contact nodes.
+
+        Objects whose ``K^-1`` are multiples ``kappa K0`` of one matrix share one product and one
+        elementwise one: ``([B_1 ... B_k] diag(kappa_i L_i^-1) [B_1 ... B_k]^T) o (N K0 N^T)``
+        (the paper's scene: two ``c x c`` products instead of four)."""
         model = self.model
         c = len(self)
-        S = np.zeros((c, c))
         obj = model.network.object_index
+        groups: dict[bytes, tuple[np.ndarray, list, list]] = {}  # shape -> (shape, B, kappa)
         for o, entry in enumerate(model.objects):
             if entry is None:
                 continue
@@ -282,51 +373,154 @@ class _Contacts:
             if not here.any():
                 continue
             unique, inverse = np.unique(self.nodes[here], return_inverse=True)
-            B = np.zeros((c, len(unique)))
             rows = np.nonzero(here)[0]
-            np.add.at(B, (rows, inverse), self.coefficients[here])
-            columns = model.inverse_columns(o, unique)  # (n_o, u)
-            Linv_uu = columns[model.local[unique]]  # (u, u)
-            nkn = self.normals @ model.K_inv[o] @ self.normals.T
-            S += (B @ Linv_uu @ B.T) * nkn
+            B = sp.csr_matrix((self.coefficients[here], (rows, inverse)), shape=(c, len(unique)))
+            kappa = float(np.trace(model.K_inv[o])) / 3.0
+            shape = model.K_inv[o] / kappa
+            _, Bs, members = groups.setdefault(np.round(shape, 12).tobytes(), (shape, [], []))
+            Bs.append(B)
+            members.append((o, unique, kappa))
+        S = np.zeros((c, c))
+        for shape, Bs, members in groups.values():
+            # kappa L^-1 B^T of every member, stacked (sum of u) x c, written block by block
+            stacked = np.empty((sum(len(unique) for _, unique, _ in members), c))
+            start = 0
+            for B, (o, unique, kappa) in zip(Bs, members, strict=True):
+                block = model.inverse_block(o, unique)
+                stacked[start : start + len(unique)] = kappa * (B @ block).T
+                start += len(unique)
+            product = sp.hstack(Bs, format="csr") @ stacked
+            del stacked
+            weights = self.normals @ shape
+            for rows in range(0, c, _ROWS):  # o (N K0 N^T), a band of rows at a time
+                product[rows : rows + _ROWS] *= weights[rows : rows + _ROWS] @ self.normals.T
+            if len(groups) == 1:
+                return product
+            S += product
         return S
 
 
 # --- the solver --------------------------------------------------------------------------------
 
 
-def _active_set(S, C, q, start, tol, max_steps=200):
+class _ActiveBlock:
+    """Solves ``M_II x = b`` for the active sets ``I`` of one active-set loop, refactoring only
+    when ``I`` changed much.
+
+    With a Cholesky factor of ``M_{I0 I0}`` (an earlier set ``I0``), the set
+    ``I = (I0 - D) + A`` is solved exactly on ``J = I0 + A`` by block elimination (the factor,
+    and a factor of the Schur complement of the ``|A|`` added rows) with ``x_D = 0`` imposed by
+    a capacitance matrix (``|D| x |D|``): ``|A| + |D| + 1`` solves with the factor instead of a
+    new factorization, cheaper while ``|A| + |D| <= |I0| / 8`` (a factor costs ``|I|^3 / 3``,
+    a solve ``2 |I0|^2`` per right-hand side).
+    """
+
+    def __init__(self, M: np.ndarray):
+        self.M = M
+        self.base = None  # I0
+        self.factor = None
+
+    def solve(self, idx: np.ndarray, b: np.ndarray) -> np.ndarray:
+        if self.base is not None:
+            added = idx[~np.isin(idx, self.base, assume_unique=True)]
+            dropped = self.base[~np.isin(self.base, idx, assume_unique=True)]
+            if len(added) + len(dropped) <= len(self.base) // 8:
+                return self._bordered(idx, b, added, dropped)
+        try:  # factored in the copy the indexing makes
+            self.factor = scipy.linalg.cho_factor(self.M[np.ix_(idx, idx)], overwrite_a=True,
+                                                  check_finite=False)  # fmt: skip
+        except np.linalg.LinAlgError:
+            self.base = self.factor = None
+            return scipy.linalg.lstsq(self.M[np.ix_(idx, idx)], b, check_finite=False)[0]
+        self.base = idx
+        return scipy.linalg.cho_solve(self.factor, b, check_finite=False)
+
+    def _bordered(self, idx, b, added, dropped):
+        M, base, factor = self.M, self.base, self.factor
+        n0 = len(base)
+        joined = np.concatenate([base, added])
+        where = np.full(len(M), -1, dtype=np.int64)
+        where[joined] = np.arange(len(joined))
+        rhs = np.zeros((len(joined), 1))
+        rhs[where[idx], 0] = b
+        border = M[np.ix_(base, added)]
+        if len(added):
+            X = scipy.linalg.cho_solve(factor, border, check_finite=False)
+            schur = scipy.linalg.cho_factor(M[np.ix_(added, added)] - border.T @ X,
+                                            check_finite=False)  # fmt: skip
+
+        def solve_joined(R):
+            y = scipy.linalg.cho_solve(factor, R[:n0], check_finite=False)
+            if not len(added):
+                return y
+            tail = scipy.linalg.cho_solve(schur, R[n0:] - border.T @ y, check_finite=False)
+            return np.vstack([y - X @ tail, tail])
+
+        x = solve_joined(rhs)[:, 0]
+        if len(dropped):
+            at = where[dropped]
+            unit = np.zeros((len(joined), len(dropped)))
+            unit[at, np.arange(len(dropped))] = 1.0
+            Y = solve_joined(unit)
+            x = x - Y @ np.linalg.solve(Y[at], x[at])  # x_D = 0
+        return x[where[idx]]
+
+
+#: active-set steps from :func:`_start`'s set before starting again from every penetrating contact
+#: (from it the loop settled in 1-9 steps on the paper's scene at f = 1, 2, 4 and the other
+#: built-in scenarios; on the rigid-sphere variant, whose contacts tested from both sides act on
+#: the same cube nodes, it wandered for 200 steps without settling, and took 21-37 from every
+#: penetrating contact)
+QUICK_STEPS = 12
+
+
+def _start(carried: np.ndarray, penetrating: np.ndarray, owner: np.ndarray) -> np.ndarray:
+    """The active-set loop's first set: the contacts whose vertex pressed last time, and of the
+    penetrating others those of one object, the one with fewest.
+
+    Contacts are tested from both objects, so an overlap appears twice (A's vertices inside B,
+    B's inside A) and the two halves are partly redundant: starting from both made the first
+    factorizations twice as large and dropped a third of the set at the next step (on the
+    paper's scene at f = 4: 6182 rows, then 4106); the loop adds whatever of the other object
+    is still violated. The solution does not depend on it (the problem is strictly convex);
+    the factorization work does (f = 2, 4: 0.50, 0.53x the flops). The loop does not always
+    settle from it: after :data:`QUICK_STEPS` it starts again from every penetrating contact."""
+    fresh = np.flatnonzero(penetrating & (carried <= 0))
+    if len(fresh):
+        counts = np.bincount(owner[fresh])
+        fewest = np.argmin(np.where(counts > 0, counts, len(owner) + 1))
+        fresh = fresh[owner[fresh] == fewest]
+    return np.union1d(np.flatnonzero(carried > 0), fresh)
+
+
+def _active_set(M, C, q, start, tol, max_steps=200):
     """``lambda >= 0``, ``w = q + S lambda + C lambda >= 0`` on active rows, complementarity
-    (primal-dual active set, single changes once it repeats a set). Returns lambda, steps."""
+    (primal-dual active set, single changes once it repeats a set), with ``M = S + diag(C)``.
+    Returns lambda, the steps and whether it settled within ``max_steps``."""
     c = len(q)
     active = np.zeros(c, dtype=bool)
     active[start] = True
     seen = set()
     lam = np.zeros(c)
     careful = False
-    M = S + np.diag(C)
+    block = _ActiveBlock(M)
     for step in range(1, max_steps + 1):
         lam = np.zeros(c)
         idx = np.flatnonzero(active)
         if idx.size:
-            sub = M[np.ix_(idx, idx)]
-            try:
-                factor = scipy.linalg.cho_factor(sub, check_finite=False)
-                lam[idx] = scipy.linalg.cho_solve(factor, -q[idx], check_finite=False)
-            except np.linalg.LinAlgError:
-                lam[idx] = scipy.linalg.lstsq(sub, -q[idx], check_finite=False)[0]
-        g = q + S @ lam
+            lam[idx] = block.solve(idx, -q[idx])
+        g = q + M @ lam - C * lam  # q + S lambda
         negative = active & (lam < 0)
         violated = ~active & (g < -tol)
         if not negative.any() and not violated.any():
-            return lam, step
+            return lam, step, True
         key = active.tobytes()
         if key in seen:
             careful = True
         seen.add(key)
         _change_active_set(active, negative, violated, lam, g, careful)
     lam = np.maximum(lam, 0.0)
-    return lam, max_steps
+    return lam, max_steps, False
 
 
 def _kkt_active_set(model, contacts, C, s_in, start, tol, max_steps=200):
@@ -494,24 +688,35 @@ def solve_equilibrium(
     status = "max_rounds"
     inner_steps = []
     active_vertices = None
+    best, best_iteration, relax = math.inf, 0, 1.0
     final_found, final_lam = found, np.zeros(len(found))
     iteration = 0
     for iteration in range(1, max_iterations + 1):
         contacts = _Contacts(model, found, margin)
-        # warm start: contacts whose vertex was active last time, plus penetrating ones
         carried = carried_forces(previous_found, previous_lam, found)[contacts.rows]
-        start = np.flatnonzero((carried > 0) | (contacts.gaps(d) < -tol))
+        penetrating = contacts.gaps(d) < -tol
+        full_start = np.flatnonzero((carried > 0) | penetrating)
         C = compliance * contacts.jacobi
         if method == "schur":
-            S = contacts.schur()
+            M = contacts.schur()
+            M.flat[:: len(C) + 1] += C  # S + diag(C), in place
             q = contacts.gaps(d_free)
-            lam, steps = _active_set(S, C, q, start, tol)
+            owner = network.object_index[found.vertices[contacts.rows]]
+            lam, steps, settled = _active_set(M, C, q, _start(carried, penetrating, owner), tol,
+                                              QUICK_STEPS)  # fmt: skip
+            if not settled:  # the loop wandered from the one-object start: from every contact
+                lam, more, _ = _active_set(M, C, q, full_start, tol)
+                steps += more
             d_new = d_free + model.solve_A(contacts.forces(lam))
         else:
-            lam, d_new, steps = _kkt_active_set(model, contacts, C, s_in, start, tol)
+            lam, d_new, steps = _kkt_active_set(model, contacts, C, s_in, full_start, tol)
         inner_steps.append(steps)
         lam_found = np.zeros(len(found))
         lam_found[contacts.rows] = lam
+        if relax < 1.0:  # the outer linearisation cycles: under-relaxed (see RELAXATION)
+            carried_all = carried_forces(previous_found, previous_lam, found)
+            lam_found = carried_all + relax * (lam_found - carried_all)
+            d_new = d + relax * (d_new - d)
         moved = float(np.linalg.norm(d_new - d, axis=1).max(initial=0.0))
         d = d_new
         if not (np.isfinite(d).all() and np.abs(d).max(initial=0.0) < blow_up):
@@ -537,9 +742,18 @@ def solve_equilibrium(
         if balanced and (exact or (settled and moved < eps1)):
             status = "converged"
             break
+        merit = stall_merit(record, eps1, eps2, "mobile")
+        if merit < 0.99 * best:
+            best, best_iteration = merit, iteration
+        elif iteration - best_iteration >= RELAX_AFTER:
+            relax = RELAXATION
+        if iteration - best_iteration >= STALL_ITERATIONS:
+            status = "stalled"
+            break
     solve_time = time.perf_counter() - started
-    engine = ObjectEngine(network, ForceContact(margin=margin), weights)
-    engine.commit(P + d, final_found, final_lam, chi3=iteration)
+    # the nodes get the final state as after the vectorised rounds (arrays written at once)
+    engine = VectorizedEngine(network, ForceContact(margin=margin), weights)
+    engine.commit(P + d, final_found, final_lam, iteration)
     certificate = judge(final_state(network, P + d, final_found, final_lam, weights), eps1, eps2,
                         status)  # fmt: skip
     if status == "converged" and not certificate.passed:
@@ -569,3 +783,93 @@ def solve_equilibrium(
         certificate=certificate,
         warnings=warned,
     )
+
+
+# --- engine="auto" -------------------------------------------------------------------------------
+
+#: ``engine="auto"`` runs the direct solver on networks of at least this many nodes (and rounds
+#: below), where it applies. Measured side by side (benchmarks/bench_direct.py and its
+#: ``--auto``, margin 0.05, medians), direct / rounds time: 0.4-0.6 on the 1700-node scenarios,
+#: 0.35-0.40 on the paper's scene and its rigid-sphere variant (3236), 0.31-0.33 at 4x its
+#: surface (12836), 0.53-0.66 at 16x (52612, where the rounds stall uncertified after 1200);
+#: 0.95-1.5 on two-spheres (996 nodes, 23-29 outer iterations). Smaller scenes (196-964 nodes)
+#: were also solved faster directly (0.3-0.5), but there the rounds take at most ~0.25 s and
+#: record the per-round trace that ``dynnet inspect``, ``plot --animate`` and ``view`` read.
+AUTO_DIRECT_NODES = 1500
+
+
+@dataclass(frozen=True)
+class EngineChoice:
+    """What ``engine="auto"`` picked (:func:`choose_engine`) and why, in a few words."""
+
+    engine: str
+    reason: str
+
+    def as_dict(self) -> dict:
+        return {"asked": "auto", "engine": self.engine, "reason": self.reason}
+
+    def fallen_back(self, direct: RunResult, rounds: str = "vectorized") -> EngineChoice:
+        """The choice after the direct solver did not converge: the rounds run instead."""
+        why = f"the direct solver ended {direct.status} after {direct.rounds} outer iterations"
+        return EngineChoice(rounds, f"{self.reason}; {why}, so the rounds ran")
+
+
+def choose_engine(
+    network: DynamicNetwork,
+    detector=None,
+    *,
+    mode: str = "converging",
+    options: Mapping | None = None,
+    rounds_for: str | None = None,
+) -> EngineChoice:
+    """The engine :func:`dynnet.run` uses for ``engine="auto"``.
+
+    The direct solver (:func:`solve_equilibrium`) where it applies and was measured faster, the
+    vectorised rounds otherwise; where the direct solver is chosen and does not converge
+    (certified), :func:`dynnet.run` runs the rounds after it (:meth:`EngineChoice.fallen_back`).
+    In order, the rounds are chosen when
+
+    1. the caller needs rounds (``rounds_for``: a trace, checkpoints, a step size);
+    2. ``mode`` is not "converging" (the literal paper mode always runs rounds);
+    3. the contact model is not "force", or the detector does not give surface points (a
+       detector other than :class:`~dynnet.collision.surface.SurfacePointDetector`);
+    4. some mobile node is tied to no fixed node (:func:`loose_nodes`: ``A`` would be singular);
+    5. the network has fewer than :data:`AUTO_DIRECT_NODES` nodes.
+
+    Parameters
+    ----------
+    network : DynamicNetwork
+    detector : Detector or callable, optional
+        What the run will be given (None: the mode's default).
+    mode : str
+    options : mapping, optional
+        The run's options (validated by :func:`dynnet.modes.resolve`).
+    rounds_for : str, optional
+        Why the caller needs rounds, if it does (e.g. "a trace").
+
+    Returns
+    -------
+    EngineChoice
+    """
+    from dynnet.collision.surface import SurfacePointDetector
+    from dynnet.scheduler import _engine_classes
+
+    rounds = "vectorized" if "vectorized" in _engine_classes() else "object"
+    if rounds_for is not None:
+        return EngineChoice(rounds, f"{rounds_for} needs rounds")
+    if mode != "converging":
+        return EngineChoice(rounds, f"mode {mode!r} runs rounds")
+    opts = resolve(mode, options)
+    if opts["contact"] != "force":
+        return EngineChoice(rounds, f"contact {opts['contact']!r} runs rounds")
+    # the force contact's own default detector gives surface points (modes.resolve insists)
+    if detector is not None and not isinstance(detector, SurfacePointDetector):
+        return EngineChoice(rounds, "the detector gives no surface points")
+    loose = loose_nodes(network)
+    if loose.any():
+        name = network.names[network.object_index[int(np.flatnonzero(loose)[0])]]
+        return EngineChoice(rounds, f"object {name!r} is not held by a fixed node")
+    n = network.n_nodes
+    if n < AUTO_DIRECT_NODES:
+        return EngineChoice(rounds, f"{n} nodes < {AUTO_DIRECT_NODES}")
+    return EngineChoice("direct", f"converging, force contact, {n} nodes >= {AUTO_DIRECT_NODES}")

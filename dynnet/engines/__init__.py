@@ -5,6 +5,7 @@ ROUND_ENGINES = {
     "object": ("dynnet.engines.object", "ObjectEngine"),
     "vectorized": ("dynnet.engines.vectorized", "VectorizedEngine"),
 }
-#: what :func:`dynnet.run`'s ``engine`` takes: the round engines, and "direct" (no rounds: the
-#: equilibrium solved directly, :func:`dynnet.direct.solve_equilibrium`)
-ENGINE_NAMES = (*ROUND_ENGINES, "direct")
+#: what :func:`dynnet.run`'s ``engine`` takes: the round engines, "direct" (no rounds: the
+#: equilibrium solved directly, :func:`dynnet.direct.solve_equilibrium`) and "auto" (one of them,
+#: chosen by :func:`dynnet.direct.choose_engine`)
+ENGINE_NAMES = (*ROUND_ENGINES, "direct", "auto")

@@ -260,3 +260,22 @@ def test_callback_sees_every_outer_iteration():
     seen = []
     result = solve_equilibrium(two_boxes(), callback=seen.append)
     assert seen == result.history
+
+
+def test_a_direct_solve_that_stops_improving_ends_stalled_not_at_max_iterations():
+    """sphere-into-edge at twice its overlap: the outer re-linearisation cycles between contact
+    sets (measured: 47 outer iterations, then "stalled"); the solve ends once its residual has not
+    fallen 1 % below its best for STALL_ITERATIONS outer iterations, long before max_iterations."""
+    from dynnet import direct
+    from dynnet.scenarios import load_scenario
+    from dynnet.scheduler import stall_merit
+
+    scenario = load_scenario("sphere-into-edge@2x")
+    result = scenario.run(network=scenario.network(), engine="direct", max_rounds=1500)
+    assert result.rounds < 200
+    assert result.status in ("stalled", "converged")
+    if result.status == "stalled":
+        merits = [stall_merit(r, result.eps1, result.eps2, "mobile") for r in result.history]
+        best = min(range(len(merits)), key=merits.__getitem__)
+        assert len(merits) - 1 - best >= direct.STALL_ITERATIONS - 1
+        assert not result.certificate.passed

@@ -312,7 +312,7 @@ def _edge_crossings(s: _State, meshes) -> CertificateItem:
     total = 0
     examples = []
     for a, (ids_a, faces_a) in meshes.items():
-        edges = _surface_edges(faces_a)
+        edges = geometry.surface_edges(faces_a)
         for b, (ids_b, faces_b) in meshes.items():
             if b == a:
                 continue
@@ -363,11 +363,6 @@ def _intersection_volume(s: _State, meshes) -> float | None:
         for second in solids[i + 1 :]:
             total += float((first ^ second).volume())
     return total if total >= 0 else None
-
-
-def _surface_edges(faces: np.ndarray) -> np.ndarray:
-    e = np.sort(faces[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1)
-    return np.unique(e, axis=0)
 
 
 def _free_node_force(s: _State, eps2: float, total: np.ndarray) -> CertificateItem:

@@ -11,7 +11,7 @@
     dynnet scenario show NAME
     dynnet plot DIR [--out FIGDIR] [--node I] [--depth D] [--animate]
     dynnet view DIR [--out FILE.html]
-    dynnet inspect DIR --node I [--round R] [--csv FILE | --json FILE]
+    dynnet inspect DIR [--node I [--round R] [--csv FILE | --json FILE]]
     dynnet export DIR --format graphml|gexf|ply|obj|glb|csv [--out PATH]
 
 ``SCENARIO`` is a built-in name (``dynnet scenario list``) or a TOML file
@@ -126,10 +126,13 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
                      help="show tracebacks on errors")  # fmt: skip
 
-    inspect_ = commands.add_parser("inspect", help="one node's traced state, or one round "
-                                   "explained (the paper's equations with numbers)")  # fmt: skip
+    inspect_ = commands.add_parser("inspect", help="a run at a glance (objects and their node "
+                                   "ids, contact, most loaded and deepest nodes), one node's "
+                                   "traced state, or one round explained (the paper's "
+                                   "equations with numbers)")  # fmt: skip
     inspect_.add_argument("directory", metavar="DIR", help="a results directory (dynnet run)")
-    inspect_.add_argument("--node", type=int, required=True, metavar="I", help="the node id")
+    inspect_.add_argument("--node", type=int, metavar="I",
+                          help="the node id (without: the run's summary)")  # fmt: skip
     inspect_.add_argument("--round", type=int, metavar="R",
                           help="explain round R of the node (replays the run to R)")  # fmt: skip
     written = inspect_.add_mutually_exclusive_group()
@@ -490,9 +493,18 @@ def _show(shown, stdout) -> None:
 def _command_inspect(args, stdout) -> int:
     from dynnet.explain import explain
     from dynnet.results import read_results
+    from dynnet.summary import check_node, summarize
 
+    results = read_results(args.directory)
+    if args.node is None:
+        if args.round is not None or args.csv or args.json:
+            raise _UsageError("--round, --csv and --json need --node I (dynnet inspect DIR "
+                              "alone prints the run's summary)")  # fmt: skip
+        _show(summarize(results), stdout)
+        return EXIT_OK
+    check_node(results.arrays, args.node)
     if args.round is None:
-        trace = read_results(args.directory).trace
+        trace = results.trace
         _show(trace.node(args.node), stdout)
         shown = trace.subset([args.node])
     else:

@@ -49,8 +49,8 @@ from dynnet.contact.force import carried_forces, contact_nodes
 from dynnet.contact.transmitted import transmission_shares
 from dynnet.errors import InputError, require
 from dynnet.inspection import Inspectable, Table, fields
+from dynnet.inspection import jsonable as _jsonable
 from dynnet.network import DynamicNetwork
-from dynnet.results import _jsonable
 from dynnet.scheduler import Scheduler, correction_weights, internal_weights
 
 __all__ = ["Explanation", "NodeState", "Signal", "explain", "replay"]

@@ -29,9 +29,34 @@ from dataclasses import dataclass, field
 import numpy as np
 
 __all__ = [
-    "Inspectable", "Table", "elide", "fields", "format_value", "history_table", "to_html",
-    "to_rich", "to_text",
+    "Inspectable", "Table", "elide", "fields", "format_value", "history_table", "jsonable",
+    "to_html", "to_rich", "to_text",
 ]  # fmt: skip
+
+
+def jsonable(value):
+    """Plain JSON values: numpy scalars and arrays converted, non-finite floats as None, other
+    objects as their ``repr`` (report.json, the trace's and the explanations' JSON).
+
+    >>> jsonable({"a": np.array([1.0, np.inf]), 2: (np.int64(3), None)})
+    {'a': [1.0, None], '2': [3, None]}
+    """
+    if isinstance(value, dict):
+        return {str(k): jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [jsonable(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return jsonable(value.tolist())
+    if isinstance(value, (bool, np.bool_)):
+        return bool(value)
+    if isinstance(value, (int, np.integer)):
+        return int(value)
+    if isinstance(value, (float, np.floating)):
+        value = float(value)
+        return value if math.isfinite(value) else None
+    if value is None or isinstance(value, str):
+        return value
+    return repr(value)
 
 
 def format_value(value) -> str:

@@ -15,12 +15,12 @@ import tempfile
 import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
 from dynnet.errors import InputError, InputTypeError
 from dynnet.inspection import Inspectable, Table, fields, history_table
+from dynnet.inspection import jsonable as _jsonable
 
 __all__ = [
     "FORMAT_NAME",
@@ -54,25 +54,6 @@ def mesh_file_name(name: str) -> str:
 def _finite_or_none(value: float) -> float | None:
     value = float(value)
     return value if math.isfinite(value) else None
-
-
-def _jsonable(value: Any) -> Any:
-    """Plain JSON values: numpy scalars and arrays converted, non-finite floats as null."""
-    if isinstance(value, dict):
-        return {str(k): _jsonable(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_jsonable(v) for v in value]
-    if isinstance(value, np.ndarray):
-        return _jsonable(value.tolist())
-    if isinstance(value, (bool, np.bool_)):
-        return bool(value)
-    if isinstance(value, (int, np.integer)):
-        return int(value)
-    if isinstance(value, (float, np.floating)):
-        return _finite_or_none(value)
-    if value is None or isinstance(value, str):
-        return value
-    return repr(value)
 
 
 def state_arrays(result) -> dict[str, np.ndarray]:

@@ -44,7 +44,8 @@ import numpy as np
 from dynnet.atomic import write_atomically
 from dynnet.errors import InputError, require
 from dynnet.inspection import Inspectable, Table, elide, fields
-from dynnet.results import TRACE_FILE, _jsonable
+from dynnet.inspection import jsonable as _jsonable
+from dynnet.results import TRACE_FILE
 
 __all__ = ["TRACE_FILE", "NodeHistory", "Trace", "default_every"]
 

@@ -37,6 +37,7 @@ import scipy.sparse as sp
 
 from dynnet.certificate import geometry
 from dynnet.inspection import Inspectable, Table
+from dynnet.inspection import jsonable as _plain
 
 __all__ = ["ITEMS", "Certificate", "CertificateItem", "certify"]
 
@@ -136,23 +137,6 @@ class Certificate(Inspectable):
     def __repr__(self) -> str:
         failed = ", ".join(i.name for i in self.failed())
         return f"Certificate(passed={self.passed}" + (f", failed=[{failed}])" if failed else ")")
-
-
-def _plain(value):
-    if isinstance(value, dict):
-        return {str(k): _plain(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_plain(v) for v in value]
-    if isinstance(value, np.ndarray):
-        return _plain(value.tolist())
-    if isinstance(value, (bool, np.bool_)):
-        return bool(value)
-    if isinstance(value, (int, np.integer)):
-        return int(value)
-    if isinstance(value, (float, np.floating)):
-        value = float(value)
-        return value if math.isfinite(value) else None
-    return value
 
 
 # --- the state ------------------------------------------------------------------------------

@@ -124,4 +124,4 @@ def test_inspect_command(saved_run, tmp_path):
     total = np.sum([[float(r[c]) for c in ("fx", "fy", "fz")] for r in rows], axis=0)
     np.testing.assert_allclose(total, trace.force[1, node], rtol=1e-9, atol=1e-12)
     code, _, err = call("inspect", str(saved_run), "--node", "100000")
-    assert code == 2 and "node = 100000" in err
+    assert code == 2 and "--node 100000: not a node of this run: ids 0.." in err

@@ -295,6 +295,20 @@ def test_segments_cross_triangles():
     assert got.tolist() == [True, False, False, False]  # through; above; beside; touching
 
 
+@pytest.mark.parametrize("offset", [1e3, 1e6, -3e6])
+def test_segments_cross_triangles_is_translation_invariant(offset):
+    """A rigid translation of the whole scene changes no verdict: the tolerance follows the
+    pairs' extent, not their distance from the origin."""
+    a, b, c = (np.array([[0.0, 0, 0]]), np.array([[1.0, 0, 0]]), np.array([[0.0, 1, 0]]))
+    p0 = np.array([[0.2, 0.2, -1.0], [0.2, 0.2, 0.5], [2.0, 2.0, -1.0], [0.3, 0.3, -0.01]])
+    p1 = np.array([[0.2, 0.2, 1.0], [0.2, 0.2, 1.0], [2.0, 2.0, 1.0], [0.3, 0.3, 0.01]])
+    tri = [np.repeat(u, 4, axis=0) for u in (a, b, c)]
+    near = segments_cross_triangles(p0, p1, *tri)
+    shift = np.full(3, offset)
+    far = segments_cross_triangles(p0 + shift, p1 + shift, *(u + shift for u in tri))
+    assert near.tolist() == [True, False, False, True] and far.tolist() == near.tolist()
+
+
 def _two_cubes(offset):
     cube = trimesh.creation.box()
     x = np.vstack([cube.vertices, cube.vertices + offset])

@@ -361,12 +361,13 @@ def mean_edge_length(
 
 
 def default_tolerances(state) -> dict[str, float]:
-    """``{"length": L, "eps1": 0.02 L, "eps2": 1e-3 * min(k) * L}`` of a state."""
+    """``{"length": L, "eps1": 0.01 L, "eps2": 1e-3 * min(k) * L}`` of a state: a run's defaults
+    (:class:`dynnet.Scheduler`), so a run that met its own tolerances is judged by the same."""
     s = state if isinstance(state, _S) else _S(state)
     length = s.length()
     return {
         "length": length,
-        "eps1": 0.02 * length,
+        "eps1": 0.01 * length,
         "eps2": 1e-3 * float(np.min(s.k[: s.n_objects])) * length,
     }
 
@@ -653,7 +654,7 @@ def contacts_closed(state, tolerance: float | None = None) -> CheckResult:
     """Contact forces only where the bodies touch: for every contact vertex with ``lambda > 0``,
     the gap ``n . (x_v - sum beta_m x_m)`` recomputed from the positions is within
     ``tolerance`` of the gap the run holds contacts at (``contact_margin`` of the state: the
-    option ``margin`` times the mean edge length; 0 when absent; default tolerance ``0.02 L``); a
+    option ``margin`` times the mean edge length; 0 when absent; default tolerance ``0.01 L``); a
     larger gap there means a force pushing bodies apart that no longer touch. Not applicable
     without contact forces.
     """
@@ -818,12 +819,17 @@ def segments_cross_triangles(p0, p1, a, b, c) -> np.ndarray:
 
     Proper crossings only: the segment's ends strictly on opposite sides of the triangle's plane
     and the crossing point strictly inside the triangle; touching, coplanar or degenerate cases
-    (within rounding of the coordinates' scale) are not counted.
+    (within rounding of the pairs' extent, measured about their bounding box's centre, so a
+    translation of the whole scene changes nothing) are not counted.
     """
-    scale = max(
-        1e-300,
-        float(np.max(np.abs(np.concatenate([p0, p1, a, b, c]).reshape(-1)), initial=0.0)),
-    )
+    points = [np.asarray(q, dtype=np.float64).reshape(-1, 3) for q in (p0, p1, a, b, c)]
+    every = np.concatenate(points)
+    if not len(every):
+        return np.zeros(0, dtype=bool)
+    # work about the bounding box's centre, so the tolerance follows the extent, not the position
+    centre = 0.5 * (every.min(axis=0) + every.max(axis=0))
+    p0, p1, a, b, c = (q - centre for q in points)
+    scale = max(1e-300, float(np.max(np.abs(every - centre))))
     tol = 1e-12 * scale**3
     s0, s1 = _orient(a, b, c, p0), _orient(a, b, c, p1)
     sides = ((s0 > tol) & (s1 < -tol)) | ((s0 < -tol) & (s1 > tol))
@@ -853,7 +859,7 @@ def no_vertex_inside(state, tolerance: float | None = None) -> CheckResult:
     Each surface vertex of each object is tested against every other object's surface (with the
     final positions) by the generalized winding number (inside when > 1/2); the depth of an
     inside vertex is its exact distance to that surface. ``tolerance`` defaults to
-    ``0.02 * mean internal edge length``. Reports the deepest vertex.
+    ``0.01 L`` (``L`` the mean surface edge rest length). Reports the deepest vertex.
     """
     s = _S(state)
     name = "no_vertex_inside"
@@ -1068,8 +1074,8 @@ def check_all(
 ) -> Report:
     """Run every check on a state (a mapping of arrays, a path, a Results or a RunResult).
 
-    ``eps1`` (penetration depth, default ``0.02 L``; also the contact-gap tolerance) and
-    ``eps2`` (force, default ``1e-3 min(k) L``), ``L`` the mean internal edge rest length;
+    ``eps1`` (penetration depth, default ``0.01 L``; also the contact-gap tolerance) and
+    ``eps2`` (force, default ``1e-3 min(k) L``), ``L`` the mean surface edge rest length;
     ``tolerance`` is action = reaction's relative one. Surface crossings are reported, and
     checked only against ``max_crossings`` / ``max_volume`` when given.
     """

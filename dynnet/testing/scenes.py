@@ -18,6 +18,7 @@ from hypothesis import strategies as st
 
 from dynnet.material import Material
 from dynnet.meshes import Body, subdivided_box, uv_sphere
+from dynnet.testing.shapes import rotations
 
 __all__ = [
     "meshes",
@@ -109,20 +110,6 @@ def three_objects(depth: float = 0.12) -> list[Body]:
 # hypothesis strategies
 
 
-def _rotation(draw) -> np.ndarray:
-    """A rotation matrix from a drawn (normalised) quaternion."""
-    q = np.array([draw(st.floats(-1, 1)) for _ in range(4)])
-    norm = np.linalg.norm(q)
-    if norm < 1e-3:
-        return np.eye(3)
-    w, x, y, z = q / norm
-    return np.array([
-        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
-    ])  # fmt: skip
-
-
 def _closed_mesh(draw, size: float, max_divisions: int, max_segments: int) -> trimesh.Trimesh:
     if draw(st.booleans()):
         return subdivided_box(size, draw(st.integers(1, max_divisions)))
@@ -139,7 +126,7 @@ def meshes(draw, max_divisions: int = 4, max_segments: int = 12) -> trimesh.Trim
     mesh = _closed_mesh(draw, draw(st.floats(0.2, 3.0)), max_divisions, max_segments)
     scale = np.array([draw(st.floats(0.5, 2.0)) for _ in range(3)])
     shift = np.array([draw(st.floats(-5.0, 5.0)) for _ in range(3)])
-    v = (np.asarray(mesh.vertices) * scale) @ _rotation(draw).T + shift
+    v = (np.asarray(mesh.vertices) * scale) @ draw(rotations()).T + shift
     return trimesh.Trimesh(v, np.asarray(mesh.faces), process=False)
 
 

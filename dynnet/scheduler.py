@@ -31,7 +31,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from dynnet import diagnostics, formulas
+from dynnet import diagnostics, formulas, vocabulary
 from dynnet.certificate import Certificate, certify
 from dynnet.collision.base import Correspondences, Detector, FunctionDetector
 from dynnet.collision.detectors import NearestVertexDetector
@@ -124,8 +124,8 @@ class AdaptiveStep:
 
 # --- results ----------------------------------------------------------------------------------
 
-#: How a run can end (:attr:`RunResult.status`).
-STATUSES = ("converged", "uncertified", "stalled", "max_rounds", "diverged")
+#: How a run can end (:attr:`RunResult.status`), defined in :mod:`dynnet.vocabulary`.
+STATUSES = vocabulary.STATUSES
 
 #: Rounds without a 1 % improvement of the best residual after which a run is "stalled".
 STALL_ROUNDS = 200

@@ -11,7 +11,7 @@
     dynnet scenario show NAME
     dynnet plot DIR [--out FIGDIR] [--node I] [--depth D] [--animate]
     dynnet view DIR [--out FILE.html]
-    dynnet inspect DIR [--node I [--round R] [--csv FILE | --json FILE]]
+    dynnet inspect DIR [--node I [--round R] [--csv FILE | --json FILE]] [--format markdown]
     dynnet export DIR --format graphml|gexf|ply|obj|glb|csv [--out PATH]
 
 ``SCENARIO`` is a built-in name (``dynnet scenario list``) or a TOML file
@@ -135,6 +135,8 @@ def build_parser() -> argparse.ArgumentParser:
                           help="the node id (without: the run's summary)")  # fmt: skip
     inspect_.add_argument("--round", type=int, metavar="R",
                           help="explain round R of the node (replays the run to R)")  # fmt: skip
+    inspect_.add_argument("--format", choices=("text", "markdown"), default="text",
+                          help="markdown: the same tables as Markdown, for a handout")  # fmt: skip
     written = inspect_.add_mutually_exclusive_group()
     written.add_argument("--csv", metavar="FILE", help="also write it as CSV")
     written.add_argument("--json", metavar="FILE", help="also write it as JSON")
@@ -479,10 +481,12 @@ def _trace(args, network, settings):
     return Trace(nodes, every)
 
 
-def _show(shown, stdout) -> None:
-    """Print an inspectable object: a rich table on a terminal when rich is installed, else
-    plain text."""
-    if stdout.isatty() and importlib.util.find_spec("rich") is not None:
+def _show(shown, stdout, format: str = "text") -> None:
+    """Print an inspectable object: as Markdown when asked, a rich table on a terminal when rich
+    is installed, else plain text."""
+    if format == "markdown":
+        stdout.write(f"{shown.to_markdown()}\n")
+    elif stdout.isatty() and importlib.util.find_spec("rich") is not None:
         from rich.console import Console
 
         Console(file=stdout).print(shown)
@@ -500,16 +504,16 @@ def _command_inspect(args, stdout) -> int:
         if args.round is not None or args.csv or args.json:
             raise _UsageError("--round, --csv and --json need --node I (dynnet inspect DIR "
                               "alone prints the run's summary)")  # fmt: skip
-        _show(summarize(results), stdout)
+        _show(summarize(results), stdout, args.format)
         return EXIT_OK
     check_node(results.arrays, args.node)
     if args.round is None:
         trace = results.trace
-        _show(trace.node(args.node), stdout)
+        _show(trace.node(args.node), stdout, args.format)
         shown = trace.subset([args.node])
     else:
         shown = explain(args.directory, args.node, round=args.round)
-        _show(shown, stdout)
+        _show(shown, stdout, args.format)
     if args.csv:
         print(f"wrote {shown.to_csv(args.csv)}", file=stdout)
     if args.json:

@@ -76,6 +76,7 @@ from dynnet.scheduler import (
     final_state,
     internal_weights,
     judge,
+    node_depths,
     penetrations,
     refuse_unresolvable,
     stall_merit,
@@ -673,7 +674,7 @@ def solve_equilibrium(
             max_penetration=float(depth.max(initial=0.0)),
             max_force=float(magnitude[mobile].max(initial=0.0)),
             max_force_all=float(magnitude.max(initial=0.0)),
-            penetrating=int(np.count_nonzero(depth > 0)),
+            penetrating=int(np.count_nonzero(depth > eps1)),
             contacts=len(found),
             alpha=math.nan,
             empty_chi2_divisions=0,
@@ -782,6 +783,7 @@ def solve_equilibrium(
         },
         certificate=certificate,
         warnings=warned,
+        depth=node_depths(model.n, final_found, penetrations(P + d, final_found)),
     )
 
 

@@ -13,10 +13,13 @@ network and the round to replay it to, or a saved results directory) and returns
   k_other)``, or the converging mode's contact signals of the change of the contact forces;
 * ``chi1`` .. ``chi4``, the penetration depth and the contact force before and after.
 
-Every number comes from the functions of :mod:`dynnet.formulas` (the ones the engines call), and
-the global steps (collision detection, contact force update) from the run's own scheduler and
-contact model, so the explanation's ``after`` is the state the next round starts from (tested
-against real runs of both modes and both engines).
+The explanation is not a second copy of the round: the run's own scheduler runs it (on a copy
+when a live scheduler is explained) and hands over what its engine computed for every node
+(:meth:`~dynnet.scheduler.Scheduler.step`'s ``capture``): the total force, ``alpha``,
+``chi1(t')``, the correspondences and contact forces, the committed ``chi1(t+1)`` and the depths.
+Only the parts of those sums, for the one node, are spelled out with the functions of
+:mod:`dynnet.formulas` that the engines call, so the page adds up to the engine's numbers (tested
+on both modes and both engines). :meth:`Explanation.to_markdown` writes it for a handout.
 
 Examples
 --------
@@ -38,22 +41,27 @@ import copy
 import csv
 import json
 import os
-from dataclasses import asdict, dataclass, replace
+import warnings
+from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
 
-from dynnet import formulas
+from dynnet import formulas, vocabulary
 from dynnet.atomic import write_atomically
 from dynnet.contact.force import carried_forces, contact_nodes
 from dynnet.contact.transmitted import transmission_shares
 from dynnet.errors import InputError, require
-from dynnet.inspection import Inspectable, Table, fields
+from dynnet.inspection import Inspectable, Table, fields, format_value
 from dynnet.inspection import jsonable as _jsonable
 from dynnet.network import DynamicNetwork
-from dynnet.scheduler import Scheduler, correction_weights, internal_weights
+from dynnet.scheduler import Scheduler, correction_weights
 
-__all__ = ["Explanation", "NodeState", "Signal", "explain", "replay"]
+__all__ = ["ContactUpdate", "Explanation", "NodeState", "Signal", "explain", "explain_captured",
+           "replay"]  # fmt: skip
+
+#: where the converging mode's contact forces are explained
+CONVERGING_DOCS = "docs/converging.md"
 
 
 @dataclass(frozen=True, eq=False)
@@ -82,14 +90,37 @@ class NodeState:
 
 
 @dataclass(frozen=True, eq=False)
+class ContactUpdate:
+    """One contact of the converging mode's correction (docs/converging.md) that moves the node:
+    the contact of ``vertex``, its force ``carried`` into the round and ``force`` after the update
+    from its ``gap`` at ``chi1(t')``, the ``change``, and what the change puts on the node
+    (``coefficient`` ``+1`` on the vertex, ``-beta_m`` on a corner; ``signal`` =
+    ``coefficient change n``)."""
+
+    vertex: int
+    carried: float
+    gap: float
+    force: float
+    change: float
+    coefficient: float
+    signal: np.ndarray
+
+
+@dataclass(frozen=True, eq=False)
 class Explanation(Inspectable):
     """Node ``node``'s round ``round``: the state before, the signals, the transition, the
     correction, the state after (None when the run terminates on this state: see ``verdict``).
 
+    Every aggregate is what the engine computed in that round (``total`` the force it summed,
+    ``chi1_prime`` the transition's result, ``after`` the committed state): see
+    :meth:`dynnet.Scheduler.step`'s ``capture``. The parts (``signals``, the factors) are the
+    same formulas spelled out for this node, so the page adds up to the engine's numbers.
+
     ``transition_term`` is ``Status alpha K_inv F``; ``momentum_term`` ``mu (chi1 -
-    chi1_previous)``; ``correction_term`` ``chi1(t+1) - chi1(t')`` and ``correction_weight`` the
-    paper's ``w`` (or, with contact forces, the ``alpha`` of the push);
-    ``correction_signals`` the converging mode's contact signals of the force change.
+    chi1_previous)``; ``correction_term`` ``chi1(t+1) - chi1(t')``; ``correction_weight`` the
+    paper's ``w`` (``correction_rule`` says how it was made) or, with contact forces, the
+    ``alpha`` of the push; ``contact_updates`` the converging mode's contact forces that moved
+    the node in the correction, ``correction_signals`` their signals on the node.
     """
 
     node: int
@@ -113,29 +144,37 @@ class Explanation(Inspectable):
     correction_signals: tuple[Signal, ...] = ()
     correction_term: np.ndarray | None = None
     after: NodeState | None = None
+    object_name: str = ""
+    rest_position: np.ndarray | None = None
+    correction_rule: str | None = None
+    contact_updates: tuple[ContactUpdate, ...] = ()
 
     def _tables(self) -> list[Table]:
-        status = "mobile" if self.status else "fixed"
-        head = f"node {self.node} (object {self.object}, {status}), round {self.round}, " \
-               f"mode {self.mode!r}"  # fmt: skip
-        signals = Table("incoming signals (section 2.11)", ("kind", "source", "signal", "how"),
-                        [[s.kind, s.source, s.vector, s.detail] for s in self.signals],
-                        [f"F = sum = {_v(self.total)}"])  # fmt: skip
-        tables = [fields(head, [("verdict", self.verdict or "go on (a round is run)")]), signals]
+        status = vocabulary.MOBILE if self.status else vocabulary.FIXED
+        name = self.object_name or f"object {self.object}"
+        head = f"node {self.node} ({name}, {status}), round {self.round}, mode {self.mode!r}"
+        rows = [("verdict", self.verdict or "go on (a round is run)"),
+                ("P (rest position)", self.rest_position)]  # fmt: skip
+        tables = [fields(head, rows)]
+        incoming = [s for s in self.signals if s.kind != "contact"]
+        contact = [s for s in self.signals if s.kind == "contact"]
+        incoming_sum, contact_sum = _sum(incoming), _sum(contact)
+        notes = [f"sum = {_v(incoming_sum)}"]
+        if not contact:
+            notes = [f"F = sum = {_v(self.total)}"]
+        tables.append(Table("incoming signals (section 2.11)", ("kind", "source", "signal", "how"),
+                            [[s.kind, s.source, s.vector, s.detail] for s in incoming], notes))
+        if contact:
+            tables.append(Table(
+                f"contact forces (the converging mode's addition, {CONVERGING_DOCS})",
+                ("source", "signal", "how"),
+                [[s.source, s.vector, s.detail] for s in contact],
+                [f"sum = {_v(contact_sum)}",
+                 f"F = incoming signals + contact forces = {_v(incoming_sum)} + "
+                 f"{_v(contact_sum)} = {_v(self.total)}"],
+            ))  # fmt: skip
         if self.after is not None:
-            rows = [
-                ("alpha", self.alpha), ("K_inv", self.K_inv.tolist()),
-                ("K_inv F", self.K_inv_total),
-                ("Status alpha K_inv F", self.transition_term), ("mu", self.momentum),
-                ("mu (chi1 - chi1_previous)", self.momentum_term),
-                ("chi1(t') = chi1 + the two terms", self.chi1_prime),
-            ]  # fmt: skip
-            tables.append(fields("transition (section 2.9)", rows))
-            rows = [("weight", self.correction_weight), ("target", self.correction_target)]
-            rows += [(f"{s.kind} from {s.source}", f"{_v(s.vector)}  ({s.detail})")
-                     for s in self.correction_signals]  # fmt: skip
-            rows.append(("term: chi1(t+1) - chi1(t')", self.correction_term))
-            tables.append(fields("correction", rows))
+            tables += self._round_tables()
         after = self.after
         state = [
             ["chi1", self.before.chi1, after and after.chi1],
@@ -146,6 +185,45 @@ class Explanation(Inspectable):
             ["contact force", self.before.contact_force, after and after.contact_force],
         ]
         tables.append(Table("state", ("", "before", "after"), state))
+        return tables
+
+    def _round_tables(self) -> list[Table]:
+        moving = self.momentum not in (None, 0.0)
+        chi1_prime = "chi1(t') = chi1 + Status alpha K_inv F" + (
+            " + mu (chi1 - chi1_previous)" if moving else "")  # fmt: skip
+        rows = [("F", self.total), ("alpha", self.alpha), ("K_inv", self.K_inv.tolist()),
+                ("K_inv F", self.K_inv_total), ("Status", self.status),
+                ("Status alpha K_inv F", self.transition_term)]  # fmt: skip
+        if moving:
+            rows += [("mu (momentum)", self.momentum),
+                     ("mu (chi1 - chi1_previous)", self.momentum_term)]  # fmt: skip
+        rows += [("chi1", self.before.chi1), (chi1_prime, self.chi1_prime)]
+        tables = [fields("transition (section 2.9)", rows)]
+        result = ("chi1(t+1) = chi1(t') + term", self.after.chi1)
+        if self.contact_updates:
+            tables.append(Table(
+                f"contact force update (the converging mode's correction, {CONVERGING_DOCS})",
+                ("contact of", "lambda before", "gap at chi1(t')", "lambda after", "change",
+                 "coefficient", "change's signal on the node"),
+                [[u.vertex, u.carried, u.gap, u.force, u.change, u.coefficient, u.signal]
+                 for u in self.contact_updates],
+            ))  # fmt: skip
+            push = _sum(self.correction_signals)
+            rows = [("sum of the change's signals", push), ("alpha", self.alpha),
+                    ("K_inv (sum)", self.K_inv @ push),
+                    ("term: Status alpha K_inv (sum)", self.correction_term), result]  # fmt: skip
+            tables.append(fields("correction", rows))
+        elif self.correction_weight is not None:
+            rows = [("chi2(t') (detected at chi1(t'))", _chi2(self.after.chi2)),
+                    ("target: sum of weight x chi1(t') of chi2", self.correction_target),
+                    ("w", f"{format_value(self.correction_weight)}  ({self.correction_rule})"),
+                    ("target - chi1(t')", self.correction_target - self.chi1_prime),
+                    ("term: Status w (target - chi1(t'))", self.correction_term),
+                    result]  # fmt: skip
+            tables.append(fields("correction (section 2.9)", rows))
+        else:
+            why = "no corresponding vertex at chi1(t'), no contact force of the node changed"
+            tables.append(fields("correction", [("none", why), result]))
         return tables
 
     def as_dict(self) -> dict:
@@ -177,11 +255,18 @@ class Explanation(Inspectable):
 
 
 def _v(vector) -> str:
-    return "[" + ", ".join(f"{float(c):.6g}" for c in vector) + "]"
+    return format_value(np.asarray(vector, dtype=float))
+
+
+def _sum(signals) -> np.ndarray:
+    total = np.zeros(3)
+    for signal in signals:
+        total = total + signal.vector
+    return total
 
 
 def _chi2(chi2: dict) -> str:
-    return "{" + ", ".join(f"{t}: {w:.4g}" for t, w in sorted(chi2.items())) + "}"
+    return "{" + ", ".join(f"{t}: {format_value(w)}" for t, w in sorted(chi2.items())) + "}"
 
 
 def _ids(ids: tuple) -> str:
@@ -205,23 +290,15 @@ def _internal_signals(network, weights, positions, node) -> list[Signal]:
     for k in np.flatnonzero((edges == node).any(axis=1)):
         source = int(edges[k, 0] if edges[k, 1] == node else edges[k, 1])
         vector = formulas.internal_signal(K, weights[k], d[source], d[node])
-        out.append(
-            Signal("internal", source, vector, f"c = {weights[k]:g}: c K (d_{source} - d_v)")
-        )
+        out.append(Signal("internal", source, vector,
+                          f"c = {format_value(weights[k])}: c K (d_{source} - d_v)"))  # fmt: skip
     return sorted(out, key=lambda s: s.source)
 
 
-def _internal_force(network, weights, positions, node) -> np.ndarray:
-    total = np.zeros(3)
-    for signal in _internal_signals(network, weights, positions, node):
-        total = total + signal.vector
-    return total
-
-
-def _external_signals(scheduler, weights, positions, node) -> list[Signal]:
-    """The signals of the external edges toward ``node`` under the run's contact model."""
-    engine, network, model = scheduler.engine, scheduler.network, scheduler.model
-    corr = engine.correspondences
+def _external_signals(scheduler, positions, corr, forces, node) -> list[Signal]:
+    """The signals of the external edges toward ``node`` under the run's contact model: the
+    paper's transmitted internal force, or the converging mode's contact forces."""
+    network, model, weights = scheduler.network, scheduler.model, scheduler._weights
     out = []
     if model.name == "transmitted":
         row = _row(corr, node)
@@ -230,28 +307,27 @@ def _external_signals(scheduler, weights, positions, node) -> list[Signal]:
         numerator, divisor, empty = transmission_shares(corr, model.split, network.n_nodes)
         for e in range(corr.offsets[row], corr.offsets[row + 1]):
             source = int(corr.targets[e])
-            carried = _internal_force(network, weights, positions, source)
+            carried = _sum(_internal_signals(network, weights, positions, source))
             vector = formulas.external_signal(carried, divisor[e], numerator[e])
-            how = (f"{numerator[e]:.4g} / {divisor[e]:.4g} of the internal force on {source}"
-                   + (" (#chi2 = 0: divided by 1)" if empty[e] else ""))  # fmt: skip
+            how = (f"{format_value(numerator[e])} / {format_value(divisor[e])} of the internal "
+                   f"force on {source}" + (" (#chi2 = 0: divided by 1)" if empty[e] else ""))
             out.append(Signal("external", source, vector, how))
         return out
-    forces = engine.contact_forces
     nodes, coefficients = contact_nodes(corr)
-    for row in range(len(corr)):
+    for row in np.flatnonzero((nodes == node).any(axis=1)):
         members = nodes[row].tolist()
-        if node not in members:
-            continue
         lam, normal = forces[row], corr.normals[row]
         if members[0] == node:  # the contact vertex: beta_m lambda n from each corner m
             for m, beta in zip(members[1:], -coefficients[row, 1:], strict=True):
                 vector = formulas.contact_signal(beta, lam, normal)
-                out.append(Signal("contact", m, vector, f"beta {beta:.4g} x lambda {lam:.4g} n"))
+                out.append(Signal("contact", m, vector, f"beta {format_value(beta)} x lambda "
+                                  f"{format_value(lam)} x n {_v(normal)}"))  # fmt: skip
         else:  # a corner of the triangle vertex members[0] touches: -beta lambda n
             beta = -coefficients[row, members.index(node)]
             vector = formulas.contact_signal(-beta, lam, normal)
             out.append(Signal("contact", members[0], vector,
-                              f"-beta {beta:.4g} x lambda {lam:.4g} n (reaction)"))  # fmt: skip
+                              f"-beta {format_value(beta)} x lambda {format_value(lam)} x n "
+                              f"{_v(normal)} (reaction)"))  # fmt: skip
     return sorted(out, key=lambda s: s.source)
 
 
@@ -279,100 +355,133 @@ def _state(scheduler, positions, correspondences, contact_forces, depths, node, 
                      force)  # fmt: skip
 
 
-def _depths(scheduler, chi1_prime, after, correspondences) -> np.ndarray:
-    """The depth of every row as the scheduler measures it (before or after the correction)."""
-    from dynnet.scheduler import penetrations
-
-    at = chi1_prime if scheduler.options["depth"] == "before" else after
-    return penetrations(at, correspondences)
-
-
-def explain_step(scheduler: Scheduler, node: int) -> Explanation:
-    """Explain the round ``scheduler.step()`` would run next for ``node``, without running it
-    (the scheduler, its network and detector are left as they were)."""
-    network, engine = scheduler.network, scheduler.engine
-    require(isinstance(node, (int, np.integer)) and 0 <= node < network.n_nodes, "node", node,
-            f"must be a node id in 0 .. {network.n_nodes - 1}")  # fmt: skip
-    node = int(node)
-    engine.snapshot()
-    force, empty = engine.forces()
-    record, magnitude, depth = scheduler._measure(force, empty)
-    positions = engine.positions()
-    weights = internal_weights(network, scheduler.options["internal_weights"])
-    signals = _internal_signals(network, weights, positions, node)
-    signals += _external_signals(scheduler, weights, positions, node)
-    signals.append(Signal("input", None, np.array(network.external_input[node]), "s(v,in)"))
-    total = np.zeros(3)
-    for signal in signals:
-        total = total + signal.vector
-    rounds = scheduler.rounds
-    before = _state(scheduler, positions, engine.correspondences, engine.contact_forces, depth,
-                    node, rounds)  # fmt: skip
-    common = dict(node=node, object=int(network.object_index[node]),
-                  status=int(network.status[node]), round=rounds, mode=scheduler.mode,
-                  before=before, signals=tuple(signals), total=total)  # fmt: skip
-    verdict = scheduler.verdict(record, magnitude)
-    if verdict is not None:
-        return Explanation(**common, verdict=verdict)
-    alpha = float(copy.deepcopy(scheduler.step_rule)(rounds, [*scheduler.history, record]))
-    chi1_prime_all = engine.transition(force, alpha, scheduler.momentum)
-    if scheduler.blown_up(chi1_prime_all):
-        return Explanation(**common, verdict="diverged", alpha=alpha)
-    status = int(network.status[node])
-    K_inv = network.materials[network.object_index[node]].K_inv
-    chi1, previous = positions[node], _previous(engine, node)
-    transition_term = formulas.transition(np.zeros(3), status, alpha, K_inv, total)
-    chi1_prime = formulas.momentum(formulas.transition(chi1, status, alpha, K_inv, total), chi1,
-                                   previous, scheduler.momentum)  # fmt: skip
-    # the global part of the round, by the run's own detector (a copy) and contact model
-    probe = copy.copy(scheduler)
-    probe.detector = copy.deepcopy(scheduler.detector)
-    corr = probe.detect(chi1_prime_all)
-    old = (engine.correspondences, engine.contact_forces)
-    after_all, forces = scheduler.model.correct(engine, chi1_prime_all, corr, alpha, old)
+def _transmitted_correction(scheduler, c, node) -> dict:
+    """The paper's correction of ``node`` (section 2.9): its weight, the rule that made it and
+    the target, with the run's correspondences at ``chi1(t')``."""
+    network, corr = scheduler.network, c["after_correspondences"]
     row = _row(corr, node)
-    weight, target, pushes = None, None, []
-    after = chi1_prime
-    if scheduler.model.name == "transmitted":
-        if row is not None:
-            weight = float(correction_weights(network, corr, scheduler.model.correction)[row])
-            a, b = corr.offsets[row], corr.offsets[row + 1]
-            target = formulas.correspondence_target(chi1_prime_all, corr.targets[a:b],
-                                                    corr.weights[a:b])  # fmt: skip
-            after = formulas.correction(chi1_prime, status, weight, target)
+    if row is None:
+        return {}
+    rule = scheduler.model.correction
+    weight = float(correction_weights(network, corr, rule)[row])
+    a, b = corr.offsets[row], corr.offsets[row + 1]
+    if rule == "half":
+        how = "the paper's 1/2"
     else:
-        change = forces - carried_forces(*old, corr) if len(corr) else np.zeros(0)
-        nodes, coefficients = contact_nodes(corr)
-        push = np.zeros(3)
-        for r in np.flatnonzero((nodes == node).any(axis=1)):
-            coefficient = coefficients[r, nodes[r].tolist().index(node)]
-            vector = formulas.contact_signal(coefficient, change[r], corr.normals[r])
-            pushes.append(Signal("contact", int(nodes[r, 0]), vector,
-                                 f"{coefficient:.4g} x change {change[r]:.4g} of the contact force "
-                                 f"of {int(nodes[r, 0])}"))  # fmt: skip
-            push = push + vector
-        if pushes:
-            weight = alpha
-            after = formulas.transition(chi1_prime, status, alpha, K_inv, push)
-    after_depths = _depths(scheduler, chi1_prime_all, after_all, corr)
-    after_state = _state(scheduler, after_all, corr, forces, after_depths, node, rounds + 1)
-    after_state = replace(after_state, chi1=np.array(after, dtype=float))
+        k = network.k[network.object_index]
+        k_other = float(np.dot(corr.weights[a:b], k[corr.targets[a:b]]))
+        how = (f"k_other / (k_self + k_other) = {format_value(k_other)} / "
+               f"({format_value(k[node])} + {format_value(k_other)})")  # fmt: skip
+    target = formulas.correspondence_target(c["chi1_prime"], corr.targets[a:b], corr.weights[a:b])
+    return {"correction_weight": weight, "correction_rule": how, "correction_target": target}
+
+
+def _force_correction(scheduler, c, node) -> dict:
+    """The converging mode's correction of ``node``: every contact it takes part in whose force
+    changed, and the signals of the change on it (docs/converging.md)."""
+    corr = c["after_correspondences"]
+    if not len(corr):
+        return {}
+    forces = c["after_contact_forces"]
+    carried = carried_forces(c["correspondences"], c["contact_forces"], corr)
+    nodes, coefficients = contact_nodes(corr)
+    updates, pushes = [], []
+    for r in np.flatnonzero((nodes == node).any(axis=1)):
+        change = float(forces[r] - carried[r])
+        if change == 0.0:
+            continue
+        coefficient = float(coefficients[r, nodes[r].tolist().index(node)])
+        vector = formulas.contact_signal(coefficient, change, corr.normals[r])
+        vertex = int(nodes[r, 0])
+        updates.append(ContactUpdate(vertex, float(carried[r]), float(corr.gaps[r]),
+                                     float(forces[r]), change, coefficient, vector))  # fmt: skip
+        pushes.append(Signal("contact", vertex, vector, f"{format_value(coefficient)} x change "
+                             f"{format_value(change)} of the contact force of {vertex}"))
+    if not updates:
+        return {}
+    return {"correction_weight": c["alpha"], "contact_updates": tuple(updates),
+            "correction_signals": tuple(pushes)}  # fmt: skip
+
+
+def explain_captured(scheduler: Scheduler, node: int, c: dict) -> Explanation:
+    """The :class:`Explanation` of ``node`` from what :meth:`Scheduler.step` captured in ``c``
+    (its ``capture`` dict) for the round it ran."""
+    network = scheduler.network
+    positions = c["chi1"]
+    signals = _internal_signals(network, scheduler._weights, positions, node)
+    signals += _external_signals(scheduler, positions, c["correspondences"], c["contact_forces"],
+                                 node)  # fmt: skip
+    signals.append(Signal("input", None, np.array(network.external_input[node]), "s(v,in)"))
+    total = np.array(c["force"][node], dtype=float)
+    before = _state(scheduler, positions, c["correspondences"], c["contact_forces"], c["depth"],
+                    node, c["round"])  # fmt: skip
+    b = int(network.object_index[node])
+    common = dict(node=node, object=b, status=int(network.status[node]), round=c["round"],
+                  mode=scheduler.mode, before=before, signals=tuple(signals), total=total,
+                  object_name=str(network.names[b]),
+                  rest_position=np.array(network.rest_positions[node]))  # fmt: skip
+    verdict = c["verdict"]
+    if "alpha" not in c:
+        return Explanation(**common, verdict=verdict)
+    alpha = float(c["alpha"])
+    if "after_chi1" not in c:  # the transition blew up
+        return Explanation(**common, verdict=verdict, alpha=alpha,
+                           chi1_prime=np.array(c["chi1_prime"][node]))  # fmt: skip
+    status = int(network.status[node])
+    K_inv = network.materials[b].K_inv
+    chi1, previous = positions[node], c["chi1_previous"][node]
+    chi1_prime = np.array(c["chi1_prime"][node], dtype=float)
+    after = np.array(c["after_chi1"][node], dtype=float)
+    if scheduler.model.name == "transmitted":
+        correction = _transmitted_correction(scheduler, c, node)
+    else:
+        correction = _force_correction(scheduler, c, node)
+    after_state = _state(scheduler, c["after_chi1"], c["after_correspondences"],
+                         c["after_contact_forces"], c["after_depth"], node, c["round"] + 1)
     return Explanation(
         **common, verdict=None, alpha=alpha, K_inv=K_inv, K_inv_total=K_inv @ total,
-        transition_term=transition_term, momentum=float(scheduler.momentum),
+        transition_term=formulas.transition(np.zeros(3), status, alpha, K_inv, total),
+        momentum=float(scheduler.momentum),
         momentum_term=formulas.momentum(np.zeros(3), chi1, previous, scheduler.momentum),
-        chi1_prime=chi1_prime,
-        correction_weight=weight, correction_target=target, correction_signals=tuple(pushes),
-        correction_term=after - chi1_prime, after=after_state,
+        chi1_prime=chi1_prime, correction_term=after - chi1_prime, after=after_state,
+        **correction,
     )  # fmt: skip
 
 
-def _previous(engine, node: int) -> np.ndarray:
-    """``chi1`` one round earlier (the momentum term's), from the engine's arrays or nodes."""
-    previous = getattr(engine, "chi1_previous", None)
-    if previous is not None:
-        return np.array(previous[node], dtype=float)
-    return np.array(engine.network.node(node).chi1_previous, dtype=float)
+def explain_step(scheduler: Scheduler, node: int) -> Explanation:
+    """Explain the round ``scheduler.step()`` would run next for ``node``, without running it:
+    a copy of the scheduler runs it and the explanation reads what its engine computed (the
+    scheduler, its network and detector are left as they were)."""
+    _check_node(scheduler.network, node)
+    return _run_and_explain(_copy_of(scheduler), int(node))
+
+
+def _copy_of(scheduler: Scheduler) -> Scheduler:
+    """A scheduler with ``scheduler``'s settings on a fresh copy of its network, in its state
+    (:meth:`~dynnet.scheduler.Scheduler.state` and ``restore``, the checkpoint's: the rounds
+    from it are bit for bit the same), recording no trace."""
+    with warnings.catch_warnings():  # the settings were warned about when the run was set up
+        warnings.simplefilter("ignore")
+        probe = Scheduler(
+            _fresh(scheduler.network), copy.deepcopy(scheduler.detector), mode=scheduler.mode,
+            options=dict(scheduler.options), eps1=scheduler.eps1, eps2=scheduler.eps2,
+            max_rounds=scheduler.max_rounds, engine=scheduler.engine.name,
+            stall_rounds=scheduler.stall_rounds, **scheduler._step_arguments,
+        )  # fmt: skip
+    probe.restore(scheduler.state())
+    return probe
+
+
+def _run_and_explain(scheduler: Scheduler, node: int) -> Explanation:
+    """Run ``scheduler``'s next round, capturing it, and explain it for ``node``."""
+    captured: dict = {}
+    scheduler.step(capture=captured)
+    return explain_captured(scheduler, node, captured)
+
+
+def _check_node(network, node) -> None:
+    require(isinstance(node, (int, np.integer)) and 0 <= node < network.n_nodes, "node", node,
+            f"must be a node id in 0 .. {network.n_nodes - 1}")  # fmt: skip
 
 
 # --- reaching a state: a scheduler, a network replayed, or a saved run -------------------------
@@ -477,10 +586,13 @@ def explain(source, node: int, *, round: int | None = None, **run_options) -> Ex
     if isinstance(source, DynamicNetwork):
         detector = run_options.pop("detector", None)
         scheduler = Scheduler(_fresh(source), detector, **run_options)
-        return explain_step(_advance(scheduler, round), node)
+        _check_node(scheduler.network, node)
+        return _run_and_explain(_advance(scheduler, round), int(node))
     if isinstance(source, (str, os.PathLike)):
         require(not run_options, "run_options", sorted(run_options),
                 "a saved run is replayed with its own settings")  # fmt: skip
-        return explain_step(replay(source, round), node)
+        scheduler = replay(source, round)
+        _check_node(scheduler.network, node)
+        return _run_and_explain(scheduler, int(node))
     raise TypeError(f"source: {type(source).__name__} is not a Scheduler, a DynamicNetwork or a "
                     "results directory")  # fmt: skip

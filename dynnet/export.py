@@ -59,8 +59,13 @@ def _arrays(source) -> dict[str, np.ndarray]:
 
 
 def node_state(arrays: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
-    """Per node, ``(n,)`` each: ``chi2_count``, ``depth`` (section 2.12, at the current
-    positions, 0 where not penetrating) and ``contact_force`` (0 without a contact)."""
+    """Per node, ``(n,)`` each: ``chi2_count``, ``depth`` and ``contact_force`` (0 without a
+    contact): what GraphML, the viewer and ``dynnet inspect`` show.
+
+    ``depth`` is the run's own measure of the state (``state.npz``'s ``depth``, the array the
+    termination test of section 2.12 took its maximum of, the trace's last record). Without it
+    (a network not run, a directory of an older dynnet) it is measured as the two modes do: the
+    detector's gap for surface correspondences, the corrected positions for vertex ones."""
     import numpy as np
 
     from dynnet import formulas
@@ -71,12 +76,19 @@ def node_state(arrays: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
     vertices, rows = np.unique(pairs[:, 0], return_inverse=True)
     count = np.zeros(n, dtype=np.int64)
     np.add.at(count, pairs[:, 0], 1)
-    target = np.zeros((len(vertices), 3))
-    np.add.at(target, rows, arrays["correspondence_weights"][:, None] * positions[pairs[:, 1]])
-    depth = np.zeros(n)
-    if len(vertices):
-        vector = formulas.penetration_depth(positions[vertices], target)
-        depth[vertices] = formulas.penetration(vector, arrays.get("correspondence_normals"))
+    if "depth" in arrays:
+        depth = np.asarray(arrays["depth"], dtype=float)
+    elif "contact_vertices" in arrays:
+        depth = np.zeros(n)
+        depth[arrays["contact_vertices"]] = np.maximum(-arrays["correspondence_gaps"], 0.0)
+    else:
+        target = np.zeros((len(vertices), 3))
+        np.add.at(target, rows, arrays["correspondence_weights"][:, None] * positions[pairs[:, 1]])
+        depth = np.zeros(n)
+        if len(vertices):
+            depth[vertices] = formulas.penetration(
+                formulas.penetration_depth(positions[vertices], target)
+            )
     force = np.zeros(n)
     if "contact_forces" in arrays:
         force[arrays["contact_vertices"]] = arrays["contact_forces"]

@@ -30,7 +30,7 @@ import numpy as np
 
 __all__ = [
     "Inspectable", "Table", "elide", "fields", "format_value", "history_table", "jsonable",
-    "to_html", "to_rich", "to_text",
+    "to_html", "to_markdown", "to_rich", "to_text",
 ]  # fmt: skip
 
 
@@ -137,6 +137,29 @@ def to_text(tables: Sequence[Table]) -> str:
     return "\n\n".join(blocks)
 
 
+def to_markdown(tables: Sequence[Table]) -> str:
+    """Markdown (for handouts): each table's title as a heading, a pipe table, its notes as
+    paragraphs; the first title is the page's ``##`` heading, the others ``###``.
+
+    >>> print(to_markdown([fields("a node", [("chi3", 2), ("x | y", -0.0)])]))
+    ## a node
+    <BLANKLINE>
+    | field | value |
+    | --- | --- |
+    | chi3 | 2 |
+    | x \\| y | 0 |
+    """
+    blocks = []
+    for k, table in enumerate(tables):
+        lines = [f"{'##' if k == 0 else '###'} {table.title}", ""] if table.title else []
+        for row in [list(table.columns), ["---"] * len(table.columns), *table.cells()]:
+            lines.append("| " + " | ".join(c.replace("|", "\\|") for c in row) + " |")
+        for note in table.notes:
+            lines += ["", note.replace("|", "\\|")]
+        blocks.append("\n".join(lines))
+    return "\n\n".join(blocks)
+
+
 def to_html(tables: Sequence[Table]) -> str:
     """HTML: one ``<table>`` per table with its title as caption (what notebooks show)."""
     parts = []
@@ -182,6 +205,10 @@ class Inspectable:
 
     def __str__(self) -> str:
         return to_text(self._tables())
+
+    def to_markdown(self) -> str:
+        """The same tables as Markdown (:func:`to_markdown`), for a handout."""
+        return to_markdown(self._tables())
 
     def __rich__(self):
         return to_rich(self._tables())

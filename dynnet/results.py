@@ -63,6 +63,8 @@ def state_arrays(result) -> dict[str, np.ndarray]:
         # the gap the contacts are held at (options margin, in mean edge lengths)
         margin = float(result.settings.get("options", {}).get("margin", 0.0))
         arrays["contact_margin"] = np.array(margin * result.network.mean_edge_length())
+    if getattr(result, "depth", None) is not None:  # the run's own measure, section 2.12
+        arrays["depth"] = np.asarray(result.depth, dtype=np.float64)
     arrays["history_round"] = np.array([r.round for r in result.history], dtype=np.int64)
     for name, values in result.history_arrays().items():
         arrays[f"history_{name}"] = np.asarray(values)
@@ -356,7 +358,9 @@ class Results(Inspectable):
 
         if self.directory is None:
             raise InputError("results held in memory have no trace file")
-        return Trace.load(self.directory / TRACE_FILE)
+        trace = Trace.load(self.directory / TRACE_FILE)
+        trace.describe(self.names, self.arrays["rest_positions"])
+        return trace
 
     @property
     def names(self) -> tuple[str, ...]:

@@ -142,7 +142,8 @@ class RoundRecord(Inspectable):
 
     ``max_penetration`` is the deepest vertex (measured as the mode says: before or after the
     correction); ``max_force`` is over mobile nodes, ``max_force_all`` over all; ``penetrating``
-    counts vertices inside another object, ``contacts`` vertices with a non-empty ``chi2``;
+    counts vertices deeper than ``eps1`` inside another object, ``contacts`` vertices in
+    contact (a non-empty ``chi2``; the words of :mod:`dynnet.vocabulary`);
     ``alpha`` is NaN for the final state, from which no step was taken.
     """
 
@@ -188,6 +189,9 @@ class RunResult(Inspectable):
     certificate: Certificate | None = None
     #: setups that are probably wrong (:mod:`dynnet.diagnostics`), one sentence each
     warnings: list[str] = field(default_factory=list)
+    #: per node, the final state's depth as the termination test measured it (0 out of contact):
+    #: the one depth every output shows (docs/vocabulary.md)
+    depth: np.ndarray | None = None
 
     @property
     def converged(self) -> bool:
@@ -263,6 +267,14 @@ def penetrations(positions: np.ndarray, correspondences: Correspondences) -> np.
         formulas.correspondence_target(positions, targets, weights),
     )
     return formulas.penetration(depth, correspondences.normals)
+
+
+def node_depths(n: int, correspondences: Correspondences, depth: np.ndarray) -> np.ndarray:
+    """The depth of every row of ``correspondences`` on its vertex, 0 on the other nodes,
+    ``(n,)``."""
+    out = np.zeros(n)
+    out[correspondences.vertices] = depth
+    return out
 
 
 def held_nodes(network: DynamicNetwork, correspondences: Correspondences) -> np.ndarray:
@@ -487,8 +499,6 @@ class Scheduler:
         self.warnings: list[str] = []
         self._best = (math.inf, 0)  # the best stall merit and the round it was reached
         self._detected = np.zeros(0)
-        #: depths below this count as touching, not penetrating (rounding of a closed gap)
-        self._depth_floor = 1e-9 * length
         positions = network.rest_positions
         self._blow_up = 1e3 * max(float(np.ptp(positions, axis=0).max()), length)
 
@@ -585,13 +595,17 @@ class Scheduler:
         if self.trace is not None:
             self.trace.begin(self.network)
 
+    def state_depth(self) -> np.ndarray:
+        """The depth of every row of the committed ``chi2``, as the termination test measures it
+        (section 2.12): detected at ``chi1(t')`` before the correction (``depth = "before"``) or
+        at the corrected positions (``"after"``, the paper)."""
+        if self.options["depth"] == "before":
+            return self._detected
+        return penetrations(self.engine.positions(), self.engine.correspondences)
+
     def _measure(self, force: np.ndarray, empty: int) -> tuple[RoundRecord, np.ndarray, ...]:
-        engine, opts = self.engine, self.options
-        correspondences = engine.correspondences
-        if opts["depth"] == "before":
-            depth = self._detected
-        else:
-            depth = penetrations(engine.positions(), correspondences)
+        correspondences = self.engine.correspondences
+        depth = self.state_depth()
         magnitude = formulas.vector_norm(force)
         mobile = self.network.status == 1
         return (
@@ -600,7 +614,7 @@ class Scheduler:
                 max_penetration=float(depth.max(initial=0.0)),
                 max_force=float(magnitude[mobile].max(initial=0.0)),
                 max_force_all=float(magnitude.max(initial=0.0)),
-                penetrating=int(np.count_nonzero(depth > self._depth_floor)),
+                penetrating=int(np.count_nonzero(depth > self.eps1)),
                 contacts=len(correspondences),
                 alpha=math.nan,
                 empty_chi2_divisions=int(empty),
@@ -638,8 +652,15 @@ class Scheduler:
         excursion = np.abs(chi1_prime - self.network.rest_positions).max(initial=0.0)
         return not (np.isfinite(chi1_prime).all() and excursion < self._blow_up)
 
-    def step(self) -> bool:
-        """Evaluate the current state and, unless it terminates, run one round. False when done."""
+    def step(self, capture: dict | None = None) -> bool:
+        """Evaluate the current state and, unless it terminates, run one round. False when done.
+
+        ``capture``, a dict, receives what the round computed for every node (the arrays
+        :func:`dynnet.explain` reads one node's round from): the state evaluated (``chi1``,
+        ``chi1_previous``, ``correspondences``, ``contact_forces``, ``depth`` per row, the total
+        ``force`` and the ``record``), the ``verdict``, then ``alpha`` and ``chi1_prime``, then
+        the state committed (``after_chi1``, ``after_correspondences``,
+        ``after_contact_forces``, ``after_depth``)."""
         engine = self.engine
         engine.snapshot()
         force, empty = engine.forces()
@@ -647,17 +668,33 @@ class Scheduler:
         self.history.append(record)
         if self.trace is not None:
             self.trace.record(record, engine, force, depth)
+        if capture is not None:
+            capture.update(chi1=engine.positions(), chi1_previous=self._previous_positions(),
+                           correspondences=engine.correspondences,
+                           contact_forces=engine.contact_forces, depth=depth, force=force,
+                           record=record, round=self.rounds)  # fmt: skip
         self.status = self.verdict(record, magnitude)
+        if capture is not None:
+            capture["verdict"] = self.status
         if self.status is not None:
             return False
         chi3 = self.rounds
         record.alpha = self.step_rule(chi3, self.history)
         chi1_prime = engine.transition(force, record.alpha, self.momentum)
+        if capture is not None:
+            capture.update(alpha=record.alpha, chi1_prime=chi1_prime)
         if self.blown_up(chi1_prime):
             self.status = "diverged"
+            if capture is not None:
+                capture["verdict"] = self.status
             return False
         self._settle(chi1_prime, chi3 + 1, record.alpha)
         self.rounds += 1
+        if capture is not None:
+            capture.update(after_chi1=engine.positions(),
+                           after_correspondences=engine.correspondences,
+                           after_contact_forces=engine.contact_forces,
+                           after_depth=self.state_depth())  # fmt: skip
         return True
 
     def finish(self) -> None:
@@ -679,6 +716,13 @@ class Scheduler:
             self.status = "uncertified"
         self.warnings += diagnostics.after_run(self.network, state["positions"])
 
+    def _previous_positions(self) -> np.ndarray:
+        """``chi1`` one round earlier (the momentum term's), ``(n, 3)``."""
+        previous = getattr(self.engine, "chi1_previous", None)
+        if previous is None:  # the object engine keeps it on the nodes
+            previous = np.array([node.chi1_previous for node in self.network.nodes])
+        return np.array(previous, dtype=float).reshape(-1, 3)
+
     def state(self) -> dict:
         """Everything the next rounds depend on, after a completed round (a checkpoint,
         :mod:`dynnet.checkpoint`): the round counter and status, the history, the step rule's and
@@ -687,12 +731,9 @@ class Scheduler:
         depths detected. ``chi3`` is the round counter; ``chi4`` is rebuilt by every round.
         """
         engine = self.engine
-        previous = getattr(engine, "chi1_previous", None)
-        if previous is None:  # the object engine keeps it on the nodes
-            previous = np.array([node.chi1_previous for node in self.network.nodes])
         arrays = {
             "chi1": engine.positions(),
-            "chi1_previous": np.array(previous, dtype=float).reshape(-1, 3),
+            "chi1_previous": self._previous_positions(),
             "contact_forces": np.array(engine.contact_forces, dtype=float),
             "detected": np.array(self._detected, dtype=float),
         }
@@ -769,6 +810,8 @@ class Scheduler:
             trace=self.trace,
             certificate=self.certificate,
             warnings=list(self.warnings),
+            depth=node_depths(self.network.n_nodes, self.engine.correspondences,
+                              self.state_depth()),  # fmt: skip
         )
 
     def run(self, callback: Callable[[RoundRecord], None] | None = None) -> RunResult:

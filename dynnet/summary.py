@@ -1,9 +1,9 @@
 """A run at a glance, to find the nodes worth inspecting (`dynnet inspect DIR` without `--node`).
 
 :func:`summarize` reads a results directory's arrays (``state.npz``, docs/results-format.md) and
-returns a :class:`RunSummary`: the objects with their node id ranges, the contact nodes (a
+returns a :class:`RunSummary`: the objects with their node id ranges, the nodes in contact (a
 non-empty ``chi2``), the nodes carrying the largest contact forces and the deepest ones (the
-most negative signed gaps of their correspondences). :func:`check_node` refuses a node id that
+depth every output shows, :func:`dynnet.export.node_state`). :func:`check_node` refuses a node id that
 is not in the run, naming the valid ranges.
 """
 
@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from dynnet.errors import InputError
+from dynnet.export import node_state
 from dynnet.inspection import Inspectable, Table
 
 __all__ = ["RunSummary", "check_node", "node_ranges", "summarize"]
@@ -67,14 +68,14 @@ class RunSummary(Inspectable):
             [] if self.loaded else ["no contact force in this state (the paper's contact)"],
         )
         deepest = Table(
-            f"the {len(self.deepest)} deepest nodes (most negative gap)",
-            ("node", "object", "gap", "P (rest)"),
+            f"the {len(self.deepest)} deepest nodes",
+            ("node", "object", "depth", "P (rest)"),
             [list(row) for row in self.deepest],
-            [] if self.deepest else ["no node with a gap below 0"],
+            [] if self.deepest else ["no node inside another object (depth 0 everywhere)"],
         )
         listed = ", ".join(str(int(v)) for v in self.contact_nodes[:30])
         more = "" if len(self.contact_nodes) <= 30 else f", ... ({len(self.contact_nodes)})"
-        contacts = Table("contact nodes (non-empty chi2)", ("ids",), [[listed + more or "-"]])
+        contacts = Table("nodes in contact (non-empty chi2)", ("ids",), [[listed + more or "-"]])
         return [objects, contacts, loaded, deepest]
 
 
@@ -105,9 +106,7 @@ def summarize(results) -> RunSummary:
         if forces[k] > 0:
             v = int(vertices[k])
             loaded.append((v, names[index[v]], float(forces[k]), float(gaps[k]), P[v]))
-    deepest = []
-    for k in np.argsort(gaps, kind="stable")[:TOP]:
-        if gaps[k] < 0:
-            v = int(vertices[k])
-            deepest.append((v, names[index[v]], float(gaps[k]), P[v]))
+    depth = node_state(arrays)["depth"]
+    deepest = [(int(v), names[index[v]], float(depth[v]), P[v])
+               for v in np.argsort(-depth, kind="stable")[:TOP] if depth[v] > 0]  # fmt: skip
     return RunSummary(objects, contact_nodes, loaded, deepest, str(report.get("status", "-")))

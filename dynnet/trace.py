@@ -41,9 +41,10 @@ from pathlib import Path
 
 import numpy as np
 
+from dynnet import vocabulary
 from dynnet.atomic import write_atomically
 from dynnet.errors import InputError, require
-from dynnet.inspection import Inspectable, Table, elide, fields
+from dynnet.inspection import Inspectable, Table, elide, fields, format_value
 from dynnet.inspection import jsonable as _jsonable
 from dynnet.results import TRACE_FILE
 
@@ -96,6 +97,9 @@ class NodeHistory(Inspectable):
     contact_force: np.ndarray
     alpha: np.ndarray
     chi3: np.ndarray
+    #: the object's name and the node's rest position ``P`` (section 2.5), when known
+    object_name: str = ""
+    rest_position: np.ndarray | None = None
 
     def rows(self) -> list[list]:
         """``[round, x, y, z, |F|, depth, #chi2, lambda, alpha]`` per record."""
@@ -107,8 +111,10 @@ class NodeHistory(Inspectable):
         ]  # fmt: skip
 
     def _tables(self) -> list[Table]:
-        status = "mobile" if self.status else "fixed"
-        return [Table(f"node {self.node} (object {self.object}, {status})",
+        status = vocabulary.MOBILE if self.status else vocabulary.FIXED
+        name = self.object_name or f"object {self.object}"
+        rest = "" if self.rest_position is None else f", P = {format_value(self.rest_position)}"
+        return [Table(f"node {self.node} ({name}, {status}{rest})",
                       ("round", "x", "y", "z", "|force|", "depth", "#chi2", "lambda", "alpha"),
                       self.rows())]  # fmt: skip
 
@@ -157,6 +163,8 @@ class Trace(Inspectable):
         self._records: list[dict] = []
         self._pending = None
         self._stacked: dict[str, np.ndarray] | None = None
+        self._names: tuple[str, ...] = ()
+        self._rest: np.ndarray | None = None
 
     # -- recording (called by the scheduler) ---------------------------------------------------
     def begin(self, network) -> None:
@@ -176,6 +184,13 @@ class Trace(Inspectable):
             "status": np.asarray(network.status[ids], dtype=np.int8),
         }
         self._records, self._pending, self._stacked = [], None, None
+        self.describe(network.names, network.rest_positions)
+
+    def describe(self, names, rest_positions) -> None:
+        """Give the tables the objects' ``names`` and every node's rest position ``P`` (the
+        trace file holds neither: a results directory's ``state.npz`` does)."""
+        self._names = tuple(str(name) for name in names)
+        self._rest = np.asarray(rest_positions, dtype=float)
 
     def record(self, round_record, engine, force: np.ndarray, depth: np.ndarray) -> None:
         """Record the state the scheduler has just evaluated, if its round is due.
@@ -262,10 +277,12 @@ class Trace(Inspectable):
     def node(self, i: int) -> NodeHistory:
         """The per-round table of node ``i``."""
         a, k = self.arrays(), self.index_of(i)
+        b = int(a["objects"][k])
         return NodeHistory(
-            int(i), int(a["objects"][k]), int(a["status"][k]), a["rounds"], a["chi1"][:, k],
+            int(i), b, int(a["status"][k]), a["rounds"], a["chi1"][:, k],
             a["force"][:, k], a["depth"][:, k], a["chi2_count"][:, k], a["contact_force"][:, k],
-            a["alpha"], a["chi3"],
+            a["alpha"], a["chi3"], self._names[b] if b < len(self._names) else "",
+            None if self._rest is None or i >= len(self._rest) else self._rest[i].copy(),
         )  # fmt: skip
 
     def subset(self, nodes: Sequence[int]) -> Trace:
@@ -274,6 +291,7 @@ class Trace(Inspectable):
         columns = [self.index_of(int(i)) for i in sorted(set(nodes))]
         out = Trace([int(a["nodes"][k]) for k in columns], self.every)
         out._static = {k: a[k][columns] for k in ("nodes", "objects", "status")}
+        out._names, out._rest = self._names, self._rest
         out._stacked = {
             name: (value[:, columns] if value.ndim >= 2 else
                    value[columns] if name in out._static else value)

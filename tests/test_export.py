@@ -111,8 +111,11 @@ def test_saved_run_exports_every_format(saved_run, tmp_path):
 def test_inspect_command(saved_run, tmp_path):
     code, out, err = call("inspect", str(saved_run), "--node", "3", "--json",
                           str(tmp_path / "n.json"))  # fmt: skip
-    trace = read_results(saved_run).trace
-    assert code == 0 and err == "" and out.startswith("node 3 (object 0")
+    results = read_results(saved_run)
+    trace = results.trace
+    P = ", ".join(f"{c:g}" for c in results.rest_positions[3])
+    # the object by name and the rest position P in the title (issue 15)
+    assert code == 0 and err == "" and out.startswith(f"node 3 (box, mobile, P = [{P}])")
     assert out.count("\n") == 3 + len(trace.rounds) + 1  # title, header, rule, rows, "wrote"
     assert json.loads((tmp_path / "n.json").read_text())["nodes"] == [3]
     node = int(np.argmax(trace.chi2_count[1]))

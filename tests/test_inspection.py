@@ -3,7 +3,9 @@ with what the engines actually do."""
 
 from __future__ import annotations
 
+import copy
 import io
+import re
 
 import numpy as np
 import pytest
@@ -108,11 +110,95 @@ def test_explanation_shows_the_numbers_it_holds():
     node = int(scheduler.engine.correspondences.vertices[0])
     e = explain(scheduler, node)
     text = str(e)
-    for part in ("incoming signals (section 2.11)", "transition (section 2.9)", "correction",
-                 f"{e.alpha:.6g}", "contact"):  # fmt: skip
+    for part in ("incoming signals (section 2.11)", "transition (section 2.9)",
+                 "contact forces (the converging mode's addition, docs/converging.md)",
+                 "contact force update (the converging mode's correction, docs/converging.md)",
+                 f"{e.alpha:.6g}", "mu (momentum)", "sphere, mobile"):  # fmt: skip
         assert part in text, part
+    # the contact forces are not among the signals of section 2.11, which has none
+    incoming = text.split("incoming signals (section 2.11)")[1].split("contact forces")[0]
+    assert "\ncontact" not in incoming and "beta" not in incoming
     assert repr(e).startswith(f"Explanation(node={node}, round=2")
-    assert e._repr_html_().count("<table>") == 5
+    # head, incoming, contact forces, transition, contact force update, correction, state
+    assert e._repr_html_().count("<table>") == 7
+    markdown = e.to_markdown()
+    assert markdown.startswith(f"## node {node} (sphere, mobile), round 2")
+    assert "### contact forces (the converging mode's addition" in markdown
+    assert markdown.count("| --- |") >= 7
+
+
+NEGATIVE_ZERO = re.compile(r"(?<![\w.])-0(?![.\de])")
+
+
+@pytest.mark.parametrize("mode", ["paper", "converging"])
+def test_the_page_adds_up(mode):
+    """Every line of an explanation follows from the ones above it, with every factor shown:
+    the signals sum to F, chi1 + Status alpha K_inv F (+ the momentum term) is chi1(t'), the
+    correction's factors give its term, and that term takes chi1(t') to chi1(t+1); no "-0", and
+    no momentum rows where momentum is 0."""
+    scheduler = scheduler_at(2, mode, "vectorized")
+    for node in watched_nodes(scheduler):
+        e = explain(scheduler, node)
+        total = np.sum([s.vector for s in e.signals], axis=0)
+        np.testing.assert_allclose(total, e.total, rtol=1e-12, atol=1e-15)
+        np.testing.assert_allclose(e.transition_term, e.status * e.alpha * (e.K_inv @ e.total),
+                                   rtol=1e-12, atol=1e-15)  # fmt: skip
+        np.testing.assert_allclose(e.before.chi1 + e.transition_term + e.momentum_term,
+                                   e.chi1_prime, rtol=1e-12, atol=1e-15)  # fmt: skip
+        if e.contact_updates:
+            push = np.sum([s.vector for s in e.correction_signals], axis=0)
+            np.testing.assert_allclose(e.status * e.alpha * (e.K_inv @ push), e.correction_term,
+                                       rtol=1e-9, atol=1e-15)  # fmt: skip
+            for u in e.contact_updates:
+                assert u.change == u.force - u.carried
+        elif e.correction_weight is not None:
+            term = e.status * e.correction_weight * (e.correction_target - e.chi1_prime)
+            np.testing.assert_allclose(term, e.correction_term, rtol=1e-9, atol=1e-15)
+            assert "k_other / (k_self + k_other)" in e.correction_rule
+        else:
+            assert not e.correction_term.any()
+        np.testing.assert_allclose(e.chi1_prime + e.correction_term, e.after.chi1, rtol=1e-12,
+                                   atol=1e-15)  # fmt: skip
+        text = str(e)
+        assert not NEGATIVE_ZERO.search(text), NEGATIVE_ZERO.search(text)
+        assert ("mu (momentum)" in text) == (e.momentum != 0.0)
+    assert (mode == "paper") == (e.momentum == 0.0)
+
+
+@pytest.mark.parametrize("engine", ["object", "vectorized"])
+@pytest.mark.parametrize("mode", ["paper", "converging"])
+def test_explain_shows_what_the_engine_computed(mode, engine):
+    """explain's numbers are the engine's for that node and round, bit for bit: the total force
+    the engine summed, chi1(t') of its transition, the committed chi1(t+1), chi2, lambda and
+    the depths the run measured (the trace's), not a recomputation beside the engine."""
+    net = dynnet.DynamicNetwork.from_meshes(sphere_into_box())
+    trace = dynnet.Trace()
+    scheduler = dynnet.Scheduler(net, mode=mode, engine=engine, trace=trace)
+    scheduler.initialise()
+    for _ in range(3):
+        assert scheduler.step()
+    nodes = watched_nodes(scheduler)
+    explained = {i: explain(net, i, round=3, mode=mode, engine=engine) for i in nodes}
+    engine_ = scheduler.engine
+    engine_.snapshot()
+    force, _ = engine_.forces()
+    alpha = copy.deepcopy(scheduler.step_rule)(3, scheduler.history)  # the rule is not stepped
+    chi1_prime = engine_.transition(force, alpha, scheduler.momentum)
+    assert scheduler.step()
+    scheduler.step()
+    scheduler.finish()
+    corr, lam = engine_.correspondences, engine_.contact_forces
+    for i, e in explained.items():
+        np.testing.assert_array_equal(e.total, force[i])
+        np.testing.assert_array_equal(e.chi1_prime, chi1_prime[i])
+        np.testing.assert_array_equal(e.before.chi1, trace.chi1[3, i])
+        np.testing.assert_array_equal(e.after.chi1, trace.chi1[4, i])
+        assert e.before.depth == trace.depth[3, i] and e.after.depth == trace.depth[4, i]
+        assert e.alpha == trace.alpha[3]
+        assert len(e.after.chi2) == trace.chi2_count[4, i]
+        if mode == "converging" and e.after.contact_force is not None:
+            assert e.after.contact_force == trace.contact_force[4, i]
+    assert len(corr) and len(lam) == len(corr)
 
 
 def test_every_object_has_a_repr_a_table_and_html():

@@ -24,6 +24,7 @@ import numpy as np
 
 from dynnet.atomic import write_atomically
 from dynnet.errors import InputError
+from dynnet.export import node_state
 
 __all__ = ["VALUE_BUDGET", "VIEWER_FILE", "viewer_data", "viewer_html", "write_viewer"]
 
@@ -43,16 +44,10 @@ def _packed(array: np.ndarray, dtype: str) -> dict:
 def _final_state(res) -> dict:
     """The state of every node after the run, from ``state.npz`` (NaN where not saved)."""
     n = len(res["status"])
-    chi2 = np.bincount(res["correspondences"].reshape(-1, 2)[:, 0], minlength=n)
-    depth = np.full(n, np.nan)
-    contact = np.zeros(n)
-    if "contact_vertices" in res.arrays:
-        vertices = res["contact_vertices"]
-        depth[:] = 0.0
-        depth[vertices] = np.maximum(-res["correspondence_gaps"], 0.0)
-        contact[vertices] = res["contact_forces"]
-    return {"chi1": res.positions, "chi2_count": chi2, "depth": depth, "contact_force": contact,
-            "force": np.full((n, 3), np.nan), "chi3": int(res["chi3"].max(initial=0))}  # fmt: skip
+    state = node_state(res.arrays)  # the depth every output shows
+    return {"chi1": res.positions, "chi2_count": state["chi2_count"], "depth": state["depth"],
+            "contact_force": state["contact_force"], "force": np.full((n, 3), np.nan),
+            "chi3": int(res["chi3"].max(initial=0))}  # fmt: skip
 
 
 def _kept_records(count: int, most: int) -> np.ndarray:

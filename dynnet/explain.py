@@ -162,8 +162,14 @@ class Explanation(Inspectable):
         notes = [f"sum = {_v(incoming_sum)}"]
         if not contact:
             notes = [f"F = sum = {_v(self.total)}"]
-        tables.append(Table("incoming signals (section 2.11)", ("kind", "source", "signal", "how"),
-                            [[s.kind, s.source, s.vector, s.detail] for s in incoming], notes))
+        tables.append(
+            Table(
+                "incoming signals (section 2.11)",
+                ("kind", "source", "signal", "how"),
+                [[s.kind, s.source, s.vector, s.detail] for s in incoming],
+                notes,
+            )
+        )
         if contact:
             tables.append(Table(
                 f"contact forces (the converging mode's addition, {CONVERGING_DOCS})",
@@ -309,8 +315,10 @@ def _external_signals(scheduler, positions, corr, forces, node) -> list[Signal]:
             source = int(corr.targets[e])
             carried = _sum(_internal_signals(network, weights, positions, source))
             vector = formulas.external_signal(carried, divisor[e], numerator[e])
-            how = (f"{format_value(numerator[e])} / {format_value(divisor[e])} of the internal "
-                   f"force on {source}" + (" (#chi2 = 0: divided by 1)" if empty[e] else ""))
+            how = (
+                f"{format_value(numerator[e])} / {format_value(divisor[e])} of the internal "
+                f"force on {source}" + (" (#chi2 = 0: divided by 1)" if empty[e] else "")
+            )
             out.append(Signal("external", source, vector, how))
         return out
     nodes, coefficients = contact_nodes(corr)
@@ -395,8 +403,15 @@ def _force_correction(scheduler, c, node) -> dict:
         vertex = int(nodes[r, 0])
         updates.append(ContactUpdate(vertex, float(carried[r]), float(corr.gaps[r]),
                                      float(forces[r]), change, coefficient, vector))  # fmt: skip
-        pushes.append(Signal("contact", vertex, vector, f"{format_value(coefficient)} x change "
-                             f"{format_value(change)} of the contact force of {vertex}"))
+        pushes.append(
+            Signal(
+                "contact",
+                vertex,
+                vector,
+                f"{format_value(coefficient)} x change "
+                f"{format_value(change)} of the contact force of {vertex}",
+            )
+        )
     if not updates:
         return {}
     return {"correction_weight": c["alpha"], "contact_updates": tuple(updates),
@@ -436,8 +451,15 @@ def explain_captured(scheduler: Scheduler, node: int, c: dict) -> Explanation:
         correction = _transmitted_correction(scheduler, c, node)
     else:
         correction = _force_correction(scheduler, c, node)
-    after_state = _state(scheduler, c["after_chi1"], c["after_correspondences"],
-                         c["after_contact_forces"], c["after_depth"], node, c["round"] + 1)
+    after_state = _state(
+        scheduler,
+        c["after_chi1"],
+        c["after_correspondences"],
+        c["after_contact_forces"],
+        c["after_depth"],
+        node,
+        c["round"] + 1,
+    )
     return Explanation(
         **common, verdict=None, alpha=alpha, K_inv=K_inv, K_inv_total=K_inv @ total,
         transition_term=formulas.transition(np.zeros(3), status, alpha, K_inv, total),

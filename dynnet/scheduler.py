@@ -810,8 +810,9 @@ class Scheduler:
             trace=self.trace,
             certificate=self.certificate,
             warnings=list(self.warnings),
-            depth=node_depths(self.network.n_nodes, self.engine.correspondences,
-                              self.state_depth()),  # fmt: skip
+            depth=node_depths(
+                self.network.n_nodes, self.engine.correspondences, self.state_depth()
+            ),
         )
 
     def run(self, callback: Callable[[RoundRecord], None] | None = None) -> RunResult:

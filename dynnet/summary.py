@@ -3,8 +3,8 @@
 :func:`summarize` reads a results directory's arrays (``state.npz``, docs/results-format.md) and
 returns a :class:`RunSummary`: the objects with their node id ranges, the nodes in contact (a
 non-empty ``chi2``), the nodes carrying the largest contact forces and the deepest ones (the
-depth every output shows, :func:`dynnet.export.node_state`). :func:`check_node` refuses a node id that
-is not in the run, naming the valid ranges.
+depth every output shows, :func:`dynnet.export.node_state`). :func:`check_node` refuses a node
+id that is not in the run, naming the valid ranges.
 """
 
 from __future__ import annotations

@@ -62,9 +62,11 @@ def network_graph(data, which: str = "after"):
 
     Internal edges exist in both directions (2.4.1) and an external edge ``w -> v`` exists when
     ``w`` is in ``chi2(v)`` (2.4.2, omega = 1); each pair is one edge here, with ``kind``
-    ``"internal"`` or ``"external"``. Node attributes: ``object``, ``status`` (1 mobile, 0
-    fixed), ``penetrating`` (``chi2`` non-empty), ``position`` (``P`` for ``which="before"``,
-    ``chi1`` for ``"after"``), ``chi1``, ``chi2`` (sorted tuple) and ``chi3``.
+    ``"internal"`` or ``"external"`` (an external one with ``directed``, 1 or 2: how many of the
+    directed edges ``w -> v``, ``v -> w`` it stands for). Node attributes: ``object``,
+    ``status`` (1 mobile, 0 fixed), ``penetrating`` (``chi2`` non-empty), ``position`` (``P``
+    for ``which="before"``, ``chi1`` for ``"after"``), ``chi1``, ``chi2`` (sorted tuple) and
+    ``chi3``.
 
     Parameters
     ----------
@@ -89,7 +91,11 @@ def network_graph(data, which: str = "after"):
         for i in range(n)
     )  # fmt: skip
     graph.add_edges_from(((int(a), int(b)) for a, b in s["internal_edges"]), kind="internal")
-    graph.add_edges_from(((int(w), int(v)) for v, w in s["correspondences"]), kind="external")
+    for v, w in s["correspondences"].tolist():  # directed: w -> v and v -> w share a line here
+        if graph.has_edge(w, v):
+            graph.edges[w, v]["directed"] += 1
+        else:
+            graph.add_edge(w, v, kind="external", directed=1)
     graph.graph["names"] = s["names"]
     return graph
 
@@ -245,8 +251,11 @@ def draw_network(
     else:
         ax.set_xticks([])
         ax.set_yticks([])
-    count = {k: sum(1 for *_, x in graph.edges(data="kind") if x == k)
-             for k in ("internal", "external")}  # fmt: skip
+    count = {
+        "internal": sum(1 for *_, x in graph.edges(data="kind") if x == "internal"),
+        # the active external edges of section 2.4.2 (report.json's count), not the lines
+        "external": sum(a.get("directed", 0) for *_, a in graph.edges(data=True)),
+    }
     what = (f"neighbourhood of node {node} to depth {depth}" if node is not None
             else f"network {which}")  # fmt: skip
     ax.set_title(f"{what}\n{len(graph)} nodes, {count['internal']} internal and "

@@ -4,6 +4,7 @@ nav:
   - Home: index.md
   - tutorial.md
   - worked-example.md
+  - vocabulary.md
   - formalism.md
   - converging.md
   - certificate.md

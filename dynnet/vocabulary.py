@@ -72,8 +72,8 @@ DEFINITIONS = {
     "(+lambda n on the vertex, -beta lambda n on the triangle's corners)",
     ACTIVE_EXTERNAL_EDGES: "the external edges with omega = 1: one v_m -> v_n for every v_m in "
     "chi2(v_n) (section 2.4.2)",
-    CONVERGED: "the termination rule of section 2.12 held (depth below eps1, every mobile "
-    "node's force below eps2) and the certificate passed",
+    CONVERGED: "the termination rule of section 2.12 held (every depth below eps1, every force "
+    "the mode checks below eps2) and the certificate passed",
     UNCERTIFIED: "the termination rule held but the certificate failed",
     STALLED: "the residual did not fall 1 % below its best for stall_rounds rounds",
     MAX_ROUNDS: "max_rounds rounds were done without the termination rule holding",

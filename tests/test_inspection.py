@@ -286,3 +286,21 @@ def test_a_saved_run_with_a_mesh_file_is_replayed_from_any_directory(
     elsewhere.mkdir()
     monkeypatch.chdir(elsewhere)
     assert replay(out, 2).rounds == 2
+
+
+def test_inspect_writes_markdown_for_a_handout(saved_run):
+    """``--format markdown``: the summary, a node's table and an explained round as Markdown."""
+    node = int(read_results(saved_run).trace.nodes[0])
+    pages = {}
+    for extra in ([], ["--node", str(node)], ["--node", str(node), "--round", "1"]):
+        out = io.StringIO()
+        assert main(["inspect", str(saved_run), *extra, "--format", "markdown"], stdout=out) == 0
+        pages[len(extra)] = out.getvalue()
+    assert pages[0].startswith("## objects (status ")
+    assert pages[2].startswith(f"## node {node} (") and "| round | x | y | z |" in pages[2]
+    explained = pages[4]
+    assert explained.startswith(f"## node {node} (") and "round 1" in explained.splitlines()[0]
+    for heading in ("### incoming signals (section 2.11)", "### transition (section 2.9)",
+                    "### state"):  # fmt: skip
+        assert f"\n{heading}\n" in explained, heading
+    assert "| --- |" in explained and "\n-----" not in explained

@@ -49,7 +49,7 @@ import numpy as np
 
 from dynnet import formulas, vocabulary
 from dynnet.atomic import write_atomically
-from dynnet.contact.force import carried_forces, contact_nodes
+from dynnet.contact.force import carried_forces, compliance, contact_nodes
 from dynnet.contact.transmitted import transmission_shares
 from dynnet.errors import InputError, require
 from dynnet.inspection import Inspectable, Table, fields, format_value
@@ -93,13 +93,15 @@ class NodeState:
 class ContactUpdate:
     """One contact of the converging mode's correction (docs/converging.md) that moves the node:
     the contact of ``vertex``, its force ``carried`` into the round and ``force`` after the update
-    from its ``gap`` at ``chi1(t')``, the ``change``, and what the change puts on the node
-    (``coefficient`` ``+1`` on the vertex, ``-beta_m`` on a corner; ``signal`` =
+    from its ``gap`` at ``chi1(t')`` and its ``compliance`` ``D``
+    (:func:`dynnet.formulas.contact_force_update`), the ``change``, and what the change puts on
+    the node (``coefficient`` ``+1`` on the vertex, ``-beta_m`` on a corner; ``signal`` =
     ``coefficient change n``)."""
 
     vertex: int
     carried: float
     gap: float
+    compliance: float
     force: float
     change: float
     coefficient: float
@@ -209,10 +211,11 @@ class Explanation(Inspectable):
         if self.contact_updates:
             tables.append(Table(
                 f"contact force update (the converging mode's correction, {CONVERGING_DOCS})",
-                ("contact of", "lambda before", "gap at chi1(t')", "lambda after", "change",
-                 "coefficient", "change's signal on the node"),
-                [[u.vertex, u.carried, u.gap, u.force, u.change, u.coefficient, u.signal]
-                 for u in self.contact_updates],
+                ("contact of", "lambda before", "gap at chi1(t')", "D", "lambda after",
+                 "change", "coefficient", "change's signal on the node"),
+                [[u.vertex, u.carried, u.gap, u.compliance, u.force, u.change, u.coefficient,
+                  u.signal] for u in self.contact_updates],
+                [self.correction_rule],
             ))  # fmt: skip
             push = _sum(self.correction_signals)
             rows = [("sum of the change's signals", push), ("alpha", self.alpha),
@@ -392,6 +395,7 @@ def _force_correction(scheduler, c, node) -> dict:
         return {}
     forces = c["after_contact_forces"]
     carried = carried_forces(c["correspondences"], c["contact_forces"], corr)
+    D = compliance(scheduler.network, corr)
     nodes, coefficients = contact_nodes(corr)
     updates, pushes = [], []
     for r in np.flatnonzero((nodes == node).any(axis=1)):
@@ -401,7 +405,7 @@ def _force_correction(scheduler, c, node) -> dict:
         coefficient = float(coefficients[r, nodes[r].tolist().index(node)])
         vector = formulas.contact_signal(coefficient, change, corr.normals[r])
         vertex = int(nodes[r, 0])
-        updates.append(ContactUpdate(vertex, float(carried[r]), float(corr.gaps[r]),
+        updates.append(ContactUpdate(vertex, float(carried[r]), float(corr.gaps[r]), float(D[r]),
                                      float(forces[r]), change, coefficient, vector))  # fmt: skip
         pushes.append(
             Signal(
@@ -414,8 +418,11 @@ def _force_correction(scheduler, c, node) -> dict:
         )
     if not updates:
         return {}
+    model = scheduler.model
+    rule = (f"lambda after = max(0, lambda before - omega (gap - margin) / (alpha D)), omega = "
+            f"{format_value(model.omega)}, margin = {format_value(model.margin)}")  # fmt: skip
     return {"correction_weight": c["alpha"], "contact_updates": tuple(updates),
-            "correction_signals": tuple(pushes)}  # fmt: skip
+            "correction_signals": tuple(pushes), "correction_rule": rule}  # fmt: skip
 
 
 def explain_captured(scheduler: Scheduler, node: int, c: dict) -> Explanation:

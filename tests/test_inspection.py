@@ -137,8 +137,10 @@ def test_the_page_adds_up(mode):
     correction's factors give its term, and that term takes chi1(t') to chi1(t+1); no "-0", and
     no momentum rows where momentum is 0."""
     scheduler = scheduler_at(2, mode, "vectorized")
+    corrected = 0
     for node in watched_nodes(scheduler):
         e = explain(scheduler, node)
+        corrected += e.correction_weight is not None
         total = np.sum([s.vector for s in e.signals], axis=0)
         np.testing.assert_allclose(total, e.total, rtol=1e-12, atol=1e-15)
         np.testing.assert_allclose(e.transition_term, e.status * e.alpha * (e.K_inv @ e.total),
@@ -149,8 +151,13 @@ def test_the_page_adds_up(mode):
             push = np.sum([s.vector for s in e.correction_signals], axis=0)
             np.testing.assert_allclose(e.status * e.alpha * (e.K_inv @ push), e.correction_term,
                                        rtol=1e-9, atol=1e-15)  # fmt: skip
+            model = scheduler.model
             for u in e.contact_updates:
                 assert u.change == u.force - u.carried
+                np.testing.assert_allclose(u.force, dynnet.formulas.contact_force_update(
+                    u.carried, u.gap - model.margin, e.alpha, u.compliance, model.omega),
+                    rtol=1e-12, atol=1e-15)  # fmt: skip
+            assert "lambda after = max(0, lambda before - omega" in e.correction_rule
         elif e.correction_weight is not None:
             term = e.status * e.correction_weight * (e.correction_target - e.chi1_prime)
             np.testing.assert_allclose(term, e.correction_term, rtol=1e-9, atol=1e-15)
@@ -163,6 +170,7 @@ def test_the_page_adds_up(mode):
         assert not NEGATIVE_ZERO.search(text), NEGATIVE_ZERO.search(text)
         assert ("mu (momentum)" in text) == (e.momentum != 0.0)
     assert (mode == "paper") == (e.momentum == 0.0)
+    assert corrected >= 1, "no watched node was corrected: the test checked no correction"
 
 
 @pytest.mark.parametrize("engine", ["object", "vectorized"])

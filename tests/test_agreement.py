@@ -7,6 +7,7 @@ from __future__ import annotations
 import base64
 import gzip
 import io
+import re
 
 import networkx as nx
 import numpy as np
@@ -109,3 +110,34 @@ def test_the_active_external_edges_are_counted_alike(stopped_run, tmp_path):
         assert f"{count} {vocabulary.ACTIVE_EXTERNAL_EDGES}" in ax.get_title()
     finally:
         plt.close(figure)
+
+
+def test_the_docs_give_the_literal_modes_divergence_as_measured():
+    """README.md and the tutorial say after how many rounds ``dynnet run paper --mode paper``
+    (the scenario, with the paper's radial detector) diverges; options.md's table runs
+    ``dynnet.run(net, mode="paper")`` with the default detector instead and says so. Each number
+    is the one measured here."""
+    from pathlib import Path
+
+    import dynnet
+    from dynnet.meshes import paper_scene
+    from dynnet.scenarios import load_scenario
+
+    root = Path(__file__).resolve().parent.parent
+    scenario = load_scenario("paper").run(mode="paper", engine="vectorized")
+    assert scenario.status == vocabulary.DIVERGED
+    said = {
+        "README.md": r"`--mode paper` diverges after (\d+) rounds",
+        "docs/tutorial.md": r"diverges on the same scene after (\d+) rounds",
+    }
+    for page, pattern in said.items():
+        assert [int(n) for n in re.findall(pattern, (root / page).read_text())] == [
+            scenario.rounds
+        ], page
+    library = dynnet.run(dynnet.DynamicNetwork.from_meshes(paper_scene()), mode="paper",
+                         engine="vectorized")  # fmt: skip
+    assert library.status == vocabulary.DIVERGED
+    options = (root / "docs/options.md").read_text()
+    assert f"| **paper mode** | diverged | {library.rounds} |" in options
+    assert f"0.1 diverges in {library.rounds} rounds" in options
+    assert f"`dynnet run paper --mode paper`, diverges after {scenario.rounds}" in options

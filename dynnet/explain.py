@@ -161,9 +161,7 @@ class Explanation(Inspectable):
         incoming = [s for s in self.signals if s.kind != "contact"]
         contact = [s for s in self.signals if s.kind == "contact"]
         incoming_sum, contact_sum = _sum(incoming), _sum(contact)
-        notes = [f"sum = {_v(incoming_sum)}"]
-        if not contact:
-            notes = [f"F = sum = {_v(self.total)}"]
+        notes = [f"sum = {_v(incoming_sum)}" if contact else f"F = sum = {_v(self.total)}"]
         tables.append(
             Table(
                 "incoming signals (section 2.11)",

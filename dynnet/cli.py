@@ -10,6 +10,8 @@
     dynnet scenario list
     dynnet scenario show NAME
     dynnet plot DIR [--out FIGDIR] [--node I] [--depth D] [--animate]
+    dynnet study FILE --out DIR [--workers N] [--scheduler ADDRESS]
+    dynnet study list | show NAME
     dynnet view DIR [--out FILE.html]
     dynnet inspect DIR [--node I [--round R] [--csv FILE | --json FILE]]
     dynnet export DIR --format graphml|gexf|ply|obj|glb|csv [--out PATH]
@@ -158,7 +160,8 @@ def build_parser() -> argparse.ArgumentParser:
     show = actions.add_parser("show", help="print a scenario's TOML (copy it, edit it, run it)")
     show.add_argument("name", metavar="NAME", help="a built-in name or a .toml file")
 
-    plot = commands.add_parser("plot", help="all the figures of a saved run (docs/plotting.md)")
+    plot = commands.add_parser("plot", help="all the figures of a saved run (docs/plotting.md), or "
+                           "of a study directory its outcomes (docs/studies.md)")  # fmt: skip
     plot.add_argument("directory", metavar="DIR", help="a results directory")
     plot.add_argument("--out", metavar="FIGDIR", help="where to write (default DIR)")
     plot.add_argument("--node", type=int, metavar="I", help="the node whose neighbourhood to "
@@ -171,6 +174,10 @@ def build_parser() -> argparse.ArgumentParser:
     view = commands.add_parser("view", help="one self-contained HTML viewer of a saved run")
     view.add_argument("directory", metavar="DIR", help="a results directory")
     view.add_argument("--out", metavar="FILE.html", help="default DIR/view.html")
+
+    from dynnet.study.command import add_parser as add_study_parser
+
+    add_study_parser(commands)
     return parser
 
 
@@ -363,8 +370,13 @@ def _command_plot(args, stdout) -> int:
 
     if args.depth < 0:
         raise _UsageError(f"--depth {args.depth}: must be >= 0")
-    written = plot_run(args.directory, args.out, node=args.node, depth=args.depth,
-                       animate=args.animate)  # fmt: skip
+    from dynnet.study import is_study_directory, plot_study
+
+    if is_study_directory(args.directory):  # a study's: its outcomes against its parameters
+        written = plot_study(args.directory, args.out)
+    else:
+        written = plot_run(args.directory, args.out, node=args.node, depth=args.depth,
+                           animate=args.animate)  # fmt: skip
     for path in written.values():
         print(path, file=stdout)
     return EXIT_OK
@@ -562,6 +574,10 @@ def main(argv: Sequence[str] | None = None, *, stdout=None, stderr=None) -> int:
             return _command_inspect(args, stdout)
         if args.command == "export":
             return _command_export(args, stdout)
+        if args.command == "study":
+            from dynnet.study.command import command as study_command
+
+            return study_command(args, stdout, stderr)
         return _command_scenario(args, stdout)
     except Interrupted as stop:
         print(f"{PROG}: {_interrupted(stop)}", file=stderr)

@@ -19,6 +19,7 @@ from dynnet.study.runner import (
     read_table,
     run_case,
     run_study,
+    timeless_report,
 )
 from dynnet.study.spec import (
     OVERLAP,
@@ -34,5 +35,5 @@ __all__ = [
     "CASES", "OVERLAP", "STUDY_FIGURE", "STUDY_FILE", "TABLE_CSV", "TABLE_PARQUET", "Case",
     "Study", "StudyRun", "builtin_studies", "builtin_study_source", "case_identity",
     "case_outcome", "is_study_directory", "load_study", "parse_study", "plot_study", "read_table",
-    "run_case", "run_study",
+    "run_case", "run_study", "timeless_report",
 ]  # fmt: skip

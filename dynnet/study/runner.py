@@ -42,6 +42,7 @@ __all__ = [
     "read_table",
     "run_case",
     "run_study",
+    "timeless_report",
 ]
 
 #: The study directory's description (marks a directory as a study's).
@@ -54,6 +55,29 @@ FORMAT_NAME = "dynnet-study"
 FORMAT_VERSION = 1
 #: ``dynnet run``'s exit statuses after SIGINT / SIGTERM (a checkpoint was written or not).
 _INTERRUPTED = (130, 143)
+
+
+def timeless_report(report: dict) -> dict:
+    """``report`` without what differs between two runs of the same case: the clock's readings
+    (every key ending in ``_s`` or ``_seconds``, at any depth) and ``scenario.path`` (where the
+    case's file lay). What is left is the same, key for key, wherever the case ran.
+
+    >>> timeless_report({"rounds": 3, "wall_time_s": 0.4, "settings": {"solver": {
+    ...     "solve_seconds": 0.1, "method": "schur"}}, "scenario": {"path": "/a", "text": "t"}})
+    {'rounds': 3, 'settings': {'solver': {'method': 'schur'}}, 'scenario': {'text': 't'}}
+    """
+
+    def strip(value):
+        if isinstance(value, dict):
+            return {k: strip(v) for k, v in value.items() if not k.endswith(("_s", "_seconds"))}
+        if isinstance(value, list):
+            return [strip(v) for v in value]
+        return value
+
+    out = strip(report)
+    if isinstance(out.get("scenario"), dict):
+        out["scenario"].pop("path", None)
+    return out
 
 
 def is_study_directory(directory: str | os.PathLike) -> bool:
@@ -396,7 +420,7 @@ def _run_on_dask(jobs: list, address: str, finished, report) -> None:
                    for job in jobs}  # fmt: skip
         left = len(futures)
         report(min(slots, left))
-        for future in as_completed(futures):
+        for future in as_completed(list(futures), loop=client.loop):
             job = futures[future]
             try:
                 record = future.result()

@@ -11,6 +11,7 @@ nav:
   - scenarios.md
   - scenario-format.md
   - results-format.md
+  - studies.md
   - testing.md
   - glob: "*"
     ignore_no_matches: true

@@ -164,6 +164,13 @@ def run_case(job: dict) -> dict:
     return {"state": "done", "error": None, "seconds": seconds, "outcome": outcome}
 
 
+#: What a case imports (about 3 s on the machine of benchmarks/README.md), imported once by
+#: the local workers' fork server rather than by each worker.
+_PRELOAD = ("dynnet.cli", "dynnet.meshes", "dynnet.scheduler", "dynnet.direct",
+            "dynnet.certificate", "dynnet.results", "dynnet.drawing.figures", "matplotlib.figure",
+            "matplotlib.backends.backend_agg", "mpl_toolkits.mplot3d")  # fmt: skip
+
+
 def _local_worker() -> None:
     """A local worker process: its figures are drawn in it (the workers are the parallelism,
     not :class:`dynnet.drawing.parallel.ParallelFigures`; the same bytes either way), and a
@@ -172,8 +179,6 @@ def _local_worker() -> None:
 
     os.environ["DYNNET_PARALLEL_FIGURES"] = "0"
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    import dynnet.cli  # noqa: F401 - loaded once per worker, before the first case
-    import dynnet.results  # noqa: F401
 
 
 def _dask_case(job: dict) -> dict:
@@ -372,7 +377,11 @@ def _run_locally(jobs: list, workers: int, finished, report) -> None:
     from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
     from concurrent.futures.process import BrokenProcessPool
 
-    context = multiprocessing.get_context("forkserver" if os.name == "posix" else "spawn")
+    if os.name == "posix":  # workers forked from a server that has imported what a case needs
+        context = multiprocessing.get_context("forkserver")
+        context.set_forkserver_preload(list(_PRELOAD))
+    else:
+        context = multiprocessing.get_context("spawn")
     executor = ProcessPoolExecutor(min(workers, len(jobs)), mp_context=context,
                                    initializer=_local_worker)  # fmt: skip
     pending = {executor.submit(run_case, job): job for job in jobs}

@@ -1,7 +1,7 @@
 """A study on 2 local workers against its cases one after another (issue 14: <= 0.6x). Not a test.
 
     python benchmarks/bench_study.py [--study paper-stiffness-overlap] [--workers 2]
-                                     [--dynnet-run]
+                                     [--dynnet-run] [--keep DIR]
 
 Each way runs as a fresh process (its imports counted), one after the other, into its own
 temporary directory; the table gives each one's wall time and its ratio to the cases one after
@@ -24,6 +24,7 @@ import csv
 import json
 import os
 import platform
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -66,6 +67,7 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--study", default="paper-stiffness-overlap")
     parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--keep", metavar="DIR", help="copy the study's directory here")
     parser.add_argument("--dynnet-run", action="store_true",
                         help="also every case as its own dynnet run process")  # fmt: skip
     args = parser.parse_args(argv)
@@ -104,6 +106,8 @@ def main(argv=None) -> int:
             outcomes["dynnet run"] = _outcomes({c.name: by_hand / c.name for c in study.cases})
         with open(parallel / "table.csv", newline="") as file:
             table = list(csv.DictReader(file))
+        if args.keep:
+            shutil.copytree(parallel, args.keep, dirs_exist_ok=True)
     first = next(iter(outcomes.values()))
     same = all(o == first for o in outcomes.values())
     print(f"# {study.name}: {len(study.cases)} cases; {platform.processor() or platform.machine()}"

@@ -83,6 +83,9 @@ def command(args, stdout, stderr) -> int:
         raise InputError(f"study {' '.join(words)!r}: give one FILE (or 'list', 'show NAME')")
     if args.out is None:
         raise InputError(f"study {words[0]!r}: needs --out DIR (the study directory)")
+    if args.workers is not None and args.scheduler is not None:
+        raise InputError("--workers is for local processes; with --scheduler the cluster's "
+                         "workers run the cases")  # fmt: skip
     study = load_study(words[0])  # every case validated before anything runs
     progress = _Progress(stderr) if stderr.isatty() else None
     try:

@@ -3,7 +3,8 @@
 One PNG, ``study.png``: a column per varied parameter, a row per outcome (each object's max
 displacement ``|chi1 - P|``, the rounds, the solve seconds). In a column, the cases that share
 the other parameters' values are joined by a line (one line per value of them, in a grid); a
-filled marker is a certified run (``converged``), a hollow one any other status. Failed cases
+parameter spanning a factor of 10 or more (a stiffness) is drawn on a logarithmic axis; a filled
+marker is a certified run (``converged``), a hollow one any other status. Failed cases
 have no outcome and are left out (the table lists them with their error).
 """
 
@@ -29,7 +30,9 @@ def _outcomes(rows: list) -> list[tuple[str, str]]:
     for row in rows[1:]:
         columns.extend(c for c in row if c.startswith("max_displacement.") and c not in columns)
     named = [(c, f"max |chi1 - P| of {c.split('.', 1)[1]}") for c in columns]
-    return [*named, ("rounds", "rounds"), ("solve_s", "solve s")]
+    direct = any(row.get("engine") == "direct" for row in rows)
+    rounds = "rounds (direct: outer iterations)" if direct else "rounds"
+    return [*named, ("rounds", rounds), ("solve_s", "solve s")]
 
 
 def _number(value) -> float | None:
@@ -71,10 +74,12 @@ def plot_study(directory: str | os.PathLike, out: str | os.PathLike | None = Non
         others = [p for p in parameters if p != parameter]
         groups: dict[tuple, list[int]] = {}
         for i, row in enumerate(rows):
-            groups.setdefault(tuple(str(row.get(p)) for p in others), []).append(i)
+            groups.setdefault(tuple(row.get(p) for p in others), []).append(i)
+        logarithmic = labels is None and min(positions) > 0 and max(positions) >= 10 * min(
+            positions)  # fmt: skip
         for r, (column, label) in enumerate(outcomes):
             ax = axes[r][j]
-            for g, (key, members) in enumerate(sorted(groups.items())):
+            for g, (key, members) in enumerate(sorted(groups.items(), key=_order)):
                 members = sorted(members, key=lambda i: positions[i])
                 xs = [positions[i] for i in members]
                 ys = [_number(rows[i].get(column)) for i in members]
@@ -87,6 +92,11 @@ def plot_study(directory: str | os.PathLike, out: str | os.PathLike | None = Non
                     ax.plot([x], [y], "o", color=colour, markerfacecolor=colour if ok else "none")
             if labels is not None:
                 ax.set_xticks(range(len(labels)), labels)
+            elif logarithmic:  # a stiffness ratio: 1, 3, 10 evenly apart
+                ax.set_xscale("log")
+                ticks = sorted(set(positions))
+                ax.set_xticks(ticks, [f"{t:g}" for t in ticks])
+                ax.minorticks_off()
             if r == len(outcomes) - 1:
                 ax.set_xlabel(parameter)
             if j == 0:
@@ -101,6 +111,12 @@ def plot_study(directory: str | os.PathLike, out: str | os.PathLike | None = Non
     target.mkdir(parents=True, exist_ok=True)
     written = write_atomically(target / STUDY_FIGURE, lambda p: _save(figure, p))
     return {STUDY_FIGURE: written}
+
+
+def _order(group: tuple) -> tuple:
+    """Groups in the order of their values: numbers by value, before anything else by text."""
+    key, _ = group
+    return tuple((0, n, "") if (n := _number(v)) is not None else (1, 0.0, str(v)) for v in key)
 
 
 def _positions(values: list) -> tuple[list[float], list[str] | None]:

@@ -290,6 +290,7 @@ def run_study(
         raise InputError(f"--workers {workers!r}: must be an integer >= 1")
     _check_directory(out)
     _require_pyarrow()
+    client = None if scheduler is None else _connect(scheduler)  # before anything is written
     cases_dir = out / CASES
     cases_dir.mkdir(parents=True, exist_ok=True)
     _write_json(out / STUDY_FILE, {
@@ -335,12 +336,15 @@ def run_study(
     report(0)
     interrupted = False
     try:
-        if jobs and scheduler is not None:
-            _run_on_dask(jobs, scheduler, finished, report)
+        if client is not None:
+            _run_on_dask(jobs, client, finished, report)
         elif jobs:
             _run_locally(jobs, workers or os.cpu_count() or 1, finished, report)
     except KeyboardInterrupt:
         interrupted = True
+    finally:
+        if client is not None:
+            client.close()
     rows = [
         _row(case, records[case.name], f"{CASES}/{case.name}")
         for case in study.cases
@@ -387,7 +391,7 @@ def _run_locally(jobs: list, workers: int, finished, report) -> None:
     pending = {executor.submit(run_case, job): job for job in jobs}
     try:
         while pending:
-            report(sum(f.running() for f in pending))
+            report(min(workers, sum(f.running() for f in pending)))
             done, _ = wait(pending, timeout=0.5, return_when=FIRST_COMPLETED)
             for future in done:
                 job = pending.pop(future)
@@ -411,23 +415,29 @@ def _run_locally(jobs: list, workers: int, finished, report) -> None:
         executor.shutdown(wait=True, cancel_futures=True)
 
 
-def _run_on_dask(jobs: list, address: str, finished, report) -> None:
-    """The jobs as tasks of the Dask distributed scheduler at ``address``."""
+def _connect(address: str):
+    """A Dask distributed client of the scheduler at ``address``, or a one-line error."""
     try:
-        from distributed import Client, as_completed
+        from distributed import Client
     except ImportError:
         raise InputError("--scheduler needs Dask distributed: pip install 'dynnet[study]' (or "
                          "'dask[distributed]')") from None  # fmt: skip
     try:
-        client = Client(address, timeout=10, set_as_default=False)
-    except (OSError, TimeoutError, ValueError) as error:
+        return Client(address, timeout=10, set_as_default=False)
+    except (OSError, TimeoutError, ValueError, TypeError) as error:
         raise InputError(f"--scheduler {address!r}: cannot connect: {error}") from None
+
+
+def _run_on_dask(jobs: list, client, finished, report) -> None:
+    """The jobs as tasks of the Dask distributed ``client``'s cluster."""
+    from distributed import as_completed
+
+    slots = sum(client.nthreads().values()) or 1
+    futures = {client.submit(_dask_case, job, key=f"dynnet-study-{job['case']}-"
+                             f"{_digest(job['identity'])[:12]}", pure=False): job
+               for job in jobs}  # fmt: skip
+    left = len(futures)
     try:
-        slots = sum(client.nthreads().values()) or 1
-        futures = {client.submit(_dask_case, job, key=f"dynnet-study-{job['case']}-"
-                                 f"{_digest(job['identity'])[:12]}", pure=False): job
-                   for job in jobs}  # fmt: skip
-        left = len(futures)
         report(min(slots, left))
         for future in as_completed(list(futures), loop=client.loop):
             job = futures[future]
@@ -441,8 +451,6 @@ def _run_on_dask(jobs: list, address: str, finished, report) -> None:
     except KeyboardInterrupt:
         client.cancel(list(futures))
         raise
-    finally:
-        client.close()
 
 
 def _digest(identity: dict) -> str:

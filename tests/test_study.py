@@ -164,6 +164,16 @@ def test_a_bad_study_file_is_refused_by_the_command_before_anything_is_written(t
     assert not (tmp_path / "out").exists()
 
 
+def test_workers_with_a_scheduler_are_refused_at_once(tmp_path):
+    err = io.StringIO()
+    argv = ["study", str(tiny(tmp_path)), "--out", str(tmp_path / "out"), "--workers", "2",
+            "--scheduler", "tcp://127.0.0.1:8786"]  # fmt: skip
+    assert main(argv, stdout=io.StringIO(), stderr=err) == 2
+    assert err.getvalue() == ("dynnet: error: --workers is for local processes; with --scheduler "
+                              "the cluster's workers run the cases\n")  # fmt: skip
+    assert not (tmp_path / "out").exists()
+
+
 def test_the_builtin_study_is_the_paper_scene_over_stiffness_and_overlap():
     assert "paper-stiffness-overlap" in builtin_studies()
     study = load_study("paper-stiffness-overlap")

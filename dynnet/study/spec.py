@@ -256,8 +256,7 @@ def _case(study_name: str, base, fixed: dict, values: dict, index: int, width: i
     given = {**fixed, **values}
     for key, value in given.items():
         if key != OVERLAP:
-            where = f"set.{key!r}" if key in fixed and key not in values else f"parameters.{key!r}"
-            _assign(data, key, value, where)
+            _assign(data, key, value, f"{'set' if key in fixed else 'parameters'}.{key!r}")
     header = (
         f"# {data['description']}\n# written by dynnet study from scenario {base.name!r} "
         "(its comments are not kept)\n\n"

@@ -13,8 +13,13 @@ another:
 * with ``--dynnet-run``: every case as its own ``dynnet run CASE.toml --out DIR --quiet``
   process (what one would type by hand; its figures drawn in two more processes).
 
-It checks that every way gave the same status and rounds for every case and prints the study's
-table (status, rounds, solve s, the certificate, the max displacement of each object).
+The last column is the CPU time the machine's other processes used during each way (its busy
+time in /proc/stat less the way's own): on a shared machine where the kernel shares the cores
+between sessions (``/proc/sys/kernel/sched_autogroup_enabled``), a second worker gains nothing
+while another session keeps a core busy, so only a run with that column near 0 measures the
+workers. It checks that every way gave the same status and rounds for every case and prints
+the study's table (status, rounds, solve s, the certificate, the max displacement of each
+object).
 """
 
 from __future__ import annotations
@@ -24,6 +29,7 @@ import csv
 import json
 import os
 import platform
+import resource
 import shutil
 import subprocess
 import sys
@@ -49,10 +55,28 @@ for case in study.cases:
 """
 
 
-def _timed(command: list[str], env: dict) -> float:
+def _busy_seconds() -> float | None:
+    """CPU seconds the whole machine has been busy (all cores, from /proc/stat), or None."""
+    try:
+        fields = Path("/proc/stat").read_text().split("\n", 1)[0].split()[1:]
+    except OSError:
+        return None
+    ticks = [int(x) for x in fields]
+    idle = ticks[3] + ticks[4]  # idle and iowait
+    return (sum(ticks[:8]) - idle) / os.sysconf("SC_CLK_TCK")
+
+
+def _timed(command: list[str], env: dict) -> tuple[float, float | None]:
+    """``(wall seconds, CPU seconds that other processes used meanwhile)``: the machine's busy
+    time less this run's own (its children's user + system time)."""
+    before, busy = resource.getrusage(resource.RUSAGE_CHILDREN), _busy_seconds()
     start = time.perf_counter()
     subprocess.run(command, env=env, check=True, stdout=subprocess.DEVNULL)
-    return time.perf_counter() - start
+    wall = time.perf_counter() - start
+    after, busy_after = resource.getrusage(resource.RUSAGE_CHILDREN), _busy_seconds()
+    ours = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    others = None if busy is None else max(0.0, busy_after - busy - ours)
+    return wall, others
 
 
 def _outcomes(directories: dict[str, Path]) -> dict[str, tuple]:
@@ -84,25 +108,26 @@ def main(argv=None) -> int:
         serial_env = {**env, "DYNNET_PARALLEL_FIGURES": "0"}  # as in a worker
         seconds = _timed([sys.executable, "-c", ONE_AFTER_ANOTHER, args.study, str(serial)],
                          serial_env)  # fmt: skip
-        rows.append(("one after another (one process)", seconds))
+        rows.append(("one after another (one process)", *seconds))
         outcomes = {"one after another": _outcomes({c.name: serial / c.name
                                                     for c in study.cases})}  # fmt: skip
         parallel = tmp / "study"
         seconds = _timed([sys.executable, "-m", "dynnet", "study", args.study, "--out",
                           str(parallel), "--workers", str(args.workers)], env)  # fmt: skip
-        rows.append((f"dynnet study, {args.workers} local workers", seconds))
+        rows.append((f"dynnet study, {args.workers} local workers", *seconds))
         outcomes["study"] = _outcomes({c.name: parallel / "cases" / c.name for c in study.cases})
         if args.dynnet_run:
             by_hand = tmp / "by-hand"
-            start = time.perf_counter()
+            wall, others = 0.0, 0.0
             for case in study.cases:
                 toml = parallel / "cases" / f"{case.name}.toml"
                 command = [sys.executable, "-m", "dynnet", "run", str(toml), "--out",
                            str(by_hand / case.name), "--quiet"]  # fmt: skip
                 if not study.figures:
                     command.append("--no-figures")
-                subprocess.run(command, env=env, check=True)
-            rows.append(("dynnet run per case (a process each)", time.perf_counter() - start))
+                seconds, busy = _timed(command, env)
+                wall, others = wall + seconds, None if busy is None else (others or 0.0) + busy
+            rows.append(("dynnet run per case (a process each)", wall, others))
             outcomes["dynnet run"] = _outcomes({c.name: by_hand / c.name for c in study.cases})
         with open(parallel / "table.csv", newline="") as file:
             table = list(csv.DictReader(file))
@@ -112,10 +137,11 @@ def main(argv=None) -> int:
     same = all(o == first for o in outcomes.values())
     print(f"# {study.name}: {len(study.cases)} cases; {platform.processor() or platform.machine()}"
           f", {os.cpu_count()} cores, Python {platform.python_version()}\n")  # fmt: skip
-    print("| way | wall s | / one after another |")
-    print("|---|---:|---:|")
-    for name, seconds in rows:
-        print(f"| {name} | {seconds:.1f} | {seconds / rows[0][1]:.2f} |")
+    print("| way | wall s | / one after another | other processes' CPU s meanwhile |")
+    print("|---|---:|---:|---:|")
+    for name, seconds, others in rows:
+        busy = "?" if others is None else f"{others:.1f}"
+        print(f"| {name} | {seconds:.1f} | {seconds / rows[0][1]:.2f} | {busy} |")
     print(f"\nsame status and rounds in every case, every way: {same}\n")
     columns = [c for c in table[0] if c not in ("error", "directory", "setup_s", "engine")
                and not c.startswith("certificate.")]  # fmt: skip

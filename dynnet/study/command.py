@@ -27,8 +27,9 @@ def add_parser(commands) -> None:
     """Add ``study`` to the ``dynnet`` command's subparsers."""
     study = commands.add_parser("study", help="run a study: a scenario's cases with parameters "
                                 "varied (docs/studies.md); or 'list', 'show NAME'")  # fmt: skip
-    study.add_argument("target", nargs="+", metavar="FILE | list | show NAME",
-                       help="a built-in study's name or a study .toml file")  # fmt: skip
+    study.add_argument("target", nargs="+", metavar="FILE",
+                       help="a built-in study's name or a study .toml file to run; 'list' the "
+                       "built-in studies; 'show NAME' print one")  # fmt: skip
     study.add_argument("--out", metavar="DIR", help="the study directory (FILE only)")
     study.add_argument("--workers", type=int, metavar="N",
                        help="local worker processes (default: the number of cores)")  # fmt: skip

@@ -13,12 +13,14 @@ another:
 * with ``--dynnet-run``: every case as its own ``dynnet run CASE.toml --out DIR --quiet``
   process (what one would type by hand; its figures drawn in two more processes).
 
-The last column is the CPU time the machine's other processes used during each way (its busy
-time in /proc/stat less the way's own): on a shared machine where the kernel shares the cores
-between sessions (``/proc/sys/kernel/sched_autogroup_enabled``), a second worker gains nothing
-while another session keeps a core busy, so only a run with that column near 0 measures the
-workers. It checks that every way gave the same status and rounds for every case and prints
-the study's table (status, rounds, solve s, the certificate, the max displacement of each
+The last two columns are the CPU time of the way's processes and the CPU time the machine's
+other processes used meanwhile (its busy time in /proc/stat less the way's own): on a shared
+machine where the kernel shares the cores between sessions
+(``/proc/sys/kernel/sched_autogroup_enabled``), a second worker gains nothing while another
+session keeps a core busy, so only a run with that column near 0 measures the workers.
+
+It checks that every way gave the same status and rounds for every case and prints the study's
+table (status, rounds, solve s, the certificate, the max displacement of each
 object).
 """
 
@@ -66,9 +68,9 @@ def _busy_seconds() -> float | None:
     return (sum(ticks[:8]) - idle) / os.sysconf("SC_CLK_TCK")
 
 
-def _timed(command: list[str], env: dict) -> tuple[float, float | None]:
-    """``(wall seconds, CPU seconds that other processes used meanwhile)``: the machine's busy
-    time less this run's own (its children's user + system time)."""
+def _timed(command: list[str], env: dict) -> tuple[float, float, float | None]:
+    """``(wall seconds, its CPU seconds, CPU seconds that other processes used meanwhile)``: its
+    own is its processes' user + system time, the others' the machine's busy time less it."""
     before, busy = resource.getrusage(resource.RUSAGE_CHILDREN), _busy_seconds()
     start = time.perf_counter()
     subprocess.run(command, env=env, check=True, stdout=subprocess.DEVNULL)
@@ -76,7 +78,7 @@ def _timed(command: list[str], env: dict) -> tuple[float, float | None]:
     after, busy_after = resource.getrusage(resource.RUSAGE_CHILDREN), _busy_seconds()
     ours = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
     others = None if busy is None else max(0.0, busy_after - busy - ours)
-    return wall, others
+    return wall, ours, others
 
 
 def _outcomes(directories: dict[str, Path]) -> dict[str, tuple]:
@@ -118,16 +120,17 @@ def main(argv=None) -> int:
         outcomes["study"] = _outcomes({c.name: parallel / "cases" / c.name for c in study.cases})
         if args.dynnet_run:
             by_hand = tmp / "by-hand"
-            wall, others = 0.0, 0.0
+            wall, cpu, others = 0.0, 0.0, 0.0
             for case in study.cases:
                 toml = parallel / "cases" / f"{case.name}.toml"
                 command = [sys.executable, "-m", "dynnet", "run", str(toml), "--out",
                            str(by_hand / case.name), "--quiet"]  # fmt: skip
                 if not study.figures:
                     command.append("--no-figures")
-                seconds, busy = _timed(command, env)
-                wall, others = wall + seconds, None if busy is None else (others or 0.0) + busy
-            rows.append(("dynnet run per case (a process each)", wall, others))
+                seconds, own, busy = _timed(command, env)
+                wall, cpu = wall + seconds, cpu + own
+                others = None if busy is None else (others or 0.0) + busy
+            rows.append(("dynnet run per case (a process each)", wall, cpu, others))
             outcomes["dynnet run"] = _outcomes({c.name: by_hand / c.name for c in study.cases})
         with open(parallel / "table.csv", newline="") as file:
             table = list(csv.DictReader(file))
@@ -137,11 +140,11 @@ def main(argv=None) -> int:
     same = all(o == first for o in outcomes.values())
     print(f"# {study.name}: {len(study.cases)} cases; {platform.processor() or platform.machine()}"
           f", {os.cpu_count()} cores, Python {platform.python_version()}\n")  # fmt: skip
-    print("| way | wall s | / one after another | other processes' CPU s meanwhile |")
-    print("|---|---:|---:|---:|")
-    for name, seconds, others in rows:
+    print("| way | wall s | / one after another | its CPU s | others' CPU s meanwhile |")
+    print("|---|---:|---:|---:|---:|")
+    for name, seconds, cpu, others in rows:
         busy = "?" if others is None else f"{others:.1f}"
-        print(f"| {name} | {seconds:.1f} | {seconds / rows[0][1]:.2f} | {busy} |")
+        print(f"| {name} | {seconds:.1f} | {seconds / rows[0][1]:.2f} | {cpu:.1f} | {busy} |")
     print(f"\nsame status and rounds in every case, every way: {same}\n")
     columns = [c for c in table[0] if c not in ("error", "directory", "setup_s", "engine")
                and not c.startswith("certificate.")]  # fmt: skip

@@ -68,6 +68,17 @@ def _busy_seconds() -> float | None:
     return (sum(ticks[:8]) - idle) / os.sysconf("SC_CLK_TCK")
 
 
+def _adopt_orphans() -> None:
+    """Become the reaper of this process's orphaned descendants (Linux: PR_SET_CHILD_SUBREAPER),
+    so that the CPU time of a study's worker processes is counted in its way's."""
+    import ctypes
+
+    try:
+        ctypes.CDLL(None, use_errno=True).prctl(36, 1, 0, 0, 0)
+    except (OSError, AttributeError):
+        pass
+
+
 def _timed(command: list[str], env: dict) -> tuple[float, float, float | None]:
     """``(wall seconds, its CPU seconds, CPU seconds that other processes used meanwhile)``: its
     own is its processes' user + system time, the others' the machine's busy time less it."""
@@ -75,6 +86,11 @@ def _timed(command: list[str], env: dict) -> tuple[float, float, float | None]:
     start = time.perf_counter()
     subprocess.run(command, env=env, check=True, stdout=subprocess.DEVNULL)
     wall = time.perf_counter() - start
+    while True:  # the orphans (the study's fork server, which reaped its workers): their time
+        try:
+            os.waitpid(-1, 0)
+        except ChildProcessError:
+            break
     after, busy_after = resource.getrusage(resource.RUSAGE_CHILDREN), _busy_seconds()
     ours = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
     others = None if busy is None else max(0.0, busy_after - busy - ours)
@@ -97,6 +113,7 @@ def main(argv=None) -> int:
     parser.add_argument("--dynnet-run", action="store_true",
                         help="also every case as its own dynnet run process")  # fmt: skip
     args = parser.parse_args(argv)
+    _adopt_orphans()
     sys.path.insert(0, str(ROOT))
     from dynnet.study import load_study
 

@@ -310,7 +310,7 @@ def run_study(
             and record.get("state") == "done"
             and (results / "report.json").is_file()
         ):
-            records[case.name] = record  # fmt: skip
+            records[case.name] = record
             skipped.append(case.name)
             continue
         if not toml.is_file() or toml.read_text(encoding="utf-8") != case.scenario.source:

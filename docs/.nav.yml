@@ -12,6 +12,7 @@ nav:
   - scenarios.md
   - scenario-format.md
   - results-format.md
+  - studies.md
   - testing.md
   - glob: "*"
     ignore_no_matches: true

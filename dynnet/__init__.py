@@ -22,7 +22,7 @@ __all__ = [
     "ConstantStep", "Correspondences", "Detector", "DetectorError", "DynamicNetwork",
     "DynnetError", "Explanation", "ExternalEdge", "FunctionDetector", "GammaBetaStep", "InputError",
     "InternalEdge", "Material", "NeighbourState", "Node", "RoundRecord", "RunResult",
-    "Scheduler", "Topology", "Trace", "explain", "run",
+    "Scheduler", "Topology", "Trace", "explain", "run", "show",
 ]  # fmt: skip
 
 #: the module that defines each name of ``__all__``
@@ -33,6 +33,7 @@ _HOMES = {
     "dynnet.explain": ("Explanation", "explain"),
     "dynnet.material": ("Material",),
     "dynnet.network": ("DynamicNetwork",),
+    "dynnet.notebook": ("show",),
     "dynnet.nodes": ("NeighbourState", "Node"),
     "dynnet.scheduler": ("ConstantStep", "GammaBetaStep", "RoundRecord", "RunResult", "Scheduler",
                          "run"),
@@ -48,6 +49,7 @@ if TYPE_CHECKING:  # the same names as plain imports, for type checkers and stat
     from dynnet.material import Material
     from dynnet.network import DynamicNetwork
     from dynnet.nodes import NeighbourState, Node
+    from dynnet.notebook import show
     from dynnet.scheduler import (
         ConstantStep,
         GammaBetaStep,

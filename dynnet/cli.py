@@ -12,7 +12,7 @@
     dynnet plot DIR [--out FIGDIR] [--node I] [--depth D] [--animate]
     dynnet view DIR [--out FILE.html]
     dynnet inspect DIR [--node I [--round R] [--csv FILE | --json FILE]]
-    dynnet export DIR --format graphml|gexf|ply|obj|glb|csv [--out PATH]
+    dynnet export DIR --format graphml|gexf|ply|obj|glb|csv|vtu|vtk-graph [--out PATH]
 
 ``SCENARIO`` is a built-in name (``dynnet scenario list``) or a TOML file
 (docs/scenario-format.md); ``DIR`` receives the results (docs/results-format.md). Exit status: 0
@@ -145,8 +145,8 @@ def build_parser() -> argparse.ArgumentParser:
                                  "trace)")  # fmt: skip
     export.add_argument("directory", metavar="DIR", help="a results directory (dynnet run)")
     export.add_argument("--format", required=True, choices=FORMATS)
-    export.add_argument("--out", metavar="PATH", help="the file (graphml, gexf, csv) or directory "
-                        "(ply, obj, glb); default: inside DIR")  # fmt: skip
+    export.add_argument("--out", metavar="PATH", help="the file (graphml, gexf, csv, vtk-graph) or "
+                        "directory (ply, obj, glb, vtu); default: inside DIR")  # fmt: skip
     for command in (inspect_, export):
         command.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
                              help="show tracebacks on errors")  # fmt: skip
@@ -321,7 +321,7 @@ def _solve(args, stdout, stderr, scenario, settings, out, saved, figures) -> int
             print(f"repaired the mesh of {name}: {done or 'nothing to repair'}", file=stdout)
     trace = None if direct else _trace(args, network, settings)
     progress = None
-    if not args.quiet and stderr.isatty():
+    if not args.quiet and _progress_wanted(stderr):
         progress = _Progress(stderr, settings.get("max_rounds"))
     if direct:
         result, wall = _solve_directly(scenario, network, settings, progress)
@@ -358,22 +358,34 @@ def _solve(args, stdout, stderr, scenario, settings, out, saved, figures) -> int
     return EXIT_OK
 
 
-def _command_plot(args, stdout) -> int:
+def _progress_wanted(stream) -> bool:
+    """Progress on ``stream`` only on a terminal and not in CI (:mod:`dynnet.progress`)."""
+    from dynnet.progress import wanted
+
+    return wanted(stream)
+
+
+def _command_plot(args, stdout, stderr) -> int:
     from dynnet.drawing import plot_run
+    from dynnet.progress import TerminalProgress
 
     if args.depth < 0:
         raise _UsageError(f"--depth {args.depth}: must be >= 0")
-    written = plot_run(args.directory, args.out, node=args.node, depth=args.depth,
-                       animate=args.animate)  # fmt: skip
+    with TerminalProgress(stderr, "dynnet plot").ticking("drawing the figures"):
+        written = plot_run(args.directory, args.out, node=args.node, depth=args.depth,
+                           animate=args.animate)  # fmt: skip
     for path in written.values():
         print(path, file=stdout)
     return EXIT_OK
 
 
-def _command_view(args, stdout) -> int:
+def _command_view(args, stdout, stderr) -> int:
+    from dynnet.progress import TerminalProgress
     from dynnet.viewer import write_viewer
 
-    print(write_viewer(args.directory, args.out), file=stdout)
+    with TerminalProgress(stderr, "dynnet view").ticking("building the page"):
+        page = write_viewer(args.directory, args.out)
+    print(page, file=stdout)
     return EXIT_OK
 
 
@@ -517,12 +529,28 @@ def _command_inspect(args, stdout) -> int:
     return EXIT_OK
 
 
-def _command_export(args, stdout) -> int:
+def _command_export(args, stdout, stderr) -> int:
     from dynnet.export import export
+    from dynnet.progress import TerminalProgress
 
-    for path in export(args.directory, args.format, args.out):
+    bar = TerminalProgress(stderr, "dynnet export")
+    with bar.ticking(f"writing {args.format}") if args.format == "csv" else _nothing():
+        written = export(args.directory, args.format, args.out, progress=bar)
+    bar.close()
+    for path in written:
         print(f"wrote {path}", file=stdout)
+    if args.format == "vtu" and not any(path.suffix == ".pvd" for path in written):
+        from dynnet.vtk_export import series_trace
+
+        _, why = series_trace(args.directory)
+        print(f"{PROG}: note: {why}", file=stderr)
     return EXIT_OK
+
+
+def _nothing():
+    import contextlib
+
+    return contextlib.nullcontext()
 
 
 def _command_scenario(args, stdout) -> int:
@@ -555,13 +583,13 @@ def main(argv: Sequence[str] | None = None, *, stdout=None, stderr=None) -> int:
         if args.command == "run":
             return _command_run(args, stdout, stderr)
         if args.command == "plot":
-            return _command_plot(args, stdout)
+            return _command_plot(args, stdout, stderr)
         if args.command == "view":
-            return _command_view(args, stdout)
+            return _command_view(args, stdout, stderr)
         if args.command == "inspect":
             return _command_inspect(args, stdout)
         if args.command == "export":
-            return _command_export(args, stdout)
+            return _command_export(args, stdout, stderr)
         return _command_scenario(args, stdout)
     except Interrupted as stop:
         print(f"{PROG}: {_interrupted(stop)}", file=stderr)

@@ -1,4 +1,6 @@
-"""Exports: the network as GraphML / GEXF, the meshes as PLY / OBJ / GLB, the trace as CSV.
+"""Exports: the network as GraphML / GEXF, the meshes as PLY / OBJ / GLB, the trace as CSV, and
+for ParaView / pyvista the objects with their state and the rounds as VTU + PVD, the network's
+edges with their signals as VTU lines (:mod:`dynnet.vtk_export`).
 
 The graph is the paper's directed network (section 2.4) in its current state: one node per vertex
 with its state as attributes, internal edges in both directions (2.4.1) and the external edges
@@ -34,13 +36,18 @@ if TYPE_CHECKING:
     import networkx as nx
     import numpy as np
 
-__all__ = ["FORMATS", "MESH_FORMATS", "export", "node_state", "network_graph", "write_meshes"]
+__all__ = [
+    "FORMATS", "MESH_FORMATS", "VTK_FORMATS", "export", "node_state", "network_graph",
+    "write_meshes",
+]  # fmt: skip
 
 #: the graph formats and their writers' file suffixes
 GRAPH_FORMATS = {"graphml": ".graphml", "gexf": ".gexf"}
 #: the mesh formats (trimesh's exporters)
 MESH_FORMATS = ("ply", "obj", "glb")
-FORMATS = (*GRAPH_FORMATS, *MESH_FORMATS, "csv")
+#: the VTK formats (:mod:`dynnet.vtk_export`, through meshio)
+VTK_FORMATS = ("vtu", "vtk-graph")
+FORMATS = (*GRAPH_FORMATS, *MESH_FORMATS, "csv", *VTK_FORMATS)
 
 
 def _arrays(source) -> dict[str, np.ndarray]:
@@ -143,10 +150,14 @@ def write_meshes(source, directory: str | os.PathLike, format: str = "ply") -> l
     return written
 
 
-def export(directory: str | os.PathLike, format: str, out: str | os.PathLike | None = None):
+def export(directory: str | os.PathLike, format: str, out: str | os.PathLike | None = None,
+           *, progress=None):  # fmt: skip
     """Export a results directory: ``graphml`` / ``gexf`` (one file, default
     ``DIR/network.<format>``), ``ply`` / ``obj`` / ``glb`` (two files per object into ``out``,
-    default ``DIR/meshes``) or ``csv`` (the trace, default ``DIR/trace.csv``). Returns the paths
+    default ``DIR/meshes``), ``csv`` (the trace, default ``DIR/trace.csv``), ``vtu`` (one file
+    per object and, with a trace, the rounds and ``rounds.pvd``, into ``out``, default
+    ``DIR/vtk``) or ``vtk-graph`` (the edges as lines, default ``DIR/network-graph.vtu``).
+    ``progress(done, total)`` is called after each file of ``vtu``. Returns the paths
     written."""
     import networkx as nx
 
@@ -155,6 +166,12 @@ def export(directory: str | os.PathLike, format: str, out: str | os.PathLike | N
     if format not in FORMATS:
         raise InputError(f"format = {format!r}: must be one of {', '.join(FORMATS)}")
     directory = Path(directory)
+    if format in VTK_FORMATS:
+        from dynnet import vtk_export
+
+        if format == "vtu":
+            return vtk_export.write_vtu(directory, out, progress=progress)
+        return [vtk_export.write_graph(directory, out)]
     results = read_results(directory)
     if format in GRAPH_FORMATS:
         path = Path(out) if out is not None else directory / f"network{GRAPH_FORMATS[format]}"

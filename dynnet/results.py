@@ -380,6 +380,13 @@ class Results(Inspectable):
         """The ``history_*`` arrays without the prefix."""
         return {k[len("history_") :]: v for k, v in self.arrays.items() if k.startswith("history_")}
 
+    def view(self, *, height: int | None = None):
+        """The interactive viewer of this run inline in a notebook cell (an iframe holding the
+        page of ``dynnet view``): :func:`dynnet.notebook.show`."""
+        from dynnet.notebook import IFRAME_HEIGHT, show
+
+        return show(self, height=IFRAME_HEIGHT if height is None else height)
+
     def _tables(self):
         r = self.report
         summary = fields(

@@ -13,6 +13,15 @@ theme:
 plugins:
   - search
   - awesome-nav
+  - mkdocs-jupyter:
+      # docs/notebooks/*.ipynb are stored without outputs and executed by every build (a real
+      # kernel; an error in a cell fails the build). DYNNET_DOCS_EXECUTE=false renders them
+      # unexecuted (tests/test_docs_site.py: tests/test_notebooks.py executes them itself).
+      include: ["*.ipynb"]
+      execute: !ENV [DYNNET_DOCS_EXECUTE, true]
+      allow_errors: false
+      cache: false
+      include_source: true
   - mkdocstrings:
       default_handler: python
       handlers:

@@ -92,8 +92,9 @@ def test_the_series_holds_every_traced_round_of_every_object(saved_run, tmp_path
 
 
 @pytest.mark.parametrize("which", ["converging", "paper"])
-def test_the_force_field_is_the_force_the_engine_used_in_the_last_round(which, saved_run,
-                                                                          paper_run):  # fmt: skip
+def test_the_force_field_is_the_force_the_engine_used_in_the_last_round(
+    which, saved_run, paper_run
+):
     directory = saved_run if which == "converging" else paper_run
     res = read_results(directory)
     assert res.report["mode"] == which
@@ -112,8 +113,9 @@ def test_the_force_field_agrees_with_the_independent_checker(saved_run):
 
 
 @pytest.mark.parametrize("which", ["converging", "paper"])
-def test_the_graph_has_one_line_per_edge_and_its_signals_make_the_forces(which, saved_run,
-                                                                          paper_run, tmp_path):  # fmt: skip
+def test_the_graph_has_one_line_per_edge_and_its_signals_make_the_forces(
+    which, saved_run, paper_run, tmp_path
+):
     directory = saved_run if which == "converging" else paper_run
     code, _, err = call("export", str(directory), "--format", "vtk-graph", "--out",
                         str(tmp_path / "g.vtu"))  # fmt: skip
@@ -145,8 +147,9 @@ def test_the_graph_has_one_line_per_edge_and_its_signals_make_the_forces(which, 
     assert external.sum() > 0 and np.abs(cells["signal"][external]).max() > 0
 
 
-def test_without_a_trace_the_final_state_is_written_and_the_series_is_named_missing(saved_run,
-                                                                                      tmp_path):  # fmt: skip
+def test_without_a_trace_the_final_state_is_written_and_the_series_is_named_missing(
+    saved_run, tmp_path
+):
     bare = tmp_path / "bare"
     shutil.copytree(saved_run, bare)
     (bare / "trace.npz").unlink()

@@ -371,9 +371,14 @@ def _command_plot(args, stdout, stderr) -> int:
 
     if args.depth < 0:
         raise _UsageError(f"--depth {args.depth}: must be >= 0")
-    with TerminalProgress(stderr, "dynnet plot").ticking("drawing the figures"):
+    if args.animate:  # the frames of rounds.gif, counted
+        bar = TerminalProgress(stderr, "dynnet plot: rounds.gif frame")
         written = plot_run(args.directory, args.out, node=args.node, depth=args.depth,
-                           animate=args.animate)  # fmt: skip
+                           animate=True, progress=bar)  # fmt: skip
+        bar.close()
+    else:
+        with TerminalProgress(stderr, "dynnet plot").ticking("drawing the figures"):
+            written = plot_run(args.directory, args.out, node=args.node, depth=args.depth)
     for path in written.values():
         print(path, file=stdout)
     return EXIT_OK

@@ -61,7 +61,9 @@ def site(tmp_path_factory) -> Path:
     shutil.copytree(DOCS, docs)
     (docs / UNLISTED).write_text("# A page no navigation file lists\n\nIt is found by pattern.\n")
     out = work / "site"
-    env = dict(os.environ, NO_MKDOCS_2_WARNING="1")
+    # the notebooks render unexecuted here: .ci/run's build executes them, tests/test_notebooks.py
+    # too, and a third execution would add a minute for nothing
+    env = dict(os.environ, NO_MKDOCS_2_WARNING="1", DYNNET_DOCS_EXECUTE="false")
     done = subprocess.run(
         [sys.executable, "-c", BUILD, str(ROOT / "mkdocs.yml"), str(docs), str(out)],
         cwd=ROOT, env=env, capture_output=True, text=True, timeout=600,

@@ -111,7 +111,7 @@ def default_node(data) -> int:
 
 
 def plot_run(directory, out=None, *, node: int | None = None, depth: int = 1,
-             animate: bool = False) -> dict[str, Path]:  # fmt: skip
+             animate: bool = False, progress=None) -> dict[str, Path]:  # fmt: skip
     """All the figures of a saved run: :data:`FIGURE_FILES`, the whole network projected onto
     the x-z plane (``network.png``), the neighbourhood of ``node`` to ``depth`` laid out by
     networkx's Kamada-Kawai with the nodes' ids (``neighbourhood.png``), and with
@@ -125,6 +125,8 @@ def plot_run(directory, out=None, *, node: int | None = None, depth: int = 1,
         Where to write (default ``directory``).
     node : int, optional
         Default :func:`default_node`.
+    progress : callable, optional
+        Given to :func:`~dynnet.drawing.rounds.animate_rounds` (one call per frame).
 
     Returns
     -------
@@ -146,5 +148,7 @@ def plot_run(directory, out=None, *, node: int | None = None, depth: int = 1,
     figure.subplots_adjust(left=0.03, right=0.75)
     written["neighbourhood.png"] = _save(figure, out / "neighbourhood.png")
     if animate:
-        written["rounds.gif"] = animate_rounds(res, Path(directory), out / "rounds.gif").path
+        written["rounds.gif"] = animate_rounds(
+            res, Path(directory), out / "rounds.gif", progress=progress
+        ).path
     return written

@@ -102,7 +102,7 @@ def _moving_box(rest: np.ndarray, positions: np.ndarray, share: float = 0.25):
 
 
 def animate_rounds(data, trace, path, *, fps: float = 8.0, size=(9.0, 4.2), dpi: int = 72,
-                   figure=None, zoom: bool = True) -> Animation:  # fmt: skip
+                   figure=None, zoom: bool = True, progress=None) -> Animation:  # fmt: skip
     """Animate the rounds of a trace: the section through the contact at each recorded round
     (before dashed, that round solid) beside the max penetration depth and max force of the
     traced nodes per round, with the current round marked. One frame per record of the trace.
@@ -122,6 +122,8 @@ def animate_rounds(data, trace, path, *, fps: float = 8.0, size=(9.0, 4.2), dpi:
     zoom : bool
         Show only the region of the section where nodes move (more than 25 % of the largest
         displacement), not the whole objects.
+    progress : callable, optional
+        Called as ``progress(frames done, frames)`` after each frame (:mod:`dynnet.progress`).
 
     Returns
     -------
@@ -178,6 +180,8 @@ def animate_rounds(data, trace, path, *, fps: float = 8.0, size=(9.0, 4.2), dpi:
                 figure.suptitle(f"round {t}: {inside} penetrating, max depth "
                                 f"{arrays['depth'][r].max():.3g}")  # fmt: skip
                 writer.grab_frame()
+                if progress is not None:
+                    progress(r + 1, len(rounds))
 
     write_atomically(path, write)
     return Animation(path=path, frames=len(rounds), figure=figure, section=section,

@@ -17,7 +17,7 @@ Examples
 ...                     trace=dynnet.Trace())
 >>> inline = show(result)
 >>> html = inline._repr_html_()
->>> html.startswith("<iframe") and "srcdoc=" in html and "https://" not in html
+>>> "<iframe" in html and "srcdoc=" in html and "https://" not in html
 True
 """
 
@@ -35,6 +35,8 @@ __all__ = ["InlineViewer", "NotebookProgress", "show"]
 
 #: the iframe's height in CSS pixels: the viewer's 640-pixel canvas, its title and margins
 IFRAME_HEIGHT = 760
+#: its width: the 860-pixel canvas, the 330-pixel side panel, the gaps and margins
+IFRAME_WIDTH = 1240
 
 
 class InlineViewer:
@@ -45,10 +47,12 @@ class InlineViewer:
         self.height = int(height)
 
     def _repr_html_(self) -> str:
+        # the page is as wide as its canvas and side panel: a narrower cell scrolls sideways
         return (
+            '<div style="overflow-x: auto; max-width: 100%">'
             f'<iframe class="dynnet-viewer" srcdoc="{html.escape(self.html, quote=True)}" '
-            f'style="width: 100%; height: {self.height}px; border: 0" '
-            'sandbox="allow-scripts" title="dynnet viewer"></iframe>'
+            f'style="width: {IFRAME_WIDTH}px; max-width: none; height: {self.height}px; '
+            'border: 0" sandbox="allow-scripts" title="dynnet viewer"></iframe></div>'
         )
 
     def __repr__(self) -> str:

@@ -61,11 +61,13 @@ def executed(request, tmp_path_factory):
         nbclient.NotebookClient(notebook, timeout=CELL_TIMEOUT, kernel_name="python3",
                                 resources={"metadata": {"path": str(work)}}).execute()  # fmt: skip
         done[path.stem] = (notebook, time.perf_counter() - start)
-    reporter = request.config.pluginmanager.get_plugin("terminalreporter")
-    if reporter is not None:
+    plugins = request.config.pluginmanager
+    reporter, capture = plugins.get_plugin("terminalreporter"), plugins.get_plugin("capturemanager")
+    if reporter is not None and capture is not None:
         times = ", ".join(f"{name} {seconds:.1f} s" for name, (_, seconds) in done.items())
         total = sum(seconds for _, seconds in done.values())
-        reporter.write_line(f"\nnotebooks executed in {total:.1f} s: {times}")
+        with capture.global_and_fixture_disabled():  # on the terminal, past pytest's capture
+            reporter.write_line(f"\nnotebooks executed in {total:.1f} s: {times}")
     return done
 
 

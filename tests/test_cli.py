@@ -66,8 +66,10 @@ def finished(tmp_path_factory):
     folder = tmp_path_factory.mktemp("run")
     (folder / "boxes.toml").write_text(SCENARIO)
     stderr = Terminal()
-    code, out, err = call("run", str(folder / "boxes.toml"), "--out", str(folder / "out"),
-                          "--max-rounds", "2", stderr=stderr)  # fmt: skip
+    with pytest.MonkeyPatch.context() as env:
+        env.delenv("CI", raising=False)  # a terminal outside CI: progress shown (dynnet.progress)
+        code, out, err = call("run", str(folder / "boxes.toml"), "--out", str(folder / "out"),
+                              "--max-rounds", "2", stderr=stderr)  # fmt: skip
     return code, out, err, folder / "out"
 
 

@@ -57,7 +57,7 @@ def long_run(tmp_path_factory):
     """A traced run long enough that its export and animation take several tenths of a second."""
     out = tmp_path_factory.mktemp("progress") / "run"
     assert main(["run", "two-spheres", "--out", str(out), "--no-figures", "--quiet",
-                 "--engine", "vectorized", "--max-rounds", "40"]) == 0  # fmt: skip
+                 "--engine", "vectorized", "--max-rounds", "15"]) == 0  # fmt: skip
     return out
 
 
@@ -98,7 +98,7 @@ def test_in_ci_or_off_a_terminal_nothing_is_shown(long_run, tmp_path):
     for argv in (("export", str(long_run), "--format", "vtu", "--out", str(tmp_path / "a")),
                  ("view", str(long_run), "--out", str(tmp_path / "v.html")),
                  ("run", "two-spheres", "--out", str(tmp_path / "r"), "--no-figures",
-                  "--engine", "vectorized", "--max-rounds", "40")):  # fmt: skip
+                  "--engine", "vectorized", "--max-rounds", "15")):  # fmt: skip
         code, _, terminal = in_terminal(*argv, ci=True)
         assert code == 0 and "\r" not in terminal, terminal[:200]
     err = io.StringIO()

@@ -102,6 +102,9 @@ def test_every_notebook_runs_without_an_error_in_a_real_kernel(executed):
         errors = [o for c in notebook.cells for o in c.get("outputs", [])
                   if o.get("output_type") == "error"]  # fmt: skip
         assert not errors, f"{name}: {errors[0]['ename']}: {errors[0]['evalue']}"
+        warned = [o["text"] for c in notebook.cells for o in c.get("outputs", [])
+                  if o.get("name") == "stderr"]  # fmt: skip
+        assert not warned, f"{name} shows the reader a warning: {warned[0][:300]}"
         assert all(c.get("execution_count") for c in notebook.cells if c.cell_type == "code")
     # each has its figures and says what its text claims
     section, experiment, testing = (executed[n][0] for n in ("paper-section-by-section",

@@ -372,6 +372,7 @@ def _command_plot(args, stdout, stderr) -> int:
     if args.depth < 0:
         raise _UsageError(f"--depth {args.depth}: must be >= 0")
     if args.animate:  # the frames of rounds.gif, counted
+        _require_trace(Path(args.directory))
         bar = TerminalProgress(stderr, "dynnet plot: rounds.gif frame")
         written = plot_run(args.directory, args.out, node=args.node, depth=args.depth,
                            animate=True, progress=bar)  # fmt: skip
@@ -382,6 +383,17 @@ def _command_plot(args, stdout, stderr) -> int:
     for path in written.values():
         print(path, file=stdout)
     return EXIT_OK
+
+
+def _require_trace(directory: Path) -> None:
+    """The missing-trace error of :meth:`dynnet.trace.Trace.load` before anything is drawn or
+    written (a time series needs the trace; nothing is left half-done)."""
+    from dynnet.results import TRACE_FILE
+
+    if not (directory / TRACE_FILE).is_file():
+        from dynnet.trace import Trace
+
+        Trace.load(directory / TRACE_FILE)  # raises its one-line InputError
 
 
 def _command_view(args, stdout, stderr) -> int:

@@ -158,9 +158,13 @@ def test_without_a_trace_the_final_state_is_written_and_the_series_is_named_miss
     assert sorted(p.name for p in (bare / "vtk").iterdir()) == ["ball.vtu", "box.vtu"]
     assert err.count("\n") == 1 and err.startswith("dynnet: note: ")
     assert "has no trace.npz: the final state only, no rounds.pvd time series" in err
-    # the time series that needs the trace asks for it, on one line
+    # the time series that need the trace ask for it, on one line, before writing anything
     code, _, err = call("export", str(bare), "--format", "csv")
     assert code == 2 and err.count("\n") == 1 and "no such trace file" in err
+    figures = tmp_path / "figures"
+    code, _, err = call("plot", str(bare), "--animate", "--out", str(figures))
+    assert code == 2 and err.count("\n") == 1 and "no such trace file" in err
+    assert not figures.exists()
 
 
 def test_a_trace_of_some_nodes_gives_no_series_and_says_why(small_scenario, tmp_path):

@@ -373,6 +373,9 @@ def _command_plot(args, stdout) -> int:
     from dynnet.study import is_study_directory, plot_study
 
     if is_study_directory(args.directory):  # a study's: its outcomes against its parameters
+        if args.node is not None or args.animate:
+            raise _UsageError(f"{args.directory}: a study directory; --node and --animate are "
+                              "for a run's (plot one of its cases/*/)")  # fmt: skip
         written = plot_study(args.directory, args.out)
     else:
         written = plot_run(args.directory, args.out, node=args.node, depth=args.depth,

@@ -342,6 +342,9 @@ def test_dynnet_plot_of_a_study_draws_each_outcome_against_each_parameter(tiny_r
     assert out.getvalue().strip() == str(figure)
     # 2 parameters (columns) x 4 outcomes (rows: 2 objects' displacement, rounds, solve s)
     assert _png_size(figure) == (int((4.2 * 2 + 1.0) * 100), int((2.6 * 4 + 0.8) * 100))
+    err = io.StringIO()
+    assert main(["plot", str(run.directory), "--animate"], stdout=out, stderr=err) == 2
+    assert "a study directory; --node and --animate are for a run's" in err.getvalue()
 
 
 # --- the same bytes everywhere --------------------------------------------------------------------

@@ -54,6 +54,10 @@ OPTIONS: dict[str, tuple] = {
     # converging default 0.1: no edge-triangle crossing on any scene measured, issue 10;
     # benchmarks/bench_contact_features.py)
     "margin": float,
+    # force contact, vectorised engine: the networks the rounds use, the fine one included; > 1
+    # adds coarse networks (aggregates of nodes) whose correction follows every transition
+    # (dynnet/engines/multilevel.py, docs/converging.md)
+    "levels": int,
 }
 
 MODES: dict[str, dict] = {
@@ -70,6 +74,7 @@ MODES: dict[str, dict] = {
         "step": "schedule",
         "momentum": 0.0,
         "margin": 0.0,
+        "levels": 1,
     },
     "converging": {
         "correspondence": "surface",
@@ -84,6 +89,7 @@ MODES: dict[str, dict] = {
         "step": "auto",
         "momentum": 0.7,
         "margin": 0.1,
+        "levels": 1,
     },
 }
 
@@ -93,6 +99,10 @@ def _check(name: str, value) -> object:
     kinds = allowed if isinstance(allowed, tuple) else (allowed,)
     if value in [k for k in kinds if isinstance(k, str)]:
         return value
+    if int in kinds:
+        if isinstance(value, int) and not isinstance(value, bool) and value >= 1:
+            return value
+        raise InputError(f"options.{name} = {value!r}: must be a whole number >= 1")
     if float in kinds and isinstance(value, (int, float)) and not isinstance(value, bool):
         if value >= 0 and value == value and value != float("inf"):
             return float(value)
@@ -134,5 +144,10 @@ def resolve(mode: str, options: Mapping | None = None) -> dict:
         raise InputError(
             "options.margin > 0 needs options.contact = 'force': the margin is a target gap for "
             "the contact forces"
+        )
+    if resolved["levels"] > 1 and resolved["contact"] != "force":
+        raise InputError(
+            "options.levels > 1 needs options.contact = 'force': the coarse networks hold the "
+            "contact forces as springs"
         )
     return resolved

@@ -474,7 +474,15 @@ class Scheduler:
         )  # fmt: skip
         weights = internal_weights(network, opts["internal_weights"])
         self._weights = weights
-        self.engine = engines[engine](network, self.model, weights)
+        if opts["levels"] > 1:
+            require(engine == "vectorized", "engine", engine,
+                    "options.levels > 1 (the multilevel rounds) runs on the vectorised engine "
+                    "only: use engine='vectorized'")  # fmt: skip
+            from dynnet.engines.multilevel import MultilevelEngine
+
+            self.engine = MultilevelEngine(network, self.model, weights, levels=opts["levels"])
+        else:
+            self.engine = engines[engine](network, self.model, weights)
         self._spectrum = None
         self.momentum = self._momentum(weights)
         self.step_rule = self._step_rule(alpha, gamma, beta, weights)

@@ -1,0 +1,171 @@
+"""The multilevel rounds: coarse networks whose rounds correct the fine network's (the converging
+mode's option ``levels``; not in the paper, docs/converging.md).
+
+A round of the vectorised engine moves every mobile node by one transition (section 2.9, with
+momentum): a Jacobi step, which damps smooth displacements by a fraction of a percent a round on
+a fine mesh. The multilevel round adds, after that transition and before detection, the
+correction of the coarse networks of :mod:`dynnet.multilevel`:
+
+* the residual of every mobile node at ``chi1(t')``, in force units: the external input, the
+  internal signals and the contact forces it carries (``r = s_in - A d + G^T lambda``, ``A`` the
+  internal edges' stiffness ``sum over objects of L_w kron K``, ``G`` the contacts' gap Jacobian);
+* summed into the aggregates of the first coarse level (``P^T r``, ``P = P_scalar kron I_3``);
+* the coarse networks solve ``H_c e = P^T r`` by one V-cycle, where ``H_c = P^T (A + G^T W G) P``
+  also holds every pressed contact (``lambda > 0``) as a spring of the stiffness its own force
+  update uses, ``W = 1 / (alpha D)`` (:func:`dynnet.formulas.contact_force_update`): the coarse
+  networks see the contacts, so a displacement of the interface moves both bodies together;
+* every mobile node moves by its share ``P e``.
+
+The contact forces, detection and correction are then those of every round (the coarse levels
+only change where the nodes are when the detector looks), so a fixed point is the same
+equilibrium and the same certificate judges it. The coarse networks are rebuilt when the set of
+pressed contacts has changed by more than :data:`REBUILD_FRACTION` since they were built (their
+prolongations, from the internal edges alone, never change).
+
+Vectorised only: the object engine is the per-node reference of the single-level rounds.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse as sp
+
+from dynnet.contact.force import compliance, contact_nodes, forces_on_nodes
+from dynnet.engines.vectorized import VectorizedEngine
+from dynnet.multilevel import Hierarchy
+from dynnet.network import DynamicNetwork
+from dynnet.stability import mobile_laplacian
+
+#: rebuild the coarse networks when this share of the pressed contacts changed since the last build
+REBUILD_FRACTION = 0.05
+
+
+def stiffness_operator(network: DynamicNetwork, laplacian: sp.spmatrix) -> sp.csr_matrix:
+    """``A = sum over objects of L_w kron K`` on the mobile nodes, ``(3m, 3m)``: the internal
+    force on the mobile nodes is ``-A d`` (section 2.11's signals summed; ``d`` flattened)."""
+    obj = network.object_index[network.status == 1]
+    blocks = []
+    for o, material in enumerate(network.materials):
+        mask = sp.diags((obj == o).astype(float))
+        blocks.append(sp.kron(mask @ laplacian @ mask, material.K))
+    return sp.csr_matrix(sum(blocks)) if blocks else sp.csr_matrix((0, 0))
+
+
+def gap_jacobian(correspondences, rows: np.ndarray, slot: np.ndarray, size: int) -> sp.csr_matrix:
+    """``G``, ``(len(rows), size)``: the change of each contact's gap per displacement of the
+    mobile nodes (``slot[node]`` its column block, -1 for a fixed node)."""
+    nodes, coefficients = contact_nodes(correspondences)
+    nodes, coefficients = nodes[rows], coefficients[rows]
+    normals = np.asarray(correspondences.normals)[rows]
+    column = slot[nodes]
+    keep = column >= 0
+    row = np.repeat(np.arange(len(rows))[:, None], 4, axis=1)[keep]
+    values = (coefficients[:, :, None] * normals[:, None, :])[keep]
+    columns = 3 * column[keep][:, None] + np.arange(3)
+    return sp.csr_matrix((values.ravel(), (np.repeat(row, 3), columns.ravel())),
+                         shape=(len(rows), size))  # fmt: skip
+
+
+class MultilevelEngine(VectorizedEngine):
+    """The vectorised engine with the coarse networks' correction after every transition.
+
+    Parameters
+    ----------
+    network, model, internal_weights
+        As :class:`~dynnet.engines.vectorized.VectorizedEngine`.
+    levels : int
+        The most networks used, the fine one included (2: one coarse level). Fewer when the
+        coarsening stops first (:class:`dynnet.multilevel.Hierarchy`); ``levels = 1`` is the
+        vectorised engine's round.
+
+    Attributes
+    ----------
+    sizes : list of int
+        Nodes of every network, fine (its mobile nodes) first.
+    rebuilds : int
+        How often the coarse networks were rebuilt for a new set of pressed contacts.
+    """
+
+    name = "vectorized"
+
+    def __init__(
+        self,
+        network: DynamicNetwork,
+        model=None,
+        internal_weights: np.ndarray | None = None,
+        levels: int = 4,
+    ):
+        super().__init__(network, model, internal_weights)
+        weights = network.internal_weights() if internal_weights is None else internal_weights
+        laplacian = mobile_laplacian(network, weights).tocsr()
+        scalar = Hierarchy.build(laplacian, levels)
+        self.sizes = scalar.sizes
+        self.mobile = np.flatnonzero(network.status == 1)
+        self._slot = np.full(network.n_nodes, -1, dtype=np.int64)
+        self._slot[self.mobile] = np.arange(len(self.mobile))
+        self._A = stiffness_operator(network, laplacian)
+        three = sp.identity(3, format="csr")
+        self._prolongations = [sp.kron(level.P, three).tocsr()
+                               for level in scalar.levels if level.P is not None]  # fmt: skip
+        first = self._prolongations[0] if self._prolongations else None
+        self._coarse_A = None if first is None else (first.T @ self._A @ first).tocsr()
+        self._pressed: np.ndarray | None = None
+        self._coarse: Hierarchy | None = None
+        self.rebuilds = 0
+
+    def reset(self) -> None:
+        super().reset()
+        self._pressed, self._coarse = None, None
+
+    def _coarse_networks(self, alpha: float) -> Hierarchy:
+        """The coarse hierarchy holding the pressed contacts as springs (rebuilt when they have
+        changed by more than :data:`REBUILD_FRACTION`)."""
+        corr = self.correspondences
+        forces = np.asarray(self.contact_forces)
+        pressed = corr.vertices[forces > 0] if len(corr) else np.zeros(0, np.int64)
+        if self._pressed is not None:
+            changed = len(np.setxor1d(pressed, self._pressed, assume_unique=True))
+            if changed <= REBUILD_FRACTION * max(len(pressed), len(self._pressed)):
+                return self._coarse
+        first = self._prolongations[0]
+        H = self._coarse_A
+        rows = np.flatnonzero(forces > 0) if len(corr) else np.zeros(0, np.int64)
+        if len(rows):
+            D = compliance(self.network, corr)[rows]
+            GP = (gap_jacobian(corr, rows, self._slot, self._A.shape[0]) @ first).tocsr()
+            H = (H + GP.T @ sp.diags(1.0 / (alpha * D)) @ GP).tocsr()
+        self._coarse = Hierarchy.galerkin(H, self._prolongations[1:])
+        self._pressed = pressed
+        self.rebuilds += 1
+        return self._coarse
+
+    def residual(self, chi1: np.ndarray) -> np.ndarray:
+        """``s_in - A d + G^T lambda`` of every mobile node at ``chi1``, flattened ``(3m,)``
+        (the contact forces and correspondences committed)."""
+        mobile = self.mobile
+        d = (chi1[mobile] - self._P[mobile]).ravel()
+        r = self._external_input[mobile].ravel() - self._A @ d
+        if len(self.correspondences):
+            on = forces_on_nodes(self.network.n_nodes, self.correspondences, self.contact_forces)
+            r = r + on[mobile].ravel()
+        return r
+
+    def coarse_correction(self, chi1: np.ndarray, alpha: float) -> np.ndarray:
+        """``P B_c P^T r``: what the coarse networks add to every mobile node at ``chi1``,
+        ``(m, 3)`` (zero without a coarse level)."""
+        if not self._prolongations:
+            return np.zeros((len(self.mobile), 3))
+        first = self._prolongations[0]
+        coarse = self._coarse_networks(alpha)
+        return (first @ coarse.vcycle(first.T @ self.residual(chi1))).reshape(-1, 3)
+
+    def transition(
+        self, total_force: np.ndarray, alpha: float, mu: float | None = None
+    ) -> np.ndarray:
+        """The vectorised engine's transition (section 2.9, with momentum), then the coarse
+        networks' correction, ``(n, 3)`` staged."""
+        staged = super().transition(total_force, alpha, mu)
+        if self._prolongations:
+            staged = np.array(staged, dtype=float)
+            staged[self.mobile] += self.coarse_correction(staged, alpha)
+        return staged

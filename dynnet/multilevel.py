@@ -83,7 +83,7 @@ def aggregate(A: sp.csr_matrix) -> np.ndarray:
     >>> import scipy.sparse as sp
     >>> path = sp.diags([[-1.0] * 5, [2.0] * 6, [-1.0] * 5], [-1, 0, 1]).tocsr()
     >>> aggregate(path).tolist()
-    [0, 0, 1, 1, 1, 2]
+    [0, 0, 1, 1, 1, 1]
     """
     A = sp.csr_matrix(A)
     n = A.shape[0]

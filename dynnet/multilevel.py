@@ -131,8 +131,9 @@ class Hierarchy:
     coarsest: tuple | None = field(default=None, repr=False)
 
     @classmethod
-    def build(cls, L: sp.spmatrix, levels: int) -> Hierarchy:
-        """Coarsen ``L`` (symmetric, nonnegative diagonal) into at most ``levels`` networks."""
+    def build(cls, L: sp.spmatrix, levels: int, coarsest: int = COARSEST_NODES) -> Hierarchy:
+        """Coarsen ``L`` (symmetric, nonnegative diagonal) into at most ``levels`` networks,
+        stopping at one of at most ``coarsest`` nodes."""
         A = sp.csr_matrix(L, dtype=float)
         built: list[Level] = []
         while True:
@@ -141,7 +142,7 @@ class Hierarchy:
             rho = _rho_jacobi(A, inverse)
             level = Level(A, (4.0 / 3.0) / rho * inverse)
             built.append(level)
-            if len(built) >= levels or A.shape[0] <= COARSEST_NODES:
+            if len(built) >= levels or A.shape[0] <= coarsest:
                 break
             connections = strong(A, STRENGTH if not built[:-1] else 0.0)
             owner = aggregate(connections)

@@ -478,9 +478,11 @@ class Scheduler:
             require(engine == "vectorized", "engine", engine,
                     "options.levels > 1 (the multilevel rounds) runs on the vectorised engine "
                     "only: use engine='vectorized'")  # fmt: skip
-            from dynnet.engines.multilevel import MultilevelEngine
+            from dynnet.engines.multilevel import MOMENTUM, MultilevelEngine
 
             self.engine = MultilevelEngine(network, self.model, weights, levels=opts["levels"])
+            if self.engine.coarse and "momentum" not in (options or {}):
+                self.options["momentum"] = MOMENTUM
         else:
             self.engine = engines[engine](network, self.model, weights)
         self._spectrum = None

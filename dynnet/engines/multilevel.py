@@ -29,13 +29,20 @@ from __future__ import annotations
 
 import numpy as np
 import scipy.sparse as sp
+from scipy.sparse.csgraph import connected_components
 
 from dynnet.contact.force import compliance, contact_nodes, forces_on_nodes
 from dynnet.engines.vectorized import VectorizedEngine
-from dynnet.multilevel import Hierarchy
+from dynnet.errors import InputError
+from dynnet.multilevel import COARSEST_NODES, Hierarchy
 from dynnet.network import DynamicNetwork
 from dynnet.stability import mobile_laplacian
 
+#: the momentum of the multilevel rounds unless options.momentum is given (when there is a coarse
+#: level): the coarse networks already move the smooth modes, and the single level's 0.7 made
+#: them overshoot (a box on its corner into a sphere cycled for 200 rounds; with 0.3 it converged
+#: in 21, the single level in 44; the paper's scene at f = 2: 58 rounds with 0.3, 82 with 0.7)
+MOMENTUM = 0.3
 #: rebuild the coarse networks when this share of the pressed contacts changed since the last build
 REBUILD_FRACTION = 0.05
 
@@ -66,6 +73,23 @@ def gap_jacobian(correspondences, rows: np.ndarray, slot: np.ndarray, size: int)
                          shape=(len(rows), size))  # fmt: skip
 
 
+def _refuse_loose(network: DynamicNetwork, laplacian: sp.csr_matrix, mobile: np.ndarray) -> None:
+    """Refuse a body that no fixed node holds: its coarse networks are singular (its rigid
+    motion is free), and the multilevel rounds stalled on one (three-objects' ball)."""
+    count, label = connected_components(laplacian, directed=False)
+    held = np.zeros(count)
+    np.add.at(held, label, np.asarray(laplacian.sum(axis=1)).ravel())  # the weight to fixed nodes
+    loose = np.flatnonzero(held[label] <= 1e-12 * max(1.0, abs(laplacian).max()))
+    if len(loose):
+        node = int(mobile[loose[0]])
+        name = network.names[network.object_index[node]]
+        raise InputError(
+            f"options.levels > 1: object {name!r} has {len(loose)} mobile node(s) (e.g. node "
+            f"{node}) that no internal edge path ties to a fixed node; the multilevel rounds "
+            "need every body held (fixed = ...), or use options.levels = 1"
+        )
+
+
 class MultilevelEngine(VectorizedEngine):
     """The vectorised engine with the coarse networks' correction after every transition.
 
@@ -77,9 +101,14 @@ class MultilevelEngine(VectorizedEngine):
         The most networks used, the fine one included (2: one coarse level). Fewer when the
         coarsening stops first (:class:`dynnet.multilevel.Hierarchy`); ``levels = 1`` is the
         vectorised engine's round.
+    coarsest : int
+        The coarsening stops at a network of at most this many nodes.
 
     Attributes
     ----------
+    coarse : bool
+        Whether there is a coarse network (a fine network at most ``coarsest`` nodes has none:
+        the rounds are then the vectorised engine's).
     sizes : list of int
         Nodes of every network, fine (its mobile nodes) first.
     rebuilds : int
@@ -94,13 +123,15 @@ class MultilevelEngine(VectorizedEngine):
         model=None,
         internal_weights: np.ndarray | None = None,
         levels: int = 4,
+        coarsest: int = COARSEST_NODES,
     ):
         super().__init__(network, model, internal_weights)
         weights = network.internal_weights() if internal_weights is None else internal_weights
         laplacian = mobile_laplacian(network, weights).tocsr()
-        scalar = Hierarchy.build(laplacian, levels)
-        self.sizes = scalar.sizes
         self.mobile = np.flatnonzero(network.status == 1)
+        _refuse_loose(network, laplacian, self.mobile)
+        scalar = Hierarchy.build(laplacian, levels, coarsest)
+        self.sizes = scalar.sizes
         self._slot = np.full(network.n_nodes, -1, dtype=np.int64)
         self._slot[self.mobile] = np.arange(len(self.mobile))
         self._A = stiffness_operator(network, laplacian)
@@ -109,6 +140,7 @@ class MultilevelEngine(VectorizedEngine):
                                for level in scalar.levels if level.P is not None]  # fmt: skip
         first = self._prolongations[0] if self._prolongations else None
         self._coarse_A = None if first is None else (first.T @ self._A @ first).tocsr()
+        self.coarse = first is not None
         self._pressed: np.ndarray | None = None
         self._coarse: Hierarchy | None = None
         self.rebuilds = 0

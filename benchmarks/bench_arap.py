@@ -19,8 +19,13 @@ The baseline (paper-findings: "a baseline that moved penetrating vertices halfwa
    it is now; vertices pulled inside by ARAP are added): released constraints would let the
    surface spring back.
 
-Side by side, in the same process and scene: ``dynnet.run`` with the default converging mode on
-the vectorised engine (and with ``options={"margin": 0.05}`` when that option exists). Per row:
+Side by side, in the same process and scene: ``dynnet.run`` in the converging mode as the
+vectorised rounds (also with ``options={"margin": 0.05}``), the multilevel rounds
+(``options={"levels": 4}``), the direct solver (``engine="direct"``) and ``engine="auto"`` (the
+command's default, which picks one and says which). Per row, the ratio of its wall time to the
+fastest ARAP row that leaves no vertex inside, and for dynnet the status and the certificate's
+verdict. Prints the machine and the library versions; BLAS runs single-threaded (as
+``dynnet run`` does) unless ``--threads``. Per row:
 wall time (median of ``--repeat``; ARAP's detection, precomputation and solve all included; dynnet's
 eigen-solves, detection and rounds included, the network built beforehand), the max penetration
 afterwards (the deepest surface vertex inside the other object, measured the same way for every
@@ -31,17 +36,24 @@ and the intersection volume (manifold3d), also in units of L and L^3 (L = the me
 
 from __future__ import annotations
 
-import argparse
 import os
-import platform
-import statistics
 import sys
-import time
-from pathlib import Path
+
+if "--threads" not in sys.argv:
+    for _name in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+        os.environ.setdefault(_name, "1")
+
+import argparse  # noqa: E402
+import platform  # noqa: E402
+import statistics  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 import numpy as np  # noqa: E402
+
+LIBRARIES = ("numpy", "scipy", "cholespy", "libigl", "trimesh")
 
 
 def scene(rigid: bool):
@@ -156,7 +168,7 @@ def state(assembly, positions: np.ndarray) -> dict:
     }  # fmt: skip
 
 
-def dynnet_solver(rigid: bool, options: dict | None):
+def dynnet_solver(rigid: bool, options: dict | None, engine: str = "vectorized"):
     import dynnet
     from dynnet import DynamicNetwork
     from dynnet.meshes import paper_scene
@@ -167,7 +179,7 @@ def dynnet_solver(rigid: bool, options: dict | None):
         holder["net"] = DynamicNetwork.from_meshes(paper_scene(rigid_sphere=rigid))
 
     def solve():
-        result = dynnet.run(holder["net"], engine="vectorized", options=options)
+        result = dynnet.run(holder["net"], engine=engine, options=options)
         holder["result"] = result
         return result.network.positions()
 
@@ -182,15 +194,17 @@ def main(argv=None) -> None:
     parser.add_argument("--meshes", nargs="+", default=["surface", "tets"],
                         choices=("surface", "tets"))  # fmt: skip
     parser.add_argument("--rigid", action="store_true", help="the rigid-sphere scene (Figure 7)")
+    parser.add_argument("--threads", action="store_true", help="leave BLAS threading alone")
     args = parser.parse_args(argv)
     from importlib.metadata import version
 
     from dynnet.modes import OPTIONS
     from dynnet.testing.checks import surface_crossings
 
-    print(f"python {platform.python_version()}, libigl {version('libigl')}, "
-          f"{os.cpu_count()} cpus, load {' '.join(f'{x:.1f}' for x in os.getloadavg())}",
-          flush=True)  # fmt: skip
+    libraries = ", ".join(f"{name} {version(name)}" for name in LIBRARIES)
+    print(f"{platform.node()} {platform.machine()}, {os.cpu_count()} cpus, load "
+          f"{' '.join(f'{x:.1f}' for x in os.getloadavg())}; python "
+          f"{platform.python_version()}, {libraries}", flush=True)  # fmt: skip
     assembly = scene(args.rigid)
     from dynnet import DynamicNetwork
 
@@ -222,31 +236,45 @@ def main(argv=None) -> None:
                     f"ARAP ({mesh}), up to {passes} pass(es), gap {gap:g}", lambda: None, baseline
                 )
                 rows[-1] = rows[-1][:-1] + (f"{baseline.used} ARAP solve(s)",)
-    variants = [("dynnet converging (default)", None)]
+    variants = [("dynnet rounds (converging, vectorized)", None, "vectorized")]
     if "margin" in OPTIONS:
-        variants.append(("dynnet converging, margin 0.05 L", {"margin": 0.05}))
-    for label, options in variants:
-        prepare, solve, holder = dynnet_solver(args.rigid, options)
+        variants.append(("dynnet rounds, margin 0.05 L", {"margin": 0.05}, "vectorized"))
+    if "levels" in OPTIONS:
+        variants.append(("dynnet multilevel rounds (levels 4)", {"levels": 4}, "vectorized"))
+    variants += [("dynnet direct", None, "direct"), ("dynnet auto (the command's default)", None,
+                                                     "auto")]  # fmt: skip
+    for label, options, engine in variants:
+        prepare, solve, holder = dynnet_solver(args.rigid, options, engine)
         measure(label, prepare, solve)
         r = holder["result"]
-        rows[-1] = rows[-1][:-1] + (f"{r.status}, {r.rounds} rounds",)
+        verdict = "passed" if r.certificate is not None and r.certificate.passed else "FAILED"
+        ran = r.settings.get("engine_choice", {}).get("engine", r.engine)
+        unit = "rounds" if ran != "direct" else "outer iterations"
+        rows[-1] = rows[-1][:-1] + (f"{r.status} ({ran}), {r.rounds} {unit}; certificate "
+                                    f"{verdict}",)  # fmt: skip
 
     scene_name = "paper-rigid-sphere" if args.rigid else "paper"
     print(
         f"\nscene {scene_name}: before: deepest vertex {before[0]:.3f} inside, {before[1]} "
         f"vertices inside; L = {length:.3f}; wall = median of {args.repeat} (min)\n"
     )
+    clean = [row for row in rows if row[0].startswith("ARAP") and row[4] == 0]
+    reference = min(clean, key=lambda row: row[1]) if clean else None
+    if reference is not None:
+        print(f"ratio: wall / the fastest ARAP row leaving no vertex inside ({reference[0]}, "
+              f"{reference[1]:.3f} s)\n")  # fmt: skip
     print(
-        "| solver | wall s (min) | max penetration | / L | vertices inside | edge-triangle "
-        "crossings | intersection volume | / L^3 | note |"
+        "| solver | wall s (min) | / ARAP | max penetration | / L | vertices inside | "
+        "edge-triangle crossings | intersection volume | / L^3 | note |"
     )
-    print("|---|---:|---:|---:|---:|---:|---:|---:|---|")
+    print("|---|---:|---:|---:|---:|---:|---:|---:|---:|---|")
     for label, wall, best, deepest, count, crossings, volume, note in rows:
         vol = "n/a" if volume is None else f"{volume:.4g}"
         vol_l = "n/a" if volume is None else f"{volume / length**3:.3g}"
+        ratio = "-" if reference is None else f"{wall / reference[1]:.2f}"
         print(
-            f"| {label} | {wall:.3f} ({best:.3f}) | {deepest:.4f} | {deepest / length:.2%} | "
-            f"{count} | {crossings} | {vol} | {vol_l} | {note} |"
+            f"| {label} | {wall:.3f} ({best:.3f}) | {ratio} | {deepest:.4f} | "
+            f"{deepest / length:.2%} | {count} | {crossings} | {vol} | {vol_l} | {note} |"
         )
 
 

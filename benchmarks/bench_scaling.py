@@ -42,6 +42,15 @@ eigen-solves) and the rounds, and the tracemalloc peak of 3 extra rounds (what o
 allocates), next to what a dense ``N1 x N2`` float64 array would take: the working set of a round
 grows as ``N + edges + contacts``, never as ``N1 N2``.
 
+``--solve METHOD ...`` measures solving instead of rounds (issue 11): every resolution and method
+in a fresh subprocess, the network built, then ``dynnet.run`` to the certified result (up to
+``--max-rounds``): ``rounds`` (the converging mode's vectorised rounds), ``multilevel``
+(``options={"levels": 4}``), ``direct`` (``engine="direct"``); ``--solve-up-to METHOD=F`` skips
+a method above resolution F. Per row: rounds (outer iterations for direct), status and
+certificate, the solve's wall time, the child's peak RSS, and per method the exponent ``p`` of
+``solve time ~ vertices^p`` (least squares over its resolutions; target p <= 1.15) and rounds at
+f = 4 over rounds at f = 1 (target <= 1.3).
+
 Ratios: for consecutive resolutions, the vertex ratio, the per-round time ratio and the exponent
 ``p`` of ``time ~ vertices^p``; "10x vertices costs 10^p x" is checked against the target of
 issue 3 (10x the vertices costs <= 15x the time per round, i.e. p <= 1.176), also directly between
@@ -235,6 +244,59 @@ def child(scale: float, interior: str, rounds: int, warmup: int = 0) -> dict:
 THREAD_VARIABLES = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
 
 
+SOLVERS = {
+    "rounds": ("vectorized", None),
+    "multilevel": ("vectorized", {"levels": 4}),
+    "direct": ("direct", None),
+}
+
+
+def solve_child(scale: float, method: str, max_rounds: int) -> dict:
+    """One resolution solved by one method (in its own process: the peak RSS is its own)."""
+    import dynnet
+    from dynnet import DynamicNetwork
+
+    started = time.perf_counter()
+    net = DynamicNetwork.from_meshes(scene(scale, "proportional"))
+    build = time.perf_counter() - started
+    engine, options = SOLVERS[method]
+    started = time.perf_counter()
+    result = dynnet.run(net, engine=engine, options=options, max_rounds=max_rounds)
+    return {
+        "scale": scale, "method": method, "nodes": net.n_nodes,
+        "surface": int(net.topology.surface.sum()), "build_s": build,
+        "solve_s": time.perf_counter() - started, "rounds": result.rounds,
+        "status": result.status, "certified": bool(result.certificate.passed),
+        "maxrss_mb": _maxrss_mb(),
+    }  # fmt: skip
+
+
+def solve_report(rows: list[dict]) -> str:
+    lines = [
+        "| f | surface vertices | nodes | method | status | certified | rounds | solve s | "
+        "build s | peak RSS MB |",
+        "|---:|---:|---:|---|---|---|---:|---:|---:|---:|",
+    ]
+    for r in rows:
+        lines.append(
+            f"| {r['scale']:g} | {r['surface']:,} | {r['nodes']:,} | {r['method']} | "
+            f"{r['status']} | {'yes' if r['certified'] else 'NO'} | {r['rounds']} | "
+            f"{r['solve_s']:.2f} | {r['build_s']:.1f} | {r['maxrss_mb']:.0f} |"
+        )
+    lines += ["", "| method | resolutions | p (solve s ~ vertices^p, fitted) | rounds at f = 4 / "
+              "f = 1 |", "|---|---|---:|---:|"]  # fmt: skip
+    for method in dict.fromkeys(r["method"] for r in rows):
+        mine = [r for r in rows if r["method"] == method]
+        x = [math.log(r["surface"]) for r in mine]
+        y = [math.log(r["solve_s"]) for r in mine]
+        p = statistics.linear_regression(x, y).slope if len(mine) > 1 else float("nan")
+        by_scale = {r["scale"]: r["rounds"] for r in mine}
+        ratio = by_scale[4.0] / by_scale[1.0] if {1.0, 4.0} <= by_scale.keys() else float("nan")
+        scales = ", ".join(f"{r['scale']:g}" for r in mine)
+        lines.append(f"| {method} | {scales} | {p:.2f} | {ratio:.2f} |")
+    return "\n".join(lines)
+
+
 def run_child(scale: float, interior: str, rounds: int, warmup: int = 0,
               threads: bool = False) -> dict:  # fmt: skip
     env = dict(os.environ)
@@ -394,6 +456,36 @@ def report(results: dict[float, list[dict]], args) -> str:
     return "\n".join(lines)
 
 
+def solve_main(args) -> None:
+    from importlib.metadata import version
+
+    libraries = ", ".join(f"{name} {version(name)}" for name in ("numpy", "scipy", "cholespy"))
+    print(f"{platform.node()} {platform.machine()}, {os.cpu_count()} cpus, load "
+          f"{' '.join(f'{x:.1f}' for x in os.getloadavg())}; python "
+          f"{platform.python_version()}, {libraries}; BLAS threads 1", flush=True)  # fmt: skip
+    limits = {k: float(v) for k, v in (item.split("=") for item in args.solve_up_to)}
+    env = dict(os.environ)
+    env.update({name: "1" for name in THREAD_VARIABLES})
+    env["PYTHONPATH"] = os.pathsep.join(filter(None, [str(ROOT), env.get("PYTHONPATH")]))
+    rows = []
+    for scale in args.scales:
+        for method in args.solve:
+            if scale > limits.get(method, math.inf):
+                continue
+            proc = subprocess.run(
+                [sys.executable, __file__, "--child", str(scale), "--child-method", method,
+                 "--max-rounds", str(args.max_rounds)],
+                capture_output=True, text=True, env=env, check=False,
+            )  # fmt: skip
+            if proc.returncode != 0:
+                raise SystemExit(f"f={scale} {method}: the child failed:\n{proc.stderr}")
+            rows.append(json.loads(proc.stdout.strip().splitlines()[-1]))
+            r = rows[-1]
+            print(f"  f={scale:g} {method}: {r['status']} {r['rounds']} in {r['solve_s']:.1f} s, "
+                  f"{r['maxrss_mb']:.0f} MB", file=sys.stderr, flush=True)  # fmt: skip
+    print(solve_report(rows))
+
+
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--scales", type=float, nargs="+", default=[1.0, 2.0, 4.0, 6.25])
@@ -411,11 +503,33 @@ def main(argv=None) -> None:
         action="store_true",
         help="leave BLAS threading alone (default: one thread per child)",
     )
+    parser.add_argument(
+        "--solve",
+        nargs="+",
+        choices=list(SOLVERS),
+        default=None,
+        help="solve to the certified result with these methods (issue 11)",
+    )
+    parser.add_argument(
+        "--solve-up-to",
+        nargs="+",
+        default=[],
+        metavar="METHOD=F",
+        help="skip METHOD above resolution F",
+    )
+    parser.add_argument("--max-rounds", type=int, default=1500)
     parser.add_argument("--child", type=float, help=argparse.SUPPRESS)
+    parser.add_argument("--child-method", default=None, help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     STAT[0] = args.statistic
+    if args.child is not None and args.child_method is not None:
+        print(json.dumps(solve_child(args.child, args.child_method, args.max_rounds)))
+        return
     if args.child is not None:
         print(json.dumps(child(args.child, args.interior, args.rounds, args.warmup)))
+        return
+    if args.solve:
+        solve_main(args)
         return
 
     blas = "default" if args.threads else "1 (OPENBLAS/OMP/MKL_NUM_THREADS=1)"

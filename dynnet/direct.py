@@ -862,6 +862,8 @@ def choose_engine(
     opts = resolve(mode, options)
     if opts["contact"] != "force":
         return EngineChoice(rounds, f"contact {opts['contact']!r} runs rounds")
+    if opts["levels"] > 1:
+        return EngineChoice("vectorized", f"levels {opts['levels']} are the rounds' (multilevel)")
     # the force contact's own default detector gives surface points (modes.resolve insists)
     if detector is not None and not isinstance(detector, SurfacePointDetector):
         return EngineChoice(rounds, "the detector gives no surface points")

@@ -178,3 +178,14 @@ def test_levels_are_refused_on_the_object_engine_and_without_contact_forces():
     for bad in (0, 2.5, True):
         with pytest.raises(InputError, match="options.levels"):
             dynnet.run(net, engine="vectorized", options={"levels": bad})
+
+
+def test_auto_runs_the_multilevel_rounds_when_levels_are_asked_for():
+    """``engine="auto"`` would pick the direct solver for the paper's scene; with ``levels`` it
+    runs the rounds those levels belong to, and says why."""
+    from dynnet.direct import choose_engine
+
+    net = load_scenario("paper").network()
+    assert choose_engine(net).engine == "direct"
+    choice = choose_engine(net, options={"levels": 3})
+    assert choice.engine == "vectorized" and "levels 3" in choice.reason

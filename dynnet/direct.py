@@ -577,7 +577,8 @@ def _detect(detector, network, positions, previous) -> Correspondences:
             f"the detector returned {type(found).__name__}; it must return Correspondences "
             "(wrap a plain function in dynnet.FunctionDetector)"
         )
-    found.validate(network.topology)
+    if not getattr(detector, "certified", False):  # dynnet's own: valid by construction
+        found.validate(network.topology)
     if not found.on_surface:
         raise InputError(
             f"the direct solver uses contact forces along surface normals, but {detector!r} "

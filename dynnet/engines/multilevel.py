@@ -19,7 +19,7 @@ correction of the coarse networks of :mod:`dynnet.multilevel`:
 The contact forces, detection and correction are then those of every round (the coarse levels
 only change where the nodes are when the detector looks), so a fixed point is the same
 equilibrium and the same certificate judges it. The coarse networks are rebuilt when the set of
-pressed contacts has changed by more than :data:`REBUILD_FRACTION` since they were built (their
+pressed contacts has changed since they were built (:data:`REBUILD_FRACTION`; their
 prolongations, from the internal edges alone, never change).
 
 Vectorised only: the object engine is the per-node reference of the single-level rounds.
@@ -43,8 +43,10 @@ from dynnet.stability import mobile_laplacian
 #: them overshoot (a box on its corner into a sphere cycled for 200 rounds; with 0.3 it converged
 #: in 21, the single level in 44; the paper's scene at f = 2: 58 rounds with 0.3, 82 with 0.7)
 MOMENTUM = 0.3
-#: rebuild the coarse networks when this share of the pressed contacts changed since the last build
-REBUILD_FRACTION = 0.05
+#: rebuild the coarse networks when more than this share of the pressed contacts changed since the
+#: last build (0: whenever one did). Measured on the paper's scene: with 0.05, 89 rounds at f = 2
+#: and stalled after 386 at f = 4; with 0, 58 and 182 (converged)
+REBUILD_FRACTION = 0.0
 
 
 def stiffness_operator(network: DynamicNetwork, laplacian: sp.spmatrix) -> sp.csr_matrix:

@@ -44,8 +44,8 @@ from dynnet.stability import mobile_laplacian
 #: in 21, the single level in 44; the paper's scene at f = 2: 58 rounds with 0.3, 82 with 0.7)
 MOMENTUM = 0.3
 #: rebuild the coarse networks when more than this share of the pressed contacts changed since the
-#: last build (0: whenever one did). Measured on the paper's scene: with 0.05, 89 rounds at f = 2
-#: and stalled after 386 at f = 4; with 0, 58 and 182 (converged)
+#: last build (0: whenever one did). On the paper's scene 0 and 0.05 took the same rounds at f = 1
+#: and 2 (59, 89; 0.05 with a sixth fewer rebuilds) and both stalled at f = 4 (386 rounds)
 REBUILD_FRACTION = 0.0
 
 

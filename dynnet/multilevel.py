@@ -14,15 +14,17 @@ take rounds in proportion to the square of its resolution. A coarse network fixe
   1996), so that a coarse displacement becomes a smooth fine one;
 * the **coarse network**: ``L_c = P^T L P`` is again a symmetric matrix with one row per
   aggregate; its nonzero off-diagonal entries are the coarse network's edges and their weights;
-* recursively, down to a network small enough to solve exactly (a dense Cholesky factor).
+* recursively, down to a network small enough to solve exactly (a dense Cholesky factor, up to
+  :data:`DENSE_ROWS` rows).
 
-A V-cycle (:meth:`Hierarchy.vcycle`) from a fine residual ``r = K_inv F``: ``nu`` synchronous
-Jacobi rounds of every node on its own level (each node moves by its residual over its diagonal:
-a round of that level's network), the remaining residual summed into the aggregates
-(``P^T r``), the coarse level's correction brought back (``P x_c``), and ``nu`` more Jacobi
-rounds. Pre- and post-smoothing are the same, so the cycle is a symmetric positive definite
-operator ``B ~ L^-1``; one fine round then moves the nodes by ``omega B r`` instead of
-``alpha r``.
+A V-cycle (:meth:`Hierarchy.vcycle`) from a residual ``r``: :data:`SMOOTHING_ROUNDS` synchronous
+weighted Jacobi rounds of every node on its own level (each node moves by its residual over its
+diagonal: a round of that level's network), the remaining residual summed into the aggregates
+(``P^T r``), the coarse level's correction brought back (``P x_c``), and as many Jacobi rounds
+again. Pre- and post-smoothing are the same, so the cycle is a symmetric positive definite
+operator ``B ~ L^-1``. The multilevel rounds (:mod:`dynnet.engines.multilevel`) run the coarse
+part of such a cycle after every transition of the fine network, on coarse networks that also
+hold the contacts (:meth:`Hierarchy.galerkin`).
 """
 
 from __future__ import annotations
@@ -123,8 +125,8 @@ class Level:
 class Hierarchy:
     """The fine network's mobile-node Laplacian and the coarse networks made from it.
 
-    ``levels`` is the number of networks used (1: the fine one alone, its V-cycle is one
-    symmetric pair of Jacobi rounds); fewer are built when the coarsening stops first.
+    ``levels`` holds the networks, fine first; ``coarsest`` the dense solver of the last one
+    (None: it is smoothed like the others).
     """
 
     levels: list[Level]

@@ -578,7 +578,8 @@ def _detect(detector, network, positions, previous) -> Correspondences:
             f"the detector returned {type(found).__name__}; it must return Correspondences "
             "(wrap a plain function in dynnet.FunctionDetector)"
         )
-    found.validate(network.topology)
+    if not getattr(detector, "certified", False):  # dynnet's own: valid by construction
+        found.validate(network.topology)
     if not found.on_surface:
         raise InputError(
             f"the direct solver uses contact forces along surface normals, but {detector!r} "
@@ -864,6 +865,8 @@ def choose_engine(
     opts = resolve(mode, options)
     if opts["contact"] != "force":
         return EngineChoice(rounds, f"contact {opts['contact']!r} runs rounds")
+    if opts["levels"] > 1:
+        return EngineChoice("vectorized", f"levels {opts['levels']} are the rounds' (multilevel)")
     # the force contact's own default detector gives surface points (modes.resolve insists)
     if detector is not None and not isinstance(detector, SurfacePointDetector):
         return EngineChoice(rounds, "the detector gives no surface points")

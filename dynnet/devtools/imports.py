@@ -1,0 +1,288 @@
+"""The import graph of the dynnet package, read from the source with :mod:`ast` (nothing is
+imported): every ``import`` and ``from ... import`` of a dynnet module, at module level or inside a
+function, and the cycles they make.
+
+``python -m dynnet.devtools.imports`` prints one line per module (what it imports at module level,
+then ``| in functions:`` what its functions import), the function-level imports of libraries, and
+the cycles; ``--dot`` prints the graph for Graphviz instead (``... --dot | dot -Tsvg > imports.svg``).
+
+Imports under ``if TYPE_CHECKING:`` never run and are left out. Importing ``dynnet.a.b`` runs
+``dynnet/a/__init__.py`` first, so it counts as importing ``dynnet.a`` too (except from inside
+``dynnet.a``, whose package is already being imported).
+
+The rule the test (``tests/test_imports.py``) holds the package to: no cycles, and no import
+inside a function except
+
+* of the heavy libraries in :data:`LAZY_LIBRARIES` (optional, or slow to import), and
+* in the modules of :data:`STARTUP_MODULES`, which ``import dynnet`` and the command's start
+  (``dynnet --help``) load without numpy, scipy or networkx (``tests/test_startup.py``): they
+  import the numpy-backed dynnet modules in the function that needs them.
+"""
+
+from __future__ import annotations
+
+import argparse
+import ast
+import sys
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+
+#: libraries a function may import when it is called: optional extras (matplotlib, hypothesis,
+#: playwright, manifold3d, igl, embreex, rich) or slow to import (numpy, scipy, networkx, trimesh,
+#: threadpoolctl) for modules that ``dynnet --help`` loads
+LAZY_LIBRARIES = (
+    "matplotlib", "mpl_toolkits", "hypothesis", "playwright", "manifold3d", "igl", "embreex",
+    "rich", "numpy", "scipy", "networkx", "trimesh", "threadpoolctl",
+)  # fmt: skip
+
+#: modules loaded by ``import dynnet`` or the command's start without numpy (tests/test_startup.py):
+#: they import the dynnet modules a command or a public name needs when it is used
+STARTUP_MODULES = (
+    "dynnet", "dynnet.cli", "dynnet.checkpoint", "dynnet.export", "dynnet.scenarios.loader",
+)  # fmt: skip
+
+PACKAGE = "dynnet"
+
+
+@dataclass(frozen=True)
+class Import:
+    """One import statement's target: ``importer`` imports ``imported`` on line ``line``, at
+    module level or inside a function (``in_function``)."""
+
+    importer: str
+    imported: str
+    line: int
+    in_function: bool
+
+    @property
+    def internal(self) -> bool:
+        return self.imported == PACKAGE or self.imported.startswith(PACKAGE + ".")
+
+
+def package_root() -> Path:
+    """The directory of the dynnet package these tools belong to."""
+    return Path(__file__).resolve().parent.parent
+
+
+def module_files(root: Path | None = None) -> dict[str, Path]:
+    """``{module name: source file}`` of every module of the package under ``root``."""
+    root = package_root() if root is None else Path(root)
+    modules = {}
+    for path in sorted(root.rglob("*.py")):
+        parts = path.relative_to(root.parent).with_suffix("").parts
+        if parts[-1] == "__init__":
+            parts = parts[:-1]
+        modules[".".join(parts)] = path
+    return modules
+
+
+def _is_type_checking(test: ast.expr) -> bool:
+    return (isinstance(test, ast.Name) and test.id == "TYPE_CHECKING") or (
+        isinstance(test, ast.Attribute) and test.attr == "TYPE_CHECKING"
+    )
+
+
+def _statements(tree: ast.AST) -> Iterator[tuple[ast.stmt, bool]]:
+    """Every import statement that can run, with whether it is inside a function."""
+
+    def walk(node: ast.AST, in_function: bool) -> Iterator[tuple[ast.stmt, bool]]:
+        for child in ast.iter_child_nodes(node):
+            if isinstance(child, ast.If) and _is_type_checking(child.test):
+                for other in child.orelse:
+                    yield from walk_one(other, in_function)
+                continue
+            yield from walk_one(child, in_function)
+
+    def walk_one(node: ast.AST, in_function: bool) -> Iterator[tuple[ast.stmt, bool]]:
+        if isinstance(node, (ast.Import, ast.ImportFrom)):
+            yield node, in_function
+            return
+        inner = in_function or isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef,
+                                                 ast.Lambda))  # fmt: skip
+        yield from walk(node, inner)
+
+    yield from walk(tree, False)
+
+
+def _targets(statement: ast.stmt, module: str, is_package: bool, modules: set[str]) -> list[str]:
+    """The modules one import statement loads (a ``from a import b`` loads ``a.b`` when that is
+    a module, else ``a``)."""
+    if isinstance(statement, ast.Import):
+        return [alias.name for alias in statement.names]
+    base = statement.module or ""
+    if statement.level:  # relative: from the importer's package
+        package = module if is_package else module.rpartition(".")[0]
+        for _ in range(statement.level - 1):
+            package = package.rpartition(".")[0]
+        base = f"{package}.{base}" if base else package
+    found = [f"{base}.{alias.name}" for alias in statement.names
+             if f"{base}.{alias.name}" in modules]  # fmt: skip
+    return found if len(found) == len(statement.names) else [base, *found]
+
+
+def imports(root: Path | None = None) -> list[Import]:
+    """Every import of the package's modules, in module order."""
+    files = module_files(root)
+    names = set(files)
+    out = []
+    for module, path in files.items():
+        tree = ast.parse(path.read_text(encoding="utf-8"), filename=str(path))
+        is_package = path.name == "__init__.py"
+        for statement, in_function in _statements(tree):
+            for target in _targets(statement, module, is_package, names):
+                out.append(Import(module, target, statement.lineno, in_function))
+    return out
+
+
+def graph(root: Path | None = None) -> dict[str, dict[str, bool]]:
+    """``{module: {dynnet module it imports: True if only inside functions}}``, parent packages
+    of an imported module included (see the module doc)."""
+    names = set(module_files(root))
+    edges: dict[str, dict[str, bool]] = {name: {} for name in names}
+    for item in imports(root):
+        if not item.internal:
+            continue
+        loaded = [item.imported]
+        parts = item.imported.split(".")
+        for cut in range(2, len(parts)):  # dynnet.a of dynnet.a.b (the root's init imports none)
+            parent = ".".join(parts[:cut])
+            if not (item.importer == parent or item.importer.startswith(parent + ".")):
+                loaded.append(parent)
+        for target in loaded:
+            if target == item.importer or target not in names:
+                continue
+            seen = edges[item.importer].get(target, True)
+            edges[item.importer][target] = seen and item.in_function
+    return edges
+
+
+def cycles(edges: dict[str, dict[str, bool]]) -> list[list[str]]:
+    """One cycle through each of :func:`components`, as a path ``[a, b, ..., a]``."""
+    return [_path_through(c, edges) for c in components(edges)]
+
+
+def components(edges: dict[str, dict[str, bool]]) -> list[list[str]]:
+    """The strongly connected components of more than one module (Tarjan), each sorted: the
+    modules that import each other, directly or through others."""
+    index, low, stack, on_stack, components = {}, {}, [], set(), []
+    counter = [0]
+
+    def connect(v: str) -> None:
+        index[v] = low[v] = counter[0]
+        counter[0] += 1
+        stack.append(v)
+        on_stack.add(v)
+        for w in sorted(edges.get(v, {})):
+            if w not in index:
+                connect(w)
+                low[v] = min(low[v], low[w])
+            elif w in on_stack:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            component = []
+            while True:
+                w = stack.pop()
+                on_stack.discard(w)
+                component.append(w)
+                if w == v:
+                    break
+            if len(component) > 1:
+                components.append(sorted(component))
+
+    limit = sys.getrecursionlimit()
+    sys.setrecursionlimit(max(limit, 10 * len(edges) + 100))
+    try:
+        for v in sorted(edges):
+            if v not in index:
+                connect(v)
+    finally:
+        sys.setrecursionlimit(limit)
+    return sorted(components)
+
+
+def _path_through(component: list[str], edges: dict[str, dict[str, bool]]) -> list[str]:
+    """A shortest cycle from the component's first module back to it (breadth first)."""
+    members, start = set(component), component[0]
+    previous = {start: None}
+    queue = [start]
+    while queue:
+        v = queue.pop(0)
+        for w in sorted(edges[v]):
+            if w == start:
+                path = [v]
+                while previous[path[-1]] is not None:
+                    path.append(previous[path[-1]])
+                return [*reversed(path), start]
+            if w in members and w not in previous:
+                previous[w] = v
+                queue.append(w)
+    return component  # pragma: no cover - a component always has a cycle
+
+
+def forbidden_function_imports(root: Path | None = None) -> list[Import]:
+    """The imports inside functions the rule of the module doc does not allow."""
+    out = []
+    for item in imports(root):
+        if not item.in_function or item.importer in STARTUP_MODULES:
+            continue
+        top = item.imported.split(".")[0]
+        if item.internal or top not in LAZY_LIBRARIES:
+            if top in sys.stdlib_module_names and not item.internal:
+                continue  # a standard-library module is no cost worth deferring, nor a cycle
+            out.append(item)
+    return out
+
+
+def report(root: Path | None = None) -> str:
+    """The text ``python -m dynnet.devtools.imports`` prints."""
+    edges = graph(root)
+    lines = [f"import graph of {PACKAGE} ({len(edges)} modules; '| in functions:' imports that "
+             "run only when a function is called)"]  # fmt: skip
+    for module in sorted(edges):
+        top = sorted(t for t, lazy in edges[module].items() if not lazy)
+        lazy = sorted(t for t, lazy in edges[module].items() if lazy)
+        line = f"{module} -> {', '.join(top) if top else '(none)'}"
+        if lazy:
+            line += f" | in functions: {', '.join(lazy)}"
+        lines.append(line)
+    found = cycles(edges)
+    lines.append(f"cycles: {len(found)} (modules that import each other, and one cycle through each)")
+    for path in found:
+        members = components(edges)[found.index(path)]
+        lines.append(f"  {len(members)} modules: {', '.join(members)}")
+        lines.append("    " + " -> ".join(path))
+    bad = forbidden_function_imports(root)
+    lines.append(f"imports inside functions outside the rule: {len(bad)}")
+    lines += [f"  {i.importer}:{i.line} imports {i.imported}" for i in bad]
+    return "\n".join(lines)
+
+
+def dot(root: Path | None = None) -> str:
+    """The graph in Graphviz's language: function-level imports dashed, cycle edges red."""
+    edges = graph(root)
+    in_cycle = {(p[i], p[i + 1]) for p in cycles(edges) for i in range(len(p) - 1)}
+    lines = ["digraph dynnet_imports {", "  rankdir=LR; node [shape=box, fontsize=10];"]
+    for module in sorted(edges):
+        for target, lazy in sorted(edges[module].items()):
+            style = ["style=dashed"] if lazy else []
+            if (module, target) in in_cycle:
+                style.append("color=red")
+            lines.append(f'  "{module}" -> "{target}"' + (f" [{', '.join(style)}]" if style else ""))
+    lines.append("}")
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m dynnet.devtools.imports",
+                                     description=__doc__.split("\n\n")[0])  # fmt: skip
+    parser.add_argument("--dot", action="store_true", help="print the graph for Graphviz")
+    parser.add_argument("--root", type=Path, default=None,
+                        help="the dynnet package directory to read (default: this one)")  # fmt: skip
+    args = parser.parse_args(argv)
+    sys.stdout.write((dot(args.root) if args.dot else report(args.root)) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

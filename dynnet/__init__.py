@@ -34,8 +34,9 @@ _HOMES = {
     "dynnet.material": ("Material",),
     "dynnet.network": ("DynamicNetwork",),
     "dynnet.nodes": ("NeighbourState", "Node"),
-    "dynnet.scheduler": ("ConstantStep", "GammaBetaStep", "RoundRecord", "RunResult", "Scheduler",
-                         "run"),
+    "dynnet.records": ("RoundRecord", "RunResult"),
+    "dynnet.runner": ("run",),
+    "dynnet.scheduler": ("ConstantStep", "GammaBetaStep", "Scheduler"),
     "dynnet.trace": ("Trace",),
 }  # fmt: skip
 _HOME = {name: module for module, names in _HOMES.items() for name in names}
@@ -48,14 +49,9 @@ if TYPE_CHECKING:  # the same names as plain imports, for type checkers and stat
     from dynnet.material import Material
     from dynnet.network import DynamicNetwork
     from dynnet.nodes import NeighbourState, Node
-    from dynnet.scheduler import (
-        ConstantStep,
-        GammaBetaStep,
-        RoundRecord,
-        RunResult,
-        Scheduler,
-        run,
-    )
+    from dynnet.records import RoundRecord, RunResult
+    from dynnet.runner import run
+    from dynnet.scheduler import ConstantStep, GammaBetaStep, Scheduler
     from dynnet.trace import Trace
 
 

@@ -62,7 +62,7 @@ class _Parser(argparse.ArgumentParser):
 def _run_accepts(name: str) -> bool:
     import inspect
 
-    from dynnet.scheduler import run
+    from dynnet.runner import run
 
     return name in inspect.signature(run).parameters
 

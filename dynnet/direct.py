@@ -8,7 +8,7 @@ The model, with ``d = x - P`` (fixed nodes have ``d = 0``):
 
 * internal forces ``-A d``, ``A = sum over objects of (L_w restricted to the object) kron K_obj``
   with ``L_w`` the Laplacian of the internal edges weighted by
-  :func:`dynnet.scheduler.internal_weights` (the same factors as the rounds), mobile rows and
+  :func:`dynnet.measures.internal_weights` (the same factors as the rounds), mobile rows and
   columns only;
 * external input ``s_in``;
 * contact ``c`` (a row of the detector's :class:`~dynnet.collision.base.Correspondences`): vertex
@@ -62,17 +62,14 @@ from scipy.sparse.csgraph import connected_components
 from scipy.sparse.linalg import splu
 
 from dynnet import diagnostics
-from dynnet.collision.base import Correspondences, FunctionDetector
+from dynnet.collision.base import Correspondences
+from dynnet.collision.surface import SurfacePointDetector
 from dynnet.contact.force import ForceContact, carried_forces, contact_nodes, forces_on_nodes
+from dynnet.engines import ROUND_ENGINES
 from dynnet.engines.vectorized import VectorizedEngine
 from dynnet.errors import InputError, require
-from dynnet.modes import resolve
-from dynnet.network import DynamicNetwork
-from dynnet.scheduler import (
-    RoundRecord,
-    RunResult,
-    _default_detector,
-    _takes_one_argument,
+from dynnet.measures import (
+    as_detector,
     final_state,
     internal_weights,
     judge,
@@ -80,6 +77,9 @@ from dynnet.scheduler import (
     refuse_unresolvable,
     stall_merit,
 )
+from dynnet.modes import resolve
+from dynnet.network import DynamicNetwork
+from dynnet.records import RoundRecord, RunResult
 
 METHODS = ("schur", "kkt")
 
@@ -557,16 +557,6 @@ def _kkt_active_set(model, contacts, C, s_in, start, tol, max_steps=200):
     return np.maximum(lam, 0.0), d, max_steps
 
 
-def _detector(network, detector, options, length):
-    if detector is None:
-        return _default_detector(options, length)
-    if not callable(detector):
-        raise TypeError(f"detector = {detector!r}: must be callable (see dynnet.collision)")
-    if _takes_one_argument(detector):
-        return FunctionDetector(detector)
-    return detector
-
-
 def _detect(detector, network, positions, previous) -> Correspondences:
     if getattr(detector, "wants_previous", False):
         found = detector(positions, network.topology, previous=previous)
@@ -621,7 +611,7 @@ def solve_equilibrium(
         Dense Schur complement on a once-factored ``A`` (fast), or the sparse KKT matrix
         factored every active-set step.
     callback : callable, optional
-        Called with each outer iteration's :class:`~dynnet.scheduler.RoundRecord`.
+        Called with each outer iteration's :class:`~dynnet.records.RoundRecord`.
 
     Returns
     -------
@@ -650,7 +640,7 @@ def solve_equilibrium(
     for name, value in (("eps1", eps1), ("eps2", eps2)):
         require(isinstance(value, (int, float)) and math.isfinite(value) and value > 0,
                 name, value, "a termination threshold must be finite and > 0")  # fmt: skip
-    detector = _detector(network, detector, opts, length)
+    detector = as_detector(detector, opts, length)
     margin = opts["margin"] * length
     weights = internal_weights(network, opts["internal_weights"])
     started = time.perf_counter()
@@ -851,10 +841,7 @@ def choose_engine(
     -------
     EngineChoice
     """
-    from dynnet.collision.surface import SurfacePointDetector
-    from dynnet.scheduler import _engine_classes
-
-    rounds = "vectorized" if "vectorized" in _engine_classes() else "object"
+    rounds = "vectorized" if "vectorized" in ROUND_ENGINES else "object"
     if rounds_for is not None:
         return EngineChoice(rounds, f"{rounds_for} needs rounds")
     if mode != "converging":

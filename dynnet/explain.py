@@ -51,7 +51,9 @@ from dynnet.errors import InputError, require
 from dynnet.inspection import Inspectable, Table, fields
 from dynnet.inspection import jsonable as _jsonable
 from dynnet.network import DynamicNetwork
-from dynnet.scheduler import Scheduler, correction_weights, internal_weights
+from dynnet.results import read_results
+from dynnet.scenarios.loader import parse_scenario
+from dynnet.scheduler import Scheduler, correction_weights, internal_weights, penetrations
 
 __all__ = ["Explanation", "NodeState", "Signal", "explain", "replay"]
 
@@ -281,8 +283,6 @@ def _state(scheduler, positions, correspondences, contact_forces, depths, node, 
 
 def _depths(scheduler, chi1_prime, after, correspondences) -> np.ndarray:
     """The depth of every row as the scheduler measures it (before or after the correction)."""
-    from dynnet.scheduler import penetrations
-
     at = chi1_prime if scheduler.options["depth"] == "before" else after
     return penetrations(at, correspondences)
 
@@ -407,9 +407,6 @@ def replay(directory: str | os.PathLike, round: int) -> Scheduler:
     from the report; the run is deterministic, so running ``round`` rounds again reaches the
     saved state. When the run saved a trace, the replayed positions are checked against it.
     """
-    from dynnet.results import read_results
-    from dynnet.scenarios.loader import parse_scenario
-
     results = read_results(directory)
     report = results.report
     if report.get("engine") == "direct":

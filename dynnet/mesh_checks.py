@@ -26,6 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from dynnet.collision.geometry import is_closed
 from dynnet.errors import MeshError
 
 __all__ = [
@@ -211,8 +212,6 @@ def require_outward(positions: np.ndarray, faces: np.ndarray, face_object: np.nd
     Collision detection takes the faces as outward-facing (section 2.2); an inverted object
     would never be found penetrated. Open surfaces are left to the winding-number inside tests.
     """
-    from dynnet.collision.geometry import is_closed
-
     for obj, name in enumerate(names):
         own = faces[face_object == obj]
         if len(own) == 0 or not is_closed(own):

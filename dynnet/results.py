@@ -18,9 +18,13 @@ from pathlib import Path
 
 import numpy as np
 
+import dynnet
+from dynnet.certificate import certify
+from dynnet.checkpoint import CHECKPOINT
 from dynnet.errors import InputError, InputTypeError
 from dynnet.inspection import Inspectable, Table, fields, history_table
 from dynnet.inspection import jsonable as _jsonable
+from dynnet.trace import TRACE_FILE, Trace
 
 __all__ = [
     "FORMAT_NAME",
@@ -42,8 +46,6 @@ FORMAT_NAME = "dynnet-results"
 FORMAT_VERSION = 1
 REPORT = "report.json"
 STATE = "state.npz"
-#: the trace of ``dynnet run --trace`` (dynnet.trace.TRACE_FILE)
-TRACE_FILE = "trace.npz"
 
 
 def mesh_file_name(name: str) -> str:
@@ -137,16 +139,12 @@ def _crossings(result) -> dict:
 def _certificate(result, arrays):
     """The run's certificate, or one made now for a result that has none."""
     if getattr(result, "certificate", None) is None:
-        from dynnet.certificate import certify
-
         result.certificate = certify(arrays, result.eps1, result.eps2)
     return result.certificate
 
 
 def _report(result, scenario, arrays, wall_time_s: float, setup_time_s: float | None) -> dict:
     """``report.json``'s content."""
-    import dynnet
-
     net = result.network
     certificate = _certificate(result, arrays)
     settings = dict(result.settings)
@@ -207,8 +205,6 @@ def _report(result, scenario, arrays, wall_time_s: float, setup_time_s: float | 
 def _is_replaceable(directory: Path) -> bool:
     """An existing directory may be replaced when it is empty or holds a previous report or a
     checkpoint (:mod:`dynnet.checkpoint`)."""
-    from dynnet.checkpoint import CHECKPOINT
-
     return directory.is_dir() and (
         not any(directory.iterdir())
         or (directory / REPORT).is_file()
@@ -352,8 +348,6 @@ class Results(Inspectable):
     @property
     def trace(self):
         """The run's :class:`dynnet.trace.Trace` (``trace.npz``); InputError when not saved."""
-        from dynnet.trace import Trace
-
         if self.directory is None:
             raise InputError("results held in memory have no trace file")
         return Trace.load(self.directory / TRACE_FILE)

@@ -22,26 +22,35 @@ from __future__ import annotations
 
 import dataclasses
 import importlib
-import inspect
 import math
 import typing
 import warnings
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
 from dynnet import diagnostics, formulas
-from dynnet.certificate import Certificate, certify
-from dynnet.collision.base import Correspondences, Detector, FunctionDetector
-from dynnet.collision.detectors import NearestVertexDetector
-from dynnet.collision.surface import SurfacePointDetector
+from dynnet.certificate import Certificate
+from dynnet.collision.base import Correspondences, Detector
 from dynnet.contact import CONTACT_MODELS
+from dynnet.contact.transmitted import correction_weights
 from dynnet.engines import ENGINE_NAMES, ROUND_ENGINES
 from dynnet.errors import InputError, InputTypeError, require
-from dynnet.inspection import Inspectable, fields, history_table
+from dynnet.measures import (
+    as_detector,
+    check_callback,
+    final_state,
+    held_nodes,
+    internal_weights,
+    judge,
+    penetrations,
+    refuse_unresolvable,
+    stall_merit,
+)
 from dynnet.modes import resolve
 from dynnet.network import DynamicNetwork
+from dynnet.records import HISTORY_FIELDS, STALL_ROUNDS, STATUSES, RoundRecord, RunResult
 from dynnet.stability import Spectrum, spectrum
 
 
@@ -122,290 +131,27 @@ class AdaptiveStep:
         return self.alpha
 
 
-# --- results ----------------------------------------------------------------------------------
+# --- results and the measures every solver shares (re-exported: dynnet.scheduler.X keeps working)
 
-#: How a run can end (:attr:`RunResult.status`).
-STATUSES = ("converged", "uncertified", "stalled", "max_rounds", "diverged")
-
-#: Rounds without a 1 % improvement of the best residual after which a run is "stalled".
-STALL_ROUNDS = 200
-
-HISTORY_FIELDS = (
-    "max_penetration", "max_force", "max_force_all", "penetrating", "contacts", "alpha",
-    "empty_chi2_divisions",
-)  # fmt: skip
+__all__ = [
+    "HISTORY_FIELDS", "STALL_ROUNDS", "STATUSES", "AdaptiveStep", "ConstantStep", "GammaBetaStep",
+    "RoundRecord", "RunResult", "Scheduler", "StabilityWarning", "correction_weights",
+    "engine_names", "final_state", "held_nodes", "internal_weights", "judge", "penetrations",
+    "refuse_unresolvable", "stall_merit",
+]  # fmt: skip
 
 
-@dataclass
-class RoundRecord(Inspectable):
-    """The measures of one state (section 2.12), and the step taken from it.
+def __getattr__(name: str):
+    """``dynnet.scheduler.run``: :func:`dynnet.run` moved to :mod:`dynnet.runner` (it picks the
+    rounds or the direct solver, so it sits above both); the old path keeps working."""
+    if name == "run":
+        from dynnet.runner import run  # alias of a moved name (dynnet.devtools.imports.ALIASES)
 
-    ``max_penetration`` is the deepest vertex (measured as the mode says: before or after the
-    correction); ``max_force`` is over mobile nodes, ``max_force_all`` over all; ``penetrating``
-    counts vertices inside another object, ``contacts`` vertices with a non-empty ``chi2``;
-    ``alpha`` is NaN for the final state, from which no step was taken.
-    """
-
-    round: int
-    max_penetration: float
-    max_force: float
-    max_force_all: float
-    penetrating: int
-    contacts: int
-    alpha: float
-    empty_chi2_divisions: int
-
-    def _tables(self):
-        return [fields(f"round {self.round}", [(name, getattr(self, name))
-                                               for name in HISTORY_FIELDS])]  # fmt: skip
-
-
-@dataclass
-class RunResult(Inspectable):
-    """What :func:`run` returns.
-
-    ``status`` is one of :data:`STATUSES`: ``"converged"`` (the termination test of section
-    2.12 held *and* the :class:`~dynnet.certificate.Certificate` passed), ``"uncertified"`` (the
-    termination test held but the certificate failed: ``certificate.summary()`` says where),
-    ``"stalled"`` (the residual stopped falling), ``"max_rounds"`` or ``"diverged"``; ``rounds``
-    the number of rounds (transitions) done; ``history`` one :class:`RoundRecord` per evaluated
-    state (``rounds + 1`` of them, the last the final state); ``network`` holds the final state;
-    ``settings`` the mode, options and step rule used; ``certificate`` the judge's verdict on the
-    final state.
-    """
-
-    network: DynamicNetwork
-    status: str
-    rounds: int
-    history: list[RoundRecord]
-    eps1: float
-    eps2: float
-    engine: str
-    settings: dict = field(default_factory=dict)
-    #: the :class:`dynnet.trace.Trace` recorded, if one was passed to :func:`run`
-    trace: object = None
-    #: the :class:`~dynnet.certificate.Certificate` of the final state
-    certificate: Certificate | None = None
-    #: setups that are probably wrong (:mod:`dynnet.diagnostics`), one sentence each
-    warnings: list[str] = field(default_factory=list)
-
-    @property
-    def converged(self) -> bool:
-        return self.status == "converged"
-
-    @property
-    def max_penetration(self) -> float:
-        return self.history[-1].max_penetration
-
-    @property
-    def max_residual_force(self) -> float:
-        return self.history[-1].max_force
-
-    @property
-    def mode(self) -> str:
-        return self.settings.get("mode", "paper")
-
-    @property
-    def options(self) -> dict:
-        return self.settings.get("options", {})
-
-    def history_arrays(self) -> dict[str, np.ndarray]:
-        """The history as one array per field, ``(rounds + 1,)`` each."""
-        return {name: np.array([getattr(r, name) for r in self.history]) for name in HISTORY_FIELDS}
-
-    def _tables(self):
-        summary = fields("RunResult", [
-            ("status", self.status), ("rounds", self.rounds), ("engine", self.engine),
-            ("mode", self.mode), ("max penetration", self.max_penetration),
-            ("max residual force", self.max_residual_force), ("eps1", self.eps1),
-            ("eps2", self.eps2), ("network", repr(self.network)),
-            ("certificate", None if self.certificate is None else self.certificate.summary()),
-        ])  # fmt: skip
-        history = self.history_arrays()
-        history["round"] = [r.round for r in self.history]
-        return [summary, history_table(history)]
-
-    def __repr__(self) -> str:
-        return (
-            f"RunResult(status={self.status!r}, rounds={self.rounds}, "
-            f"max_penetration={self.max_penetration:.4g}, "
-            f"max_residual_force={self.max_residual_force:.4g}, engine={self.engine!r})"
-        )
-
-
-# --- measures shared by every engine -----------------------------------------------------------
-
-
-def correction_weights(
-    network: DynamicNetwork, correspondences: Correspondences, rule: str
-) -> np.ndarray:
-    """The share of its depth each penetrating vertex moves (section 2.9), one per row.
-
-    ``"stiffness"``: ``k_other / (k_self + k_other)`` (1/2 for equal materials), where ``k_other``
-    is the weighted mean ``k`` of the objects of the vertex's corresponding vertices;
-    ``"half"``: the paper's 1/2 for every vertex.
-    """
-    if rule == "half":
-        return np.full(len(correspondences), 0.5)
-    k = network.k[network.object_index]
-    k_other = np.zeros(len(correspondences))
-    np.add.at(k_other, correspondences.rows, correspondences.weights * k[correspondences.targets])
-    return formulas.correction_weight(k[correspondences.vertices], k_other)
-
-
-def penetrations(positions: np.ndarray, correspondences: Correspondences) -> np.ndarray:
-    """The penetration of every row's vertex at ``positions`` (:func:`formulas.penetration`)."""
-    if not len(correspondences):
-        return np.zeros(0)
-    targets, weights = correspondences.padded()
-    depth = formulas.penetration_depth(
-        positions[correspondences.vertices],
-        formulas.correspondence_target(positions, targets, weights),
-    )
-    return formulas.penetration(depth, correspondences.normals)
-
-
-def held_nodes(network: DynamicNetwork, correspondences: Correspondences) -> np.ndarray:
-    """Nodes that something outside the network holds: fixed nodes, and every node that shares a
-    contact with a fixed node (pressed against a fixed body)."""
-    held = network.status == 0
-    if len(correspondences):
-        vertex = correspondences.vertices[correspondences.rows]
-        touching = held[vertex] | held[correspondences.targets]
-        held = held.copy()
-        held[vertex[touching]] = True
-        held[correspondences.targets[touching]] = True
-    return held
-
-
-def internal_weights(network: DynamicNetwork, rule: str) -> np.ndarray:
-    """The factor of every internal edge: the paper's ``(1/2)^(Status Status)`` or 1 ("newton")."""
-    i, j = network.internal_edges.T
-    if rule == "newton":
-        return np.ones(len(i))
-    return np.asarray(formulas.internal_weight(network.status[i], network.status[j]), dtype=float)
-
-
-def final_state(
-    network: DynamicNetwork,
-    positions: np.ndarray,
-    correspondences: Correspondences,
-    contact_forces: np.ndarray | None,
-    weights: np.ndarray,
-) -> dict[str, np.ndarray]:
-    """The arrays the certificate judges (``state.npz``'s names) for a final state given by an
-    engine: positions, correspondences, contact forces (None for a model without them) and the
-    internal edges' weights the engine used."""
-    net = network
-    state = {
-        "rest_positions": net.rest_positions,
-        "positions": np.asarray(positions, dtype=float),
-        "status": net.status,
-        "object_index": net.object_index,
-        "object_names": np.asarray(net.names, dtype=str),
-        "k": net.k,
-        "h": net.h,
-        "internal_edges": net.internal_edges,
-        "internal_weights": np.asarray(weights, dtype=float),
-        "external_input": net.external_input,
-        "faces": np.zeros((0, 3), np.int64) if net.faces is None else net.faces,
-        "face_object": np.zeros(0, np.int64) if net.face_object is None else net.face_object,
-        "correspondences": correspondences.pairs(),
-        "correspondence_weights": np.asarray(correspondences.weights, dtype=float),
-    }
-    if contact_forces is not None and correspondences.on_surface:
-        state["contact_vertices"] = correspondences.vertices
-        state["contact_forces"] = np.asarray(contact_forces, dtype=float)
-        state["contact_normals"] = np.asarray(correspondences.normals, dtype=float).reshape(-1, 3)
-    return state
-
-
-def refuse_unresolvable(
-    network: DynamicNetwork, correspondences: Correspondences, eps1: float
-) -> None:
-    """Raise :class:`~dynnet.errors.InputError` at once for a scene no round can resolve.
-
-    Decided on the detector's surface correspondences (their signed gaps say what is inside;
-    vertex correspondences carry no sign, and nothing is refused on them):
-
-    * a vertex deeper than ``eps1`` inside another object where it and every node it corresponds
-      to are fixed (``Status = 0``): nothing that could move is involved;
-    * an object every surface vertex of which lies inside one other object: a body wholly
-      enclosed is not pushed out by contacts (they pull its whole surface to the other's).
-    """
-    if not len(correspondences) or not correspondences.on_surface:
-        return
-    names = network.names
-    gaps = np.asarray(correspondences.gaps)
-    vertex = correspondences.vertices
-    fixed = network.status == 0
-    all_fixed = fixed[vertex].copy()
-    np.logical_and.at(all_fixed, correspondences.rows, fixed[correspondences.targets])
-    stuck = np.flatnonzero(all_fixed & (gaps < -eps1))
-    host = network.object_index[correspondences.targets.reshape(len(vertex), -1)[:, 0]]
-    if len(stuck):
-        worst = stuck[np.argmin(gaps[stuck])]
-        v = int(vertex[worst])
-        raise InputError(
-            f"objects {names[network.object_index[v]]!r} and {names[host[worst]]!r} overlap "
-            f"where both are fixed ({len(stuck)} vertices, vertex {v} {-gaps[worst]:.4g} deep): "
-            "fixed nodes never move, so no round can resolve it; free the nodes near the "
-            "contact (fixed = ...) or move the objects apart"
-        )
-    surface = network.topology.surface
-    inside = gaps < 0
-    for b, name in enumerate(names):
-        own = int(np.count_nonzero(surface & (network.object_index == b)))
-        rows = np.flatnonzero(inside & (network.object_index[vertex] == b))
-        hosts = np.unique(host[rows])
-        if own and len(rows) == own and len(hosts) == 1:
-            raise InputError(
-                f"object {name!r} lies wholly inside object {names[int(hosts[0])]!r} (all "
-                f"{own} of its surface vertices are inside): contact forces cannot push a "
-                "body out through a surface it does not touch; move it so that the surfaces "
-                "cross"
-            )
-
-
-def judge(state: dict, eps1: float, eps2: float, status: str | None) -> Certificate:
-    """The certificate of a final state (:func:`dynnet.certificate.certify`); a diverged run's
-    geometry is not tested (its meshes are torn apart)."""
-    skip = "the run diverged" if status == "diverged" else None
-    return certify(state, eps1, eps2, skip_geometry=skip)
-
-
-def stall_merit(record: RoundRecord, eps1: float, eps2: float, over: str) -> float:
-    """How far a state is from termination: the larger of penetration / eps1 and force / eps2."""
-    force = record.max_force_all if over == "all" else record.max_force
-    return max(record.max_penetration / eps1, force / eps2)
+        return run
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 # --- the scheduler ----------------------------------------------------------------------------
-
-
-def _default_detector(options: dict, length: float):
-    if options["correspondence"] == "surface":
-        return SurfacePointDetector(
-            band=(options["band"] + options["margin"]) * length,
-            hysteresis=options["hysteresis"] * length,
-        )
-    return NearestVertexDetector()
-
-
-def _check_callback(callback) -> None:
-    require(callback is None or callable(callback), "callback", callback,
-            "must be None or a function of one RoundRecord")  # fmt: skip
-
-
-def _takes_one_argument(function: Callable) -> bool:
-    """True for a plain ``Cv(positions)`` function (wrapped in FunctionDetector)."""
-    try:
-        parameters = inspect.signature(function).parameters.values()
-    except (TypeError, ValueError):
-        return False
-    positional = [p for p in parameters if p.kind in (p.POSITIONAL_ONLY, p.POSITIONAL_OR_KEYWORD)
-                  and p.default is p.empty]  # fmt: skip
-    return len(positional) == 1
 
 
 class Scheduler:
@@ -438,14 +184,7 @@ class Scheduler:
         self.options = resolve(mode, options)
         opts = self.options
         length = network.mean_edge_length()
-        if detector is None:
-            detector = _default_detector(opts, length)
-        elif not callable(detector):
-            raise InputTypeError(
-                f"detector = {detector!r}: must be callable (see dynnet.collision)"
-            )
-        elif _takes_one_argument(detector):
-            detector = FunctionDetector(detector)
+        detector = as_detector(detector, opts, length)
         self.network = network
         self.detector = detector
         self.eps1 = 0.01 * length if eps1 is None else eps1
@@ -776,7 +515,7 @@ class Scheduler:
 
         Engines that keep arrays write the network's nodes once, at the end, not every round.
         """
-        _check_callback(callback)
+        check_callback(callback)
         if hasattr(self.engine, "live"):
             self.engine.live = False
         self.initialise()
@@ -788,113 +527,3 @@ class Scheduler:
                 break
         self.finish()
         return self.result()
-
-
-def run(
-    network: DynamicNetwork,
-    detector: Detector | Callable | None = None,
-    *,
-    mode: str = "converging",
-    options: Mapping | None = None,
-    alpha: float | None = None,
-    gamma: float = 0.1,
-    beta: float = 0.0,
-    eps1: float | None = None,
-    eps2: float | None = None,
-    max_rounds: int = 1000,
-    engine: str = "object",
-    callback: Callable[[RoundRecord], None] | None = None,
-    trace=None,
-    stall_rounds: int | None = STALL_ROUNDS,
-) -> RunResult:
-    """Run the dynamic network until it terminates (sections 2.9-2.12), then certify the result.
-
-    Parameters
-    ----------
-    network : DynamicNetwork
-    detector : Detector or callable, optional
-        ``detector(positions, topology) -> Correspondences``, or a plain ``Cv(positions) ->
-        {vertex: corresponding vertices}`` function (wrapped in :class:`FunctionDetector`).
-        Default: the mode's (closest surface points with a contact band for "converging",
-        nearest penetrating vertices for "paper").
-    mode : {"converging", "paper"}
-        The literal formalism, or the formulation that converges (:mod:`dynnet.modes`).
-    options : mapping, optional
-        Individual options overriding the mode's (see :data:`dynnet.modes.OPTIONS`).
-    alpha : float, optional
-        A constant step size. Without it: the paper's ``gamma ** (beta * chi3 + 1)`` in mode
-        "paper", a step from the network's spectrum in mode "converging".
-    gamma, beta : float
-        The schedule of section 2.9; the defaults give the paper's constant 0.1.
-    eps1, eps2 : float, optional
-        Termination thresholds on the penetration and the force (section 2.12); by default 1 %
-        of the mean internal edge length and ``1e-3 * min(k) * mean edge length``.
-    max_rounds : int
-        The limit on ``chi3`` the paper mentions (section 2.12).
-    engine : {"object", "vectorized", "direct", "auto"}
-        Node-by-node over the graph (inspectable), or whole arrays (fast); same results. Or the
-        equilibrium solved directly (a sparse factorisation with an active set of contacts). Or
-        "auto": the direct solver where it applies and was measured faster, else the vectorised
-        rounds (:func:`dynnet.direct.choose_engine`); ``result.engine`` is the one that ran and
-        ``result.settings["engine_choice"]`` says why.
-    callback : callable, optional
-        Called with each :class:`RoundRecord` (progress reporting).
-    trace : dynnet.trace.Trace, optional
-        Records the state of chosen nodes every round (``result.trace``); not with "direct".
-    stall_rounds : int or None
-        End as ``"stalled"`` when the residual (the larger of penetration / eps1 and force /
-        eps2) has not fallen by 1 % below its best for this many rounds (None: never).
-
-    Returns
-    -------
-    RunResult
-        ``status`` ``"converged"`` only when the termination test held and the certificate
-        (:func:`dynnet.certificate.certify`, ``result.certificate``) passed; ``"uncertified"``
-        when the first held and the second did not.
-
-    Raises
-    ------
-    InputError
-        For a scene no round can resolve (:func:`refuse_unresolvable`): fixed nodes overlapping
-        fixed nodes, or a body wholly inside another.
-
-    Notes
-    -----
-    The final state is in ``network`` (``network.node(i)``) and ``result.network``.
-    ``engine="direct"`` solves the converging mode's equilibrium directly instead of running
-    rounds (:func:`dynnet.direct.solve_equilibrium`; ``alpha``, ``gamma``, ``beta`` do not apply).
-    """
-    _check_callback(callback)
-    if engine == "auto":
-        from dynnet.direct import choose_engine
-
-        needs = "a trace" if trace is not None else None
-        if alpha is not None:
-            needs = "a step size (alpha)"
-        choice = choose_engine(network, detector, mode=mode, options=options, rounds_for=needs)
-        arguments = dict(mode=mode, options=options, alpha=alpha, gamma=gamma, beta=beta,
-                         eps1=eps1, eps2=eps2, max_rounds=max_rounds, callback=callback,
-                         trace=trace, stall_rounds=stall_rounds)  # fmt: skip
-        result = run(network, detector, engine=choice.engine, **arguments)
-        if choice.engine == "direct" and not result.converged:
-            choice = choice.fallen_back(result)
-            result = run(network, detector, engine=choice.engine, **arguments)
-        result.settings["engine_choice"] = choice.as_dict()
-        return result
-    if engine == "direct":
-        from dynnet.direct import solve_equilibrium
-
-        require(isinstance(max_rounds, int) and not isinstance(max_rounds, bool)
-                and max_rounds >= 0, "max_rounds", max_rounds, "must be an int >= 0")  # fmt: skip
-
-        require(mode == "converging", "mode", mode,
-                "engine='direct' solves the converging mode's equilibrium")  # fmt: skip
-        require(trace is None, "trace", trace, "engine='direct' runs no rounds to trace")
-        return solve_equilibrium(network, detector, options=options, eps1=eps1, eps2=eps2,
-                                 max_iterations=max(1, max_rounds), callback=callback)  # fmt: skip
-    scheduler = Scheduler(
-        network, detector, mode=mode, options=options, alpha=alpha, gamma=gamma, beta=beta,
-        eps1=eps1, eps2=eps2, max_rounds=max_rounds, engine=engine, trace=trace,
-        stall_rounds=stall_rounds,
-    )  # fmt: skip
-    return scheduler.run(callback)

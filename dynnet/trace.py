@@ -45,9 +45,11 @@ from dynnet.atomic import write_atomically
 from dynnet.errors import InputError, require
 from dynnet.inspection import Inspectable, Table, elide, fields
 from dynnet.inspection import jsonable as _jsonable
-from dynnet.results import TRACE_FILE
 
 __all__ = ["TRACE_FILE", "NodeHistory", "Trace", "default_every"]
+
+#: the trace file of ``dynnet run --trace`` in a results directory (:mod:`dynnet.results`)
+TRACE_FILE = "trace.npz"
 
 #: the arrays of a trace file and their dtypes (the contract)
 ARRAYS = {

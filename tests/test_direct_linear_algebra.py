@@ -11,11 +11,11 @@ from dynnet.direct import (
     _ActiveBlock,
     _Contacts,
     _detect,
-    _detector,
     _Model,
     _start,
     solve_equilibrium,
 )
+from dynnet.measures import as_detector
 from dynnet.meshes import Body, subdivided_box, uv_sphere
 from dynnet.modes import resolve
 from dynnet.scenarios import load_scenario
@@ -34,7 +34,7 @@ def pressed_scene(h_ball: float):
     ])  # fmt: skip
     opts = resolve("converging", None)
     model = _Model(net, internal_weights(net, opts["internal_weights"]))
-    detector = _detector(net, None, opts, net.mean_edge_length())
+    detector = as_detector(None, opts, net.mean_edge_length())
     found = _detect(detector, net, net.rest_positions, None)
     return net, model, _Contacts(model, found)
 

@@ -14,7 +14,7 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-from dynnet.errors import DetectorError, InputError, InputTypeError
+from dynnet.errors import DetectorError, InputError, InputTypeError, require
 
 
 @dataclass(frozen=True, eq=False)
@@ -49,8 +49,6 @@ class Topology:
 
     def check_positions(self, positions) -> np.ndarray:
         """``positions`` as an ``(n_nodes, 3)`` finite float array, else an InputError."""
-        from dynnet.errors import require
-
         try:
             positions = np.asarray(positions, dtype=float)
         except (TypeError, ValueError) as error:

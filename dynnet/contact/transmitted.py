@@ -8,6 +8,24 @@ import numpy as np
 from dynnet import formulas
 from dynnet.collision.base import Correspondences
 from dynnet.edges import ExternalEdge
+from dynnet.network import DynamicNetwork
+
+
+def correction_weights(
+    network: DynamicNetwork, correspondences: Correspondences, rule: str
+) -> np.ndarray:
+    """The share of its depth each penetrating vertex moves (section 2.9), one per row.
+
+    ``"stiffness"``: ``k_other / (k_self + k_other)`` (1/2 for equal materials), where ``k_other``
+    is the weighted mean ``k`` of the objects of the vertex's corresponding vertices;
+    ``"half"``: the paper's 1/2 for every vertex.
+    """
+    if rule == "half":
+        return np.full(len(correspondences), 0.5)
+    k = network.k[network.object_index]
+    k_other = np.zeros(len(correspondences))
+    np.add.at(k_other, correspondences.rows, correspondences.weights * k[correspondences.targets])
+    return formulas.correction_weight(k[correspondences.vertices], k_other)
 
 
 def transmission_shares(
@@ -47,7 +65,7 @@ class TransmittedContact:
         conserved (paper-findings item 5).
     correction : {"stiffness", "half"}
         The share of the depth a penetrating vertex moves (see
-        :func:`dynnet.scheduler.correction_weights`).
+        :func:`correction_weights`).
     """
 
     name = "transmitted"
@@ -85,8 +103,6 @@ class TransmittedContact:
     # -- the correction (section 2.9) -----------------------------------------------------------
     def correct(self, engine, chi1_prime, correspondences, alpha, previous):
         """Move every penetrating node toward its corresponding vertices; no extra state."""
-        from dynnet.scheduler import correction_weights
-
         weights = correction_weights(engine.network, correspondences, self.correction)
         return engine.move_toward(chi1_prime, correspondences, weights), np.zeros(
             len(correspondences)

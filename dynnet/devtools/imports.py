@@ -2,21 +2,28 @@
 imported): every ``import`` and ``from ... import`` of a dynnet module, at module level or inside a
 function, and the cycles they make.
 
-``python -m dynnet.devtools.imports`` prints one line per module (what it imports at module level,
-then ``| in functions:`` what its functions import), the function-level imports of libraries, and
-the cycles; ``--dot`` prints the graph for Graphviz instead (``... --dot | dot -Tsvg > imports.svg``).
+``python -m dynnet.devtools.imports`` prints one line per module (what it imports at module
+level, then ``| in functions:`` what its functions import), the cycles, and the imports inside
+functions the rule below does not allow; ``--dot`` prints the graph for Graphviz instead
+(``python -m dynnet.devtools.imports --dot | dot -Tsvg > imports.svg``).
 
 Imports under ``if TYPE_CHECKING:`` never run and are left out. Importing ``dynnet.a.b`` runs
 ``dynnet/a/__init__.py`` first, so it counts as importing ``dynnet.a`` too (except from inside
 ``dynnet.a``, whose package is already being imported).
 
-The rule the test (``tests/test_imports.py``) holds the package to: no cycles, and no import
-inside a function except
+The rule the test (``tests/test_imports.py``) holds the package to, with its one documented list
+of exceptions:
 
-* of the heavy libraries in :data:`LAZY_LIBRARIES` (optional, or slow to import), and
-* in the modules of :data:`STARTUP_MODULES`, which ``import dynnet`` and the command's start
-  (``dynnet --help``) load without numpy, scipy or networkx (``tests/test_startup.py``): they
-  import the numpy-backed dynnet modules in the function that needs them.
+* no import cycle, at module or function level, except through the edges of
+  :data:`UPWARD_IMPORTS` (each says why it points up, and the test fails when one is gone);
+* no import inside a function except of a module in :data:`LAZY_IMPORTS` (heavy or optional:
+  each says why it waits until it is needed), or in the modules of :data:`STARTUP_MODULES`, which
+  ``import dynnet`` and the command's start (``dynnet --help``) load without numpy, scipy or
+  networkx (``tests/test_startup.py``), so they import what a command needs when it runs, or
+  through a module's ``__getattr__`` that gives a moved name its old import path (the alias
+  edges of :data:`UPWARD_IMPORTS`). Standard-library modules are not counted (cheap, and never a
+  cycle). hypothesis and playwright (the test extra) need no entry: only modules a run never
+  loads import them (``dynnet.testing``'s strategies, at their top; the tests).
 """
 
 from __future__ import annotations
@@ -28,19 +35,39 @@ from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
-#: libraries a function may import when it is called: optional extras (matplotlib, hypothesis,
-#: playwright, manifold3d, igl, embreex, rich) or slow to import (numpy, scipy, networkx, trimesh,
-#: threadpoolctl) for modules that ``dynnet --help`` loads
-LAZY_LIBRARIES = (
-    "matplotlib", "mpl_toolkits", "hypothesis", "playwright", "manifold3d", "igl", "embreex",
-    "rich", "numpy", "scipy", "networkx", "trimesh", "threadpoolctl",
-)  # fmt: skip
+#: what a function may import when it is called, and why it waits (everything else is imported at
+#: the top of its module)
+LAZY_IMPORTS = {
+    "matplotlib": "optional for a run (figures only); slow to import",
+    "mpl_toolkits": "matplotlib's 3D axes",
+    "embreex": "optional ray tracer of trimesh, tried where available",
+    "igl": "libigl's winding numbers, loaded with the first inside test",
+    "manifold3d": "the certificate's intersection volume only",
+    "rich": "the test extra; the pretty tables of inspection only",
+    "trimesh": "slow to import (~0.3 s); only mesh files and mesh repair need it",
+    "networkx": "the graph is built on first access of net.graph (dynnet.run needs none)",
+    "dynnet.meshes": "imports trimesh: DynamicNetwork.from_meshes needs it, from_arrays not",
+    "scipy": "in dynnet.testing.checks: the independent checker's own KD-tree, when asked",
+}
 
 #: modules loaded by ``import dynnet`` or the command's start without numpy (tests/test_startup.py):
 #: they import the dynnet modules a command or a public name needs when it is used
 STARTUP_MODULES = (
     "dynnet", "dynnet.cli", "dynnet.checkpoint", "dynnet.export", "dynnet.scenarios.loader",
 )  # fmt: skip
+
+#: function-level imports that point up the layers, left out of the cycle test, each with why
+UPWARD_IMPORTS = {
+    ("dynnet.scheduler", "dynnet.runner"): (
+        "alias: dynnet.scheduler.run, the old path of dynnet.run (moved to dynnet.runner so that "
+        "it can pick the rounds or the direct solver), in the module's __getattr__"
+    ),
+    ("dynnet.results", "dynnet.drawing"): (
+        "write_results draws the figures (figures=True) while drawing reads results: breaking it "
+        "needs results.py split into the format (below drawing) and the directory writer (above "
+        "it), a move left to the layout of issue 12 point 4"
+    ),
+}
 
 PACKAGE = "dynnet"
 
@@ -157,6 +184,12 @@ def graph(root: Path | None = None) -> dict[str, dict[str, bool]]:
     return edges
 
 
+def without_upward(edges: dict[str, dict[str, bool]]) -> dict[str, dict[str, bool]]:
+    """``edges`` less the documented :data:`UPWARD_IMPORTS`."""
+    return {m: {t: lazy for t, lazy in targets.items() if (m, t) not in UPWARD_IMPORTS}
+            for m, targets in edges.items()}  # fmt: skip
+
+
 def cycles(edges: dict[str, dict[str, bool]]) -> list[list[str]]:
     """One cycle through each of :func:`components`, as a path ``[a, b, ..., a]``."""
     return [_path_through(c, edges) for c in components(edges)]
@@ -226,11 +259,14 @@ def forbidden_function_imports(root: Path | None = None) -> list[Import]:
     for item in imports(root):
         if not item.in_function or item.importer in STARTUP_MODULES:
             continue
+        if (item.importer, item.imported) in UPWARD_IMPORTS:
+            continue
         top = item.imported.split(".")[0]
-        if item.internal or top not in LAZY_LIBRARIES:
-            if top in sys.stdlib_module_names and not item.internal:
-                continue  # a standard-library module is no cost worth deferring, nor a cycle
-            out.append(item)
+        if not item.internal and top in sys.stdlib_module_names:
+            continue
+        if item.imported in LAZY_IMPORTS or (not item.internal and top in LAZY_IMPORTS):
+            continue
+        out.append(item)
     return out
 
 
@@ -246,12 +282,15 @@ def report(root: Path | None = None) -> str:
         if lazy:
             line += f" | in functions: {', '.join(lazy)}"
         lines.append(line)
-    found = cycles(edges)
-    lines.append(f"cycles: {len(found)} (modules that import each other, and one cycle through each)")
-    for path in found:
-        members = components(edges)[found.index(path)]
-        lines.append(f"  {len(members)} modules: {', '.join(members)}")
-        lines.append("    " + " -> ".join(path))
+    for title, graph_ in (
+        ("cycles", edges),
+        ("cycles without the documented upward imports", without_upward(edges)),
+    ):
+        found = components(graph_)
+        lines.append(f"{title}: {len(found)}")
+        for members in found:
+            lines.append(f"  {len(members)} modules: {', '.join(members)}")
+            lines.append("    e.g. " + " -> ".join(_path_through(members, graph_)))
     bad = forbidden_function_imports(root)
     lines.append(f"imports inside functions outside the rule: {len(bad)}")
     lines += [f"  {i.importer}:{i.line} imports {i.imported}" for i in bad]
@@ -268,7 +307,9 @@ def dot(root: Path | None = None) -> str:
             style = ["style=dashed"] if lazy else []
             if (module, target) in in_cycle:
                 style.append("color=red")
-            lines.append(f'  "{module}" -> "{target}"' + (f" [{', '.join(style)}]" if style else ""))
+            lines.append(
+                f'  "{module}" -> "{target}"' + (f" [{', '.join(style)}]" if style else "")
+            )
     lines.append("}")
     return "\n".join(lines)
 
@@ -278,7 +319,7 @@ def main(argv: list[str] | None = None) -> int:
                                      description=__doc__.split("\n\n")[0])  # fmt: skip
     parser.add_argument("--dot", action="store_true", help="print the graph for Graphviz")
     parser.add_argument("--root", type=Path, default=None,
-                        help="the dynnet package directory to read (default: this one)")  # fmt: skip
+                        help="the package directory to read (default: this one)")  # fmt: skip
     args = parser.parse_args(argv)
     sys.stdout.write((dot(args.root) if args.dot else report(args.root)) + "\n")
     return 0

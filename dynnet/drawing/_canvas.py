@@ -6,6 +6,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from dynnet.results import Results, read_results, results_from_run
+
 #: every figure of :func:`dynnet.drawing.write_figures` is FIGURE_SIZE inches at DPI dots per
 #: inch: 1000 x 750 pixels
 FIGURE_SIZE = (10.0, 7.5)
@@ -25,8 +27,6 @@ def as_results(data):
     """``data`` as a :class:`dynnet.results.Results`: a Results, a :class:`dynnet.RunResult`, or
     a results directory (path)."""
     import os
-
-    from dynnet.results import Results, read_results, results_from_run
 
     if isinstance(data, Results):
         return data

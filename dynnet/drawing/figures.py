@@ -9,6 +9,10 @@ from pathlib import Path
 import numpy as np
 
 from dynnet.drawing._canvas import DPI, as_results, new_axes, new_figure
+from dynnet.drawing.convergence import draw_convergence
+from dynnet.drawing.meshes import draw_displacement_panels, draw_scene, draw_section
+from dynnet.drawing.network import draw_network
+from dynnet.drawing.rounds import animate_rounds
 
 __all__ = ["FIGURE_FILES", "PLOT_FILES", "default_node", "plot_run", "write_figures"]
 
@@ -58,8 +62,6 @@ def write_figures(data, out_dir: str | os.PathLike, names=FIGURE_FILES) -> dict[
 
 def _scene(which: str):
     def draw(res):
-        from dynnet.drawing.meshes import draw_scene
-
         figure, ax = new_axes("3d")
         draw_scene(res, which, ax, alpha=SCENE_ALPHA, axis=False)
         figure.subplots_adjust(left=0, right=1, bottom=0, top=0.92)
@@ -69,24 +71,18 @@ def _scene(which: str):
 
 
 def _section(res):
-    from dynnet.drawing.meshes import draw_section
-
     figure, ax = new_axes()
     draw_section(res, ax)
     return figure
 
 
 def _displacement(res):
-    from dynnet.drawing.meshes import draw_displacement_panels
-
     figure = new_figure()
     draw_displacement_panels(res, figure)
     return figure
 
 
 def _convergence(res):
-    from dynnet.drawing.convergence import draw_convergence
-
     return draw_convergence(res)["max_penetration"][0].figure
 
 
@@ -130,9 +126,6 @@ def plot_run(directory, out=None, *, node: int | None = None, depth: int = 1,
     -------
     dict of str -> Path
     """
-    from dynnet.drawing.network import draw_network
-    from dynnet.drawing.rounds import animate_rounds
-
     res = as_results(directory)
     out = Path(directory if out is None else out)
     written = write_figures(res, out)

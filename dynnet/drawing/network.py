@@ -11,6 +11,7 @@ import numpy as np
 
 from dynnet.drawing._canvas import VIEW, as_results, new_axes, object_colour
 from dynnet.errors import InputError
+from dynnet.network import DynamicNetwork
 
 __all__ = ["LAYOUTS", "NetworkDrawing", "draw_network", "network_graph", "project"]
 
@@ -30,8 +31,6 @@ NODE_STYLES = {
 
 def _state(data) -> dict:
     """The arrays the graph is built from, of a DynamicNetwork or of a run's results."""
-    from dynnet.network import DynamicNetwork
-
     if isinstance(data, DynamicNetwork):
         corr = data.correspondences()
         return {

@@ -28,7 +28,10 @@ from pathlib import Path
 
 import numpy as np
 
+from dynnet.drawing import figures
+from dynnet.drawing._canvas import new_axes
 from dynnet.errors import DynnetError
+from dynnet.results import Results
 
 __all__ = ["SHARES", "FigureProcessError", "ParallelFigures", "available"]
 
@@ -67,9 +70,6 @@ def _lead(connections) -> None:
         signal.signal(number, signal.SIG_IGN)
     signal.pthread_sigmask(signal.SIG_UNBLOCK, _SIGNALS)
     _own_group()
-    from dynnet.drawing import convergence, figures, meshes  # noqa: F401 - imported once here
-    from dynnet.drawing._canvas import new_axes
-    from dynnet.results import Results  # noqa: F401 - as _serve needs it
 
     new_axes("3d")  # imports matplotlib, its Agg canvas and mplot3d before any job comes
     children = []
@@ -97,9 +97,6 @@ def _own_group(pid: int = 0) -> None:
 
 def _serve(connection) -> None:
     """Draw what each job on ``connection`` asks until told to stop (or the main process ends)."""
-    from dynnet.drawing import figures
-    from dynnet.results import Results
-
     while True:
         try:
             job = connection.recv()

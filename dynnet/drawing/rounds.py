@@ -11,7 +11,9 @@ import numpy as np
 
 from dynnet.atomic import write_atomically
 from dynnet.drawing._canvas import as_results, new_figure
+from dynnet.drawing.meshes import contact_y, draw_section, section_segments
 from dynnet.errors import InputError
+from dynnet.trace import TRACE_FILE, Trace
 
 __all__ = ["Animation", "animate_rounds", "full_positions", "load_trace"]
 
@@ -19,9 +21,6 @@ __all__ = ["Animation", "animate_rounds", "full_positions", "load_trace"]
 def load_trace(source):
     """A :class:`dynnet.trace.Trace`: ``source`` itself, or read from a ``trace.npz`` file or a
     results directory holding one (InputError when there is none)."""
-    from dynnet.results import TRACE_FILE
-    from dynnet.trace import Trace
-
     if isinstance(source, Trace):
         return source
     if isinstance(source, (str, os.PathLike)):
@@ -128,8 +127,6 @@ def animate_rounds(data, trace, path, *, fps: float = 8.0, size=(9.0, 4.2), dpi:
     Animation
     """
     from matplotlib.ticker import NullLocator
-
-    from dynnet.drawing.meshes import contact_y, draw_section, section_segments
 
     res = as_results(data)
     arrays = load_trace(trace).arrays()

@@ -161,7 +161,7 @@ def solver_keys() -> dict[str, inspect.Parameter]:
     """The valid ``[solver]`` keys: every keyword-only parameter of :func:`dynnet.run` except
     ``callback``, read from its signature (so new options are accepted as soon as run() has
     them)."""
-    from dynnet.scheduler import run
+    from dynnet.runner import run
 
     return {
         name: p
@@ -173,7 +173,7 @@ def solver_keys() -> dict[str, inspect.Parameter]:
 def _run_default(name: str) -> Any:
     """The default of :func:`dynnet.run`'s parameter ``name`` (``inspect.Parameter.empty`` when
     it has none or no such parameter)."""
-    from dynnet.scheduler import run
+    from dynnet.runner import run
 
     parameter = inspect.signature(run).parameters.get(name)
     return inspect.Parameter.empty if parameter is None else parameter.default
@@ -944,7 +944,7 @@ class Scenario:
     def run(self, callback: Callable | None = None, network=None, trace=None, **overrides):
         """Build the network and the detector and :func:`dynnet.run` them (with ``trace``, a
         :class:`dynnet.trace.Trace`, if given)."""
-        from dynnet.scheduler import run
+        from dynnet.runner import run
 
         network = self.network() if network is None else network
         settings = self.run_settings(**overrides)

@@ -39,6 +39,8 @@ from typing import Any
 
 import numpy as np
 
+from dynnet.results import state_arrays
+
 __all__ = [
     "CheckResult",
     "Forces",
@@ -231,8 +233,6 @@ def state_from_run(result) -> dict[str, np.ndarray]:
     ``contact_normals`` (from the nodes' ``contact``, the converging mode) and ``contact_margin``
     (the run's option ``margin`` times the mean edge length) when they are not already there.
     """
-    from dynnet.results import state_arrays
-
     arrays = dict(state_arrays(result))
     if "contact_vertices" not in arrays:
         net = result.network

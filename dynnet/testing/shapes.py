@@ -36,6 +36,7 @@ from scipy.spatial import cKDTree
 from dynnet.errors import require
 from dynnet.material import Material
 from dynnet.meshes import Body, assemble, interior_grid, uv_sphere
+from dynnet.network import DynamicNetwork
 from dynnet.testing.checks import mean_edge_length, point_mesh_distance, winding_numbers
 
 __all__ = [
@@ -524,8 +525,6 @@ class SharpScene:
 
     def network(self, **kwargs):
         """``DynamicNetwork.from_meshes(bodies, edge_rule, **kwargs)``."""
-        from dynnet.network import DynamicNetwork
-
         return DynamicNetwork.from_meshes(list(self.bodies), self.edge_rule, **kwargs)
 
     def rest_state(self) -> dict[str, np.ndarray]:

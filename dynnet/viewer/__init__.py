@@ -23,7 +23,10 @@ from pathlib import Path
 import numpy as np
 
 from dynnet.atomic import write_atomically
+from dynnet.drawing._canvas import as_results
+from dynnet.drawing.rounds import full_positions, load_trace
 from dynnet.errors import InputError
+from dynnet.trace import TRACE_FILE
 
 __all__ = ["VALUE_BUDGET", "VIEWER_FILE", "viewer_data", "viewer_html", "write_viewer"]
 
@@ -71,10 +74,6 @@ def viewer_data(directory, *, budget: int = VALUE_BUDGET) -> dict:
 
     When the trace has more than ``budget`` (surface vertex, round) pairs, the rounds shown are
     thinned evenly (first and last kept) and the page says so."""
-    from dynnet.drawing._canvas import as_results
-    from dynnet.drawing.rounds import full_positions, load_trace
-    from dynnet.results import TRACE_FILE
-
     res = as_results(directory)
     faces = res["faces"].reshape(-1, 3)
     if not len(faces):

@@ -1,0 +1,99 @@
+"""The package's imports (read with ast by :mod:`dynnet.devtools.imports`, module and function
+level): no cycle but through the documented upward imports, and no import inside a function
+outside the documented rule (heavy or optional libraries, the startup modules, aliases)."""
+
+from __future__ import annotations
+
+import ast
+import importlib
+import subprocess
+import sys
+
+import dynnet
+from dynnet.devtools import imports
+
+
+def test_the_import_graph_has_no_cycle_but_through_the_documented_upward_imports():
+    edges = imports.graph()
+    assert imports.components(imports.without_upward(edges)) == []
+    for importer, imported in imports.UPWARD_IMPORTS:  # each documented one is still there ...
+        assert edges[importer].get(imported) is True, (importer, imported)  # ... and lazy
+    # and leaving them out is what breaks the cycles they close
+    assert len(imports.components(edges)) == len(imports.UPWARD_IMPORTS)
+
+
+def test_no_import_inside_a_function_outside_the_documented_rule():
+    assert imports.forbidden_function_imports() == []
+
+
+def test_the_graph_sees_module_and_function_level_imports_and_skips_type_checking(tmp_path):
+    """On a package made for the test: a cycle through a function-level import is found, an
+    import under TYPE_CHECKING is not an edge, ``from pkg import sub`` names the submodule, and
+    the rule tells a lazy library from a forbidden import."""
+    root = tmp_path / "dynnet"
+    (root / "sub").mkdir(parents=True)
+    (root / "__init__.py").write_text("")
+    (root / "a.py").write_text("from dynnet import b\n")
+    (root / "b.py").write_text(
+        "from typing import TYPE_CHECKING\nif TYPE_CHECKING:\n    import dynnet.sub.c\n"
+        "def f():\n    import dynnet.a\n    import numpy\n    import matplotlib.pyplot\n"
+    )
+    (root / "sub" / "__init__.py").write_text("")
+    (root / "sub" / "c.py").write_text("import dynnet.a\n")
+    edges = imports.graph(root)
+    assert edges["dynnet.a"] == {"dynnet.b": False}
+    assert edges["dynnet.b"] == {"dynnet.a": True}  # not dynnet.sub.c: TYPE_CHECKING only
+    assert edges["dynnet.sub.c"] == {"dynnet.a": False}
+    assert imports.components(edges) == [["dynnet.a", "dynnet.b"]]
+    bad = imports.forbidden_function_imports(root)
+    # matplotlib may wait until it is needed; numpy may not (outside the startup modules)
+    assert [(i.importer, i.imported) for i in bad] == [
+        ("dynnet.b", "dynnet.a"),
+        ("dynnet.b", "numpy"),
+    ]
+
+
+def test_every_documented_lazy_import_is_used_and_the_lists_name_real_modules():
+    """The lists of the rule stay true: every startup module and upward import exists, every
+    lazy dynnet module is imported lazily somewhere."""
+    found = imports.imports()
+    modules = set(imports.module_files())
+    assert set(imports.STARTUP_MODULES) <= modules
+    assert {m for pair in imports.UPWARD_IMPORTS for m in pair} <= modules
+    lazy = {i.imported for i in found if i.in_function}
+    for name in imports.LAZY_IMPORTS:
+        assert any(m == name or m.startswith(name + ".") for m in lazy), name
+
+
+def test_moved_names_keep_their_old_import_paths():
+    from dynnet import measures, records, runner, scheduler
+
+    assert scheduler.run is runner.run is dynnet.run
+    assert scheduler.RunResult is records.RunResult and scheduler.RoundRecord is records.RoundRecord
+    assert scheduler.penetrations is measures.penetrations
+    assert scheduler.internal_weights is measures.internal_weights
+    for name in scheduler.__all__:
+        assert hasattr(scheduler, name), name
+
+
+def test_the_scheduler_and_the_direct_solver_do_not_import_each_other():
+    edges = imports.graph()
+    assert "dynnet.direct" not in edges["dynnet.scheduler"]
+    assert "dynnet.scheduler" not in edges["dynnet.direct"]
+    assert "dynnet.scheduler" not in edges["dynnet.contact.transmitted"]
+    assert "dynnet.scheduler" not in edges["dynnet.contact.force"]
+    for module in ("dynnet.records", "dynnet.measures"):  # the types below the solvers
+        below = edges[module]
+        assert not {"dynnet.scheduler", "dynnet.direct", "dynnet.runner"} & set(below), module
+
+
+def test_the_command_prints_the_graph_and_dot():
+    out = subprocess.run([sys.executable, "-m", "dynnet.devtools.imports"], capture_output=True,
+                         text=True, check=True).stdout  # fmt: skip
+    assert out.splitlines()[0].startswith("import graph of dynnet")
+    assert "dynnet.runner -> " in out and "cycles without the documented upward imports: 0" in out
+    dot = subprocess.run([sys.executable, "-m", "dynnet.devtools.imports", "--dot"],
+                         capture_output=True, text=True, check=True).stdout  # fmt: skip
+    assert dot.startswith("digraph") and '"dynnet.runner" -> "dynnet.scheduler"' in dot
+    ast.parse("x = 1")  # ast is what reads the sources (nothing is imported to draw the graph)
+    assert importlib.util.find_spec("dynnet.devtools.imports") is not None

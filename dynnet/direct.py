@@ -64,10 +64,17 @@ from scipy.sparse.linalg import splu
 from dynnet import diagnostics
 from dynnet.collision.base import Correspondences
 from dynnet.collision.surface import SurfacePointDetector
-from dynnet.contact.force import ForceContact, carried_forces, contact_nodes, forces_on_nodes
+from dynnet.contact.force import (
+    ForceContact,
+    carried_forces,
+    contact_nodes,
+    distribute,
+    forces_on_nodes,
+)
 from dynnet.engines import ROUND_ENGINES
 from dynnet.engines.vectorized import VectorizedEngine
 from dynnet.errors import InputError, require
+from dynnet.laplacian import InternalForces, weighted_laplacian
 from dynnet.measures import (
     as_detector,
     final_state,
@@ -192,13 +199,12 @@ class _Model:
         i, j = network.internal_edges.T if len(network.internal_edges) else (np.zeros(0, int),) * 2
         self.edge_i, self.edge_j, self.w = i, j, np.asarray(weights, dtype=float)
         self.K = np.stack([m.K for m in network.materials])
-        self.K_inv = np.stack([np.linalg.inv(K) for K in self.K])
+        self.K_inv = np.stack([m.K_inv for m in network.materials])
         self._check_regular()
-        adjacency = sp.coo_matrix((np.r_[self.w, self.w], (np.r_[i, j], np.r_[j, i])),
-                                  shape=(n, n)).tocsr()  # fmt: skip
-        self.degree = np.asarray(adjacency.sum(axis=1)).ravel()
         #: the weighted Laplacian of every node: internal forces are ``-K (laplacian @ d)``
-        self.laplacian = (sp.diags(self.degree) - adjacency).tocsr()
+        self.laplacian = weighted_laplacian(network, self.w)
+        self.degree = self.laplacian.diagonal()
+        self._internal = InternalForces(network, self.w)
         # per object: its mobile nodes, the scalar Laplacian, its factor and L^-1's block
         self.objects = []
         obj_of = network.object_index
@@ -277,9 +283,9 @@ class _Model:
 
     # -- forces ----------------------------------------------------------------------------------
     def internal_forces(self, d: np.ndarray) -> np.ndarray:
-        """``-A d`` on every node, fixed ones included (the rounds' internal signals) ``(n, 3)``:
-        each edge joins two nodes of one object, so node ``v`` gets ``-K_v (laplacian @ d)_v``."""
-        return -np.einsum("nab,nb->na", self.K[self.network.object_index], self.laplacian @ d)
+        """``-A d`` on every node, fixed ones included, ``(n, 3)``: the rounds' internal signals
+        (:class:`dynnet.laplacian.InternalForces`)."""
+        return self._internal(d)
 
 
 # --- the contact block -------------------------------------------------------------------------
@@ -336,12 +342,9 @@ class _Contacts:
                                        self.normals)  # fmt: skip
 
     def forces(self, lam: np.ndarray) -> np.ndarray:
-        """``G^T lambda`` on every node, ``(n, 3)``."""
-        out = np.zeros((self.model.n, 3))
-        np.add.at(out, self.nodes.ravel(),
-                  (self.coefficients[:, :, None] * lam[:, None, None]
-                   * self.normals[:, None, :]).reshape(-1, 3))  # fmt: skip
-        return out
+        """``G^T lambda`` on every node, ``(n, 3)``: the contact force distribution
+        (:func:`dynnet.contact.force.distribute`; fixed nodes' coefficients are 0 here)."""
+        return distribute(self.model.n, self.nodes, self.coefficients, self.normals, lam)
 
     def G(self) -> sp.csr_matrix:
         """The ``(c, 3m)`` Jacobian of the gaps on the mobile nodes."""

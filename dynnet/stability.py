@@ -16,6 +16,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.linalg import ArpackError, ArpackNoConvergence, eigsh
 
+from dynnet.laplacian import weighted_laplacian
 from dynnet.network import DynamicNetwork
 
 
@@ -51,17 +52,13 @@ class Spectrum:
 
 
 def mobile_laplacian(network: DynamicNetwork, weights: np.ndarray | None = None) -> sp.csr_matrix:
-    """The weighted graph Laplacian of the internal edges, mobile rows and columns only.
+    """The weighted graph Laplacian of the internal edges
+    (:func:`dynnet.laplacian.weighted_laplacian`), mobile rows and columns only.
 
     ``weights`` are the edge factors (default: the network's ``(1/2)^(Status Status)``).
     """
-    n = network.n_nodes
-    w = network.internal_weights() if weights is None else np.asarray(weights, dtype=float)
-    i, j = network.internal_edges.T
-    adjacency = sp.coo_matrix((np.r_[w, w], (np.r_[i, j], np.r_[j, i])), shape=(n, n)).tocsr()
-    laplacian = sp.diags(np.asarray(adjacency.sum(axis=1)).ravel()) - adjacency
     mobile = np.flatnonzero(network.status == 1)
-    return laplacian.tocsr()[mobile][:, mobile]
+    return weighted_laplacian(network, weights)[mobile][:, mobile]
 
 
 def spectrum(

@@ -64,27 +64,53 @@ def compliance(network, correspondences: Correspondences) -> np.ndarray:
     return formulas.contact_compliance(coefficients, normal_compliance, shares[nodes])
 
 
-def forces_on_nodes(n_nodes: int, correspondences: Correspondences, magnitudes) -> np.ndarray:
-    """The force every contact puts on its four nodes, summed per node, ``(n, 3)``."""
+def distribute(n_nodes: int, nodes, coefficients, normals, magnitudes) -> np.ndarray:
+    """The contact force distribution, the one place it is written: contact ``c`` puts
+    ``formulas.contact_signal(coefficients[c, j], magnitudes[c], normals[c])`` on node
+    ``nodes[c, j]`` (``+lambda n`` on the vertex, ``-beta_m lambda n`` on corner ``m``: see
+    :func:`contact_nodes`), summed per node in contact order, ``(n, 3)``.
+
+    Parameters
+    ----------
+    n_nodes : int
+    nodes : (c, 4) int
+    coefficients : (c, 4) float
+    normals : (c, 3) float
+    magnitudes : (c,) float
+        ``lambda`` of every contact (or a change of it).
+    """
     out = np.zeros((n_nodes, 3))
-    if not len(correspondences):
+    if not len(nodes):
         return out
-    nodes, coefficients = contact_nodes(correspondences)
     signals = formulas.contact_signal(
-        coefficients, np.asarray(magnitudes)[:, None], correspondences.normals[:, None, :]
+        coefficients, np.asarray(magnitudes)[:, None], np.asarray(normals)[:, None, :]
     )
-    np.add.at(out, nodes.ravel(), signals.reshape(-1, 3))
+    np.add.at(out, np.asarray(nodes).ravel(), signals.reshape(-1, 3))
     return out
+
+
+def forces_on_nodes(n_nodes: int, correspondences: Correspondences, magnitudes) -> np.ndarray:
+    """The force every contact puts on its four nodes, summed per node, ``(n, 3)``
+    (:func:`distribute` over :func:`contact_nodes`)."""
+    if not len(correspondences):
+        return np.zeros((n_nodes, 3))
+    nodes, coefficients = contact_nodes(correspondences)
+    return distribute(n_nodes, nodes, coefficients, correspondences.normals, magnitudes)
 
 
 class ForceEdge(Inspectable):
     """An external edge of the converging mode, ``source -> target``, between a contact vertex
     and a corner of the triangle it touches (either way round).
 
-    Its output function sums, from the source's state and ``chi4``:
+    Its output function sums, from the source's state and ``chi4``, the edge's part of the
+    distribution of :func:`distribute` (``formulas.contact_signal`` with the same coefficients):
 
-    * ``+beta_source lambda_t n_t`` if the source is a corner of the target's contact triangle;
+    * ``+beta_source lambda_t n_t`` if the source is a corner of the target's contact triangle
+      (the vertex's ``+lambda n``, whose shares over its three corners' edges sum to it);
     * ``-beta_target lambda_s n_s`` if the target is a corner of the source's contact triangle.
+
+    ``tests/test_graph_state.py`` checks that the edges' signals into each node sum to
+    :func:`forces_on_nodes`.
     """
 
     kind = "external"

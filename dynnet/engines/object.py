@@ -12,7 +12,7 @@ import numpy as np
 
 from dynnet import formulas
 from dynnet.collision.base import Correspondences
-from dynnet.contact.force import contact_nodes
+from dynnet.contact.force import contact_nodes, forces_on_nodes
 from dynnet.network import DynamicNetwork, NodeArrays
 from dynnet.nodes import ContactPoint
 
@@ -121,17 +121,14 @@ class ObjectEngine:
         self, chi1_prime: np.ndarray, correspondences: Correspondences, change, alpha: float
     ) -> np.ndarray:
         """Move every node from ``chi1(t')`` by one transition under the *change* of the contact
-        forces (the converging mode's correction): each node sums the contact signals of the
-        contacts it takes part in, then applies its own transition function."""
-        on = {}
-        nodes, coefficients = contact_nodes(correspondences)
-        for row in range(len(correspondences)):
-            for node, coefficient in zip(nodes[row].tolist(), coefficients[row], strict=True):
-                signal = formulas.contact_signal(coefficient, change[row],
-                                                 correspondences.normals[row])  # fmt: skip
-                on[node] = on.get(node, 0.0) + signal
+        forces (the converging mode's correction): the contact signals summed on every node
+        (:func:`dynnet.contact.force.forces_on_nodes`, the one distribution), then each node of a
+        contact applies its own transition function."""
+        on = forces_on_nodes(self.network.n_nodes, correspondences, change)
         result = np.array(chi1_prime, dtype=float)
-        for i in sorted(on):
+        if not len(correspondences):
+            return result
+        for i in np.unique(contact_nodes(correspondences)[0]).tolist():
             result[i] = self.network.node(i).transition(on[i], alpha, start=chi1_prime[i])
         return result
 

@@ -44,13 +44,12 @@ built on first access), a commit only hands the network its arrays
 from __future__ import annotations
 
 import numpy as np
-import scipy.sparse as sp
 
 from dynnet import formulas
 from dynnet.collision.base import Correspondences
-from dynnet.contact.force import contact_nodes
+from dynnet.contact.force import contact_nodes, forces_on_nodes
 from dynnet.contact.transmitted import TransmittedContact
-from dynnet.errors import require
+from dynnet.laplacian import InternalForces
 from dynnet.network import DynamicNetwork, NodeArrays, _chi2_rows, _contact_points
 
 
@@ -163,34 +162,15 @@ class VectorizedEngine:
         self._P = network.rest_positions
         self._status = status
         self._external_input = network.external_input
-        edges = network.internal_edges.reshape(-1, 2)
-        source = np.concatenate([edges[:, 0], edges[:, 1]]).astype(np.int64)
-        target = np.concatenate([edges[:, 1], edges[:, 0]]).astype(np.int64)
-        if internal_weights is None:
-            weight = np.asarray(formulas.internal_weight(status[source], status[target]), float)
-        else:
-            given = np.asarray(internal_weights, dtype=float)
-            require(given.shape == (len(edges),), "internal_weights.shape", given.shape,
-                    f"must be ({len(edges)},), one per internal edge")  # fmt: skip
-            weight = np.concatenate([given, given])
-        order = np.lexsort((source, target, obj[source]))  # object, then target, then source
-        self.source = _read_only(source[order])
-        self.target = _read_only(target[order])
-        self.edge_weight = _read_only(weight[order])
+        self._internal = InternalForces(network, internal_weights)
+        self.source = self._internal.source
+        self.target = self._internal.target
+        self.edge_weight = self._internal.edge_weight
         self._node_groups = [
             (np.flatnonzero(obj == o), material.K_inv)
             for o, material in enumerate(network.materials)
         ]
-        self._object_K = [
-            (group, material.K)
-            for (group, _), material in zip(self._node_groups, network.materials, strict=True)
-        ]
         self._object_K_inv = [material.K_inv for material in network.materials]
-        # The internal signal c K (d_source - d_target) is linear, so the sum over the edges
-        # directed toward v is internal_signal(K, 1, sum of c d_source, (sum of c) d_v): a
-        # weighted adjacency (row v: the weights of the edges toward v) and its row sums.
-        self._toward = sp.csr_matrix((self.edge_weight, (self.target, self.source)), shape=(n, n))
-        self._weight_toward = np.asarray(self._toward.sum(axis=1)).reshape(n)
         # the committed state: at rest (Scheduler.initialise and Scheduler.restore set it)
         self.chi1 = self.chi1_previous = self._P
         self.chi3 = _read_only(np.zeros(n, dtype=np.int64))
@@ -230,17 +210,11 @@ class VectorizedEngine:
         """The sum of the internal signals on the edges directed toward each node, ``(n, 3)``.
 
         Each directed edge's signal is ``formulas.internal_signal(K, weight, d_source,
-        d_target)`` with ``d = chi1 - P`` (section 2.11); the signal is linear in both ``d``, so
-        the sum over a node's incoming edges is that function of the weighted sums (the object
-        engine adds the edges' signals one by one: equal to rounding).
+        d_target)`` with ``d = chi1 - P`` (section 2.11), summed by
+        :class:`dynnet.laplacian.InternalForces` (the object engine adds the edges' signals one
+        by one: equal to rounding).
         """
-        d = self.chi1 - self._P
-        source_sum = self._toward @ d
-        target_sum = self._weight_toward[:, None] * d
-        total = np.empty_like(d)
-        for group, K in self._object_K:
-            total[group] = formulas.internal_signal(K, 1.0, source_sum[group], target_sum[group])
-        return total
+        return self._internal(self.chi1 - self._P)
 
     def forces(self) -> tuple[np.ndarray, int]:
         """Output functions of section 2.11 on the committed state.
@@ -334,7 +308,8 @@ class VectorizedEngine:
         of the contact forces (the force contact model's correction), ``(n, 3)``.
 
         Each contact row puts ``formulas.contact_signal(coefficient, change, normal)`` on its four
-        nodes (vertex ``+1``, triangle corners ``-beta_m``); each touched node then takes
+        nodes (vertex ``+1``, triangle corners ``-beta_m``:
+        :func:`dynnet.contact.force.distribute`); each touched node then takes
         ``formulas.transition`` from its ``chi1(t')``.
 
         Parameters
@@ -349,13 +324,8 @@ class VectorizedEngine:
         result = np.array(chi1_prime, dtype=float)
         if not len(correspondences):
             return result
-        nodes, coefficients = contact_nodes(correspondences)
-        signals = formulas.contact_signal(
-            coefficients, np.asarray(change, float)[:, None], correspondences.normals[:, None, :]
-        )
-        on = np.zeros((self.network.n_nodes, 3))
-        np.add.at(on, nodes.ravel(), signals.reshape(-1, 3))
-        touched = np.unique(nodes)
+        on = forces_on_nodes(self.network.n_nodes, correspondences, np.asarray(change, float))
+        touched = np.unique(contact_nodes(correspondences)[0])
         result[touched] = self._transition_from(result, touched, on, alpha)
         return result
 

@@ -42,9 +42,13 @@ its active rows (``|I|^3 / 3``): on the paper's scene refined by f (``c ~ 250 f^
 faster than the surface (benchmarks/bench_direct.py: time ~ vertices^1.4 from f = 1 to 2,
 ^2.0-2.2 from 2 to 4; 0.17, 1.2-1.5 and 25-31 s at f = 1, 2, 4, peak 1.6 GB at f = 4).
 
-The final state is written into the network's nodes by a
-:class:`~dynnet.engines.vectorized.VectorizedEngine`, as the vectorised rounds would (``chi1``,
-``chi2`` with weights, ``chi3`` = outer iterations, the contact point with its force).
+The final state is written into the network's nodes and graph by a
+:class:`~dynnet.engines.vectorized.VectorizedEngine`, as after the vectorised rounds: ``chi1``,
+``chi2`` with weights, ``chi3`` = outer iterations, the contact point with its force, the
+external edges of the final correspondences, the internal edges' factors; ``chi1_previous`` is
+``P`` (there is no previous round); every node's ``chi4`` and every edge's signal are those the
+object engine computes from the final state (its output functions at the final positions and
+contact forces), written on the first access of the graph.
 """
 
 from __future__ import annotations
@@ -746,7 +750,9 @@ def solve_equilibrium(
     solve_time = time.perf_counter() - started
     # the nodes get the final state as after the vectorised rounds (arrays written at once)
     engine = VectorizedEngine(network, ForceContact(margin=margin), weights)
+    engine.live = False
     engine.commit(P + d, final_found, final_lam, iteration)
+    engine.finish()  # chi4 and the edges' signals from the final state, on first access
     certificate = judge(final_state(network, P + d, final_found, final_lam, weights), eps1, eps2,
                         status)  # fmt: skip
     if status == "converged" and not certificate.passed:

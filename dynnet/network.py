@@ -11,7 +11,7 @@ whenever they are built.
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from itertools import combinations
 
@@ -207,6 +207,9 @@ class DynamicNetwork(Inspectable):
         self._node_list: list[Node] | None = None
         #: the state to write into the nodes when they are built (NodeArrays), or None: at rest
         self._shown: NodeArrays | None = None
+        #: what leaves the graph as the object engine would (chi4, the edges' signals) on the
+        #: next access of the nodes or the graph, or None (:meth:`_evaluate_on_access`)
+        self._pending: Callable[[DynamicNetwork], None] | None = None
 
     def _build(self) -> None:
         """Make the :class:`~dynnet.nodes.Node` objects and the graph of their edges, with the
@@ -251,16 +254,34 @@ class DynamicNetwork(Inspectable):
 
     @property
     def graph(self):
-        """The :class:`networkx.DiGraph` of the nodes and edges (built on first access)."""
+        """The :class:`networkx.DiGraph` of the nodes and edges (built on first access), in the
+        state the object engine leaves after a run, whichever engine ran (see
+        :meth:`_evaluate_on_access`)."""
         if self._graph is None:
             self._build()
+        if self._pending is not None:
+            self._settle()
         return self._graph
 
     @property
     def _nodes(self) -> list[Node]:
         if self._node_list is None:
             self._build()
+        if self._pending is not None:
+            self._settle()
         return self._node_list
+
+    def _evaluate_on_access(self, evaluate: Callable[[DynamicNetwork], None] | None) -> None:
+        """Have ``evaluate(network)`` run once, on the next access of the nodes or the graph
+        (None: nothing pending). An engine that keeps arrays hands it the object engine's
+        evaluation of the final state (:func:`dynnet.engines.object.evaluate`: every node's
+        ``chi4``, every edge's signal) at the end of a run, so that ``net.graph`` shows what the
+        object engine would show, paid for only by a caller who looks at it."""
+        self._pending = evaluate
+
+    def _settle(self) -> None:
+        evaluate, self._pending = self._pending, None
+        evaluate(self)
 
     @property
     def _built(self) -> bool:

@@ -17,6 +17,51 @@ from dynnet.network import DynamicNetwork, NodeArrays
 from dynnet.nodes import ContactPoint
 
 
+def record_neighbours(network: DynamicNetwork) -> None:
+    """Start a round: every node records its neighbours' state as ``chi4`` (section 2.6)."""
+    graph, nodes = network.graph, network.nodes
+    for node in nodes:
+        neighbours = set(graph.predecessors(node.id)) | set(graph.successors(node.id))
+        node._snapshot({u: nodes[u]._state() for u in sorted(neighbours)})
+
+
+def output_signals(network: DynamicNetwork) -> tuple[np.ndarray, int]:
+    """Every edge's output function on the state recorded by :func:`record_neighbours`
+    (section 2.11), each signal stored on its edge.
+
+    Phase 1, internal signals; phase 2, external signals (which may carry the internal force on
+    their source). Returns the total force ``s(v,in) + sum of incoming signals`` on every node
+    ``(n, 3)`` and the number of external edges that met an empty ``chi2``. Sums over incoming
+    edges are taken in ascending source id.
+    """
+    graph, nodes = network.graph, network.nodes
+    internal_on = np.zeros((len(nodes), 3))
+    for node in nodes:
+        for source in sorted(graph.predecessors(node.id)):
+            edge = graph.edges[source, node.id]["edge"]
+            if edge.kind == "internal":
+                internal_on[node.id] += edge.output(nodes[source])
+    empty_divisions = 0
+    total = np.array(network.external_input, dtype=float)
+    for node in nodes:
+        for source in sorted(graph.predecessors(node.id)):
+            edge = graph.edges[source, node.id]["edge"]
+            if edge.kind == "external":
+                edge.output(nodes[source], internal_on[source])
+                empty_divisions += edge.divided_by_empty
+            total[node.id] += edge.signal
+    return total, empty_divisions
+
+
+def evaluate(network: DynamicNetwork) -> None:
+    """Leave ``network``'s graph as the object engine leaves it after a run: every node's
+    ``chi4`` recorded and every edge's signal computed from the committed state (what the
+    engines that keep arrays hand the network to do on first access, see
+    :meth:`DynamicNetwork._evaluate_on_access`)."""
+    record_neighbours(network)
+    output_signals(network)
+
+
 class ObjectEngine:
     """Runs the per-node and per-edge steps of a round on a :class:`DynamicNetwork`.
 
@@ -38,6 +83,7 @@ class ObjectEngine:
     def __init__(self, network: DynamicNetwork, model, internal_weights: np.ndarray | None = None):
         self.network = network
         self.model = model
+        network._evaluate_on_access(None)  # a new run: nothing of an earlier one to evaluate
         if internal_weights is not None:
             network._set_internal_weights(internal_weights)
         if network.all_external_edges:  # every 2 N1 N2 edge, with this model's output
@@ -63,36 +109,16 @@ class ObjectEngine:
 
     def snapshot(self) -> None:
         """Start a round: every node records its neighbours' state as ``chi4`` (section 2.6)."""
-        graph, nodes = self.network.graph, self.network.nodes
-        for node in nodes:
-            neighbours = set(graph.predecessors(node.id)) | set(graph.successors(node.id))
-            node._snapshot({u: nodes[u]._state() for u in sorted(neighbours)})
+        record_neighbours(self.network)
 
     def forces(self) -> tuple[np.ndarray, int]:
         """Output functions on the state recorded by :meth:`snapshot` (section 2.11).
 
-        Phase 1, internal signals; phase 2, external signals (which may carry the internal force
-        on their source). Returns the total force ``s(v,in) + sum of incoming signals`` on every
-        node ``(n, 3)`` and the number of external edges that met an empty ``chi2``.
+        Phase 1, internal signals; phase 2, external signals (:func:`output_signals`). Returns
+        the total force ``s(v,in) + sum of incoming signals`` on every node ``(n, 3)`` and the
+        number of external edges that met an empty ``chi2``.
         """
-        net, graph = self.network, self.network.graph
-        nodes = net.nodes
-        internal_on = np.zeros((len(nodes), 3))
-        for node in nodes:
-            for source in sorted(graph.predecessors(node.id)):
-                edge = graph.edges[source, node.id]["edge"]
-                if edge.kind == "internal":
-                    internal_on[node.id] += edge.output(nodes[source])
-        empty_divisions = 0
-        total = np.array(net.external_input, dtype=float)
-        for node in nodes:
-            for source in sorted(graph.predecessors(node.id)):
-                edge = graph.edges[source, node.id]["edge"]
-                if edge.kind == "external":
-                    edge.output(nodes[source], internal_on[source])
-                    empty_divisions += edge.divided_by_empty
-                total[node.id] += edge.signal
-        return total, empty_divisions
+        return output_signals(self.network)
 
     def transition(self, total_force: np.ndarray, alpha: float, mu: float = 0.0) -> np.ndarray:
         """``chi1(t')`` of every node (section 2.9), with heavy-ball momentum ``mu``; staged."""

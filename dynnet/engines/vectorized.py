@@ -30,8 +30,12 @@ hold during a round.
 
 The networkx view is kept in step: :meth:`VectorizedEngine.commit` writes every node's
 ``chi1``/``chi2``/``chi3`` (and contact point) and re-wires only the external edges that changed,
-so after every round ``network.node(i)`` and ``network.graph`` show the engine's state (except
-``chi4``, which this engine never builds: it is left empty). That costs about 0.5-1 ms a round on
+so after every round ``network.node(i)`` and ``network.graph`` show the engine's ``chi1``,
+``chi2``, ``chi3`` and contact points. At the end of a run (:meth:`VectorizedEngine.finish`) the
+network is handed the rest of what the object engine leaves, computed on the first access of its
+nodes or graph by the object engine's own code: every node's ``chi4`` and every edge's signal
+from the final state, and the internal edges carry the factors used (``tests/test_graph_state.py``
+compares the whole graph with the object engine's). That costs about 0.5-1 ms a round on
 the paper's scene (``chi1`` rows are handed to the nodes as read-only views, ``chi2`` rebuilt only
 where it changed); ``Node._commit`` on every node would cost ~10 ms, twice the engine's whole
 round. While the network's nodes and graph are not built (nothing has asked for them: they are
@@ -49,6 +53,7 @@ from dynnet import formulas
 from dynnet.collision.base import Correspondences
 from dynnet.contact.force import contact_nodes, forces_on_nodes
 from dynnet.contact.transmitted import TransmittedContact
+from dynnet.engines.object import evaluate
 from dynnet.laplacian import InternalForces
 from dynnet.network import DynamicNetwork, NodeArrays, _chi2_rows, _contact_points
 
@@ -156,6 +161,7 @@ class VectorizedEngine:
     ):
         self.network = network
         self.model = TransmittedContact() if model is None else model
+        network._evaluate_on_access(None)  # a new run: nothing of an earlier one to evaluate
         n = network.n_nodes
         obj = network.object_index
         status = network.status
@@ -163,6 +169,8 @@ class VectorizedEngine:
         self._status = status
         self._external_input = network.external_input
         self._internal = InternalForces(network, internal_weights)
+        if internal_weights is not None:  # the graph's edges carry the factors used (as the
+            network._set_internal_weights(internal_weights)  # object engine's do)
         self.source = self._internal.source
         self.target = self._internal.target
         self.edge_weight = self._internal.edge_weight
@@ -399,7 +407,13 @@ class VectorizedEngine:
         self._rewire(self._wired, corr)
         self._wired = corr
 
-    finish = sync
+    def finish(self) -> None:
+        """The end of a run: :meth:`sync`, then leave the rest of what the object engine leaves
+        to the first access of ``network.graph`` or its nodes: every node's ``chi4`` and every
+        edge's signal, computed from the final state by the object engine's own code
+        (:func:`dynnet.engines.object.evaluate`). The rounds never pay for it."""
+        self.sync()
+        self.network._evaluate_on_access(evaluate)
 
     def _replace_external_edges(self) -> None:
         """Give the graph the model's external edges (as the object engine does): all ``2 N1 N2``

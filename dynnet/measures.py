@@ -36,6 +36,14 @@ def penetrations(positions: np.ndarray, correspondences: Correspondences) -> np.
     return formulas.penetration(depth, correspondences.normals)
 
 
+def node_depths(n: int, correspondences: Correspondences, depth: np.ndarray) -> np.ndarray:
+    """The depth of every row of ``correspondences`` on its vertex, 0 on the other nodes,
+    ``(n,)``."""
+    out = np.zeros(n)
+    out[correspondences.vertices] = depth
+    return out
+
+
 def held_nodes(network: DynamicNetwork, correspondences: Correspondences) -> np.ndarray:
     """Nodes that something outside the network holds: fixed nodes, and every node that shares a
     contact with a fixed node (pressed against a fixed body)."""

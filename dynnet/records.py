@@ -12,12 +12,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from dynnet import vocabulary
 from dynnet.certificate import Certificate
 from dynnet.inspection import Inspectable, fields, history_table
 from dynnet.network import DynamicNetwork
 
-#: How a run can end (:attr:`RunResult.status`).
-STATUSES = ("converged", "uncertified", "stalled", "max_rounds", "diverged")
+#: How a run can end (:attr:`RunResult.status`), defined in :mod:`dynnet.vocabulary`.
+STATUSES = vocabulary.STATUSES
 
 #: Rounds without a 1 % improvement of the best residual after which a run is "stalled".
 STALL_ROUNDS = 200
@@ -34,7 +35,8 @@ class RoundRecord(Inspectable):
 
     ``max_penetration`` is the deepest vertex (measured as the mode says: before or after the
     correction); ``max_force`` is over mobile nodes, ``max_force_all`` over all; ``penetrating``
-    counts vertices inside another object, ``contacts`` vertices with a non-empty ``chi2``;
+    counts vertices deeper than ``eps1`` inside another object, ``contacts`` vertices in
+    contact (a non-empty ``chi2``; the words of :mod:`dynnet.vocabulary`);
     ``alpha`` is NaN for the final state, from which no step was taken.
     """
 
@@ -80,6 +82,9 @@ class RunResult(Inspectable):
     certificate: Certificate | None = None
     #: setups that are probably wrong (:mod:`dynnet.diagnostics`), one sentence each
     warnings: list[str] = field(default_factory=list)
+    #: per node, the final state's depth as the termination test measured it (0 out of contact):
+    #: the one depth every output shows (docs/vocabulary.md)
+    depth: np.ndarray | None = None
 
     @property
     def converged(self) -> bool:

@@ -8,12 +8,12 @@ The contact force distribution (:func:`dynnet.contact.force.distribute`), the we
 Byte-identical: the paper's scene is run for 6 rounds on both round engines in both modes, and
 solved directly, and a SHA-256 of every array of its ``state.npz`` (names, dtypes, shapes,
 bytes: :func:`state_digest`) is compared with a pinned digest. The round engines' digests were
-computed from main's code at commit 9f9705d, before the rules were merged into one place (numpy
+computed from main's code at commit cf736d4, before the rules were merged into one place (numpy
 2.4.6, scipy 1.17.1): they are unchanged. The direct solver's state is unchanged too but for
 ``history_max_force``: its force measure now comes from the rounds' internal force
 (:class:`~dynnet.laplacian.InternalForces`) instead of its own ``-K (L d)``, which differs by
 1.3e-15 relative (7e-15 absolute) in the last bits; positions, contact forces and every other
-array are byte-identical to main's (main's digest: 3ae5b0c4...). Digests depend on the floating
+array are byte-identical to main's (main's digest: 84ceb055...). Digests depend on the floating
 point libraries: with other numpy / scipy versions the comparison is skipped (saying so), and
 the engines are still compared with each other, which holds everywhere.
 """
@@ -38,16 +38,14 @@ from dynnet.stability import mobile_laplacian
 #: the numpy and scipy versions the digests were computed with
 PINNED_WITH = ("2.4.6", "1.17.1")
 ROUNDS = 6
+#: SHA-256 of state.npz's arrays, by (mode, engine) (see the module doc)
 PINNED = {
-    ("converging", "object"): "b2c849be443bd429a56c56bb834bf0e743d880644717d866c2bc04baa19d515c",
-    (
-        "converging",
-        "vectorized",
-    ): "da0970b021e0c84fb29049d98a4298c25fb8e0441b83686ef555d6257b21c7d9",
-    ("paper", "object"): "ed1c6745d9a53b803eb47d8e11b12cbe50c23ee54c9749201a2e3c47e7098289",
-    ("paper", "vectorized"): "c71335456168d118bb040e03e4510fc7ea919a1071eb54dee09b670526ddc770",
-    ("converging", "direct"): "0395504b54f9d2d2a791958288fa5b1d9568fa26a19a884fb109491d380d8b4e",
-}
+    ("converging", "object"): "b93a86f718626f2f7626bded496968a8bda81bdf26df0c6abec7d96284584c44",
+    ("converging", "vectorized"): "43c8976ccc6af150a5eb6a4e2a4ad73296a3c7889c96bd2f4af9fce83b038f63",  # noqa: E501
+    ("paper", "object"): "4c9c59201c3d56295cb1630c65af907f0c96db0ace54be683b553fe6b474ce7f",
+    ("paper", "vectorized"): "3561355be01b06b03e31588be581a99dfd7f9e2ac354fa67e6f54da515a9776d",
+    ("converging", "direct"): "4b41fa59e632c49b23a0b619396ce32e8919fb1a00987e91a04f2980bdfaf97d",
+}  # fmt: skip
 
 
 def state_digest(arrays: dict[str, np.ndarray]) -> str:

@@ -514,8 +514,9 @@ def action_equals_reaction(state, tolerance: float = 0.05) -> CheckResult:
     forces (the paper's transmitted contact) a pair with fixed loaded contact nodes is not
     applicable. A node in two pairs has its load split in proportion to the contact forces (or
     correspondence weights) it gets from each. When the state carries contact forces, each
-    contact's forces (``+lambda n`` and ``-beta_m lambda n``) must also sum to zero, and
-    ``lambda >= 0``.
+    contact's corner weights must sum to one (its forces ``+lambda n`` and ``-beta_m lambda n``
+    then sum to zero: the state holds ``lambda``, ``n`` and ``beta``, not the forces, so this is
+    all that the sum of one contact's forces can test) and ``lambda >= 0``.
     """
     s = _S(state)
     name = "action_equals_reaction"
@@ -596,7 +597,8 @@ def action_equals_reaction(state, tolerance: float = 0.05) -> CheckResult:
             # the node of the larger side with the largest load, as a place to look
             side = ia if np.linalg.norm(sa) >= np.linalg.norm(sb) else ib
             worst_node = int(side[np.argmax(np.linalg.norm(load[side], axis=1))])
-    # each contact's forces sum to zero
+    # each contact's forces sum to zero: lambda n (1 - sum of its corner weights), i.e. the
+    # weights sum to one (the forces are not in the state, only lambda, n and beta)
     contact_residual, contact_worst, negative = 0.0, None, []
     if len(s.cv):
         lam_scale = max(float(np.max(np.abs(s.cf))), eps2)

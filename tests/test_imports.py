@@ -97,3 +97,24 @@ def test_the_command_prints_the_graph_and_dot():
     assert dot.startswith("digraph") and '"dynnet.runner" -> "dynnet.scheduler"' in dot
     ast.parse("x = 1")  # ast is what reads the sources (nothing is imported to draw the graph)
     assert importlib.util.find_spec("dynnet.devtools.imports") is not None
+
+
+def reachable(edges: dict[str, dict[str, bool]], start: str) -> set[str]:
+    seen, todo = set(), [start]
+    while todo:
+        for target in edges[todo.pop()]:
+            if target not in seen:
+                seen.add(target)
+                todo.append(target)
+    return seen
+
+
+def test_the_engines_imported_by_name_do_not_reach_back_to_the_scheduler():
+    """The scheduler imports the round engines by name (``dynnet.engines.ROUND_ENGINES``, so the
+    command's parser lists them without numpy), an import the ast graph cannot see: none of
+    them may reach the scheduler, the runner or the direct solver, or that would be a cycle."""
+    from dynnet.engines import ROUND_ENGINES
+
+    edges = imports.graph()
+    for module, _ in ROUND_ENGINES.values():
+        assert not {"dynnet.scheduler", "dynnet.runner", "dynnet.direct"} & reachable(edges, module)

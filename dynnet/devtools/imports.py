@@ -7,7 +7,10 @@ level, then ``| in functions:`` what its functions import), the cycles, and the 
 functions the rule below does not allow; ``--dot`` prints the graph for Graphviz instead
 (``python -m dynnet.devtools.imports --dot | dot -Tsvg > imports.svg``).
 
-Imports under ``if TYPE_CHECKING:`` never run and are left out. Importing ``dynnet.a.b`` runs
+Imports by name (``importlib.import_module``) are not seen: the scheduler's of the round engines
+(``dynnet.engines.ROUND_ENGINES``; the test checks that none of them reaches back to it) and the
+package's own lazy public names (``dynnet.__getattr__``). Imports under ``if TYPE_CHECKING:``
+never run and are left out. Importing ``dynnet.a.b`` runs
 ``dynnet/a/__init__.py`` first, so it counts as importing ``dynnet.a`` too (except from inside
 ``dynnet.a``, whose package is already being imported).
 

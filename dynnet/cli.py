@@ -10,9 +10,11 @@
     dynnet scenario list
     dynnet scenario show NAME
     dynnet plot DIR [--out FIGDIR] [--node I] [--depth D] [--animate]
+    dynnet study FILE --out DIR [--workers N] [--scheduler ADDRESS]
+    dynnet study list | show NAME
     dynnet view DIR [--out FILE.html]
     dynnet inspect DIR [--node I [--round R] [--csv FILE | --json FILE]] [--format markdown]
-    dynnet export DIR --format graphml|gexf|ply|obj|glb|csv [--out PATH]
+    dynnet export DIR --format graphml|gexf|ply|obj|glb|csv|vtu|vtk-graph [--out PATH]
 
 ``SCENARIO`` is a built-in name (``dynnet scenario list``) or a TOML file
 (docs/scenario-format.md); ``DIR`` receives the results (docs/results-format.md). Exit status: 0
@@ -147,8 +149,8 @@ def build_parser() -> argparse.ArgumentParser:
                                  "trace)")  # fmt: skip
     export.add_argument("directory", metavar="DIR", help="a results directory (dynnet run)")
     export.add_argument("--format", required=True, choices=FORMATS)
-    export.add_argument("--out", metavar="PATH", help="the file (graphml, gexf, csv) or directory "
-                        "(ply, obj, glb); default: inside DIR")  # fmt: skip
+    export.add_argument("--out", metavar="PATH", help="the file (graphml, gexf, csv, vtk-graph) or "
+                        "directory (ply, obj, glb, vtu); default: inside DIR")  # fmt: skip
     for command in (inspect_, export):
         command.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
                              help="show tracebacks on errors")  # fmt: skip
@@ -160,7 +162,8 @@ def build_parser() -> argparse.ArgumentParser:
     show = actions.add_parser("show", help="print a scenario's TOML (copy it, edit it, run it)")
     show.add_argument("name", metavar="NAME", help="a built-in name or a .toml file")
 
-    plot = commands.add_parser("plot", help="all the figures of a saved run (docs/plotting.md)")
+    plot = commands.add_parser("plot", help="all the figures of a saved run (docs/plotting.md), or "
+                           "of a study directory its outcomes (docs/studies.md)")  # fmt: skip
     plot.add_argument("directory", metavar="DIR", help="a results directory")
     plot.add_argument("--out", metavar="FIGDIR", help="where to write (default DIR)")
     plot.add_argument("--node", type=int, metavar="I", help="the node whose neighbourhood to "
@@ -173,6 +176,10 @@ def build_parser() -> argparse.ArgumentParser:
     view = commands.add_parser("view", help="one self-contained HTML viewer of a saved run")
     view.add_argument("directory", metavar="DIR", help="a results directory")
     view.add_argument("--out", metavar="FILE.html", help="default DIR/view.html")
+
+    from dynnet.study.command import add_parser as add_study_parser
+
+    add_study_parser(commands)
     return parser
 
 
@@ -323,7 +330,7 @@ def _solve(args, stdout, stderr, scenario, settings, out, saved, figures) -> int
             print(f"repaired the mesh of {name}: {done or 'nothing to repair'}", file=stdout)
     trace = None if direct else _trace(args, network, settings)
     progress = None
-    if not args.quiet and stderr.isatty():
+    if not args.quiet and _progress_wanted(stderr):
         progress = _Progress(stderr, settings.get("max_rounds"))
     if direct:
         result, wall = _solve_directly(scenario, network, settings, progress)
@@ -360,22 +367,44 @@ def _solve(args, stdout, stderr, scenario, settings, out, saved, figures) -> int
     return EXIT_OK
 
 
-def _command_plot(args, stdout) -> int:
+def _progress_wanted(stream) -> bool:
+    """Progress on ``stream`` only on a terminal and not in CI (:mod:`dynnet.progress`)."""
+    from dynnet.progress import wanted
+
+    return wanted(stream)
+
+
+def _command_plot(args, stdout, stderr) -> int:
     from dynnet.drawing import plot_run
+    from dynnet.progress import TerminalProgress
 
     if args.depth < 0:
         raise _UsageError(f"--depth {args.depth}: must be >= 0")
-    written = plot_run(args.directory, args.out, node=args.node, depth=args.depth,
-                       animate=args.animate)  # fmt: skip
+    from dynnet.study import is_study_directory, plot_study
+
+    if is_study_directory(args.directory):  # a study's: its outcomes against its parameters
+        with TerminalProgress(stderr, "dynnet plot").ticking("drawing the study's figures"):
+            written = plot_study(args.directory, args.out)
+    elif args.animate:  # the frames of rounds.gif, counted
+        bar = TerminalProgress(stderr, "dynnet plot: rounds.gif frame")
+        written = plot_run(args.directory, args.out, node=args.node, depth=args.depth,
+                           animate=True, progress=bar)  # fmt: skip
+        bar.close()
+    else:
+        with TerminalProgress(stderr, "dynnet plot").ticking("drawing the figures"):
+            written = plot_run(args.directory, args.out, node=args.node, depth=args.depth)
     for path in written.values():
         print(path, file=stdout)
     return EXIT_OK
 
 
-def _command_view(args, stdout) -> int:
+def _command_view(args, stdout, stderr) -> int:
+    from dynnet.progress import TerminalProgress
     from dynnet.viewer import write_viewer
 
-    print(write_viewer(args.directory, args.out), file=stdout)
+    with TerminalProgress(stderr, "dynnet view").ticking("building the page"):
+        page = write_viewer(args.directory, args.out)
+    print(page, file=stdout)
     return EXIT_OK
 
 
@@ -521,12 +550,28 @@ def _command_inspect(args, stdout) -> int:
     return EXIT_OK
 
 
-def _command_export(args, stdout) -> int:
+def _command_export(args, stdout, stderr) -> int:
     from dynnet.export import export
+    from dynnet.progress import TerminalProgress
 
-    for path in export(args.directory, args.format, args.out):
+    bar = TerminalProgress(stderr, "dynnet export")
+    with bar.ticking(f"writing {args.format}") if args.format == "csv" else _nothing():
+        written = export(args.directory, args.format, args.out, progress=bar)
+    bar.close()
+    for path in written:
         print(f"wrote {path}", file=stdout)
+    if args.format == "vtu" and not any(path.suffix == ".pvd" for path in written):
+        from dynnet.vtk_export import series_trace
+
+        _, why = series_trace(args.directory)
+        print(f"{PROG}: note: {why}", file=stderr)
     return EXIT_OK
+
+
+def _nothing():
+    import contextlib
+
+    return contextlib.nullcontext()
 
 
 def _command_scenario(args, stdout) -> int:
@@ -559,13 +604,17 @@ def main(argv: Sequence[str] | None = None, *, stdout=None, stderr=None) -> int:
         if args.command == "run":
             return _command_run(args, stdout, stderr)
         if args.command == "plot":
-            return _command_plot(args, stdout)
+            return _command_plot(args, stdout, stderr)
         if args.command == "view":
-            return _command_view(args, stdout)
+            return _command_view(args, stdout, stderr)
         if args.command == "inspect":
             return _command_inspect(args, stdout)
         if args.command == "export":
-            return _command_export(args, stdout)
+            return _command_export(args, stdout, stderr)
+        if args.command == "study":
+            from dynnet.study.command import command as study_command
+
+            return study_command(args, stdout, stderr)
         return _command_scenario(args, stdout)
     except Interrupted as stop:
         print(f"{PROG}: {_interrupted(stop)}", file=stderr)

@@ -18,8 +18,10 @@ def test_the_import_graph_has_no_cycle_but_through_the_documented_upward_imports
     assert imports.components(imports.without_upward(edges)) == []
     for importer, imported in imports.UPWARD_IMPORTS:  # each documented one is still there ...
         assert edges[importer].get(imported) is True, (importer, imported)  # ... and lazy
-    # and leaving them out is what breaks the cycles they close
-    assert len(imports.components(edges)) == len(imports.UPWARD_IMPORTS)
+    # and each closes a cycle: its target reaches back to its importer (else it is no exception)
+    below = imports.without_upward(edges)
+    for importer, imported in imports.UPWARD_IMPORTS:
+        assert importer in reachable(below, imported), (importer, imported)
 
 
 def test_no_import_inside_a_function_outside_the_documented_rule():

@@ -51,12 +51,18 @@ LAZY_IMPORTS = {
     "networkx": "the graph is built on first access of net.graph (dynnet.run needs none)",
     "dynnet.meshes": "imports trimesh: DynamicNetwork.from_meshes needs it, from_arrays not",
     "scipy": "in dynnet.testing.checks: the independent checker's own KD-tree, when asked",
+    "meshio": "VTU export only",
+    "pyarrow": "a study's Parquet table only, where installed",
+    "distributed": "a study run on a Dask cluster only",
+    "IPython": "the notebook display only",
 }
 
 #: modules loaded by ``import dynnet`` or the command's start without numpy (tests/test_startup.py):
 #: they import the dynnet modules a command or a public name needs when it is used
 STARTUP_MODULES = (
     "dynnet", "dynnet.cli", "dynnet.checkpoint", "dynnet.export", "dynnet.scenarios.loader",
+    "dynnet.notebook", "dynnet.study", "dynnet.study.command", "dynnet.study.plot",
+    "dynnet.study.runner", "dynnet.study.spec",
 )  # fmt: skip
 
 #: function-level imports that point up the layers, left out of the cycle test, each with why
@@ -64,6 +70,18 @@ UPWARD_IMPORTS = {
     ("dynnet.scheduler", "dynnet.runner"): (
         "alias: dynnet.scheduler.run, the old path of dynnet.run (moved to dynnet.runner so that "
         "it can pick the rounds or the direct solver), in the module's __getattr__"
+    ),
+    ("dynnet.results", "dynnet.notebook"): (
+        "Results.view() shows the run inline in a notebook (dynnet.notebook.show), which reads "
+        "results; the same split as write_results' figures"
+    ),
+    ("dynnet.study.runner", "dynnet.cli"): (
+        "a study runs each case as the command does (dynnet.cli.main, in the case's process), "
+        "while the command's 'dynnet study' runs the study"
+    ),
+    ("dynnet.export", "dynnet.vtk_export"): (
+        "export() hands the VTU formats to dynnet.vtk_export, which uses export's per-node state "
+        "(node_state): a helper to move below both with the layout"
     ),
     ("dynnet.results", "dynnet.drawing"): (
         "write_results draws the figures (figures=True) while drawing reads results: breaking it "

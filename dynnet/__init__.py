@@ -35,8 +35,9 @@ _HOMES = {
     "dynnet.network": ("DynamicNetwork",),
     "dynnet.notebook": ("show",),
     "dynnet.nodes": ("NeighbourState", "Node"),
-    "dynnet.scheduler": ("ConstantStep", "GammaBetaStep", "RoundRecord", "RunResult", "Scheduler",
-                         "run"),
+    "dynnet.records": ("RoundRecord", "RunResult"),
+    "dynnet.runner": ("run",),
+    "dynnet.scheduler": ("ConstantStep", "GammaBetaStep", "Scheduler"),
     "dynnet.trace": ("Trace",),
 }  # fmt: skip
 _HOME = {name: module for module, names in _HOMES.items() for name in names}
@@ -50,14 +51,9 @@ if TYPE_CHECKING:  # the same names as plain imports, for type checkers and stat
     from dynnet.network import DynamicNetwork
     from dynnet.nodes import NeighbourState, Node
     from dynnet.notebook import show
-    from dynnet.scheduler import (
-        ConstantStep,
-        GammaBetaStep,
-        RoundRecord,
-        RunResult,
-        Scheduler,
-        run,
-    )
+    from dynnet.records import RoundRecord, RunResult
+    from dynnet.runner import run
+    from dynnet.scheduler import ConstantStep, GammaBetaStep, Scheduler
     from dynnet.trace import Trace
 
 

@@ -8,7 +8,7 @@ The model, with ``d = x - P`` (fixed nodes have ``d = 0``):
 
 * internal forces ``-A d``, ``A = sum over objects of (L_w restricted to the object) kron K_obj``
   with ``L_w`` the Laplacian of the internal edges weighted by
-  :func:`dynnet.scheduler.internal_weights` (the same factors as the rounds), mobile rows and
+  :func:`dynnet.measures.internal_weights` (the same factors as the rounds), mobile rows and
   columns only;
 * external input ``s_in``;
 * contact ``c`` (a row of the detector's :class:`~dynnet.collision.base.Correspondences`): vertex
@@ -42,9 +42,13 @@ its active rows (``|I|^3 / 3``): on the paper's scene refined by f (``c ~ 250 f^
 faster than the surface (benchmarks/bench_direct.py: time ~ vertices^1.4 from f = 1 to 2,
 ^2.0-2.2 from 2 to 4; 0.17, 1.2-1.5 and 25-31 s at f = 1, 2, 4, peak 1.6 GB at f = 4).
 
-The final state is written into the network's nodes by a
-:class:`~dynnet.engines.vectorized.VectorizedEngine`, as the vectorised rounds would (``chi1``,
-``chi2`` with weights, ``chi3`` = outer iterations, the contact point with its force).
+The final state is written into the network's nodes and graph by a
+:class:`~dynnet.engines.vectorized.VectorizedEngine`, as after the vectorised rounds: ``chi1``,
+``chi2`` with weights, ``chi3`` = outer iterations, the contact point with its force, the
+external edges of the final correspondences, the internal edges' factors; ``chi1_previous`` is
+``P`` (there is no previous round); every node's ``chi4`` and every edge's signal are those the
+object engine computes from the final state (its output functions at the final positions and
+contact forces), written on the first access of the graph.
 """
 
 from __future__ import annotations
@@ -62,17 +66,21 @@ from scipy.sparse.csgraph import connected_components
 from scipy.sparse.linalg import splu
 
 from dynnet import diagnostics
-from dynnet.collision.base import Correspondences, FunctionDetector
-from dynnet.contact.force import ForceContact, carried_forces, contact_nodes, forces_on_nodes
+from dynnet.collision.base import Correspondences
+from dynnet.collision.surface import SurfacePointDetector
+from dynnet.contact.force import (
+    ForceContact,
+    carried_forces,
+    contact_nodes,
+    distribute,
+    forces_on_nodes,
+)
+from dynnet.engines import ROUND_ENGINES
 from dynnet.engines.vectorized import VectorizedEngine
 from dynnet.errors import InputError, require
-from dynnet.modes import resolve
-from dynnet.network import DynamicNetwork
-from dynnet.scheduler import (
-    RoundRecord,
-    RunResult,
-    _default_detector,
-    _takes_one_argument,
+from dynnet.laplacian import InternalForces, weighted_laplacian
+from dynnet.measures import (
+    as_detector,
     final_state,
     internal_weights,
     judge,
@@ -81,6 +89,9 @@ from dynnet.scheduler import (
     refuse_unresolvable,
     stall_merit,
 )
+from dynnet.modes import resolve
+from dynnet.network import DynamicNetwork
+from dynnet.records import RoundRecord, RunResult
 
 METHODS = ("schur", "kkt")
 
@@ -193,13 +204,12 @@ class _Model:
         i, j = network.internal_edges.T if len(network.internal_edges) else (np.zeros(0, int),) * 2
         self.edge_i, self.edge_j, self.w = i, j, np.asarray(weights, dtype=float)
         self.K = np.stack([m.K for m in network.materials])
-        self.K_inv = np.stack([np.linalg.inv(K) for K in self.K])
+        self.K_inv = np.stack([m.K_inv for m in network.materials])
         self._check_regular()
-        adjacency = sp.coo_matrix((np.r_[self.w, self.w], (np.r_[i, j], np.r_[j, i])),
-                                  shape=(n, n)).tocsr()  # fmt: skip
-        self.degree = np.asarray(adjacency.sum(axis=1)).ravel()
         #: the weighted Laplacian of every node: internal forces are ``-K (laplacian @ d)``
-        self.laplacian = (sp.diags(self.degree) - adjacency).tocsr()
+        self.laplacian = weighted_laplacian(network, self.w)
+        self.degree = self.laplacian.diagonal()
+        self._internal = InternalForces(network, self.w)
         # per object: its mobile nodes, the scalar Laplacian, its factor and L^-1's block
         self.objects = []
         obj_of = network.object_index
@@ -278,9 +288,9 @@ class _Model:
 
     # -- forces ----------------------------------------------------------------------------------
     def internal_forces(self, d: np.ndarray) -> np.ndarray:
-        """``-A d`` on every node, fixed ones included (the rounds' internal signals) ``(n, 3)``:
-        each edge joins two nodes of one object, so node ``v`` gets ``-K_v (laplacian @ d)_v``."""
-        return -np.einsum("nab,nb->na", self.K[self.network.object_index], self.laplacian @ d)
+        """``-A d`` on every node, fixed ones included, ``(n, 3)``: the rounds' internal signals
+        (:class:`dynnet.laplacian.InternalForces`)."""
+        return self._internal(d)
 
 
 # --- the contact block -------------------------------------------------------------------------
@@ -337,12 +347,9 @@ class _Contacts:
                                        self.normals)  # fmt: skip
 
     def forces(self, lam: np.ndarray) -> np.ndarray:
-        """``G^T lambda`` on every node, ``(n, 3)``."""
-        out = np.zeros((self.model.n, 3))
-        np.add.at(out, self.nodes.ravel(),
-                  (self.coefficients[:, :, None] * lam[:, None, None]
-                   * self.normals[:, None, :]).reshape(-1, 3))  # fmt: skip
-        return out
+        """``G^T lambda`` on every node, ``(n, 3)``: the contact force distribution
+        (:func:`dynnet.contact.force.distribute`; fixed nodes' coefficients are 0 here)."""
+        return distribute(self.model.n, self.nodes, self.coefficients, self.normals, lam)
 
     def G(self) -> sp.csr_matrix:
         """The ``(c, 3m)`` Jacobian of the gaps on the mobile nodes."""
@@ -558,16 +565,6 @@ def _kkt_active_set(model, contacts, C, s_in, start, tol, max_steps=200):
     return np.maximum(lam, 0.0), d, max_steps
 
 
-def _detector(network, detector, options, length):
-    if detector is None:
-        return _default_detector(options, length)
-    if not callable(detector):
-        raise TypeError(f"detector = {detector!r}: must be callable (see dynnet.collision)")
-    if _takes_one_argument(detector):
-        return FunctionDetector(detector)
-    return detector
-
-
 def _detect(detector, network, positions, previous) -> Correspondences:
     if getattr(detector, "wants_previous", False):
         found = detector(positions, network.topology, previous=previous)
@@ -623,7 +620,7 @@ def solve_equilibrium(
         Dense Schur complement on a once-factored ``A`` (fast), or the sparse KKT matrix
         factored every active-set step.
     callback : callable, optional
-        Called with each outer iteration's :class:`~dynnet.scheduler.RoundRecord`.
+        Called with each outer iteration's :class:`~dynnet.records.RoundRecord`.
 
     Returns
     -------
@@ -652,7 +649,7 @@ def solve_equilibrium(
     for name, value in (("eps1", eps1), ("eps2", eps2)):
         require(isinstance(value, (int, float)) and math.isfinite(value) and value > 0,
                 name, value, "a termination threshold must be finite and > 0")  # fmt: skip
-    detector = _detector(network, detector, opts, length)
+    detector = as_detector(detector, opts, length)
     margin = opts["margin"] * length
     weights = internal_weights(network, opts["internal_weights"])
     started = time.perf_counter()
@@ -755,7 +752,9 @@ def solve_equilibrium(
     solve_time = time.perf_counter() - started
     # the nodes get the final state as after the vectorised rounds (arrays written at once)
     engine = VectorizedEngine(network, ForceContact(margin=margin), weights)
+    engine.live = False
     engine.commit(P + d, final_found, final_lam, iteration)
+    engine.finish()  # chi4 and the edges' signals from the final state, on first access
     certificate = judge(final_state(network, P + d, final_found, final_lam, weights), eps1, eps2,
                         status)  # fmt: skip
     if status == "converged" and not certificate.passed:
@@ -854,10 +853,7 @@ def choose_engine(
     -------
     EngineChoice
     """
-    from dynnet.collision.surface import SurfacePointDetector
-    from dynnet.scheduler import _engine_classes
-
-    rounds = "vectorized" if "vectorized" in _engine_classes() else "object"
+    rounds = "vectorized" if "vectorized" in ROUND_ENGINES else "object"
     if rounds_for is not None:
         return EngineChoice(rounds, f"{rounds_for} needs rounds")
     if mode != "converging":

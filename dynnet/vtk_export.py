@@ -40,8 +40,16 @@ from pathlib import Path
 
 import numpy as np
 
+from dynnet import formulas
 from dynnet.atomic import write_atomically
+from dynnet.collision.base import Correspondences
+from dynnet.contact.force import forces_on_nodes
+from dynnet.contact.transmitted import TransmittedContact, transmission_shares
 from dynnet.errors import InputError
+from dynnet.export import node_state
+from dynnet.modes import resolve
+from dynnet.results import REPORT, TRACE_FILE, mesh_file_name, read_results
+from dynnet.trace import Trace
 
 __all__ = [
     "CELL_FIELDS", "GRAPH_FILE", "POINT_FIELDS", "SERIES_FILE", "VTU_DIR", "edge_signals",
@@ -81,7 +89,6 @@ GRAPH_FILE = "network-graph.vtu"
 def _correspondences(arrays):
     """The saved ``chi2`` (``correspondences`` pairs, sorted by vertex) as
     :class:`~dynnet.collision.base.Correspondences` rows."""
-    from dynnet.collision.base import Correspondences
 
     pairs = arrays["correspondences"].reshape(-1, 2)
     vertices, counts = np.unique(pairs[:, 0], return_counts=True)
@@ -94,7 +101,6 @@ def _correspondences(arrays):
 
 def _contact_model(report: dict) -> tuple[str, str]:
     """``(contact, split)`` of the run: its options, else its mode's."""
-    from dynnet.modes import resolve
 
     options = report.get("options") or {}
     if "contact" not in options:
@@ -110,9 +116,6 @@ def edge_signals(arrays, report) -> dict[str, np.ndarray]:
     Internal edges are listed once, ``(i, j)`` with ``i < j``: the signal on ``j``; the edge
     ``j -> i`` carries its negative (one object, one ``K``). External edges are listed per
     entry of ``chi2``, ``v_m -> v_n``."""
-    from dynnet import formulas
-    from dynnet.contact.force import forces_on_nodes
-    from dynnet.contact.transmitted import TransmittedContact, transmission_shares
 
     n = len(arrays["positions"])
     d = arrays["positions"] - arrays["rest_positions"]
@@ -155,7 +158,6 @@ def edge_signals(arrays, report) -> dict[str, np.ndarray]:
 
 def node_fields(arrays, report) -> dict[str, np.ndarray]:
     """The point data of :data:`POINT_FIELDS` for every node of the saved final state."""
-    from dynnet.export import node_state
 
     state = node_state(arrays)
     return {
@@ -204,7 +206,6 @@ def _object_grid(arrays, fields, obj: int, positions):
 
 
 def _file_stem(name: str) -> str:
-    from dynnet.results import mesh_file_name
 
     return mesh_file_name(name)[: -len(".ply")]
 
@@ -227,9 +228,6 @@ def series_trace(directory, n_nodes: int | None = None):
     """``(trace, None)`` when the results directory's trace can make a time series of all
     ``n_nodes`` nodes (default: ``report.json``'s count), else ``(None, why)``."""
     import json
-
-    from dynnet.results import REPORT, TRACE_FILE
-    from dynnet.trace import Trace
 
     file = Path(directory) / TRACE_FILE
     if n_nodes is None:
@@ -270,7 +268,6 @@ def write_vtu(directory, out=None, *, series: bool = True, progress=None) -> lis
 
     ``progress``, if given, is called as ``progress(done, total)`` after each file. Returns
     the files written, the object files first (the ``.pvd`` last)."""
-    from dynnet.results import read_results
 
     results = read_results(directory)
     arrays, report = results.arrays, results.report
@@ -325,8 +322,6 @@ def write_graph(directory, out=None) -> Path:
     (:data:`CELL_FIELDS`) and the nodes' state (:data:`POINT_FIELDS`), ``out`` defaulting to
     ``DIR/network-graph.vtu``, atomically. Returns the path."""
     import meshio
-
-    from dynnet.results import read_results
 
     results = read_results(directory)
     arrays, report = results.arrays, results.report

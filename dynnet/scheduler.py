@@ -35,7 +35,7 @@ from dynnet.certificate import Certificate
 from dynnet.collision.base import Correspondences, Detector
 from dynnet.contact import CONTACT_MODELS
 from dynnet.contact.transmitted import correction_weights
-from dynnet.engines import ENGINE_NAMES, ROUND_ENGINES
+from dynnet.engines import ENGINE_NAMES, MULTILEVEL_ENGINE, ROUND_ENGINES
 from dynnet.errors import InputError, InputTypeError, require
 from dynnet.measures import (
     as_detector,
@@ -219,11 +219,11 @@ class Scheduler:
             require(engine == "vectorized", "engine", engine,
                     "options.levels > 1 (the multilevel rounds) runs on the vectorised engine "
                     "only: use engine='vectorized'")  # fmt: skip
-            from dynnet.engines.multilevel import MOMENTUM, MultilevelEngine
-
-            self.engine = MultilevelEngine(network, self.model, weights, levels=opts["levels"])
+            multilevel = importlib.import_module(MULTILEVEL_ENGINE[0])
+            engine_class = getattr(multilevel, MULTILEVEL_ENGINE[1])
+            self.engine = engine_class(network, self.model, weights, levels=opts["levels"])
             if self.engine.coarse and "momentum" not in (options or {}):
-                self.options["momentum"] = MOMENTUM
+                self.options["momentum"] = multilevel.MOMENTUM
         else:
             self.engine = engines[engine](network, self.model, weights)
         self._spectrum = None

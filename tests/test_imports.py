@@ -112,11 +112,12 @@ def reachable(edges: dict[str, dict[str, bool]], start: str) -> set[str]:
 
 
 def test_the_engines_imported_by_name_do_not_reach_back_to_the_scheduler():
-    """The scheduler imports the round engines by name (``dynnet.engines.ROUND_ENGINES``, so the
+    """The scheduler imports the round engines by name (``dynnet.engines.ROUND_ENGINES`` and
+    ``MULTILEVEL_ENGINE``, so the
     command's parser lists them without numpy), an import the ast graph cannot see: none of
     them may reach the scheduler, the runner or the direct solver, or that would be a cycle."""
-    from dynnet.engines import ROUND_ENGINES
+    from dynnet.engines import MULTILEVEL_ENGINE, ROUND_ENGINES
 
     edges = imports.graph()
-    for module, _ in ROUND_ENGINES.values():
+    for module, _ in (*ROUND_ENGINES.values(), MULTILEVEL_ENGINE):
         assert not {"dynnet.scheduler", "dynnet.runner", "dynnet.direct"} & reachable(edges, module)

@@ -5,6 +5,8 @@ ROUND_ENGINES = {
     "object": ("dynnet.engines.object", "ObjectEngine"),
     "vectorized": ("dynnet.engines.vectorized", "VectorizedEngine"),
 }
+#: the vectorised engine with coarse networks correcting its rounds (``options.levels > 1``)
+MULTILEVEL_ENGINE = ("dynnet.engines.multilevel", "MultilevelEngine")
 #: what :func:`dynnet.run`'s ``engine`` takes: the round engines, "direct" (no rounds: the
 #: equilibrium solved directly, :func:`dynnet.direct.solve_equilibrium`) and "auto" (one of them,
 #: chosen by :func:`dynnet.direct.choose_engine`)

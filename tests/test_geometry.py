@@ -14,6 +14,7 @@ from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
 from dynnet.collision import geometry as g
+from dynnet.collision.geometry import backends, winding
 from dynnet.errors import InputError
 
 HAS_IGL = g._igl_fast_winding() is not None
@@ -110,7 +111,7 @@ def test_exact_winding_number_chunks_give_the_same_answer(monkeypatch):
     mesh = transformed_mesh("sphere", 3)
     points = query_points(mesh, 3)
     whole = g.winding_number_exact(points, mesh.vertices, mesh.faces)
-    monkeypatch.setattr(g, "_CHUNK_PAIRS", 7)  # a few points per chunk
+    monkeypatch.setattr(winding, "_CHUNK_PAIRS", 7)  # a few points per chunk
     np.testing.assert_allclose(
         g.winding_number_exact(points, mesh.vertices, mesh.faces), whole, rtol=0, atol=1e-12
     )
@@ -170,7 +171,9 @@ def test_inside_auto_uses_winding_numbers_on_an_open_mesh(monkeypatch):
     assert g.resolve_backend("auto", closed=True) == "crossings"
     assert g.resolve_backend("auto", closed=False) in ("igl", "numpy")
     called = []
-    monkeypatch.setattr(g, "_crossings", lambda *a: called.append(1) or np.zeros(len(a[0]), int))
+    monkeypatch.setattr(
+        winding, "_crossings", lambda *a: called.append(1) or np.zeros(len(a[0]), int)
+    )
     got = g.inside([[0, 0, 0], [0, 0, 3]], sphere.vertices, open_faces)
     np.testing.assert_array_equal(got, [True, False])
     assert called == []
@@ -218,7 +221,7 @@ def test_inside_culls_points_outside_the_bounding_box(monkeypatch):
         seen.append(len(points))
         return np.zeros(len(points))
 
-    monkeypatch.setattr(g, "winding_number_exact", spy)
+    monkeypatch.setattr(winding, "winding_number_exact", spy)
     points = [[0, 0, 0], [0.4, 0, 0], [5, 0, 0], [0, -5, 0]]
     g.inside(points, box.vertices, box.faces, backend="numpy")
     assert seen == [2]
@@ -263,8 +266,8 @@ def test_bad_input_raises_input_error(call):
 
 
 def test_without_libigl_everything_falls_back_to_numpy(monkeypatch):
-    monkeypatch.setattr(g, "_igl_fast_winding", lambda: None)
-    monkeypatch.setattr(g, "_igl_point_mesh_distance", lambda: None)
+    monkeypatch.setattr(backends, "_igl_fast_winding", lambda: None)
+    monkeypatch.setattr(backends, "_igl_point_mesh_distance", lambda: None)
     assert "igl" not in g.available_backends()
     sphere = trimesh.creation.icosphere(subdivisions=1)
     points = [[0, 0, 0], [0, 0, 2]]

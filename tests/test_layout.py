@@ -1,0 +1,110 @@
+"""The package's layout changes without breaking an import (issue 12, point 4).
+
+Every module path that existed before the regrouping still imports, every name the split modules
+(``dynnet.meshes``, ``dynnet.collision.geometry``) offered is still there and is the very object
+its new home defines, and a module moved to a subpackage is the same module object under its old
+path (so ``monkeypatch.setattr("dynnet.old.name", ...)`` and pickles naming the old path work).
+"""
+
+from __future__ import annotations
+
+import importlib
+import inspect
+import pickle
+import types
+
+import pytest
+
+#: Every module of the package before the regrouping (``dynnet.__main__`` runs the command line).
+OLD_MODULES = [
+    "dynnet.atomic", "dynnet.certificate", "dynnet.certificate.certificate",
+    "dynnet.certificate.geometry", "dynnet.checkpoint", "dynnet.cli", "dynnet.collision",
+    "dynnet.collision.base", "dynnet.collision.detectors", "dynnet.collision.geometry",
+    "dynnet.collision.surface", "dynnet.contact", "dynnet.contact.force",
+    "dynnet.contact.transmitted", "dynnet.diagnostics", "dynnet.direct", "dynnet.drawing",
+    "dynnet.drawing._canvas", "dynnet.drawing.convergence", "dynnet.drawing.figures",
+    "dynnet.drawing.meshes", "dynnet.drawing.network", "dynnet.drawing.parallel",
+    "dynnet.drawing.rounds", "dynnet.edges", "dynnet.edges.external", "dynnet.edges.internal",
+    "dynnet.engines", "dynnet.engines.object", "dynnet.engines.vectorized", "dynnet.errors",
+    "dynnet.explain", "dynnet.export", "dynnet.formulas", "dynnet.inspection", "dynnet.limits",
+    "dynnet.material", "dynnet.mesh_checks", "dynnet.meshes", "dynnet.modes", "dynnet.network",
+    "dynnet.nodes", "dynnet.nodes.node", "dynnet.regions", "dynnet.results", "dynnet.scenarios",
+    "dynnet.scenarios.loader", "dynnet.scheduler", "dynnet.stability", "dynnet.summary",
+    "dynnet.testing", "dynnet.testing.certified", "dynnet.testing.checks", "dynnet.testing.scenes",
+    "dynnet.testing.shapes", "dynnet.testing.strategies", "dynnet.trace", "dynnet.viewer",
+    "dynnet.vocabulary",
+]  # fmt: skip
+
+#: The names ``dynnet.meshes`` defined when it was one file -> the module that defines each now.
+MESHES = {
+    "dynnet.meshes.primitives": ["uv_sphere", "subdivided_box", "cylinder"],
+    "dynnet.meshes.interior": ["interior_grid", "interior_random", "_surface_distance"],
+    "dynnet.meshes.internal_edges": [
+        "edges_from_faces", "edges_within_distance", "tetrahedra", "edges_from_tetrahedra",
+    ],
+    "dynnet.meshes.fixed": ["FixedSpec", "fixed_mask"],
+    "dynnet.meshes.assembly": ["EdgeRule", "Body", "Assembly", "assemble"],
+    "dynnet.meshes.paper": [
+        "PAPER_SPHERE_RADIUS", "PAPER_CUBE_EDGE", "PAPER_CUBE_CENTRE", "PAPER_SPHERE_CENTRE",
+        "PAPER_INTERIOR_SPACING", "PAPER_INTERIOR_MARGIN", "paper_sphere", "paper_cube",
+        "paper_scene",
+    ],
+}  # fmt: skip
+
+#: The same for ``dynnet.collision.geometry`` (with the private names other modules, benchmarks
+#: and tests reach for).
+GEOMETRY = {
+    "dynnet.collision.geometry._inputs": ["_CHUNK_PAIRS", "_compact", "_mesh_args"],
+    "dynnet.collision.geometry.backends": [
+        "IGL_THREADS", "available_backends", "_igl_fast_winding", "_igl_point_mesh_distance",
+    ],
+    "dynnet.collision.geometry.winding": [
+        "WINDING_TOLERANCE", "winding_number_exact", "winding_number", "winding_crossings",
+        "_crossings",
+    ],
+    "dynnet.collision.geometry.inside": [
+        "INSIDE_BACKENDS", "bounding_box", "in_box", "inside", "is_closed", "resolve_backend",
+        "inside_compact",
+    ],
+    "dynnet.collision.geometry.closest": [
+        "DISTANCE_TOLERANCE", "point_triangle_closest", "closest_points_brute_force",
+        "closest_points_on_triangles",
+    ],
+}  # fmt: skip
+
+#: A module moved into a subpackage: old path -> new path, and one name it defines (filled in by
+#: the regrouping, which moves the files; empty while every module is where it was).
+MOVED: dict[str, tuple[str, str]] = {}
+
+
+@pytest.mark.parametrize("path", OLD_MODULES)
+def test_every_module_path_of_before_the_regrouping_still_imports(path):
+    module = importlib.import_module(path)
+    assert isinstance(module, types.ModuleType)
+
+
+@pytest.mark.parametrize(
+    "old, homes", [("dynnet.meshes", MESHES), ("dynnet.collision.geometry", GEOMETRY)]
+)
+def test_a_split_module_still_offers_every_name_as_the_object_its_new_home_defines(old, homes):
+    before = importlib.import_module(old)
+    for home_path, names in homes.items():
+        home = importlib.import_module(home_path)
+        for name in names:
+            value = getattr(home, name)
+            assert getattr(before, name) is value, f"{old}.{name}"
+            if inspect.isfunction(value) or inspect.isclass(value):
+                assert value.__module__ == home_path, f"{name} is defined in {value.__module__}"
+    public = {name for names in homes.values() for name in names if not name.startswith("_")}
+    assert set(before.__all__) <= public
+
+
+@pytest.mark.parametrize("old", sorted(MOVED))
+def test_a_moved_module_is_the_same_object_under_its_old_path(old, monkeypatch):
+    new, name = MOVED[old]
+    module = importlib.import_module(new)
+    assert importlib.import_module(old) is module
+    assert pickle.loads(f"c{old}\n{name}\n.".encode()) is getattr(module, name)
+    sentinel = object()
+    monkeypatch.setattr(f"{old}.{name}", sentinel)
+    assert getattr(module, name) is sentinel

@@ -15,6 +15,8 @@ import types
 
 import pytest
 
+import dynnet
+
 #: Every module of the package before the regrouping (``dynnet.__main__`` runs the command line).
 OLD_MODULES = [
     "dynnet.atomic", "dynnet.certificate", "dynnet.certificate.certificate",
@@ -106,5 +108,8 @@ def test_a_moved_module_is_the_same_object_under_its_old_path(old, monkeypatch):
     assert importlib.import_module(old) is module
     assert pickle.loads(f"c{old}\n{name}\n.".encode()) is getattr(module, name)
     sentinel = object()
-    monkeypatch.setattr(f"{old}.{name}", sentinel)
+    if old.split(".")[1] in dynnet.__all__:  # "dynnet.explain.X" names the function's attribute,
+        monkeypatch.setattr(importlib.import_module(old), name, sentinel)  # as before the move
+    else:
+        monkeypatch.setattr(f"{old}.{name}", sentinel)
     assert getattr(module, name) is sentinel

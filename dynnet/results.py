@@ -63,6 +63,8 @@ def state_arrays(result) -> dict[str, np.ndarray]:
         # the gap the contacts are held at (options margin, in mean edge lengths)
         margin = float(result.settings.get("options", {}).get("margin", 0.0))
         arrays["contact_margin"] = np.array(margin * result.network.mean_edge_length())
+    # contacts beyond one per vertex (dynnet.contact.creases): the certificate needs their forces
+    arrays.update(getattr(result, "extra_contacts", {}))
     arrays["history_round"] = np.array([r.round for r in result.history], dtype=np.int64)
     for name, values in result.history_arrays().items():
         arrays[f"history_{name}"] = np.asarray(values)

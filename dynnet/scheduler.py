@@ -188,6 +188,9 @@ class RunResult(Inspectable):
     certificate: Certificate | None = None
     #: setups that are probably wrong (:mod:`dynnet.diagnostics`), one sentence each
     warnings: list[str] = field(default_factory=list)
+    #: the contacts beyond one per vertex in the final state (a vertex in a crease,
+    #: :mod:`dynnet.contact.creases`), as the ``extra_contact_*`` arrays of ``state.npz``
+    extra_contacts: dict = field(default_factory=dict)
 
     @property
     def converged(self) -> bool:
@@ -292,10 +295,12 @@ def final_state(
     correspondences: Correspondences,
     contact_forces: np.ndarray | None,
     weights: np.ndarray,
+    extra=None,
 ) -> dict[str, np.ndarray]:
     """The arrays the certificate judges (``state.npz``'s names) for a final state given by an
-    engine: positions, correspondences, contact forces (None for a model without them) and the
-    internal edges' weights the engine used."""
+    engine: positions, correspondences, contact forces (None for a model without them), the
+    internal edges' weights the engine used, and ``extra``: the contacts beyond one per vertex,
+    ``(ContactRows, forces)`` (:mod:`dynnet.contact.creases`), if any."""
     net = network
     state = {
         "rest_positions": net.rest_positions,
@@ -317,7 +322,18 @@ def final_state(
         state["contact_vertices"] = correspondences.vertices
         state["contact_forces"] = np.asarray(contact_forces, dtype=float)
         state["contact_normals"] = np.asarray(correspondences.normals, dtype=float).reshape(-1, 3)
+    if extra is not None and len(extra[0]):
+        rows, forces = extra
+        state["extra_contact_nodes"] = np.asarray(rows.nodes, dtype=np.int64)
+        state["extra_contact_coefficients"] = np.asarray(rows.coefficients, dtype=float)
+        state["extra_contact_normals"] = np.asarray(rows.normals, dtype=float)
+        state["extra_contact_forces"] = np.asarray(forces, dtype=float)
     return state
+
+
+def extra_contact_arrays(state: dict) -> dict[str, np.ndarray]:
+    """The ``extra_contact_*`` arrays of a :func:`final_state` (empty when it has none)."""
+    return {name: value for name, value in state.items() if name.startswith("extra_contact_")}
 
 
 def refuse_unresolvable(
@@ -470,7 +486,9 @@ class Scheduler:
         model_class = CONTACT_MODELS[opts["contact"]]
         self.model = (
             model_class(split=opts["split"], correction=opts["correction"])
-            if opts["contact"] == "transmitted" else model_class(margin=opts["margin"] * length)
+            if opts["contact"] == "transmitted"
+            else model_class(margin=opts["margin"] * length,
+                             creases=(opts["band"] + opts["margin"]) * length)
         )  # fmt: skip
         weights = internal_weights(network, opts["internal_weights"])
         self._weights = weights
@@ -487,6 +505,7 @@ class Scheduler:
         self.warnings: list[str] = []
         self._best = (math.inf, 0)  # the best stall merit and the round it was reached
         self._detected = np.zeros(0)
+        self.extra_contacts: dict = {}
         #: depths below this count as touching, not penetrating (rounding of a closed gap)
         self._depth_floor = 1e-9 * length
         positions = network.rest_positions
@@ -672,8 +691,12 @@ class Scheduler:
             finish()
         engine = self.engine
         forces = engine.contact_forces if self.model.name == "force" else None
+        extra = None
+        if self.model.name == "force":
+            extra = self.model.crease_state(engine.correspondences)
         state = final_state(self.network, engine.positions(), engine.correspondences, forces,
-                            self._weights)  # fmt: skip
+                            self._weights, extra)  # fmt: skip
+        self.extra_contacts = extra_contact_arrays(state)
         self.certificate = judge(state, self.eps1, self.eps2, self.status)
         if self.status == "converged" and not self.certificate.passed:
             self.status = "uncertified"
@@ -769,6 +792,7 @@ class Scheduler:
             trace=self.trace,
             certificate=self.certificate,
             warnings=list(self.warnings),
+            extra_contacts=dict(self.extra_contacts),
         )
 
     def run(self, callback: Callable[[RoundRecord], None] | None = None) -> RunResult:

@@ -179,12 +179,22 @@ class _State:
         self.contact_vertices = get("contact_vertices", np.zeros(0), np.int64).reshape(-1)
         self.contact_forces = get("contact_forces", np.zeros(0)).reshape(-1)
         self.contact_normals = get("contact_normals", np.zeros((0, 3))).reshape(-1, 3)
+        # contacts beyond one per vertex (a vertex in a crease): nodes (v, m1, m2, m3),
+        # coefficients (1, -b1, -b2, -b3), normal, force
+        self.extra_nodes = get("extra_contact_nodes", np.zeros((0, 4)), np.int64).reshape(-1, 4)
+        self.extra_coefficients = get("extra_contact_coefficients",
+                                      np.zeros((0, 4))).reshape(-1, 4)  # fmt: skip
+        self.extra_normals = get("extra_contact_normals", np.zeros((0, 3))).reshape(-1, 3)
+        self.extra_forces = get("extra_contact_forces", np.zeros(0)).reshape(-1)
         for name, a, shape in (
             ("status", self.status, (n,)), ("object_index", self.obj, (n,)),
             ("internal_weights", self.weights, (len(self.edges),)),
             ("correspondence_weights", self.pair_weights, (len(self.pairs),)),
             ("contact_forces", self.contact_forces, (len(self.contact_vertices),)),
             ("contact_normals", self.contact_normals, (len(self.contact_vertices), 3)),
+            ("extra_contact_coefficients", self.extra_coefficients, (len(self.extra_nodes), 4)),
+            ("extra_contact_normals", self.extra_normals, (len(self.extra_nodes), 3)),
+            ("extra_contact_forces", self.extra_forces, (len(self.extra_nodes),)),
         ):  # fmt: skip
             if a.shape != shape:
                 raise ValueError(f"state: {name} has shape {a.shape}, expected {shape}")
@@ -223,8 +233,12 @@ def _internal_forces(s: _State) -> np.ndarray:
 
 
 def _contact_forces(s: _State) -> np.ndarray:
-    """``+lambda n`` on each contact vertex, ``-beta_m lambda n`` on its corresponding nodes."""
+    """``+lambda n`` on each contact vertex, ``-beta_m lambda n`` on its corresponding nodes (and
+    ``coefficient lambda n`` on each node of an extra contact)."""
     out = np.zeros((len(s.P), 3))
+    if len(s.extra_nodes):
+        on = s.extra_coefficients[:, :, None] * (s.extra_forces[:, None] * s.extra_normals)[:, None]
+        np.add.at(out, s.extra_nodes.reshape(-1), on.reshape(-1, 3))
     if not len(s.contact_vertices):
         return out
     f = s.contact_forces[:, None] * s.contact_normals
@@ -376,16 +390,20 @@ def _free_node_force(s: _State, eps2: float, total: np.ndarray) -> CertificateIt
 
 def _third_law(s: _State, eps2: float, tolerance: float, internal, contact) -> CertificateItem:
     pairs = s.pairs
-    if not len(pairs):
+    extra = np.stack([np.repeat(s.extra_nodes[:, 0], 3), s.extra_nodes[:, 1:].reshape(-1)], axis=1)
+    if not len(pairs) and not len(extra):
         return CertificateItem("third_law", True, None, tolerance, "no contact", {},
                                {"pairs": []})  # fmt: skip
     v, m = pairs[:, 0], pairs[:, 1]
-    a, b = s.obj[v], s.obj[m]
     lam = np.ones(len(pairs))
     if s.has_forces and len(s.contact_vertices):
         row = np.minimum(np.searchsorted(s.contact_vertices, v), len(s.contact_vertices) - 1)
         lam = np.where(s.contact_vertices[row] == v, np.abs(s.contact_forces[row]), 0.0)
-    share = lam * np.abs(s.pair_weights)  # how much of each node's contact load a pair carries
+    # how much of each node's contact load a pair carries
+    share = np.r_[lam * np.abs(s.pair_weights),
+                  np.repeat(np.abs(s.extra_forces), 3) * np.abs(s.extra_coefficients[:, 1:]).ravel()]
+    v, m = np.r_[v, extra[:, 0]], np.r_[m, extra[:, 1]]
+    a, b = s.obj[v], s.obj[m]
     lo, hi = np.minimum(a, b), np.maximum(a, b)
     key = lo * max(s.n_objects, 1) + hi
     n = len(s.P)

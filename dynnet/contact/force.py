@@ -22,13 +22,17 @@ import numpy as np
 
 from dynnet import formulas
 from dynnet.collision.base import Correspondences
+from dynnet.contact.creases import ContactRows, carry, crease_rows, faces_at
 from dynnet.errors import InputError
 from dynnet.inspection import Inspectable, fields
 from dynnet.nodes import Node
 
 
-def contact_nodes(correspondences: Correspondences) -> tuple[np.ndarray, np.ndarray]:
-    """Each contact's four nodes ``(v, m1, m2, m3)`` and coefficients ``(1, -b1, -b2, -b3)``."""
+def contact_nodes(correspondences) -> tuple[np.ndarray, np.ndarray]:
+    """Each contact's four nodes ``(v, m1, m2, m3)`` and coefficients ``(1, -b1, -b2, -b3)``
+    (of surface correspondences, or of :class:`~dynnet.contact.creases.ContactRows`)."""
+    if isinstance(correspondences, ContactRows):
+        return correspondences.nodes, correspondences.coefficients
     c = len(correspondences)
     nodes = np.empty((c, 4), dtype=np.int64)
     coefficients = np.empty((c, 4))
@@ -53,7 +57,7 @@ def carried_forces(
     return out
 
 
-def compliance(network, correspondences: Correspondences) -> np.ndarray:
+def compliance(network, correspondences) -> np.ndarray:
     """``D_c`` of every contact with mass splitting (:func:`dynnet.formulas.contact_compliance`)."""
     nodes, coefficients = contact_nodes(correspondences)
     K_inv = np.stack([m.K_inv for m in network.materials])[network.object_index[nodes]]
@@ -64,7 +68,7 @@ def compliance(network, correspondences: Correspondences) -> np.ndarray:
     return formulas.contact_compliance(coefficients, normal_compliance, shares[nodes])
 
 
-def forces_on_nodes(n_nodes: int, correspondences: Correspondences, magnitudes) -> np.ndarray:
+def forces_on_nodes(n_nodes: int, correspondences, magnitudes) -> np.ndarray:
     """The force every contact puts on its four nodes, summed per node, ``(n, 3)``."""
     out = np.zeros((n_nodes, 3))
     if not len(correspondences):
@@ -139,9 +143,17 @@ class ForceContact:
     name = "force"
     needs_surface = True
 
-    def __init__(self, omega: float = 1.0, margin: float = 0.0):
+    def __init__(self, omega: float = 1.0, margin: float = 0.0, creases: float | None = None):
         self.omega = omega
         self.margin = margin
+        #: the reach of the crease rows (:mod:`dynnet.contact.creases`; None: none)
+        self.creases = creases
+        self._faces_at = None
+        # the crease rows of the state last corrected, for the detector rows ``_for`` (the
+        # engine's committed correspondences: any other state has no crease rows)
+        self._for: Correspondences | None = None
+        self._creases = ContactRows.empty()
+        self._crease_forces = np.zeros(0)
 
     # -- the object engine's view ----------------------------------------------------------------
     @staticmethod
@@ -156,10 +168,24 @@ class ForceContact:
         return ForceEdge(source, target)
 
     # -- the vectorised engine's view ------------------------------------------------------------
-    @staticmethod
-    def external_forces(n_nodes, correspondences, magnitudes, internal_force):
-        """``+lambda n`` on each contact vertex, ``-beta_m lambda n`` on each corner, ``(n, 3)``."""
-        return forces_on_nodes(n_nodes, correspondences, magnitudes), 0
+    def external_forces(self, n_nodes, correspondences, magnitudes, internal_force):
+        """``+lambda n`` on each contact vertex, ``-beta_m lambda n`` on each corner, ``(n, 3)``
+        (the crease rows' too, :meth:`crease_forces`)."""
+        on = forces_on_nodes(n_nodes, correspondences, magnitudes)
+        return on + self.crease_forces(n_nodes, correspondences), 0
+
+    def crease_forces(self, n_nodes: int, correspondences: Correspondences) -> np.ndarray:
+        """The force of the crease rows (:mod:`dynnet.contact.creases`) that go with the
+        committed ``correspondences``, on every node ``(n, 3)`` (zeros when there are none)."""
+        rows, forces = self.crease_state(correspondences)
+        return forces_on_nodes(n_nodes, rows, forces)
+
+    def crease_state(self, correspondences: Correspondences) -> tuple[ContactRows, np.ndarray]:
+        """The crease rows and their forces that go with ``correspondences`` (none unless they
+        are the rows this model last corrected)."""
+        if self._for is not correspondences or not len(self._creases):
+            return ContactRows.empty(), np.zeros(0)
+        return self._creases, self._crease_forces
 
     # -- the correction -------------------------------------------------------------------------
     def correct(self, engine, chi1_prime, correspondences, alpha, previous):
@@ -171,17 +197,37 @@ class ForceContact:
                 "use a SurfacePointDetector, or mode='paper' for vertex correspondences"
             )
         if not len(correspondences):
+            self._for, self._creases, self._crease_forces = None, ContactRows.empty(), np.zeros(0)
             return np.array(chi1_prime, dtype=float), np.zeros(0)
         old_correspondences, old_forces = previous
-        carried = carried_forces(old_correspondences, old_forces, correspondences)
-        D = compliance(engine.network, correspondences)
+        old_creases, old_crease_forces = self.crease_state(old_correspondences)
+        rows = ContactRows.of(correspondences)
+        primary = len(rows)
+        if self.creases is not None:
+            network = engine.network
+            faces = network.topology.faces
+            if self._faces_at is None or self._faces_at[0] is not faces:
+                self._faces_at = (faces, faces_at(faces, network.n_nodes))
+            rows = rows.join(crease_rows(chi1_prime, faces, correspondences, self.creases,
+                                         self._faces_at[1]))  # fmt: skip
+        n_faces = 0 if engine.network.topology.faces is None else len(engine.network.topology.faces)
+        old_rows = ContactRows.of(old_correspondences) if old_correspondences.on_surface and len(
+            old_correspondences) else ContactRows.empty()  # fmt: skip
+        carried = carry(old_rows.join(old_creases), np.r_[np.asarray(old_forces, float),
+                        old_crease_forces], len(old_rows), rows, primary, n_faces)  # fmt: skip
+        D = compliance(engine.network, rows)
         movable = D > 0
-        updated = np.zeros(len(correspondences))
+        updated = np.zeros(len(rows))
+        margin = np.full(len(rows), self.margin)
         updated[movable] = formulas.contact_force_update(
             carried[movable],
-            correspondences.gaps[movable] - self.margin,
+            rows.gaps[movable] - margin[movable],
             alpha,
             D[movable],
             self.omega,
         )
-        return engine.push(chi1_prime, correspondences, updated - carried, alpha), updated
+        chi1 = engine.push(chi1_prime, rows, updated - carried, alpha)
+        self._for = correspondences
+        self._creases = rows.take(np.arange(primary, len(rows)))
+        self._crease_forces = updated[primary:]
+        return chi1, updated[:primary]

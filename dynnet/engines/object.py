@@ -92,6 +92,9 @@ class ObjectEngine:
                     edge.output(nodes[source], internal_on[source])
                     empty_divisions += edge.divided_by_empty
                 total[node.id] += edge.signal
+        crease = getattr(self.model, "crease_forces", None)  # the extra rows (contact.creases)
+        if crease is not None:
+            total += crease(len(nodes), self.correspondences)
         return total, empty_divisions
 
     def transition(self, total_force: np.ndarray, alpha: float, mu: float = 0.0) -> np.ndarray:

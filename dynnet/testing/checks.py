@@ -305,6 +305,11 @@ class _S:
         self.cf = _get(s, "contact_forces", (), np.float64, np.zeros(0)).reshape(-1)
         self.cn = _get(s, "contact_normals", (3,), np.float64, np.zeros((0, 3))).reshape(-1, 3)
         self.margin = float(np.asarray(s.get("contact_margin", 0.0), dtype=np.float64))
+        # contacts beyond one per vertex (a vertex in a crease): (v, m1, m2, m3), (1, -b1, ...)
+        self.xn = _get(s, "extra_contact_nodes", (4,), np.int64, np.zeros((0, 4), np.int64))
+        self.xc = _get(s, "extra_contact_coefficients", (4,), np.float64, np.zeros((0, 4)))
+        self.xnrm = _get(s, "extra_contact_normals", (3,), np.float64, np.zeros((0, 3)))
+        self.xf = _get(s, "extra_contact_forces", (), np.float64, np.zeros(0)).reshape(-1)
         if "surface" in s:
             self.surface = np.asarray(s["surface"], dtype=bool)
         else:
@@ -320,6 +325,9 @@ class _S:
             ("correspondence_weights", self.corr_w, (len(self.corr),)),
             ("contact_forces", self.cf, (len(self.cv),)),
             ("contact_normals", self.cn, (len(self.cv), 3)),
+            ("extra_contact_coefficients", self.xc, (len(self.xn), 4)),
+            ("extra_contact_normals", self.xnrm, (len(self.xn), 3)),
+            ("extra_contact_forces", self.xf, (len(self.xn),)),
         ):
             if a.shape != shape:
                 raise ValueError(f"state[{name!r}] has shape {a.shape}, expected {shape}")
@@ -425,7 +433,8 @@ def forces(state) -> Forces:
       ``K`` the stiffness matrix of their object;
     * contact forces (when the state has ``contact_vertices``): ``+lambda n`` on the contact
       vertex, ``-beta_m lambda n`` on each corner ``m`` of its triangle (its rows of
-      ``correspondences``, ``beta`` = ``correspondence_weights``);
+      ``correspondences``, ``beta`` = ``correspondence_weights``), and ``coefficient lambda n``
+      on each node of an extra contact (``extra_contact_*``: a vertex in a crease);
     * ``external_input``.
     """
     s = state if isinstance(state, _S) else _S(state)
@@ -447,6 +456,9 @@ def forces(state) -> Forces:
             r = rows.get(int(v))
             if r is not None:
                 np.add.at(contact, s.corr[r, 1], -s.corr_w[r, None] * f[None, :])
+    for nodes, coefficients, lam, nrm in zip(s.xn, s.xc, s.xf, s.xnrm, strict=True):
+        for node, coefficient in zip(nodes.tolist(), coefficients.tolist(), strict=True):
+            contact[node] += coefficient * lam * nrm
     return Forces(internal, contact, s.external.copy())
 
 
@@ -535,6 +547,14 @@ def action_equals_reaction(state, tolerance: float = 0.05) -> CheckResult:
             d = share.setdefault(key, {})
             d[v] = d.get(v, 0.0) + scale * abs(beta)
             d[w] = d.get(w, 0.0) + scale * abs(beta)
+    for nodes, coefficients, lam in zip(s.xn.tolist(), s.xc.tolist(), s.xf.tolist(), strict=True):
+        v, a = nodes[0], int(s.obj[nodes[0]])
+        for w, coefficient in zip(nodes[1:], coefficients[1:], strict=True):
+            b = int(s.obj[w])
+            key = (min(a, b), max(a, b))
+            d = share.setdefault(key, {})
+            d[v] = d.get(v, 0.0) + abs(lam * coefficient)
+            d[w] = d.get(w, 0.0) + abs(lam * coefficient)
     if not share:
         return CheckResult(name, None, tolerance, True, None, False, "no contact")
     total_share: dict[int, float] = {}

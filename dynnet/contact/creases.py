@@ -170,32 +170,80 @@ def _barycentric(p, a, b, c) -> np.ndarray:
 
 
 def carry(previous: ContactRows | None, forces: np.ndarray | None, old_primary: int,
-          current: ContactRows, primary: int, n_faces: int) -> np.ndarray:  # fmt: skip
-    """``lambda`` of every current row: the force of the same ``(vertex, face)`` last round;
-    else, for the first ``primary`` rows (the detector's, one per vertex, sorted by vertex; the
-    previous rows' first ``old_primary``), the force of the vertex's detector row last round if
-    that row's face is no longer among the current rows (the contact moved on to a neighbouring
-    face: the same contact); else 0."""
+          current: ContactRows, primary: int, n_faces: int) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+    """``lambda`` of every current row, and the previous rows that must persist.
+
+    A current row gets the force of the same ``(vertex, face)`` last round; else, for the first
+    ``primary`` rows (the detector's, one per vertex, sorted by vertex; the previous rows' first
+    ``old_primary``), the force of the vertex's detector row last round if that row's face is no
+    longer among the current rows (the contact moved on to a neighbouring face: the same
+    contact); else 0. A previous row with a force > 0 whose force went to no current row persists
+    (:func:`persisting_rows`): its force is released by the projected update as its gap opens,
+    not at once.
+    """
     out = np.zeros(len(current))
-    if previous is None or forces is None or not len(previous) or not len(current):
-        return out
+    if previous is None or forces is None or not len(previous):
+        return out, np.zeros(0, np.int64)
     old_keys = previous.keys(n_faces)
-    order = np.argsort(old_keys, kind="stable")
-    sorted_keys = old_keys[order]
-    keys = current.keys(n_faces)
-    at = np.minimum(np.searchsorted(sorted_keys, keys), len(sorted_keys) - 1)
-    same = sorted_keys[at] == keys
-    out[same] = forces[order[at[same]]]
-    # the detector's rows: one per vertex, sorted by vertex (the first ``primary`` of each)
-    n_old = old_primary
-    old_v = previous.vertices[:n_old]
-    rows = np.flatnonzero(~same[:primary])
-    if rows.size and n_old:
-        v = current.vertices[rows]
-        j = np.minimum(np.searchsorted(old_v, v), n_old - 1)
-        had = old_v[j] == v
-        rows, j = rows[had], j[had]
-        old_key = old_keys[j]
-        still = np.isin(old_key, keys)
-        out[rows[~still]] = forces[j[~still]]
+    taken = np.zeros(len(previous), dtype=bool)
+    if len(current):
+        order = np.argsort(old_keys, kind="stable")
+        sorted_keys = old_keys[order]
+        keys = current.keys(n_faces)
+        at = np.minimum(np.searchsorted(sorted_keys, keys), len(sorted_keys) - 1)
+        same = sorted_keys[at] == keys
+        out[same] = forces[order[at[same]]]
+        taken[order[at[same]]] = True
+        # the detector's rows: one per vertex, sorted by vertex
+        old_v = previous.vertices[:old_primary]
+        rows = np.flatnonzero(~same[:primary])
+        if rows.size and old_primary:
+            v = current.vertices[rows]
+            j = np.minimum(np.searchsorted(old_v, v), old_primary - 1)
+            had = (old_v[j] == v) & ~taken[j]
+            rows, j = rows[had], j[had]
+            out[rows] = forces[j]
+            taken[j] = True
+    return out, np.flatnonzero(~taken & (np.asarray(forces) > 0))
+
+
+def persisting_rows(positions, faces_all, rows: ContactRows, margin: float) -> np.ndarray:
+    """Which of last round's ``rows`` (kept for their force, :func:`carry`) persist, and their
+    geometry now: the vertex against the closest point of the same face, along that face's
+    normal. A row persists only while its gap exceeds ``margin``: its force then only falls
+    (the projected update takes off what the opened gap asks), and it ends at 0. Returns the
+    persisting rows' indices and the rows."""
+    if not len(rows):
+        return np.zeros(0, np.int64), ContactRows.empty()
+    positions = np.asarray(positions, dtype=float)
+    corners = faces_all[rows.faces]
+    normal, _ = _unit_normals(positions, corners)
+    a, b, c = (positions[corners[:, k]] for k in range(3))
+    x = positions[rows.vertices]
+    bary = _closest_barycentric(x, a, b, c)
+    point = bary[:, 0:1] * a + bary[:, 1:2] * b + bary[:, 2:3] * c
+    gap = np.einsum("ij,ij->i", normal, x - point)
+    keep = np.flatnonzero(gap > margin)
+    nodes = np.concatenate([rows.vertices[keep, None], corners[keep]], axis=1)
+    coefficients = np.concatenate([np.ones((keep.size, 1)), -bary[keep]], axis=1)
+    return keep, ContactRows(nodes, coefficients, normal[keep], gap[keep], rows.faces[keep])
+
+
+def _closest_barycentric(p, a, b, c) -> np.ndarray:
+    """Barycentric weights of the closest points of triangles ``abc`` to ``p`` (row by row)."""
+    bary = _barycentric(p, a, b, c)
+    inside = np.all(bary >= 0.0, axis=1)
+    best = np.full(len(p), np.inf)
+    out = bary.copy()
+    for (i, j), (s, t) in (((0, 1), (a, b)), ((1, 2), (b, c)), ((2, 0), (c, a))):
+        edge = t - s
+        length2 = np.einsum("ij,ij->i", edge, edge)
+        u = np.clip(np.einsum("ij,ij->i", p - s, edge) / np.where(length2 > 0, length2, 1.0),
+                    0.0, 1.0)  # fmt: skip
+        d2 = np.einsum("ij,ij->i", p - s - u[:, None] * edge, p - s - u[:, None] * edge)
+        better = ~inside & (d2 < best)
+        best[better] = d2[better]
+        w = np.zeros((len(p), 3))
+        w[:, i], w[:, j] = 1.0 - u, u
+        out[better] = w[better]
     return out

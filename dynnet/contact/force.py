@@ -22,7 +22,7 @@ import numpy as np
 
 from dynnet import formulas
 from dynnet.collision.base import Correspondences
-from dynnet.contact.creases import ContactRows, carry, crease_rows, faces_at
+from dynnet.contact.creases import ContactRows, carry, crease_rows, faces_at, persisting_rows
 from dynnet.errors import InputError
 from dynnet.inspection import Inspectable, fields
 from dynnet.nodes import Node
@@ -213,8 +213,14 @@ class ForceContact:
         n_faces = 0 if engine.network.topology.faces is None else len(engine.network.topology.faces)
         old_rows = ContactRows.of(old_correspondences) if old_correspondences.on_surface and len(
             old_correspondences) else ContactRows.empty()  # fmt: skip
-        carried = carry(old_rows.join(old_creases), np.r_[np.asarray(old_forces, float),
-                        old_crease_forces], len(old_rows), rows, primary, n_faces)  # fmt: skip
+        old_all = old_rows.join(old_creases)
+        old_all_forces = np.r_[np.asarray(old_forces, float), old_crease_forces]
+        carried, left = carry(old_all, old_all_forces, len(old_rows), rows, primary, n_faces)
+        if self.creases is not None and left.size:  # released as their gaps open, not at once
+            kept, persisting = persisting_rows(chi1_prime, engine.network.topology.faces,
+                                               old_all.take(left), self.margin)  # fmt: skip
+            rows = rows.join(persisting)
+            carried = np.r_[carried, old_all_forces[left[kept]]]
         D = compliance(engine.network, rows)
         movable = D > 0
         updated = np.zeros(len(rows))

@@ -177,9 +177,9 @@ def carry(previous: ContactRows | None, forces: np.ndarray | None, old_primary: 
     ``primary`` rows (the detector's, one per vertex, sorted by vertex; the previous rows' first
     ``old_primary``), the force of the vertex's detector row last round if that row's face is no
     longer among the current rows (the contact moved on to a neighbouring face: the same
-    contact); else 0. A previous row with a force > 0 whose force went to no current row persists
-    (:func:`persisting_rows`): its force is released by the projected update as its gap opens,
-    not at once.
+    contact); else 0. A previous row with a force > 0 of a vertex that has no current row (it was
+    pushed out of the contact band) persists (:func:`persisting_rows`): its force is released by
+    the projected update as its gap opens, not at once.
     """
     out = np.zeros(len(current))
     if previous is None or forces is None or not len(previous):
@@ -204,7 +204,10 @@ def carry(previous: ContactRows | None, forces: np.ndarray | None, old_primary: 
             rows, j = rows[had], j[had]
             out[rows] = forces[j]
             taken[j] = True
-    return out, np.flatnonzero(~taken & (np.asarray(forces) > 0))
+    # a vertex with no current row keeps its rows' forces (it was pushed out of the band in one
+    # round); a vertex with current rows has its load on them
+    orphan = ~np.isin(previous.vertices, current.vertices)
+    return out, np.flatnonzero(~taken & (np.asarray(forces) > 0) & orphan)
 
 
 def persisting_rows(positions, faces_all, rows: ContactRows, margin: float) -> np.ndarray:

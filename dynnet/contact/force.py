@@ -196,9 +196,6 @@ class ForceContact:
                 "the force contact model needs surface correspondences (triangle, normal, gap): "
                 "use a SurfacePointDetector, or mode='paper' for vertex correspondences"
             )
-        if not len(correspondences):
-            self._for, self._creases, self._crease_forces = None, ContactRows.empty(), np.zeros(0)
-            return np.array(chi1_prime, dtype=float), np.zeros(0)
         old_correspondences, old_forces = previous
         old_creases, old_crease_forces = self.crease_state(old_correspondences)
         rows = ContactRows.of(correspondences)

@@ -63,7 +63,8 @@ from scipy.sparse.linalg import splu
 
 from dynnet import diagnostics
 from dynnet.collision.base import Correspondences, FunctionDetector
-from dynnet.contact.force import ForceContact, carried_forces, contact_nodes, forces_on_nodes
+from dynnet.contact.creases import ContactRows, carry, crease_rows, faces_at
+from dynnet.contact.force import ForceContact, contact_nodes, forces_on_nodes
 from dynnet.engines.vectorized import VectorizedEngine
 from dynnet.errors import InputError, require
 from dynnet.modes import resolve
@@ -73,6 +74,7 @@ from dynnet.scheduler import (
     RunResult,
     _default_detector,
     _takes_one_argument,
+    extra_contact_arrays,
     final_state,
     internal_weights,
     judge,
@@ -663,9 +665,21 @@ def solve_equilibrium(
     blow_up = 1e3 * max(float(np.ptp(P, axis=0).max()), length)
     d_free = model.solve_A(s_in) if method == "schur" else None
 
-    def measure(d, found, lam_found, iteration):
+    faces = network.topology.faces
+    n_faces = 0 if faces is None else len(faces)
+    adjacency = None if faces is None else faces_at(faces, network.n_nodes)
+    reach = (opts["band"] + opts["margin"]) * length
+
+    def with_creases(found, positions) -> ContactRows:
+        """The detector's rows and the crease rows (:mod:`dynnet.contact.creases`)."""
+        rows = ContactRows.of(found)
+        if not len(found):
+            return rows
+        return rows.join(crease_rows(positions, faces, found, reach, adjacency))
+
+    def measure(d, found, rows, lam_found, iteration):
         positions = P + d
-        force = model.internal_forces(d) + s_in + forces_on_nodes(model.n, found, lam_found)
+        force = model.internal_forces(d) + s_in + forces_on_nodes(model.n, rows, lam_found)
         magnitude = np.linalg.norm(force, axis=1)
         depth = penetrations(positions, found)
         return RoundRecord(
@@ -683,17 +697,20 @@ def solve_equilibrium(
     found = _detect(detector, network, P, None)
     refuse_unresolvable(network, found, eps1)
     warned = diagnostics.before_run(network, found)
-    previous_found, previous_lam = None, None
+    previous_rows, previous_lam, previous_primary = None, None, 0
     history: list[RoundRecord] = []
     status = "max_rounds"
     inner_steps = []
     active_vertices = None
     best, best_iteration, relax = math.inf, 0, 1.0
-    final_found, final_lam = found, np.zeros(len(found))
+    rows = with_creases(found, P)
+    final_found, final_rows, final_lam = found, rows, np.zeros(len(rows))
     iteration = 0
     for iteration in range(1, max_iterations + 1):
-        contacts = _Contacts(model, found, margin)
-        carried = carried_forces(previous_found, previous_lam, found)[contacts.rows]
+        contacts = _Contacts(model, rows, margin)
+        carried_all = carry(previous_rows, previous_lam, previous_primary, rows, len(found),
+                            n_faces)[0]  # fmt: skip
+        carried = carried_all[contacts.rows]
         penetrating = contacts.gaps(d) < -tol
         full_start = np.flatnonzero((carried > 0) | penetrating)
         C = compliance * contacts.jacobi
@@ -701,7 +718,7 @@ def solve_equilibrium(
             M = contacts.schur()
             M.flat[:: len(C) + 1] += C  # S + diag(C), in place
             q = contacts.gaps(d_free)
-            owner = network.object_index[found.vertices[contacts.rows]]
+            owner = network.object_index[rows.vertices[contacts.rows]]
             lam, steps, settled = _active_set(M, C, q, _start(carried, penetrating, owner), tol,
                                               QUICK_STEPS)  # fmt: skip
             if not settled:  # the loop wandered from the one-object start: from every contact
@@ -711,34 +728,34 @@ def solve_equilibrium(
         else:
             lam, d_new, steps = _kkt_active_set(model, contacts, C, s_in, full_start, tol)
         inner_steps.append(steps)
-        lam_found = np.zeros(len(found))
+        lam_found = np.zeros(len(rows))
         lam_found[contacts.rows] = lam
         if relax < 1.0:  # the outer linearisation cycles: under-relaxed (see RELAXATION)
-            carried_all = carried_forces(previous_found, previous_lam, found)
             lam_found = carried_all + relax * (lam_found - carried_all)
             d_new = d + relax * (d_new - d)
         moved = float(np.linalg.norm(d_new - d, axis=1).max(initial=0.0))
         d = d_new
         if not (np.isfinite(d).all() and np.abs(d).max(initial=0.0) < blow_up):
             status = "diverged"
-            history.append(measure(np.nan_to_num(d), found, lam_found, iteration))
+            history.append(measure(np.nan_to_num(d), found, rows, lam_found, iteration))
             break
         # re-detect at the new positions; the forces carry over by vertex
         fresh = _detect(detector, network, P + d, found)
-        lam_fresh = carried_forces(found, lam_found, fresh)
-        record = measure(d, fresh, lam_fresh, iteration)
+        fresh_rows = with_creases(fresh, P + d)
+        lam_fresh = carry(rows, lam_found, len(found), fresh_rows, len(fresh), n_faces)[0]
+        record = measure(d, fresh, fresh_rows, lam_fresh, iteration)
         history.append(record)
         if callback is not None:
             callback(record)
-        now_active = frozenset(found.vertices[lam_found > 0].tolist())
+        now_active = frozenset(rows.keys(n_faces)[lam_found > 0].tolist())
         settled = now_active == active_vertices
         active_vertices = now_active
-        previous_found, previous_lam = found, lam_found
-        final_found, final_lam = fresh, lam_fresh
-        found = fresh
+        previous_rows, previous_lam, previous_primary = rows, lam_found, len(found)
+        final_found, final_rows, final_lam = fresh, fresh_rows, lam_fresh
+        found, rows = fresh, fresh_rows
         balanced = record.max_force < eps2 and record.max_penetration < eps1
         # no contact before or after: the linear solve was exact, another pass changes nothing
-        exact = not len(previous_found) and not len(fresh)
+        exact = not len(previous_rows) and not len(fresh)
         if balanced and (exact or (settled and moved < eps1)):
             status = "converged"
             break
@@ -753,9 +770,11 @@ def solve_equilibrium(
     solve_time = time.perf_counter() - started
     # the nodes get the final state as after the vectorised rounds (arrays written at once)
     engine = VectorizedEngine(network, ForceContact(margin=margin), weights)
-    engine.commit(P + d, final_found, final_lam, iteration)
-    certificate = judge(final_state(network, P + d, final_found, final_lam, weights), eps1, eps2,
-                        status)  # fmt: skip
+    primary = len(final_found)
+    engine.commit(P + d, final_found, final_lam[:primary], iteration)
+    extra = (final_rows.take(np.arange(primary, len(final_rows))), final_lam[primary:])
+    state = final_state(network, P + d, final_found, final_lam[:primary], weights, extra)
+    certificate = judge(state, eps1, eps2, status)
     if status == "converged" and not certificate.passed:
         status = "uncertified"
     return RunResult(
@@ -782,6 +801,7 @@ def solve_equilibrium(
         },
         certificate=certificate,
         warnings=warned,
+        extra_contacts=extra_contact_arrays(state),
     )
 
 

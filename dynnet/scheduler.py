@@ -723,6 +723,8 @@ class Scheduler:
             value = getattr(engine.correspondences, name)
             if value is not None:
                 arrays[f"chi2_{name}"] = np.array(value)
+        if self.model.name == "force":  # the rows beyond one per vertex (contact.creases)
+            arrays.update(self.model.crease_arrays(engine.correspondences))
         arrays["history_round"] = np.array([r.round for r in self.history], dtype=np.int64)
         for name in HISTORY_FIELDS:
             arrays[f"history_{name}"] = np.array([getattr(r, name) for r in self.history])
@@ -775,6 +777,8 @@ class Scheduler:
         # a commit keeps the positions it replaces as chi1_previous: two commits restore both
         for chi1 in (arrays["chi1_previous"], arrays["chi1"]):
             self.engine.commit(np.array(chi1, dtype=float), correspondences, forces, self.rounds)
+        if self.model.name == "force":
+            self.model.restore_creases(self.engine.correspondences, arrays)
         if self.trace is not None:  # records from the round resumed on
             self.trace.begin(self.network)
 

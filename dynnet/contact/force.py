@@ -187,6 +187,31 @@ class ForceContact:
             return ContactRows.empty(), np.zeros(0)
         return self._creases, self._crease_forces
 
+    #: the crease state's arrays in a checkpoint (:meth:`crease_arrays`)
+    CREASE_ARRAYS = ("nodes", "coefficients", "normals", "gaps", "faces")
+
+    def crease_arrays(self, correspondences: Correspondences) -> dict[str, np.ndarray]:
+        """The crease rows and forces that go with ``correspondences``, as ``crease_*`` arrays
+        (a checkpoint, :meth:`dynnet.scheduler.Scheduler.state`)."""
+        rows, forces = self.crease_state(correspondences)
+        out = {f"crease_{name}": np.array(getattr(rows, name)) for name in self.CREASE_ARRAYS}
+        out["crease_forces"] = np.array(forces, dtype=float)
+        return out
+
+    def restore_creases(self, correspondences: Correspondences, arrays) -> None:
+        """Make the crease rows of :meth:`crease_arrays` those of ``correspondences`` again."""
+        if "crease_nodes" not in arrays:
+            self._for, self._creases, self._crease_forces = None, ContactRows.empty(), np.zeros(0)
+            return
+        parts = [np.asarray(arrays[f"crease_{name}"]) for name in self.CREASE_ARRAYS]
+        self._creases = ContactRows(parts[0].astype(np.int64).reshape(-1, 4),
+                                    parts[1].astype(float).reshape(-1, 4),
+                                    parts[2].astype(float).reshape(-1, 3),
+                                    parts[3].astype(float).reshape(-1),
+                                    parts[4].astype(np.int64).reshape(-1))  # fmt: skip
+        self._crease_forces = np.asarray(arrays["crease_forces"], dtype=float).reshape(-1)
+        self._for = correspondences
+
     # -- the correction -------------------------------------------------------------------------
     def correct(self, engine, chi1_prime, correspondences, alpha, previous):
         """Update every contact force from its gap at ``chi1(t')``, then move the nodes by what the

@@ -400,8 +400,10 @@ def _third_law(s: _State, eps2: float, tolerance: float, internal, contact) -> C
         row = np.minimum(np.searchsorted(s.contact_vertices, v), len(s.contact_vertices) - 1)
         lam = np.where(s.contact_vertices[row] == v, np.abs(s.contact_forces[row]), 0.0)
     # how much of each node's contact load a pair carries
-    share = np.r_[lam * np.abs(s.pair_weights),
-                  np.repeat(np.abs(s.extra_forces), 3) * np.abs(s.extra_coefficients[:, 1:]).ravel()]
+    share = np.r_[
+        lam * np.abs(s.pair_weights),
+        np.repeat(np.abs(s.extra_forces), 3) * np.abs(s.extra_coefficients[:, 1:]).ravel(),
+    ]
     v, m = np.r_[v, extra[:, 0]], np.r_[m, extra[:, 1]]
     a, b = s.obj[v], s.obj[m]
     lo, hi = np.minimum(a, b), np.maximum(a, b)

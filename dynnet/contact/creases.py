@@ -34,6 +34,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from dynnet.collision.base import Correspondences
+from dynnet.collision.surface import _closest_points
 
 #: A face counts as concave against a neighbour when each one's centroid lies above the other's
 #: plane by more than this fraction of the distance between the centroids (about 0.06 degrees):
@@ -82,8 +83,8 @@ class ContactRows:
         return self.vertices * np.int64(n_faces) + self.faces
 
     def join(self, other: ContactRows) -> ContactRows:
-        return ContactRows(*(np.concatenate([getattr(self, name), getattr(other, name)])
-                             for name in ("nodes", "coefficients", "normals", "gaps", "faces")))  # fmt: skip
+        names = ("nodes", "coefficients", "normals", "gaps", "faces")
+        return ContactRows(*(np.concatenate([getattr(self, n), getattr(other, n)]) for n in names))
 
     def take(self, rows: np.ndarray) -> ContactRows:
         return ContactRows(self.nodes[rows], self.coefficients[rows], self.normals[rows],
@@ -169,8 +170,14 @@ def _barycentric(p, a, b, c) -> np.ndarray:
     return out
 
 
-def carry(previous: ContactRows | None, forces: np.ndarray | None, old_primary: int,
-          current: ContactRows, primary: int, n_faces: int) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+def carry(
+    previous: ContactRows | None,
+    forces: np.ndarray | None,
+    old_primary: int,
+    current: ContactRows,
+    primary: int,
+    n_faces: int,
+) -> tuple[np.ndarray, np.ndarray]:
     """``lambda`` of every current row, and the previous rows that must persist.
 
     A current row gets the force of the same ``(vertex, face)`` last round; else, for the first
@@ -210,7 +217,9 @@ def carry(previous: ContactRows | None, forces: np.ndarray | None, old_primary: 
     return out, np.flatnonzero(~taken & (np.asarray(forces) > 0) & orphan)
 
 
-def persisting_rows(positions, faces_all, rows: ContactRows, margin: float) -> np.ndarray:
+def persisting_rows(
+    positions, faces_all, rows: ContactRows, margin: float
+) -> tuple[np.ndarray, ContactRows]:
     """Which of last round's ``rows`` (kept for their force, :func:`carry`) persist, and their
     geometry now: the vertex against the closest point of the same face, along that face's
     normal. A row persists only while its gap exceeds ``margin``: its force then only falls
@@ -223,30 +232,10 @@ def persisting_rows(positions, faces_all, rows: ContactRows, margin: float) -> n
     normal, _ = _unit_normals(positions, corners)
     a, b, c = (positions[corners[:, k]] for k in range(3))
     x = positions[rows.vertices]
-    bary = _closest_barycentric(x, a, b, c)
+    bary = _closest_points(x, a, b, c, barycentric=True)[1]
     point = bary[:, 0:1] * a + bary[:, 1:2] * b + bary[:, 2:3] * c
     gap = np.einsum("ij,ij->i", normal, x - point)
     keep = np.flatnonzero(gap > margin)
     nodes = np.concatenate([rows.vertices[keep, None], corners[keep]], axis=1)
     coefficients = np.concatenate([np.ones((keep.size, 1)), -bary[keep]], axis=1)
     return keep, ContactRows(nodes, coefficients, normal[keep], gap[keep], rows.faces[keep])
-
-
-def _closest_barycentric(p, a, b, c) -> np.ndarray:
-    """Barycentric weights of the closest points of triangles ``abc`` to ``p`` (row by row)."""
-    bary = _barycentric(p, a, b, c)
-    inside = np.all(bary >= 0.0, axis=1)
-    best = np.full(len(p), np.inf)
-    out = bary.copy()
-    for (i, j), (s, t) in (((0, 1), (a, b)), ((1, 2), (b, c)), ((2, 0), (c, a))):
-        edge = t - s
-        length2 = np.einsum("ij,ij->i", edge, edge)
-        u = np.clip(np.einsum("ij,ij->i", p - s, edge) / np.where(length2 > 0, length2, 1.0),
-                    0.0, 1.0)  # fmt: skip
-        d2 = np.einsum("ij,ij->i", p - s - u[:, None] * edge, p - s - u[:, None] * edge)
-        better = ~inside & (d2 < best)
-        best[better] = d2[better]
-        w = np.zeros((len(p), 3))
-        w[:, i], w[:, j] = 1.0 - u, u
-        out[better] = w[better]
-    return out

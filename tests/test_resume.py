@@ -29,28 +29,29 @@ from dynnet.testing import scenes
 
 ROOT = Path(__file__).resolve().parents[1]
 
-#: Two boxes pressed together, 154 nodes; alpha 0.05 makes it take 208 rounds (about a second
-#: with the vectorised engine): time to interrupt it after its first checkpoint. (At the default
-#: margin, 0.1 L, this membrane of two coarse boxes at that small a step does not settle in 1000
-#: rounds: the first rounds crumple it; at the automatic step it converges in 45.)
+#: Two boxes pressed together, 370 nodes, surfaces only: at the automatic step they converge in
+#: about 60 rounds (about a second with the vectorised engine): time to interrupt it after its first
+#: checkpoint. (Membranes this coarse are fragile: at a constant small step, alpha = 0.02 .. 0.08,
+#: they crumple and stall or end uncertified, on main before the crease rows as well; the scene
+#: used to be 154 nodes at alpha = 0.05, which converged in 208 rounds before them and stalls with
+#: them.)
 SCENARIO = """
 name = "two-boxes"
 edge_rule = "faces"
 
 [solver]
-alpha = 0.05
 engine = "vectorized"
 options = { margin = 0.05 }
 
 [[objects]]
 name = "lower"
-mesh = { primitive = "box", edge = 2.0, divisions = 3 }
+mesh = { primitive = "box", edge = 2.0, divisions = 5 }
 material = { k = 1.0 }
 fixed = "z <= -0.5"
 
 [[objects]]
 name = "upper"
-mesh = { primitive = "box", edge = 2.0, divisions = 4 }
+mesh = { primitive = "box", edge = 2.0, divisions = 6 }
 translation = [0.3, 0.2, 1.7]
 material = { k = 2.0 }
 fixed = "z >= 2.5"
@@ -176,9 +177,10 @@ def test_resumed_rounds_equal_the_uninterrupted_ones(engine, solver, stop, tmp_p
     """Both engines, the adaptive step rule (whose alpha is state) and the paper's mode (its
     contact model and detector): interrupted after round ``stop`` and resumed, the final state
     and every history record are the same bits."""
-    text = SCENARIO.replace('alpha = 0.05\nengine = "vectorized"\noptions = { margin = 0.05 }',
+    text = SCENARIO.replace('engine = "vectorized"\noptions = { margin = 0.05 }',
                             f'engine = "{engine}"\n{solver}')  # fmt: skip
-    text = text.replace("divisions = 3", "divisions = 2")  # 26 + 98 nodes
+    text = text.replace("divisions = 5", "divisions = 2").replace("divisions = 6", "divisions = 4")
+    # 26 + 98 nodes
     scenario = parse_scenario(text)
     settings = scenario.run_settings()
     reference = checkpoint.scheduler_for(scenario, scenario.network(), settings).run()
@@ -403,7 +405,9 @@ def test_require_converged_exits_3_unless_converged(extra, status, code, scenari
 
 @pytest.fixture(scope="module")
 def small_result():
-    scenario = parse_scenario(SCENARIO.replace("alpha = 0.05", "max_rounds = 2"))
+    scenario = parse_scenario(
+        SCENARIO.replace('engine = "vectorized"', 'engine = "vectorized"\nmax_rounds = 2')
+    )
     return scenario, scenario.run()
 
 

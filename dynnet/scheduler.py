@@ -130,6 +130,13 @@ STATUSES = ("converged", "uncertified", "stalled", "max_rounds", "diverged")
 #: Rounds without a 1 % improvement of the best residual after which a run is "stalled".
 STALL_ROUNDS = 200
 
+#: Rounds without a 1 % improvement of the best residual after which the heavy-ball momentum is
+#: halved (and again after as many more rounds without one): momentum can hold an iteration whose
+#: contacts switch in a limit cycle that a smaller one leaves (the idea of adaptive restart,
+#: O'Donoghue and Candes 2015); the step is scaled by ``(1 + mu) / (1 + mu0)`` with it, as the
+#: stability limit ``2 (1 + mu) / lambda_max`` is. A run that keeps improving never meets it.
+DAMP_ROUNDS = 50
+
 HISTORY_FIELDS = (
     "max_penetration", "max_force", "max_force_all", "penetrating", "contacts", "alpha",
     "empty_chi2_divisions",
@@ -495,6 +502,8 @@ class Scheduler:
         self.engine = engines[engine](network, self.model, weights)
         self._spectrum = None
         self.momentum = self._momentum(weights)
+        self._momentum0 = self.momentum  # the mode's; halved on stagnation (DAMP_ROUNDS)
+        self._damped = 0  # the round the momentum was last halved
         self.step_rule = self._step_rule(alpha, gamma, beta, weights)
         self.history: list[RoundRecord] = []
         self.rounds = 0
@@ -551,7 +560,7 @@ class Scheduler:
             "options": dict(self.options),
             "step": repr(self.step_rule),
             **self._step_arguments,
-            "momentum": self.momentum,
+            "momentum": self._momentum0,
             "max_rounds": self.max_rounds,
             "detector": repr(self.detector),
             "stability_limit": None if self._spectrum is None else self._spectrum.alpha_limit,
@@ -595,6 +604,7 @@ class Scheduler:
         ``P``, ``chi3(0) = 0``."""
         self.history, self.rounds, self.status = [], 0, None
         self.certificate, self._best = None, (math.inf, 0)
+        self.momentum, self._damped = self._momentum0, 0
         self.engine.reset()
         rest = self.network.rest_positions
         found = self.detect(rest)
@@ -670,7 +680,12 @@ class Scheduler:
         if self.status is not None:
             return False
         chi3 = self.rounds
-        record.alpha = self.step_rule(chi3, self.history)
+        if self.momentum > 0 and self.rounds - max(self._best[1], self._damped) >= DAMP_ROUNDS:
+            self.momentum, self._damped = 0.5 * self.momentum, self.rounds
+        # the stability limit is 2 (1 + mu) / lambda_max: the step shrinks with the momentum
+        record.alpha = self.step_rule(chi3, self.history) * (1.0 + self.momentum) / (
+            1.0 + self._momentum0
+        )
         chi1_prime = engine.transition(force, record.alpha, self.momentum)
         if self.blown_up(chi1_prime):
             self.status = "diverged"
@@ -718,6 +733,7 @@ class Scheduler:
             "chi1_previous": np.array(previous, dtype=float).reshape(-1, 3),
             "contact_forces": np.array(engine.contact_forces, dtype=float),
             "detected": np.array(self._detected, dtype=float),
+            "momentum_halved_at": np.array(self._damped, dtype=np.int64),
         }
         for name in ("vertices", "offsets", "targets", "weights", "faces", "normals", "gaps"):
             value = getattr(engine.correspondences, name)
@@ -755,6 +771,7 @@ class Scheduler:
             if name != "kind":
                 setattr(self.step_rule, name, value)
         self.momentum = float(state["momentum"])
+        self._damped = int(arrays.get("momentum_halved_at", 0))
         if state["spectrum"] is not None:
             self._spectrum = Spectrum(*state["spectrum"])
         self.rounds, self.status = int(state["rounds"]), state["status"]

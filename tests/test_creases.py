@@ -89,11 +89,15 @@ def _rounds(name: str, creases: bool, max_rounds: int):
     return scheduler.run()
 
 
-def test_a_deep_edge_into_a_face_converges_certified_with_crease_rows_and_not_without():
+def test_a_deep_edge_into_a_face_converges_certified_with_crease_rows_and_not_without(
+    monkeypatch,
+):
     """block-edge-into-face@2x: the wedge's edge vertices sit in the dents they press; with one
     row per vertex the rounds cycle (measured: period 3, max force 0.88 / 3.50 / 2.78) and stall,
     with the crease rows they converge and the certificate (recomputed from the saved arrays
-    too) passes, the crease rows' forces counted."""
+    too) passes, the crease rows' forces counted. (Both without the momentum halving of a
+    stagnating run, which alone also ends that cycle, in 162 rounds: here the rule is tested.)"""
+    monkeypatch.setattr("dynnet.scheduler.DAMP_ROUNDS", 10**9)
     result = _rounds("block-edge-into-face@2x", True, 600)
     assert result.status == "converged", result.certificate.summary()
     assert len(result.extra_contacts["extra_contact_forces"]) > 0
@@ -154,3 +158,18 @@ def _recording(scheduler, seen):
         return going
 
     return recorded
+
+
+def test_a_stagnating_run_halves_its_momentum_and_step_and_leaves_the_cycle():
+    """Without crease rows block-edge-into-face@2x cycles; 50 rounds without a 1 % improvement
+    halve the momentum (0.7 -> 0.35) and the step with it by (1 + 0.35) / (1 + 0.7), the stability
+    limit's factor, and the run then converges; a run that keeps improving keeps its step."""
+    result = _rounds("block-edge-into-face@2x", False, 600)
+    alphas = np.array([r.alpha for r in result.history[:-1]])
+    first = alphas[0]
+    assert result.status == "converged", result.certificate.summary()
+    assert np.isclose(alphas, first * 1.35 / 1.7, rtol=1e-12).any()
+    assert result.settings["momentum"] == 0.7  # the mode's, as asked
+    steady = _rounds("block-edge-into-face", True, 600)
+    assert steady.status == "converged"
+    assert np.all([r.alpha == steady.history[0].alpha for r in steady.history[:-1]])

@@ -390,7 +390,7 @@ def _free_node_force(s: _State, eps2: float, total: np.ndarray) -> CertificateIt
 
 def _third_law(s: _State, eps2: float, tolerance: float, internal, contact) -> CertificateItem:
     pairs = s.pairs
-    extra = np.stack([np.repeat(s.extra_nodes[:, 0], 3), s.extra_nodes[:, 1:].reshape(-1)], axis=1)
+    extra, extra_share = _extra_pairs(s)
     if not len(pairs) and not len(extra):
         return CertificateItem("third_law", True, None, tolerance, "no contact", {},
                                {"pairs": []})  # fmt: skip
@@ -400,10 +400,7 @@ def _third_law(s: _State, eps2: float, tolerance: float, internal, contact) -> C
         row = np.minimum(np.searchsorted(s.contact_vertices, v), len(s.contact_vertices) - 1)
         lam = np.where(s.contact_vertices[row] == v, np.abs(s.contact_forces[row]), 0.0)
     # how much of each node's contact load a pair carries
-    share = np.r_[
-        lam * np.abs(s.pair_weights),
-        np.repeat(np.abs(s.extra_forces), 3) * np.abs(s.extra_coefficients[:, 1:]).ravel(),
-    ]
+    share = np.r_[lam * np.abs(s.pair_weights), extra_share]
     v, m = np.r_[v, extra[:, 0]], np.r_[m, extra[:, 1]]
     a, b = s.obj[v], s.obj[m]
     lo, hi = np.minimum(a, b), np.maximum(a, b)
@@ -461,6 +458,22 @@ def _third_law(s: _State, eps2: float, tolerance: float, internal, contact) -> C
     where = {} if worst is None or ok else {"objects": worst["objects"]}
     return CertificateItem("third_law", ok, value, tolerance, message, where,
                            {"pairs": entries, "compared": how})  # fmt: skip
+
+
+def _extra_pairs(s: _State) -> tuple[np.ndarray, np.ndarray]:
+    """The node pairs ``(i, j)`` of the extra contacts across objects (``i`` of the object of the
+    contact's first node, ``j`` of another) and the load each carries, ``lambda |c_i| |c_j|`` (a
+    vertex-face contact: ``lambda beta_j``; an edge-edge one: its four cross pairs)."""
+    if not len(s.extra_nodes):
+        return np.zeros((0, 2), np.int64), np.zeros(0)
+    first = s.obj[s.extra_nodes[:, 0]]
+    i, j = np.triu_indices(4, 1)
+    left, right = s.extra_nodes[:, i], s.extra_nodes[:, j]  # (k, 6)
+    across = (s.obj[left] == first[:, None]) & (s.obj[right] != first[:, None])
+    load = (np.abs(s.extra_forces)[:, None] * np.abs(s.extra_coefficients[:, i])
+            * np.abs(s.extra_coefficients[:, j]))  # fmt: skip
+    rows = np.nonzero(across)
+    return np.stack([left[rows], right[rows]], axis=1), load[rows]
 
 
 def _not_evaluated(name: str, why: str, limit) -> CertificateItem:

@@ -547,14 +547,19 @@ def action_equals_reaction(state, tolerance: float = 0.05) -> CheckResult:
             d = share.setdefault(key, {})
             d[v] = d.get(v, 0.0) + scale * abs(beta)
             d[w] = d.get(w, 0.0) + scale * abs(beta)
+    # an extra contact (vertex-face in a crease, or edge-edge): every pair of its nodes across
+    # the two objects carries lambda |c_i| |c_j|
     for nodes, coefficients, lam in zip(s.xn.tolist(), s.xc.tolist(), s.xf.tolist(), strict=True):
-        v, a = nodes[0], int(s.obj[nodes[0]])
-        for w, coefficient in zip(nodes[1:], coefficients[1:], strict=True):
-            b = int(s.obj[w])
-            key = (min(a, b), max(a, b))
-            d = share.setdefault(key, {})
-            d[v] = d.get(v, 0.0) + abs(lam * coefficient)
-            d[w] = d.get(w, 0.0) + abs(lam * coefficient)
+        a = int(s.obj[nodes[0]])
+        mine = [(n, c) for n, c in zip(nodes, coefficients, strict=True) if s.obj[n] == a]
+        other = [(n, c) for n, c in zip(nodes, coefficients, strict=True) if s.obj[n] != a]
+        for v, cv in mine:
+            for w, cw in other:
+                b = int(s.obj[w])
+                key = (min(a, b), max(a, b))
+                d = share.setdefault(key, {})
+                d[v] = d.get(v, 0.0) + abs(lam * cv * cw)
+                d[w] = d.get(w, 0.0) + abs(lam * cv * cw)
     if not share:
         return CheckResult(name, None, tolerance, True, None, False, "no contact")
     total_share: dict[int, float] = {}

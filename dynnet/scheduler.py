@@ -683,9 +683,9 @@ class Scheduler:
         if self.momentum > 0 and self.rounds - max(self._best[1], self._damped) >= DAMP_ROUNDS:
             self.momentum, self._damped = 0.5 * self.momentum, self.rounds
         # the stability limit is 2 (1 + mu) / lambda_max: the step shrinks with the momentum
-        record.alpha = self.step_rule(chi3, self.history) * (1.0 + self.momentum) / (
-            1.0 + self._momentum0
-        )
+        record.alpha = self.step_rule(chi3, self.history)
+        if self.momentum != self._momentum0:
+            record.alpha *= (1.0 + self.momentum) / (1.0 + self._momentum0)
         chi1_prime = engine.transition(force, record.alpha, self.momentum)
         if self.blown_up(chi1_prime):
             self.status = "diverged"

@@ -673,7 +673,7 @@ def solve_equilibrium(
     def with_creases(found, positions) -> ContactRows:
         """The detector's rows and the crease rows (:mod:`dynnet.contact.creases`)."""
         rows = ContactRows.of(found)
-        if not len(found):
+        if not len(found) or faces is None:
             return rows
         return rows.join(crease_rows(positions, faces, found, reach, adjacency))
 

@@ -45,7 +45,7 @@ import numpy as np
 
 from dynnet import formulas
 from dynnet.atomic import write_atomically
-from dynnet.contact.force import carried_forces, contact_nodes
+from dynnet.contact.force import contact_nodes
 from dynnet.contact.transmitted import transmission_shares
 from dynnet.errors import InputError, require
 from dynnet.inspection import Inspectable, Table, fields
@@ -236,13 +236,18 @@ def _external_signals(scheduler, weights, positions, node) -> list[Signal]:
                    + (" (#chi2 = 0: divided by 1)" if empty[e] else ""))  # fmt: skip
             out.append(Signal("external", source, vector, how))
         return out
-    forces = engine.contact_forces
-    nodes, coefficients = contact_nodes(corr)
-    for row in range(len(corr)):
+    # the detector's rows, then the crease rows that go with them (dynnet.contact.creases)
+    extra, extra_forces = model.crease_state(corr)
+    forces = np.r_[np.asarray(engine.contact_forces, float), extra_forces]
+    nodes, coefficients = (
+        np.concatenate(pair) for pair in zip(contact_nodes(corr), contact_nodes(extra), strict=True)
+    )
+    normals = np.concatenate([np.asarray(corr.normals, float).reshape(-1, 3), extra.normals])
+    for row in range(len(nodes)):
         members = nodes[row].tolist()
         if node not in members:
             continue
-        lam, normal = forces[row], corr.normals[row]
+        lam, normal = forces[row], normals[row]
         if members[0] == node:  # the contact vertex: beta_m lambda n from each corner m
             for m, beta in zip(members[1:], -coefficients[row, 1:], strict=True):
                 vector = formulas.contact_signal(beta, lam, normal)
@@ -329,7 +334,8 @@ def explain_step(scheduler: Scheduler, node: int) -> Explanation:
     probe.detector = copy.deepcopy(scheduler.detector)
     corr = probe.detect(chi1_prime_all)
     old = (engine.correspondences, engine.contact_forces)
-    after_all, forces = scheduler.model.correct(engine, chi1_prime_all, corr, alpha, old)
+    model = copy.copy(scheduler.model)  # its crease state stays the scheduler's
+    after_all, forces = model.correct(engine, chi1_prime_all, corr, alpha, old)
     row = _row(corr, node)
     weight, target, pushes = None, None, []
     after = chi1_prime
@@ -341,12 +347,12 @@ def explain_step(scheduler: Scheduler, node: int) -> Explanation:
                                                     corr.weights[a:b])  # fmt: skip
             after = formulas.correction(chi1_prime, status, weight, target)
     else:
-        change = forces - carried_forces(*old, corr) if len(corr) else np.zeros(0)
-        nodes, coefficients = contact_nodes(corr)
+        rows, change = model.last_rows, model.last_change  # every row, creases included
+        nodes, coefficients = contact_nodes(rows)
         push = np.zeros(3)
         for r in np.flatnonzero((nodes == node).any(axis=1)):
             coefficient = coefficients[r, nodes[r].tolist().index(node)]
-            vector = formulas.contact_signal(coefficient, change[r], corr.normals[r])
+            vector = formulas.contact_signal(coefficient, change[r], rows.normals[r])
             pushes.append(Signal("contact", int(nodes[r, 0]), vector,
                                  f"{coefficient:.4g} x change {change[r]:.4g} of the contact force "
                                  f"of {int(nodes[r, 0])}"))  # fmt: skip

@@ -276,6 +276,9 @@ def test_a_direct_solve_that_stops_improving_ends_stalled_not_at_max_iterations(
     assert result.status in ("stalled", "converged")
     if result.status == "stalled":
         merits = [stall_merit(r, result.eps1, result.eps2, "mobile") for r in result.history]
-        best = min(range(len(merits)), key=merits.__getitem__)
+        best = 0  # the last iteration that improved the best by 1 % (the solver's rule)
+        for i, merit in enumerate(merits):
+            if merit < 0.99 * merits[best]:
+                best = i
         assert len(merits) - 1 - best >= direct.STALL_ITERATIONS - 1
         assert not result.certificate.passed

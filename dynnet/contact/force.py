@@ -154,6 +154,7 @@ class ForceContact:
         self._for: Correspondences | None = None
         self._creases = ContactRows.empty()
         self._crease_forces = np.zeros(0)
+        self.last_rows, self.last_change = ContactRows.empty(), np.zeros(0)
 
     # -- the object engine's view ----------------------------------------------------------------
     @staticmethod
@@ -225,36 +226,34 @@ class ForceContact:
         old_creases, old_crease_forces = self.crease_state(old_correspondences)
         rows = ContactRows.of(correspondences)
         primary = len(rows)
-        if self.creases is not None:
-            network = engine.network
-            faces = network.topology.faces
+        network = engine.network
+        faces = network.topology.faces
+        creases = self.creases is not None and faces is not None
+        if creases:  # several rows for a vertex in a crease (contact.creases)
             if self._faces_at is None or self._faces_at[0] is not faces:
                 self._faces_at = (faces, faces_at(faces, network.n_nodes))
             rows = rows.join(crease_rows(chi1_prime, faces, correspondences, self.creases,
                                          self._faces_at[1]))  # fmt: skip
-        n_faces = 0 if engine.network.topology.faces is None else len(engine.network.topology.faces)
-        old_rows = ContactRows.of(old_correspondences) if old_correspondences.on_surface and len(
-            old_correspondences) else ContactRows.empty()  # fmt: skip
-        old_all = old_rows.join(old_creases)
+        old_rows = (ContactRows.of(old_correspondences)
+                    if old_correspondences.on_surface and len(old_correspondences)
+                    else ContactRows.empty()).join(old_creases)  # fmt: skip
         old_all_forces = np.r_[np.asarray(old_forces, float), old_crease_forces]
-        carried, left = carry(old_all, old_all_forces, len(old_rows), rows, primary, n_faces)
-        if self.creases is not None and left.size:  # released as their gaps open, not at once
-            kept, persisting = persisting_rows(chi1_prime, engine.network.topology.faces,
-                                               old_all.take(left), self.margin)  # fmt: skip
+        n_faces = 0 if faces is None else len(faces)
+        carried, left = carry(old_rows, old_all_forces, len(old_correspondences), rows, primary,
+                              n_faces)  # fmt: skip
+        if creases and left.size:  # a vertex pushed out of the band: released as its gap opens
+            kept, persisting = persisting_rows(chi1_prime, faces, old_rows.take(left), self.margin)
             rows = rows.join(persisting)
             carried = np.r_[carried, old_all_forces[left[kept]]]
-        D = compliance(engine.network, rows)
+        D = compliance(network, rows)
         movable = D > 0
         updated = np.zeros(len(rows))
-        margin = np.full(len(rows), self.margin)
         updated[movable] = formulas.contact_force_update(
-            carried[movable],
-            rows.gaps[movable] - margin[movable],
-            alpha,
-            D[movable],
-            self.omega,
+            carried[movable], rows.gaps[movable] - self.margin, alpha, D[movable], self.omega
         )
         chi1 = engine.push(chi1_prime, rows, updated - carried, alpha)
+        #: every row of this correction and the change of its force (what moved the nodes)
+        self.last_rows, self.last_change = rows, updated - carried
         self._for = correspondences
         self._creases = rows.take(np.arange(primary, len(rows)))
         self._crease_forces = updated[primary:]

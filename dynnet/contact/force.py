@@ -81,6 +81,11 @@ def forces_on_nodes(n_nodes: int, correspondences, magnitudes) -> np.ndarray:
     return out
 
 
+#: The share of its force a kept row (a vertex pushed out of the band,
+#: :func:`dynnet.contact.creases.persisting_rows`) loses at least each round.
+RELEASE = 0.5
+
+
 class ForceEdge(Inspectable):
     """An external edge of the converging mode, ``source -> target``, between a contact vertex
     and a corner of the triangle it touches (either way round).
@@ -241,6 +246,7 @@ class ForceContact:
         n_faces = 0 if faces is None else len(faces)
         carried, left = carry(old_rows, old_all_forces, len(old_correspondences), rows, primary,
                               n_faces)  # fmt: skip
+        kept_from = len(rows)
         if creases and left.size:  # a vertex pushed out of the band: released as its gap opens
             kept, persisting = persisting_rows(chi1_prime, faces, old_rows.take(left), self.margin)
             rows = rows.join(persisting)
@@ -251,6 +257,8 @@ class ForceContact:
         updated[movable] = formulas.contact_force_update(
             carried[movable], rows.gaps[movable] - self.margin, alpha, D[movable], self.omega
         )
+        # a kept row loses at least RELEASE of its force a round (it ends within a few rounds)
+        updated[kept_from:] = np.minimum(updated[kept_from:], (1 - RELEASE) * carried[kept_from:])
         chi1 = engine.push(chi1_prime, rows, updated - carried, alpha)
         #: every row of this correction and the change of its force (what moved the nodes)
         self.last_rows, self.last_change = rows, updated - carried

@@ -37,9 +37,11 @@ from dynnet.collision.base import Correspondences
 from dynnet.collision.surface import _closest_points
 
 #: A face counts as concave against a neighbour when each one's centroid lies above the other's
-#: plane by more than this fraction of the distance between the centroids (about 0.06 degrees):
-#: coplanar neighbours give no row (their constraint is the same plane).
-CONCAVE_SINE = 1e-3
+#: plane by more than this fraction of the distance between the centroids (about 3 degrees):
+#: shallower creases give rows nearly parallel to the face's own, which only slow the rounds (mass
+#: splitting shares each node among its rows; measured on mixed-materials at 1x: 113 rounds with
+#: 1e-3, 70 with 0.05, as without crease rows; block-edge-into-face@2x 131 and 105).
+CONCAVE_SINE = 0.05
 
 
 @dataclass(frozen=True, eq=False)

@@ -171,3 +171,26 @@ def test_a_stagnating_run_halves_its_momentum_and_step_and_leaves_the_cycle():
     steady = _rounds("block-edge-into-face", True, 600)
     assert steady.status == "converged"
     assert np.all([r.alpha == steady.history[0].alpha for r in steady.history[:-1]])
+
+
+def test_a_kept_row_loses_at_least_half_its_force_each_round():
+    """box-corner-into-sphere@2x, the corner pushed out of the band: the rows of a vertex with no
+    detector row (kept for their force) lose at least RELEASE of it from one round to the next."""
+    from dynnet.contact.force import RELEASE
+
+    net = load_scenario("box-corner-into-sphere@2x").network()
+    scheduler = Scheduler(net, engine="vectorized", max_rounds=80)
+    scheduler.initialise()
+    n_faces = len(net.topology.faces)
+    seen, previous = 0, {}
+    while scheduler.step():
+        corr = scheduler.engine.correspondences
+        rows, forces = scheduler.model.crease_state(corr)
+        kept = ~np.isin(rows.vertices, corr.vertices)
+        now = dict(zip(rows.keys(n_faces)[kept].tolist(), forces[kept].tolist(), strict=True))
+        for key, force in now.items():
+            if key in previous:
+                assert force <= (1 - RELEASE) * previous[key] + 1e-12
+                seen += 1
+        previous = now
+    assert seen > 0, "no row was kept two rounds running: the test would prove nothing"

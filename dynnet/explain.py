@@ -49,7 +49,8 @@ import numpy as np
 
 from dynnet import formulas, vocabulary
 from dynnet.atomic import write_atomically
-from dynnet.contact.force import carried_forces, compliance, contact_nodes
+from dynnet.contact.creases import ContactRows
+from dynnet.contact.force import compliance, contact_nodes
 from dynnet.contact.transmitted import transmission_shares
 from dynnet.errors import InputError, require
 from dynnet.inspection import Inspectable, Table, fields, format_value
@@ -304,9 +305,10 @@ def _internal_signals(network, weights, positions, node) -> list[Signal]:
     return sorted(out, key=lambda s: s.source)
 
 
-def _external_signals(scheduler, positions, corr, forces, node) -> list[Signal]:
+def _external_signals(scheduler, positions, corr, forces, node, extra=None) -> list[Signal]:
     """The signals of the external edges toward ``node`` under the run's contact model: the
-    paper's transmitted internal force, or the converging mode's contact forces."""
+    paper's transmitted internal force, or the converging mode's contact forces (the detector's
+    rows, then ``extra``: the crease rows and their forces, :mod:`dynnet.contact.creases`)."""
     network, model, weights = scheduler.network, scheduler.model, scheduler._weights
     out = []
     if model.name == "transmitted":
@@ -324,10 +326,11 @@ def _external_signals(scheduler, positions, corr, forces, node) -> list[Signal]:
             )
             out.append(Signal("external", source, vector, how))
         return out
-    nodes, coefficients = contact_nodes(corr)
+    rows, forces = _all_rows(corr, forces, extra)
+    nodes, coefficients = contact_nodes(rows)
     for row in np.flatnonzero((nodes == node).any(axis=1)):
         members = nodes[row].tolist()
-        lam, normal = forces[row], corr.normals[row]
+        lam, normal = forces[row], rows.normals[row]
         if members[0] == node:  # the contact vertex: beta_m lambda n from each corner m
             for m, beta in zip(members[1:], -coefficients[row, 1:], strict=True):
                 vector = formulas.contact_signal(beta, lam, normal)
@@ -340,6 +343,16 @@ def _external_signals(scheduler, positions, corr, forces, node) -> list[Signal]:
                               f"-beta {format_value(beta)} x lambda {format_value(lam)} x n "
                               f"{_v(normal)} (reaction)"))  # fmt: skip
     return sorted(out, key=lambda s: s.source)
+
+
+def _all_rows(corr, forces, extra):
+    """The detector's contact rows with ``extra`` (crease rows and their forces) joined after
+    them: ``(ContactRows, forces)``."""
+    rows = ContactRows.of(corr) if len(corr) else ContactRows.empty()
+    forces = np.asarray(forces, dtype=float)
+    if extra is not None and len(extra[0]):
+        rows, forces = rows.join(extra[0]), np.r_[forces, np.asarray(extra[1], dtype=float)]
+    return rows, forces
 
 
 def _neighbours(network, model, correspondences, node) -> tuple[int, ...]:
@@ -388,32 +401,35 @@ def _transmitted_correction(scheduler, c, node) -> dict:
 
 
 def _force_correction(scheduler, c, node) -> dict:
-    """The converging mode's correction of ``node``: every contact it takes part in whose force
-    changed, and the signals of the change on it (docs/converging.md)."""
-    corr = c["after_correspondences"]
-    if not len(corr):
+    """The converging mode's correction of ``node``: every contact row it takes part in whose
+    force changed (the detector's, the crease rows and the kept rows of
+    :mod:`dynnet.contact.creases`, as the model's correction left them), and the signals of the
+    change on it (docs/converging.md)."""
+    rows, change = c["after_rows"], c["after_change"]
+    if not len(rows):
         return {}
-    forces = c["after_contact_forces"]
-    carried = carried_forces(c["correspondences"], c["contact_forces"], corr)
-    D = compliance(scheduler.network, corr)
-    nodes, coefficients = contact_nodes(corr)
+    forces = np.r_[np.asarray(c["after_contact_forces"], float),
+                   np.asarray(c["after_extra"][1], float)]  # fmt: skip
+    carried = forces - change
+    D = compliance(scheduler.network, rows)
+    nodes, coefficients = contact_nodes(rows)
     updates, pushes = [], []
     for r in np.flatnonzero((nodes == node).any(axis=1)):
-        change = float(forces[r] - carried[r])
-        if change == 0.0:
+        if change[r] == 0.0:
             continue
         coefficient = float(coefficients[r, nodes[r].tolist().index(node)])
-        vector = formulas.contact_signal(coefficient, change, corr.normals[r])
+        vector = formulas.contact_signal(coefficient, float(change[r]), rows.normals[r])
         vertex = int(nodes[r, 0])
-        updates.append(ContactUpdate(vertex, float(carried[r]), float(corr.gaps[r]), float(D[r]),
-                                     float(forces[r]), change, coefficient, vector))  # fmt: skip
+        updates.append(ContactUpdate(vertex, float(carried[r]), float(rows.gaps[r]), float(D[r]),
+                                     float(forces[r]), float(change[r]), coefficient,
+                                     vector))  # fmt: skip
         pushes.append(
             Signal(
                 "contact",
                 vertex,
                 vector,
                 f"{format_value(coefficient)} x change "
-                f"{format_value(change)} of the contact force of {vertex}",
+                f"{format_value(float(change[r]))} of the contact force of {vertex}",
             )
         )
     if not updates:
@@ -432,7 +448,7 @@ def explain_captured(scheduler: Scheduler, node: int, c: dict) -> Explanation:
     positions = c["chi1"]
     signals = _internal_signals(network, scheduler._weights, positions, node)
     signals += _external_signals(scheduler, positions, c["correspondences"], c["contact_forces"],
-                                 node)  # fmt: skip
+                                 node, c.get("extra"))  # fmt: skip
     signals.append(Signal("input", None, np.array(network.external_input[node]), "s(v,in)"))
     total = np.array(c["force"][node], dtype=float)
     before = _state(scheduler, positions, c["correspondences"], c["contact_forces"], c["depth"],

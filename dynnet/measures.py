@@ -71,10 +71,12 @@ def final_state(
     correspondences: Correspondences,
     contact_forces: np.ndarray | None,
     weights: np.ndarray,
+    extra=None,
 ) -> dict[str, np.ndarray]:
     """The arrays the certificate judges (``state.npz``'s names) for a final state given by an
-    engine: positions, correspondences, contact forces (None for a model without them) and the
-    internal edges' weights the engine used."""
+    engine: positions, correspondences, contact forces (None for a model without them), the
+    internal edges' weights the engine used, and ``extra``: the contacts beyond one per vertex,
+    ``(ContactRows, forces)`` (:mod:`dynnet.contact.creases`), if any."""
     net = network
     state = {
         "rest_positions": net.rest_positions,
@@ -96,7 +98,18 @@ def final_state(
         state["contact_vertices"] = correspondences.vertices
         state["contact_forces"] = np.asarray(contact_forces, dtype=float)
         state["contact_normals"] = np.asarray(correspondences.normals, dtype=float).reshape(-1, 3)
+    if extra is not None and len(extra[0]):
+        rows, forces = extra
+        state["extra_contact_nodes"] = np.asarray(rows.nodes, dtype=np.int64)
+        state["extra_contact_coefficients"] = np.asarray(rows.coefficients, dtype=float)
+        state["extra_contact_normals"] = np.asarray(rows.normals, dtype=float)
+        state["extra_contact_forces"] = np.asarray(forces, dtype=float)
     return state
+
+
+def extra_contact_arrays(state: dict) -> dict[str, np.ndarray]:
+    """The ``extra_contact_*`` arrays of a :func:`final_state` (empty when it has none)."""
+    return {name: value for name, value in state.items() if name.startswith("extra_contact_")}
 
 
 def refuse_unresolvable(

@@ -82,6 +82,9 @@ class RunResult(Inspectable):
     certificate: Certificate | None = None
     #: setups that are probably wrong (:mod:`dynnet.diagnostics`), one sentence each
     warnings: list[str] = field(default_factory=list)
+    #: the contacts beyond one per vertex in the final state (a vertex in a crease,
+    #: :mod:`dynnet.contact.creases`), as the ``extra_contact_*`` arrays of ``state.npz``
+    extra_contacts: dict = field(default_factory=dict)
     #: per node, the final state's depth as the termination test measured it (0 out of contact):
     #: the one depth every output shows (docs/vocabulary.md)
     depth: np.ndarray | None = None

@@ -67,6 +67,8 @@ def state_arrays(result) -> dict[str, np.ndarray]:
         arrays["contact_margin"] = np.array(margin * result.network.mean_edge_length())
     if getattr(result, "depth", None) is not None:  # the run's own measure, section 2.12
         arrays["depth"] = np.asarray(result.depth, dtype=np.float64)
+    # contacts beyond one per vertex (dynnet.contact.creases): the certificate needs their forces
+    arrays.update(getattr(result, "extra_contacts", {}))
     arrays["history_round"] = np.array([r.round for r in result.history], dtype=np.int64)
     for name, values in result.history_arrays().items():
         arrays[f"history_{name}"] = np.asarray(values)

@@ -40,6 +40,7 @@ from dynnet.errors import InputError, InputTypeError, require
 from dynnet.measures import (
     as_detector,
     check_callback,
+    extra_contact_arrays,
     final_state,
     held_nodes,
     internal_weights,
@@ -135,12 +136,19 @@ class AdaptiveStep:
 # --- results and the measures every solver shares (re-exported: dynnet.scheduler.X keeps working)
 
 __all__ = [
-    "HISTORY_FIELDS", "STALL_ROUNDS", "STATUSES", "AdaptiveStep", "ConstantStep", "GammaBetaStep",
-    "RoundRecord", "RunResult", "Scheduler", "StabilityWarning", "correction_weights",
-    "engine_names", "final_state", "held_nodes", "internal_weights", "judge", "node_depths",
-    "penetrations",
-    "refuse_unresolvable", "stall_merit",
+    "DAMP_ROUNDS", "HISTORY_FIELDS", "STALL_ROUNDS", "STATUSES", "AdaptiveStep", "ConstantStep",
+    "GammaBetaStep", "RoundRecord", "RunResult", "Scheduler", "StabilityWarning",
+    "correction_weights", "engine_names", "extra_contact_arrays", "final_state", "held_nodes",
+    "internal_weights", "judge", "node_depths", "penetrations", "refuse_unresolvable",
+    "stall_merit",
 ]  # fmt: skip
+
+#: Rounds without a 1 % improvement of the best residual after which the heavy-ball momentum is
+#: halved (and again after as many more rounds without one): momentum can hold an iteration whose
+#: contacts switch in a limit cycle that a smaller one leaves (the idea of adaptive restart,
+#: O'Donoghue and Candes 2015); the step is scaled by ``(1 + mu) / (1 + mu0)`` with it, as the
+#: stability limit ``2 (1 + mu) / lambda_max`` is. A run that keeps improving never meets it.
+DAMP_ROUNDS = 50
 
 
 def __getattr__(name: str):
@@ -211,7 +219,9 @@ class Scheduler:
         model_class = CONTACT_MODELS[opts["contact"]]
         self.model = (
             model_class(split=opts["split"], correction=opts["correction"])
-            if opts["contact"] == "transmitted" else model_class(margin=opts["margin"] * length)
+            if opts["contact"] == "transmitted"
+            else model_class(margin=opts["margin"] * length,
+                             creases=(opts["band"] + opts["margin"]) * length)
         )  # fmt: skip
         weights = internal_weights(network, opts["internal_weights"])
         self._weights = weights
@@ -228,6 +238,8 @@ class Scheduler:
             self.engine = engines[engine](network, self.model, weights)
         self._spectrum = None
         self.momentum = self._momentum(weights)
+        self._momentum0 = self.momentum  # the mode's; halved on stagnation (DAMP_ROUNDS)
+        self._damped = 0  # the round the momentum was last halved
         self.step_rule = self._step_rule(alpha, gamma, beta, weights)
         self.history: list[RoundRecord] = []
         self.rounds = 0
@@ -238,6 +250,7 @@ class Scheduler:
         self.warnings: list[str] = []
         self._best = (math.inf, 0)  # the best stall merit and the round it was reached
         self._detected = np.zeros(0)
+        self.extra_contacts: dict = {}
         positions = network.rest_positions
         self._blow_up = 1e3 * max(float(np.ptp(positions, axis=0).max()), length)
 
@@ -281,7 +294,7 @@ class Scheduler:
             "options": dict(self.options),
             "step": repr(self.step_rule),
             **self._step_arguments,
-            "momentum": self.momentum,
+            "momentum": self._momentum0,
             "max_rounds": self.max_rounds,
             "detector": repr(self.detector),
             "stability_limit": None if self._spectrum is None else self._spectrum.alpha_limit,
@@ -325,6 +338,7 @@ class Scheduler:
         ``P``, ``chi3(0) = 0``."""
         self.history, self.rounds, self.status = [], 0, None
         self.certificate, self._best = None, (math.inf, 0)
+        self.momentum, self._damped = self._momentum0, 0
         self.engine.reset()
         rest = self.network.rest_positions
         found = self.detect(rest)
@@ -399,7 +413,9 @@ class Scheduler:
         ``chi1_previous``, ``correspondences``, ``contact_forces``, ``depth`` per row, the total
         ``force`` and the ``record``), the ``verdict``, then ``alpha`` and ``chi1_prime``, then
         the state committed (``after_chi1``, ``after_correspondences``,
-        ``after_contact_forces``, ``after_depth``)."""
+        ``after_contact_forces``, ``after_depth``); with contact forces also ``extra`` and
+        ``after_extra`` (the crease rows and their forces, :mod:`dynnet.contact.creases`) and
+        ``after_rows`` / ``after_change`` (every row the correction moved, and its change)."""
         engine = self.engine
         engine.snapshot()
         force, empty = engine.forces()
@@ -412,13 +428,20 @@ class Scheduler:
                            correspondences=engine.correspondences,
                            contact_forces=engine.contact_forces, depth=depth, force=force,
                            record=record, round=self.rounds)  # fmt: skip
+            if self.model.name == "force":  # the crease rows beside the detector's
+                capture["extra"] = self.model.crease_state(engine.correspondences)
         self.status = self.verdict(record, magnitude)
         if capture is not None:
             capture["verdict"] = self.status
         if self.status is not None:
             return False
         chi3 = self.rounds
+        if self.momentum > 0 and self.rounds - max(self._best[1], self._damped) >= DAMP_ROUNDS:
+            self.momentum, self._damped = 0.5 * self.momentum, self.rounds
+        # the stability limit is 2 (1 + mu) / lambda_max: the step shrinks with the momentum
         record.alpha = self.step_rule(chi3, self.history)
+        if self.momentum != self._momentum0:
+            record.alpha *= (1.0 + self.momentum) / (1.0 + self._momentum0)
         chi1_prime = engine.transition(force, record.alpha, self.momentum)
         if capture is not None:
             capture.update(alpha=record.alpha, chi1_prime=chi1_prime)
@@ -434,6 +457,12 @@ class Scheduler:
                            after_correspondences=engine.correspondences,
                            after_contact_forces=engine.contact_forces,
                            after_depth=self.state_depth())  # fmt: skip
+            if self.model.name == "force":  # every row the correction moved, and its change
+                capture.update(
+                    after_rows=self.model.last_rows,
+                    after_change=self.model.last_change,
+                    after_extra=self.model.crease_state(engine.correspondences),
+                )
         return True
 
     def finish(self) -> None:
@@ -448,8 +477,12 @@ class Scheduler:
             finish()
         engine = self.engine
         forces = engine.contact_forces if self.model.name == "force" else None
+        extra = None
+        if self.model.name == "force":
+            extra = self.model.crease_state(engine.correspondences)
         state = final_state(self.network, engine.positions(), engine.correspondences, forces,
-                            self._weights)  # fmt: skip
+                            self._weights, extra)  # fmt: skip
+        self.extra_contacts = extra_contact_arrays(state)
         self.certificate = judge(state, self.eps1, self.eps2, self.status)
         if self.status == "converged" and not self.certificate.passed:
             self.status = "uncertified"
@@ -475,11 +508,14 @@ class Scheduler:
             "chi1_previous": self._previous_positions(),
             "contact_forces": np.array(engine.contact_forces, dtype=float),
             "detected": np.array(self._detected, dtype=float),
+            "momentum_halved_at": np.array(self._damped, dtype=np.int64),
         }
         for name in ("vertices", "offsets", "targets", "weights", "faces", "normals", "gaps"):
             value = getattr(engine.correspondences, name)
             if value is not None:
                 arrays[f"chi2_{name}"] = np.array(value)
+        if self.model.name == "force":  # the rows beyond one per vertex (contact.creases)
+            arrays.update(self.model.crease_arrays(engine.correspondences))
         arrays["history_round"] = np.array([r.round for r in self.history], dtype=np.int64)
         for name in HISTORY_FIELDS:
             arrays[f"history_{name}"] = np.array([getattr(r, name) for r in self.history])
@@ -510,6 +546,7 @@ class Scheduler:
             if name != "kind":
                 setattr(self.step_rule, name, value)
         self.momentum = float(state["momentum"])
+        self._damped = int(arrays.get("momentum_halved_at", 0))
         if state["spectrum"] is not None:
             self._spectrum = Spectrum(*state["spectrum"])
         self.rounds, self.status = int(state["rounds"]), state["status"]
@@ -532,6 +569,8 @@ class Scheduler:
         # a commit keeps the positions it replaces as chi1_previous: two commits restore both
         for chi1 in (arrays["chi1_previous"], arrays["chi1"]):
             self.engine.commit(np.array(chi1, dtype=float), correspondences, forces, self.rounds)
+        if self.model.name == "force":
+            self.model.restore_creases(self.engine.correspondences, arrays)
         if self.trace is not None:  # records from the round resumed on
             self.trace.begin(self.network)
 
@@ -552,6 +591,7 @@ class Scheduler:
             depth=node_depths(
                 self.network.n_nodes, self.engine.correspondences, self.state_depth()
             ),
+            extra_contacts=dict(self.extra_contacts),
         )
 
     def run(self, callback: Callable[[RoundRecord], None] | None = None) -> RunResult:

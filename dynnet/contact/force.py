@@ -22,13 +22,17 @@ import numpy as np
 
 from dynnet import formulas
 from dynnet.collision.base import Correspondences
+from dynnet.contact.creases import ContactRows, carry, crease_rows, faces_at, persisting_rows
 from dynnet.errors import InputError
 from dynnet.inspection import Inspectable, fields
 from dynnet.nodes import Node
 
 
-def contact_nodes(correspondences: Correspondences) -> tuple[np.ndarray, np.ndarray]:
-    """Each contact's four nodes ``(v, m1, m2, m3)`` and coefficients ``(1, -b1, -b2, -b3)``."""
+def contact_nodes(correspondences) -> tuple[np.ndarray, np.ndarray]:
+    """Each contact's four nodes ``(v, m1, m2, m3)`` and coefficients ``(1, -b1, -b2, -b3)``
+    (of surface correspondences, or of :class:`~dynnet.contact.creases.ContactRows`)."""
+    if isinstance(correspondences, ContactRows):
+        return correspondences.nodes, correspondences.coefficients
     c = len(correspondences)
     nodes = np.empty((c, 4), dtype=np.int64)
     coefficients = np.empty((c, 4))
@@ -53,7 +57,7 @@ def carried_forces(
     return out
 
 
-def compliance(network, correspondences: Correspondences) -> np.ndarray:
+def compliance(network, correspondences) -> np.ndarray:
     """``D_c`` of every contact with mass splitting (:func:`dynnet.formulas.contact_compliance`)."""
     nodes, coefficients = contact_nodes(correspondences)
     K_inv = np.stack([m.K_inv for m in network.materials])[network.object_index[nodes]]
@@ -96,6 +100,11 @@ def forces_on_nodes(n_nodes: int, correspondences: Correspondences, magnitudes) 
         return np.zeros((n_nodes, 3))
     nodes, coefficients = contact_nodes(correspondences)
     return distribute(n_nodes, nodes, coefficients, correspondences.normals, magnitudes)
+
+
+#: The share of its force a kept row (a vertex pushed out of the band,
+#: :func:`dynnet.contact.creases.persisting_rows`) loses at least each round.
+RELEASE = 0.5
 
 
 class ForceEdge(Inspectable):
@@ -165,9 +174,18 @@ class ForceContact:
     name = "force"
     needs_surface = True
 
-    def __init__(self, omega: float = 1.0, margin: float = 0.0):
+    def __init__(self, omega: float = 1.0, margin: float = 0.0, creases: float | None = None):
         self.omega = omega
         self.margin = margin
+        #: the reach of the crease rows (:mod:`dynnet.contact.creases`; None: none)
+        self.creases = creases
+        self._faces_at = None
+        # the crease rows of the state last corrected, for the detector rows ``_for`` (the
+        # engine's committed correspondences: any other state has no crease rows)
+        self._for: Correspondences | None = None
+        self._creases = ContactRows.empty()
+        self._crease_forces = np.zeros(0)
+        self.last_rows, self.last_change = ContactRows.empty(), np.zeros(0)
 
     # -- the object engine's view ----------------------------------------------------------------
     @staticmethod
@@ -182,10 +200,49 @@ class ForceContact:
         return ForceEdge(source, target)
 
     # -- the vectorised engine's view ------------------------------------------------------------
-    @staticmethod
-    def external_forces(n_nodes, correspondences, magnitudes, internal_force):
-        """``+lambda n`` on each contact vertex, ``-beta_m lambda n`` on each corner, ``(n, 3)``."""
-        return forces_on_nodes(n_nodes, correspondences, magnitudes), 0
+    def external_forces(self, n_nodes, correspondences, magnitudes, internal_force):
+        """``+lambda n`` on each contact vertex, ``-beta_m lambda n`` on each corner, ``(n, 3)``
+        (the crease rows' too, :meth:`crease_forces`)."""
+        on = forces_on_nodes(n_nodes, correspondences, magnitudes)
+        return on + self.crease_forces(n_nodes, correspondences), 0
+
+    def crease_forces(self, n_nodes: int, correspondences: Correspondences) -> np.ndarray:
+        """The force of the crease rows (:mod:`dynnet.contact.creases`) that go with the
+        committed ``correspondences``, on every node ``(n, 3)`` (zeros when there are none)."""
+        rows, forces = self.crease_state(correspondences)
+        return forces_on_nodes(n_nodes, rows, forces)
+
+    def crease_state(self, correspondences: Correspondences) -> tuple[ContactRows, np.ndarray]:
+        """The crease rows and their forces that go with ``correspondences`` (none unless they
+        are the rows this model last corrected)."""
+        if self._for is not correspondences or not len(self._creases):
+            return ContactRows.empty(), np.zeros(0)
+        return self._creases, self._crease_forces
+
+    #: the crease state's arrays in a checkpoint (:meth:`crease_arrays`)
+    CREASE_ARRAYS = ("nodes", "coefficients", "normals", "gaps", "faces")
+
+    def crease_arrays(self, correspondences: Correspondences) -> dict[str, np.ndarray]:
+        """The crease rows and forces that go with ``correspondences``, as ``crease_*`` arrays
+        (a checkpoint, :meth:`dynnet.scheduler.Scheduler.state`)."""
+        rows, forces = self.crease_state(correspondences)
+        out = {f"crease_{name}": np.array(getattr(rows, name)) for name in self.CREASE_ARRAYS}
+        out["crease_forces"] = np.array(forces, dtype=float)
+        return out
+
+    def restore_creases(self, correspondences: Correspondences, arrays) -> None:
+        """Make the crease rows of :meth:`crease_arrays` those of ``correspondences`` again."""
+        if "crease_nodes" not in arrays:
+            self._for, self._creases, self._crease_forces = None, ContactRows.empty(), np.zeros(0)
+            return
+        parts = [np.asarray(arrays[f"crease_{name}"]) for name in self.CREASE_ARRAYS]
+        self._creases = ContactRows(parts[0].astype(np.int64).reshape(-1, 4),
+                                    parts[1].astype(float).reshape(-1, 4),
+                                    parts[2].astype(float).reshape(-1, 3),
+                                    parts[3].astype(float).reshape(-1),
+                                    parts[4].astype(np.int64).reshape(-1))  # fmt: skip
+        self._crease_forces = np.asarray(arrays["crease_forces"], dtype=float).reshape(-1)
+        self._for = correspondences
 
     # -- the correction -------------------------------------------------------------------------
     def correct(self, engine, chi1_prime, correspondences, alpha, previous):
@@ -196,18 +253,42 @@ class ForceContact:
                 "the force contact model needs surface correspondences (triangle, normal, gap): "
                 "use a SurfacePointDetector, or mode='paper' for vertex correspondences"
             )
-        if not len(correspondences):
-            return np.array(chi1_prime, dtype=float), np.zeros(0)
         old_correspondences, old_forces = previous
-        carried = carried_forces(old_correspondences, old_forces, correspondences)
-        D = compliance(engine.network, correspondences)
+        old_creases, old_crease_forces = self.crease_state(old_correspondences)
+        rows = ContactRows.of(correspondences)
+        primary = len(rows)
+        network = engine.network
+        faces = network.topology.faces
+        creases = self.creases is not None and faces is not None
+        if creases:  # several rows for a vertex in a crease (contact.creases)
+            if self._faces_at is None or self._faces_at[0] is not faces:
+                self._faces_at = (faces, faces_at(faces, network.n_nodes))
+            rows = rows.join(crease_rows(chi1_prime, faces, correspondences, self.creases,
+                                         self._faces_at[1]))  # fmt: skip
+        old_rows = (ContactRows.of(old_correspondences)
+                    if old_correspondences.on_surface and len(old_correspondences)
+                    else ContactRows.empty()).join(old_creases)  # fmt: skip
+        old_all_forces = np.r_[np.asarray(old_forces, float), old_crease_forces]
+        n_faces = 0 if faces is None else len(faces)
+        carried, left = carry(old_rows, old_all_forces, len(old_correspondences), rows, primary,
+                              n_faces)  # fmt: skip
+        kept_from = len(rows)
+        if creases and left.size:  # a vertex pushed out of the band: released as its gap opens
+            kept, persisting = persisting_rows(chi1_prime, faces, old_rows.take(left), self.margin)
+            rows = rows.join(persisting)
+            carried = np.r_[carried, old_all_forces[left[kept]]]
+        D = compliance(network, rows)
         movable = D > 0
-        updated = np.zeros(len(correspondences))
+        updated = np.zeros(len(rows))
         updated[movable] = formulas.contact_force_update(
-            carried[movable],
-            correspondences.gaps[movable] - self.margin,
-            alpha,
-            D[movable],
-            self.omega,
+            carried[movable], rows.gaps[movable] - self.margin, alpha, D[movable], self.omega
         )
-        return engine.push(chi1_prime, correspondences, updated - carried, alpha), updated
+        # a kept row loses at least RELEASE of its force a round (it ends within a few rounds)
+        updated[kept_from:] = np.minimum(updated[kept_from:], (1 - RELEASE) * carried[kept_from:])
+        chi1 = engine.push(chi1_prime, rows, updated - carried, alpha)
+        #: every row of this correction and the change of its force (what moved the nodes)
+        self.last_rows, self.last_change = rows, updated - carried
+        self._for = correspondences
+        self._creases = rows.take(np.arange(primary, len(rows)))
+        self._crease_forces = updated[primary:]
+        return chi1, updated[:primary]

@@ -118,7 +118,11 @@ class ObjectEngine:
         the total force ``s(v,in) + sum of incoming signals`` on every node ``(n, 3)`` and the
         number of external edges that met an empty ``chi2``.
         """
-        return output_signals(self.network)
+        total, empty_divisions = output_signals(self.network)
+        crease = getattr(self.model, "crease_forces", None)  # the extra rows (contact.creases)
+        if crease is not None:
+            total += crease(len(self.network.nodes), self.correspondences)
+        return total, empty_divisions
 
     def transition(self, total_force: np.ndarray, alpha: float, mu: float = 0.0) -> np.ndarray:
         """``chi1(t')`` of every node (section 2.9), with heavy-ball momentum ``mu``; staged."""

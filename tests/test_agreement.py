@@ -31,9 +31,9 @@ def unpack(packed: dict) -> np.ndarray:
 
 @pytest.fixture(scope="module", params=["converging", "paper"])
 def stopped_run(request, small_scenario, tmp_path_factory):
-    """The small scene stopped after 3 rounds, still penetrating (both modes)."""
+    """The small scene stopped after 2 rounds, still penetrating (both modes)."""
     out = tmp_path_factory.mktemp(f"agree-{request.param}") / "out"
-    args = ["--mode", request.param, "--max-rounds", "3", "--engine", "vectorized"]
+    args = ["--mode", request.param, "--max-rounds", "2", "--engine", "vectorized"]
     code = main(["run", str(small_scenario), "--out", str(out), "--no-figures", "--quiet", *args])
     assert code == 0
     return out

@@ -13,7 +13,11 @@ computed from main's code at commit cf736d4, before the rules were merged into o
 ``history_max_force``: its force measure now comes from the rounds' internal force
 (:class:`~dynnet.laplacian.InternalForces`) instead of its own ``-K (L d)``, which differs by
 1.3e-15 relative (7e-15 absolute) in the last bits; positions, contact forces and every other
-array are byte-identical to main's (main's digest: 84ceb055...). Digests depend on the floating
+array are byte-identical to main's (main's digest: 84ceb055...). The converging mode's digests
+were pinned again when the crease rows (:mod:`dynnet.contact.creases`) changed its rounds; the
+merge was checked array by array against the contact branch's own state (equal but for the new
+``depth`` array and ``history_penetrating``, which now counts depths beyond eps1, and the direct
+solver's ``history_max_force`` above). Digests depend on the floating
 point libraries: with other numpy / scipy versions the comparison is skipped (saying so), and
 the engines are still compared with each other, which holds everywhere.
 """
@@ -40,11 +44,11 @@ PINNED_WITH = ("2.4.6", "1.17.1")
 ROUNDS = 6
 #: SHA-256 of state.npz's arrays, by (mode, engine) (see the module doc)
 PINNED = {
-    ("converging", "object"): "b93a86f718626f2f7626bded496968a8bda81bdf26df0c6abec7d96284584c44",
-    ("converging", "vectorized"): "43c8976ccc6af150a5eb6a4e2a4ad73296a3c7889c96bd2f4af9fce83b038f63",  # noqa: E501
+    ("converging", "object"): "6f7886be248584f9ca94283d460c654ca0a315960cd19e2562f50d96e03fa99a",
+    ("converging", "vectorized"): "41b22d2abcf43f12512aec20e00b7406757ba1592502449695bf0b5bbe36daff",  # noqa: E501
     ("paper", "object"): "4c9c59201c3d56295cb1630c65af907f0c96db0ace54be683b553fe6b474ce7f",
     ("paper", "vectorized"): "3561355be01b06b03e31588be581a99dfd7f9e2ac354fa67e6f54da515a9776d",
-    ("converging", "direct"): "4b41fa59e632c49b23a0b619396ce32e8919fb1a00987e91a04f2980bdfaf97d",
+    ("converging", "direct"): "415f09d03b3a3f99301f9f92326d9dacd927b1037c72736493efb11dc2436aa6",
 }  # fmt: skip
 
 

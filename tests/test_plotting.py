@@ -23,6 +23,8 @@ from dynnet.trace import Trace
 
 matplotlib = pytest.importorskip("matplotlib")
 
+import dynnet.drawing.scene  # noqa: E402, F401 - drawing.scene
+import dynnet.drawing.words  # noqa: E402, F401 - drawing.words
 from dynnet import drawing  # noqa: E402
 from dynnet.drawing import DPI, FIGURE_FILES, FIGURE_SIZE  # noqa: E402
 from dynnet.results import read_results  # noqa: E402
@@ -98,25 +100,44 @@ def _edge_pairs(res) -> tuple[set, set]:
 
 
 def test_network_draws_one_segment_per_edge_and_one_point_per_node(results):
+    """Penetrating means deeper than eps1 inside another object (from the contacts' gaps), in
+    contact means chi2 non-empty: the two are told apart, each node drawn once, and the title
+    counts the active external edges as report.json does."""
     drawn = drawing.draw_network(results, layout="xz")
     internal, external = _edge_pairs(results)
     assert len(external) > 0, "the scene must have contacts for this test"
     assert len(drawn.internal.get_segments()) == len(internal)
     assert len(drawn.external.get_segments()) == len(external)
     chi2 = set(results["correspondences"][:, 0].tolist())
+    gaps = dict(zip(results["contact_vertices"].tolist(),
+                    results["correspondence_gaps"].tolist(), strict=True))  # fmt: skip
+    deep = {v for v, gap in gaps.items() if -gap > results.report["eps1"]}
     status = results["status"]
     n = len(status)
     expected = {
-        "penetrating": len(chi2),
-        "fixed": sum(1 for i in range(n) if status[i] == 0 and i not in chi2),
-        "mobile": sum(1 for i in range(n) if status[i] == 1 and i not in chi2),
+        "fixed": sum(1 for i in range(n) if status[i] == 0 and i not in chi2 | deep),
+        "mobile": sum(1 for i in range(n) if status[i] == 1 and i not in chi2 | deep),
+        "in contact": len(chi2 - deep),
+        "penetrating": len(deep),
     }
     assert {k: len(c.get_offsets()) for k, c in drawn.nodes.items()} == expected
+    assert expected["in contact"] > 0
     # the xz projection puts each node at its (x, z)
     i = max(chi2)
     assert np.allclose(drawn.positions[i], results.positions[i][[0, 2]])
     legend = [t.get_text() for t in drawn.legend.get_texts()]
-    assert legend[-3:] == list(drawing.network.NODE_STYLES)
+    assert legend[-4:] == [f"{drawing.words.legend(k)}: {expected[k]}" for k in expected]
+    assert legend[-1].startswith("penetrating (deeper than eps1 inside another object)")
+    assert f" {results.report['active_external_edges']} active external edges" in (
+        drawn.ax.get_title()
+    )
+
+
+def test_legend_words_are_the_vocabulary_s():
+    """dynnet.drawing.words says what dynnet.vocabulary says (when that module is there)."""
+    vocabulary = pytest.importorskip("dynnet.vocabulary")
+    for word in drawing.words.GLOSSES:
+        assert drawing.words.legend(word) == vocabulary.legend(word)
 
 
 def _within(res, node: int, depth: int) -> set[int]:
@@ -210,8 +231,95 @@ def test_convergence_log_panels_mark_zeros_along_the_bottom():
     assert np.array_equal(zeros.get_xdata(), [1, 2]) and zeros.get_marker() == "v"
     assert np.array_equal(np.isnan(curve.get_ydata()), depth == 0)
     assert threshold.get_ydata()[0] == 0.06 and threshold.get_label() == "eps1 = 0.06"
-    assert lines["alpha"][0].axes.get_yscale() == "linear"  # constant: no log scale
+    assert lines["alpha"] == []  # constant: stated in the notes, not drawn
+    assert "alpha = 0.12 in every round" in lines["notes"][0].get_text()
     assert lines["max_force"] == [] and lines["penetrating"] == []
+    varying = dict(history, history_alpha=np.array([0.1, 0.2, 0.4, 0.8, 1.6, np.nan]))
+    lines = drawing.draw_convergence(Results(report={"eps1": 0.06}, arrays=varying))
+    assert np.array_equal(lines["alpha"][0].get_ydata()[:5], [0.1, 0.2, 0.4, 0.8, 1.6])
+    assert lines["alpha"][0].axes.get_yscale() == "log"  # a factor 16: a log scale
+    assert "in every round" not in lines["notes"][0].get_text()
+
+
+def test_convergence_notes_explain_alpha_the_quiet_rounds_and_the_fixed_reaction():
+    """The notes give the two stability limits from the report (2 / lambda_max and
+    2 (1 + mu) / lambda_max), the rounds after round 0 with nothing in contact (also shaded),
+    and what the all-nodes force holds; a converged run says what converged means."""
+    from dynnet.drawing.convergence import notes, quiet_rounds
+    from dynnet.results import Results
+
+    contacts = np.array([40, 0, 0, 0, 5, 9, 9])
+    history = {"history_round": np.arange(7), "history_contacts": contacts,
+               "history_max_force_all": np.full(7, 10.0),
+               "history_alpha": np.array([0.12] * 6 + [np.nan])}  # fmt: skip
+    report = {"status": "converged", "rounds": 6,
+              "settings": {"stability_limit": 0.08, "momentum": 0.5}}  # fmt: skip
+    assert quiet_rounds({"round": np.arange(7), "contacts": contacts}) == (1, 3)
+    assert quiet_rounds({"contacts": np.array([0, 0, 3])}) is None  # nothing to lose at 0
+    said = notes(report, Results(report=report, arrays=history).history)
+    assert "2 / lambda_max = 0.08" in said[0] and "2 (1 + mu) / lambda_max = 0.12" in said[0]
+    assert said[1].startswith("Rounds 1-3 (shaded): no vertex in contact")
+    assert "reaction" in said[2]
+    assert said[3].startswith("Converged: the termination rule of section 2.12 held")
+    lines = drawing.draw_convergence(Results(report=report, arrays=history))
+    spans = [p for p in lines["penetrating"][0].axes.patches]
+    assert len(spans) == 1 and spans[0].get_x() == pytest.approx(0.5)
+    assert lines["max_force"][0].get_label() == "all nodes (with the fixed nodes' reaction)"
+
+
+def test_render_paints_the_nearer_triangle_over_the_farther():
+    """Two triangles, one behind the other (seen along -y from azimuth -90): the pixel at their
+    common centre takes the nearer one's colour, a pixel outside both stays white."""
+    from dynnet.drawing.render import Camera, render
+
+    points = np.array([[-1, 0, -1], [1, 0, -1], [0, 0, 1], [-1, 1, -1], [1, 1, -1], [0, 1, 1.0]])
+    faces = np.array([[3, 4, 5], [0, 1, 2]])  # the far one first: sorting must put it below
+    camera = Camera.fit(points, (0.0, -90.0), 100, 100)
+    red, blue = [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]
+    image = render(points, faces, np.array([red, blue]), camera, edges=False, ambient=1.0)
+    column, row, _ = camera.pixels([[0, 0, 0]])[0]
+    assert image[int(row), int(column)].tolist() == [0, 0, 255]  # the near (y = 0) one: blue
+    assert image[2, 2].tolist() == [255, 255, 255]
+    front = render(points, faces[:1], np.array([red]), camera, edges=False, ambient=1.0)
+    assert front[int(row), int(column)].tolist() == [255, 0, 0]
+
+
+def test_cutaway_leaves_out_the_faces_in_front_of_the_plane_and_draws_its_edge(results):
+    from dynnet.drawing.meshes import contact_y, section_segments
+    from dynnet.drawing.scene import draw_cutaway
+
+    drawn = draw_cutaway(results, "after")
+    faces = results["faces"]
+    y = contact_y(results)
+    centroid_y = results.positions[faces].mean(axis=1)[:, 1]
+    camera_side = np.sign(drawn.camera._axes(drawn.camera.view)[2][1])  # -1: camera at -y
+    assert np.array_equal(drawn.faces, np.flatnonzero((centroid_y - y) * camera_side <= 0))
+    assert drawn.cut == y and 0 < len(drawn.faces) < len(faces)
+    solid, dashed = drawn.edges[:2], drawn.edges[2:]
+    for b, lines in enumerate(solid):
+        expected = section_segments(results.positions, faces[results["face_object"] == b], y)
+        assert len(lines.get_segments()) == len(expected)
+    assert all(line.get_linestyle()[0][1] for line in dashed)  # the rest positions: dashed
+    labels = [t.get_text() for t in drawn.ax.get_legend().get_texts()]
+    assert "fixed (Status 0, held at P)" in labels
+    whole = draw_cutaway(results, "before", cut=False)
+    assert len(whole.faces) == len(faces) and whole.edges == [] and whole.cut is None
+    assert drawing.scene.nice_length(90.0) == 20.0 and drawing.scene.nice_length(0.7) == 0.1
+
+
+def test_section_zooms_on_the_vertices_in_contact(results):
+    from matplotlib.figure import Figure
+
+    left, right = drawing.meshes.draw_section_panels(results, Figure())
+    x0, x1, z0, z1 = drawing.meshes.contact_window(results)
+    assert right.get_xlim() == pytest.approx((x0, x1)) or right.get_ylim() == pytest.approx(
+        (z0, z1)
+    )  # equal aspect widens one of them
+    contact = np.unique(results["correspondences"][:, 0])
+    xz = results.positions[contact][:, [0, 2]]
+    assert (xz[:, 0] >= x0).all() and (xz[:, 0] <= x1).all()
+    assert (xz[:, 1] >= z0).all() and (xz[:, 1] <= z1).all()
+    assert (x1 - x0) < np.ptp(results.positions[:, 0])  # a zoom, not the whole
 
 
 def test_section_after_is_the_cut_of_the_final_surface(results):

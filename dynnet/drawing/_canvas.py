@@ -39,6 +39,18 @@ def as_results(data):
     )
 
 
+def final_depth(res) -> np.ndarray:
+    """``(N,)``: how far each node is inside another object in the saved state, from its
+    contact's gap (``max(-gap, 0)``; 0 for a node without a contact); NaN for every node when
+    the run's contacts carry no gaps (the literal paper's vertex correspondences)."""
+    n = len(res["status"])
+    if "contact_vertices" not in res.arrays:
+        return np.full(n, np.nan)
+    depth = np.zeros(n)
+    depth[res["contact_vertices"]] = np.maximum(-res["correspondence_gaps"], 0.0)
+    return depth
+
+
 def new_figure(size=FIGURE_SIZE, dpi: int = DPI):
     """A matplotlib Figure on its own Agg canvas (no pyplot, no global backend change)."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg

@@ -16,11 +16,6 @@ FIGURE_FILES = ("scene_before.png", "scene_after.png", "section.png", "displacem
                 "convergence.png")  # fmt: skip
 #: what :func:`plot_run` adds (``rounds.gif`` only with ``animate=True``)
 PLOT_FILES = ("network.png", "neighbourhood.png", "rounds.gif")
-#: opacity of the objects in the scene figures: translucent, so the part of one object inside
-#: another shows before and its absence after
-SCENE_ALPHA = 0.35
-
-
 #: zlib level of the PNG files: 1 encodes 3 to 5 times faster than the default 6, files ~15 %
 #: larger
 PNG_COMPRESSION = 1
@@ -35,11 +30,13 @@ def write_figures(data, out_dir: str | os.PathLike, names=FIGURE_FILES) -> dict[
     """Write the figures of :data:`FIGURE_FILES` (or those of them in ``names``) into
     ``out_dir`` (created if needed).
 
-    ``scene_before.png`` / ``scene_after.png``: 3D views of the rest and deformed surfaces,
-    translucent; ``section.png``: the x-z section through the contact, before dashed and after
-    solid; ``displacement.png``: the deformed surfaces coloured by ``|chi1 - P|``, one panel per
-    object (up to three), each seen from the side of its contact; ``convergence.png``: the
-    per-round curves. Each is :data:`~dynnet.drawing.FIGURE_SIZE` at :data:`~dynnet.drawing.DPI`.
+    ``scene_before.png`` / ``scene_after.png``: the rest and deformed surfaces cut open at the
+    section plane (:func:`~dynnet.drawing.scene.draw_cutaway`), fixed faces grey, a scale bar;
+    ``section.png``: the x-z section through the contact, before dashed and after solid, whole
+    and zoomed on the contact; ``displacement.png``: the deformed surfaces coloured by
+    ``|chi1 - P|``, one panel per object (up to three), each seen from the side of its contact;
+    ``convergence.png``: the per-round curves, annotated. Each is
+    :data:`~dynnet.drawing.FIGURE_SIZE` at :data:`~dynnet.drawing.DPI`.
     :class:`dynnet.drawing.parallel.ParallelFigures` draws them in two processes.
 
     Returns
@@ -58,29 +55,54 @@ def write_figures(data, out_dir: str | os.PathLike, names=FIGURE_FILES) -> dict[
 
 def _scene(which: str):
     def draw(res):
-        from dynnet.drawing.meshes import draw_scene
+        from dynnet.drawing.scene import draw_cutaway
 
-        figure, ax = new_axes("3d")
-        draw_scene(res, which, ax, alpha=SCENE_ALPHA, axis=False)
-        figure.subplots_adjust(left=0, right=1, bottom=0, top=0.92)
+        figure = new_figure()
+        ax = figure.add_axes((0.01, 0.02, 0.76, 0.88))
+        frame = res.rest_positions[np.unique(res["faces"])]
+        if which == "after":
+            frame = np.vstack((frame, res.positions[np.unique(res["faces"])]))
+        drawn = draw_cutaway(res, which, ax, frame_points=frame)
+        where = "" if drawn.cut is None else (f", cut open at y = {drawn.cut:.3g} (the half in "
+                                              "front of the plane left out)")  # fmt: skip
+        if which == "before":
+            title = f"before: the rest positions P{where}"
+        else:
+            title = f"after: the final positions chi1{where}\n{_run_words(res)}"
+        figure.suptitle(title, fontsize="medium")
         return figure
 
     return draw
 
 
-def _section(res):
-    from dynnet.drawing.meshes import draw_section
+def _run_words(res) -> str:
+    """'converged after 82 rounds (mode converging, engine vectorized)', from the report."""
+    report = res.report
+    if report.get("status") is None:
+        return ""
+    unit = "outer iterations" if report.get("engine") == "direct" else "rounds"
+    return (f"{report['status']} after {report.get('rounds')} {unit} (mode "
+            f"{report.get('mode')}, engine {report.get('engine')})")  # fmt: skip
 
-    figure, ax = new_axes()
-    draw_section(res, ax)
+
+def _section(res):
+    from dynnet.drawing.meshes import draw_section_panels
+
+    figure = new_figure()
+    draw_section_panels(res, figure)
     return figure
 
 
 def _displacement(res):
-    from dynnet.drawing.meshes import draw_displacement_panels
+    from dynnet.drawing.scene import draw_displacement_image
 
     figure = new_figure()
-    draw_displacement_panels(res, figure)
+    count = min(len(res.names), 3)
+    for b in range(count):
+        ax = figure.add_axes((b / count + 0.01, 0.04, 1 / count - 0.02, 0.86))
+        draw_displacement_image(res, b, ax)
+    figure.suptitle("displacement |chi1 - P| of each object, seen from the side of its contact "
+                    "(its own colour scale)", fontsize="medium")  # fmt: skip
     return figure
 
 
@@ -138,12 +160,12 @@ def plot_run(directory, out=None, *, node: int | None = None, depth: int = 1,
     written = write_figures(res, out)
     figure, ax = new_axes()
     draw_network(res, ax, layout="xz")
-    figure.subplots_adjust(left=0.08, right=0.75)
+    figure.subplots_adjust(left=0.07, right=0.6)
     written["network.png"] = _save(figure, out / "network.png")
     node = default_node(res) if node is None else int(node)
     figure, ax = new_axes()
     draw_network(res, ax, layout="kamada_kawai", node=node, depth=depth, labels="id")
-    figure.subplots_adjust(left=0.03, right=0.75)
+    figure.subplots_adjust(left=0.03, right=0.6)
     written["neighbourhood.png"] = _save(figure, out / "neighbourhood.png")
     if animate:
         written["rounds.gif"] = animate_rounds(res, Path(directory), out / "rounds.gif").path

@@ -8,8 +8,8 @@ import numpy as np
 from dynnet.drawing._canvas import VIEW, as_results, equal_3d, new_axes, object_colour, value_norm
 
 __all__ = [
-    "contact_view", "contact_y", "draw_displacement", "draw_displacement_panels", "draw_scene",
-    "draw_section", "section_segments",
+    "contact_view", "contact_window", "contact_y", "draw_displacement", "draw_displacement_panels",
+    "draw_scene", "draw_section", "draw_section_panels", "section_segments",
 ]  # fmt: skip
 
 
@@ -206,6 +206,69 @@ def draw_section(data, ax=None, *, y: float | None = None, positions=None,
     if legend:
         ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize="small")
     return drawn
+
+
+def contact_window(res, pad: float = 0.25) -> tuple[float, float, float, float] | None:
+    """The x-z box ``(x0, x1, z0, z1)`` around the contact: the vertices in contact (non-empty
+    ``chi2``) at rest and after, padded by ``pad`` of its size on each side; the vertices that
+    moved most (a fifth of the largest displacement or more) when nothing is in contact; None
+    when nothing moved either."""
+    pairs = res["correspondences"].reshape(-1, 2)
+    if len(pairs):
+        near = np.unique(pairs[:, 0])
+    else:
+        moved = res.displacement
+        top = float(np.nanmax(moved, initial=0.0))
+        if not top > 0:
+            return None
+        near = np.flatnonzero(moved >= 0.2 * top)
+    xz = np.vstack((res.rest_positions[near], res.positions[near]))[:, [0, 2]]
+    lo, hi = xz.min(axis=0), xz.max(axis=0)
+    size = np.maximum(hi - lo, 0.05 * float(max((hi - lo).max(), 1e-9)))
+    lo, hi = lo - pad * size, hi + pad * size
+    return (float(lo[0]), float(hi[0]), float(lo[1]), float(hi[1]))
+
+
+def draw_section_panels(data, figure):
+    """``section.png``: the section of :func:`draw_section` whole (left) and zoomed on the
+    :func:`contact_window` (right, the window outlined on the left), one legend below. Returns
+    the two Axes."""
+    from matplotlib.patches import Rectangle
+
+    res = as_results(data)
+    left, right = figure.subplots(1, 2, width_ratios=(1.0, 1.8))
+    figure.subplots_adjust(left=0.06, right=0.98, bottom=0.12, top=0.9, wspace=0.15)
+    draw_section(res, left, legend=False)
+    draw_section(res, right, legend=False)
+    window = contact_window(res)
+    y = left.get_title().split(":")[0]
+    left.set_title("whole")
+    if window is None:
+        right.set_title("zoomed on the contact: nothing moved")
+    else:
+        x0, x1, z0, z1 = window
+        right.set_xlim(x0, x1)
+        right.set_ylim(z0, z1)
+        right.set_title("zoomed on the contact (the box on the left)")
+        left.add_patch(Rectangle((x0, z0), x1 - x0, z1 - z0, fill=False, edgecolor="black",
+                                 linewidth=0.8, linestyle="-."))  # fmt: skip
+    handles, labels = [], []
+    for line in left.collections:
+        style = line.get_linestyle()[0]
+        handles.append(_legend_line(line.get_colors()[0], style))
+    labels = [f"{name} {state}" for name in res.names for state in ("before", "after")]
+    figure.legend(handles, labels, loc="lower center", ncol=min(len(labels), 4), frameon=False,
+                  fontsize="small")  # fmt: skip
+    figure.suptitle(f"{y}: the objects' outlines before (dashed, rest positions P) and after "
+                    "(solid, final chi1)", fontsize="medium")  # fmt: skip
+    return left, right
+
+
+def _legend_line(colour, style):
+    from matplotlib.lines import Line2D
+
+    dashed = style[1] is not None and len(style[1]) > 0
+    return Line2D([], [], color=colour, linestyle="--" if dashed else "-")
 
 
 def draw_displacement(data, ax=None, *, cmap="viridis", objects=None, view=None, colorbar=True,

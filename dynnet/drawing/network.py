@@ -1,6 +1,7 @@
 """The network of sections 2.3-2.6 as a graph figure: internal edges, the active external edges
-(omega = 1), fixed / mobile / penetrating nodes, laid out from the 3D positions or by a networkx
-layout; the neighbourhood of one node to a given depth; labels with the nodes' chi values."""
+(omega = 1), fixed / mobile / in-contact / penetrating nodes, laid out from the 3D positions or
+by a networkx layout; the neighbourhood of one node to a given depth; labels with the nodes' chi
+values."""
 
 from __future__ import annotations
 
@@ -9,7 +10,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from dynnet.drawing._canvas import VIEW, as_results, new_axes, object_colour
+from dynnet.drawing._canvas import VIEW, as_results, final_depth, new_axes, object_colour
+from dynnet.drawing.words import legend as _legend
 from dynnet.errors import InputError
 
 __all__ = ["LAYOUTS", "NetworkDrawing", "draw_network", "network_graph", "project"]
@@ -19,12 +21,14 @@ PLANES = {"xz": (0, 2), "xy": (0, 1), "yz": (1, 2)}
 #: networkx layouts by name (``networkx.<name>_layout``); ``spring`` is seeded
 NX_LAYOUTS = ("spring", "kamada_kawai", "spectral", "circular", "shell")
 LAYOUTS = (*PLANES, "view", *NX_LAYOUTS)
-#: node kinds in drawing order: marker, size factor, face colour (None: the object's colour),
-#: edge colour
+#: node kinds in drawing order (a node is drawn as the last that applies): marker, size factor,
+#: face colour (None: the object's colour), edge colour. "in contact": chi2 non-empty;
+#: "penetrating": deeper than eps1 inside another object (dynnet.vocabulary's words)
 NODE_STYLES = {
     "fixed": ("s", 1.0, "#9a9a9a", "none"),
     "mobile": ("o", 1.0, None, "none"),
-    "penetrating": ("^", 2.5, None, "#e41a1c"),
+    "in contact": ("^", 2.0, None, "black"),
+    "penetrating": ("X", 3.0, None, "#e41a1c"),
 }
 
 
@@ -43,6 +47,8 @@ def _state(data) -> dict:
             "internal_edges": np.asarray(data.internal_edges).reshape(-1, 2),
             "correspondences": np.asarray(corr.pairs()).reshape(-1, 2),
             "chi3": data._counters(),  # without building the network's graph
+            "depth": np.full(len(data.status), np.nan),
+            "eps1": None,
         }
     res = as_results(data)
     return {
@@ -54,6 +60,8 @@ def _state(data) -> dict:
         "internal_edges": res["internal_edges"].reshape(-1, 2),
         "correspondences": res["correspondences"].reshape(-1, 2),
         "chi3": res["chi3"],
+        "depth": final_depth(res),
+        "eps1": res.report.get("eps1"),
     }
 
 
@@ -63,8 +71,11 @@ def network_graph(data, which: str = "after"):
     Internal edges exist in both directions (2.4.1) and an external edge ``w -> v`` exists when
     ``w`` is in ``chi2(v)`` (2.4.2, omega = 1); each pair is one edge here, with ``kind``
     ``"internal"`` or ``"external"``. Node attributes: ``object``, ``status`` (1 mobile, 0
-    fixed), ``penetrating`` (``chi2`` non-empty), ``position`` (``P`` for ``which="before"``,
-    ``chi1`` for ``"after"``), ``chi1``, ``chi2`` (sorted tuple) and ``chi3``.
+    fixed), ``in_contact`` (``chi2`` non-empty), ``depth`` (how far inside another object in
+    the saved state, from its contact's gap; NaN where not known), ``penetrating`` (depth above
+    the run's eps1), ``position`` (``P`` for ``which="before"``, ``chi1`` for ``"after"``),
+    ``chi1``, ``chi2`` (sorted tuple) and ``chi3``. ``graph.graph["external_pairs"]`` counts
+    the active external edges as report.json does (one per ``w`` in ``chi2(v)``).
 
     Parameters
     ----------
@@ -81,16 +92,21 @@ def network_graph(data, which: str = "after"):
     for v, w in s["correspondences"]:
         chi2.setdefault(int(v), []).append(int(w))
     where = s["rest_positions"] if which == "before" else s["positions"]
+    depth, eps1 = s["depth"], s["eps1"]
+    deep = np.zeros(n, dtype=bool) if eps1 is None else np.nan_to_num(depth, nan=0.0) > eps1
     graph = nx.Graph()
     graph.add_nodes_from(
         (i, {"object": int(s["object_index"][i]), "status": int(s["status"][i]),
-             "penetrating": i in chi2, "position": where[i], "chi1": s["positions"][i],
+             "in_contact": i in chi2, "depth": float(depth[i]), "penetrating": bool(deep[i]),
+             "position": where[i], "chi1": s["positions"][i],
              "chi2": tuple(sorted(chi2.get(i, ()))), "chi3": int(s["chi3"][i])})
         for i in range(n)
     )  # fmt: skip
     graph.add_edges_from(((int(a), int(b)) for a, b in s["internal_edges"]), kind="internal")
     graph.add_edges_from(((int(w), int(v)) for v, w in s["correspondences"]), kind="external")
     graph.graph["names"] = s["names"]
+    graph.graph["external_pairs"] = len(s["correspondences"])
+    graph.graph["correspondences"] = s["correspondences"]
     return graph
 
 
@@ -163,8 +179,10 @@ def draw_network(
     legend: bool = True,
 ):  # fmt: skip
     """The network as a graph: internal edges in the object's colour, active external edges in
-    black, fixed nodes grey squares, mobile nodes dots in the object's colour, penetrating nodes
-    (``chi2`` non-empty) triangles in the object's colour edged red.
+    black, fixed nodes grey squares, mobile nodes dots in the object's colour, nodes in contact
+    (``chi2`` non-empty) triangles edged black, penetrating nodes (deeper than eps1 inside
+    another object) crosses edged red. The title counts the active external edges as
+    report.json does: one per ``w`` in ``chi2(v)`` (a pair joined both ways is one segment).
 
     Parameters
     ----------
@@ -245,19 +263,22 @@ def draw_network(
     else:
         ax.set_xticks([])
         ax.set_yticks([])
-    count = {k: sum(1 for *_, x in graph.edges(data="kind") if x == k)
-             for k in ("internal", "external")}  # fmt: skip
+    internal = sum(1 for *_, x in graph.edges(data="kind") if x == "internal")
+    pairs = graph.graph["correspondences"]
+    inside = np.isin(pairs, list(graph.nodes)).all(axis=1) if len(pairs) else np.zeros(0, bool)
+    external = int(inside.sum())
     what = (f"neighbourhood of node {node} to depth {depth}" if node is not None
             else f"network {which}")  # fmt: skip
-    ax.set_title(f"{what}\n{len(graph)} nodes, {count['internal']} internal and "
-                 f"{count['external']} active external edges")  # fmt: skip
+    ax.set_title(f"{what}\n{len(graph)} nodes, {internal} internal and {external} active "
+                 "external edges")  # fmt: skip
     if legend:
         handles = [Line2D([], [], color=object_colour(b), lw=1.5, label=f"internal ({name})")
                    for b, name in enumerate(names)]  # fmt: skip
         handles.append(Line2D([], [], color="black", lw=1.5, label="external (omega = 1)"))
         handles += [Line2D([], [], linestyle="none", marker=m, markersize=6,
                            markerfacecolor=c or "white",
-                           markeredgecolor="black" if e == "none" else e, label=kind)
+                           markeredgecolor="black" if e == "none" else e,
+                           label=f"{_legend(kind)}: {len(drawing.nodes[kind].get_offsets())}")
                     for kind, (m, _, c, e) in NODE_STYLES.items()]  # fmt: skip
         drawing.legend = ax.legend(handles=handles, loc="upper left", fontsize="small",
                                    bbox_to_anchor=(1.01, 1.0))  # fmt: skip
@@ -267,4 +288,6 @@ def draw_network(
 def _kind(attrs: dict) -> str:
     if attrs["penetrating"]:
         return "penetrating"
+    if attrs["in_contact"]:
+        return "in contact"
     return "mobile" if attrs["status"] else "fixed"

@@ -159,6 +159,8 @@ class ParallelFigures:
             "faces": np.asarray(network.faces, dtype=np.int64).reshape(-1, 3),
             "face_object": np.asarray(network.face_object, dtype=np.int64),
             "object_names": np.asarray(network.names, dtype=str),
+            "object_index": np.asarray(network.object_index, dtype=np.int64),
+            "status": np.asarray(network.status, dtype=np.int64),
         }
         early["positions"] = early["rest_positions"]
         scratch = self._scratch_in(Path(directory))

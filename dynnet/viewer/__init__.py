@@ -42,15 +42,14 @@ def _packed(array: np.ndarray, dtype: str) -> dict:
 
 def _final_state(res) -> dict:
     """The state of every node after the run, from ``state.npz`` (NaN where not saved)."""
+    from dynnet.drawing._canvas import final_depth
+
     n = len(res["status"])
     chi2 = np.bincount(res["correspondences"].reshape(-1, 2)[:, 0], minlength=n)
-    depth = np.full(n, np.nan)
+    depth = final_depth(res)
     contact = np.zeros(n)
     if "contact_vertices" in res.arrays:
-        vertices = res["contact_vertices"]
-        depth[:] = 0.0
-        depth[vertices] = np.maximum(-res["correspondence_gaps"], 0.0)
-        contact[vertices] = res["contact_forces"]
+        contact[res["contact_vertices"]] = res["contact_forces"]
     return {"chi1": res.positions, "chi2_count": chi2, "depth": depth, "contact_force": contact,
             "force": np.full((n, 3), np.nan), "chi3": int(res["chi3"].max(initial=0))}  # fmt: skip
 

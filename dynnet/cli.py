@@ -10,7 +10,8 @@
     dynnet scenario list
     dynnet scenario show NAME
     dynnet plot DIR [--out FIGDIR] [--node I] [--depth D] [--animate]
-    dynnet view DIR [--out FILE.html]
+    dynnet view DIR [--out FILE.html] [--hide OBJECT] [--colour C] [--round N] [--node ID]
+                    [--network]
     dynnet inspect DIR [--node I [--round R] [--csv FILE | --json FILE]]
     dynnet export DIR --format graphml|gexf|ply|obj|glb|csv [--out PATH]
 
@@ -171,6 +172,15 @@ def build_parser() -> argparse.ArgumentParser:
     view = commands.add_parser("view", help="one self-contained HTML viewer of a saved run")
     view.add_argument("directory", metavar="DIR", help="a results directory")
     view.add_argument("--out", metavar="FILE.html", help="default DIR/view.html")
+    # the page's starting view (URL parameters hide=, colour=, round=, node=, network= override)
+    view.add_argument("--hide", action="append", metavar="OBJECT",
+                      help="start with this object hidden (repeatable)")  # fmt: skip
+    view.add_argument("--colour", choices=("object", "displacement", "depth"),
+                      help="start coloured by this (default object)")  # fmt: skip
+    view.add_argument("--round", metavar="N", help="start at round N (or before, after)")
+    view.add_argument("--node", type=int, metavar="ID", help="start with vertex ID selected")
+    view.add_argument("--network", action="store_true",
+                      help="start with the network's nodes and edges shown")  # fmt: skip
     return parser
 
 
@@ -373,7 +383,10 @@ def _command_plot(args, stdout) -> int:
 def _command_view(args, stdout) -> int:
     from dynnet.viewer import write_viewer
 
-    print(write_viewer(args.directory, args.out), file=stdout)
+    chosen = {"hide": args.hide, "colour": args.colour, "round": args.round, "node": args.node,
+              "network": args.network or None}  # fmt: skip
+    view = {key: value for key, value in chosen.items() if value is not None}
+    print(write_viewer(args.directory, args.out, view=view), file=stdout)
     return EXIT_OK
 
 

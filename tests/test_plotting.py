@@ -510,3 +510,120 @@ def test_view_command_writes_the_page(run_dir, tmp_path):
     assert (tmp_path / "v.html").read_text().startswith("<!DOCTYPE html>")
     code, _, err = call("view", str(tmp_path))
     assert code == 2 and "not a dynnet results directory" in err
+
+
+def test_viewer_page_says_loading_until_drawn():
+    """The page as written: a loading message shown while ``data-ready`` is false (the script
+    sets it true once drawn, and hides the message: test_viewer_marks_ready_...)."""
+    from importlib import resources
+
+    page = (resources.files("dynnet.viewer") / "viewer.html").read_text(encoding="utf-8")
+    assert '<body data-ready="false">' in page
+    assert '<div id="loading">loading' in page
+    assert 'body[data-ready="true"] #loading { display: none; }' in page
+
+
+def test_starting_views_are_checked_against_the_page(run_dir):
+    from dynnet.viewer import check_view
+
+    data = viewer_data(run_dir)
+    names = data["names"]
+    rounds = [f["round"] for f in data["frames"] if f["round"] is not None]
+    node = int(read_results(run_dir)["faces"][0, 0])
+    good = {"hide": names[0], "colour": "depth", "round": str(rounds[1]), "node": node,
+            "network": 1}  # fmt: skip
+    expected = {"hide": [names[0]], "colour": "depth", "round": rounds[1], "node": node,
+                "network": True}  # fmt: skip
+    assert check_view(data, good) == expected
+    assert check_view(data, {"round": "after"}) == {"round": "after"}
+    for bad, message in (
+        ({"hide": ["nosuch"]}, "view hide = \\['nosuch'\\]: no such object; the objects are"),
+        ({"colour": "rainbow"}, "view colour = 'rainbow': must be one of object"),
+        ({"round": 10**6}, f"view round = {10**6}: not recorded in the page; its rounds: 0.."),
+        ({"round": "soon"}, "view round = 'soon': must be a round number"),
+        ({"node": -1}, "view node = -1: not a surface vertex of the run"),
+        ({"zoom": 2}, "view: unknown key\\(s\\) \\['zoom'\\]"),
+    ):
+        with pytest.raises(InputError, match=message):
+            check_view(data, bad)
+    code, _, err = call("view", str(run_dir), "--hide", "nosuch", "--out", str(run_dir / "x.html"))
+    assert code == 2 and "no such object" in err and err.count("\n") == 1
+    assert not (run_dir / "x.html").exists()
+
+
+def _canvas_pixels(page) -> np.ndarray:
+    from PIL import Image
+
+    shot = page.locator("#view").screenshot()
+    return np.asarray(Image.open(io.BytesIO(shot)).convert("RGB"), dtype=float)
+
+
+def _open_ready(page, url: str) -> None:
+    """Open ``url`` and wait on the page's own mark, as a screenshot script would."""
+    page.errors.clear()
+    page.goto(url)
+    page.wait_for_selector('body[data-ready="true"]', timeout=30_000)
+
+
+def test_viewer_marks_ready_and_the_network_layer_draws_every_node_and_edge(
+    browser_page, run_dir, tmp_path
+):
+    """Waiting on data-ready alone (no script call) gives a drawn canvas and a hidden loading
+    message; with ``?network=1`` the layer draws every node, every internal edge and, on the
+    last frame, one external edge per correspondence, and the canvas changes."""
+    page = browser_page
+    html = write_viewer(run_dir, tmp_path / "view.html")
+    _open_ready(page, html.as_uri())
+    assert not page.locator("#loading").is_visible()
+    plain = _canvas_pixels(page)
+    assert plain.std() > 10.0
+    assert page.evaluate("window.dynnetViewer.layer")["nodes"] == 0
+    _open_ready(page, html.as_uri() + "?network=1")
+    res = read_results(run_dir)
+    layer = page.evaluate("window.dynnetViewer.layer")
+    assert layer == {"on": True, "nodes": len(res["status"]),
+                     "internal": len(res["internal_edges"]),
+                     "external": len(res["correspondences"])}  # fmt: skip
+    assert page.locator("#network").is_checked()
+    assert np.abs(_canvas_pixels(page) - plain).sum() > 0
+    page.evaluate("window.dynnetViewer.setFrame(1)")  # round 0: no saved external edges there
+    assert page.evaluate("window.dynnetViewer.layer")["external"] == 0
+    page.evaluate("window.dynnetViewer.setNetwork(false)")
+    assert page.evaluate("window.dynnetViewer.layer")["nodes"] == 0
+    assert page.errors == []
+
+
+def test_viewer_opens_on_the_view_of_its_options_and_of_the_url(browser_page, run_dir, tmp_path):
+    """``dynnet view --hide --colour --round --node`` (the builder's ``view``, held in the page
+    for srcdoc iframes) sets the starting view; the URL's parameters override it; a parameter
+    the page cannot show is said in the note."""
+    page = browser_page
+    res = read_results(run_dir)
+    hidden, shown = res.names[1], res.names[0]
+    node = int(res["faces"][res["face_object"] == 0][0, 0])
+    out = tmp_path / "slide.html"
+    code, _, err = call("view", str(run_dir), "--out", str(out), "--hide", hidden, "--colour",
+                        "displacement", "--round", "0", "--node", str(node))  # fmt: skip
+    assert code == 0, err
+    page.errors.clear()
+    page.set_content(out.read_text(encoding="utf-8"))  # no URL at all, as in an iframe srcdoc
+    page.wait_for_selector('body[data-ready="true"]', timeout=30_000)
+    state = "({h: dynnetViewer.hidden, c: dynnetViewer.colour, f: dynnetViewer.frame, s: "
+    viewer = page.evaluate(state + "dynnetViewer.selected})")
+    assert viewer == {"h": [hidden], "c": "displacement", "f": 1, "s": node}
+    assert "round 0" in page.inner_text("#frame-label")
+    assert not page.locator("#show-1").is_checked() and page.locator("#show-0").is_checked()
+    assert page.inner_text("#state-id").strip() == str(node)
+    _open_ready(page, out.as_uri() + f"?hide=&colour=depth&round=after&node={node}")
+    viewer = page.evaluate("({h: window.dynnetViewer.hidden, c: window.dynnetViewer.colour, "
+                           "f: window.dynnetViewer.frame})")  # fmt: skip
+    assert viewer == {
+        "h": [],
+        "c": "depth",
+        "f": len(page.evaluate("window.dynnetViewer.frames")) - 1,
+    }
+    assert page.locator("#colour").input_value() == "depth"
+    _open_ready(page, out.as_uri() + "?round=999999&hide=nosuch")
+    note = page.inner_text("#note")
+    assert "Not shown as asked: hide=nosuch: no such object; round=999999" in note
+    assert page.errors == [] and shown not in page.evaluate("window.dynnetViewer.hidden")

@@ -3,6 +3,9 @@
 "use strict";
 (function () {
   const DATA = JSON.parse(document.getElementById("dynnet-data").textContent);
+  // the starting view: the page's own (viewer_html(view=...)), then the URL's query over it
+  const START = Object.assign({}, JSON.parse(document.getElementById("dynnet-view").textContent),
+    fromQuery(new URLSearchParams(window.location.search)));
   const TYPES = { float32: Float32Array, int32: Int32Array };
   const COLOURS = ["#d95f02", "#1b9e77", "#7570b3", "#e7298a", "#66a61e", "#e6ab02"];
   const VIRIDIS = [[68, 1, 84], [59, 82, 139], [33, 145, 140], [94, 201, 98], [253, 231, 37]];
@@ -15,6 +18,20 @@
     for (let i = 0; i < text.length; i++) bytes[i] = text.charCodeAt(i);
     const stream = new Blob([bytes]).stream().pipeThrough(new DecompressionStream("gzip"));
     return new TYPES[packed.dtype](await new Response(stream).arrayBuffer());
+  }
+
+  function fromQuery(query) {
+    const view = {};
+    if (query.has("hide")) view.hide = query.get("hide").split(",").filter((name) => name);
+    const colour = query.get("colour") || query.get("color");
+    if (colour) view.colour = colour;
+    if (query.has("round")) {
+      const r = query.get("round");
+      view.round = r === "before" || r === "after" ? r : Number(r);
+    }
+    if (query.has("node")) view.node = Number(query.get("node"));
+    if (query.has("network")) view.network = !["0", "false", "no", "off"].includes(query.get("network"));
+    return view;
   }
 
   function hexColour(hex) {
@@ -34,6 +51,9 @@
   const canvas = document.getElementById("view");
   const ctx = canvas.getContext("2d");
   const W = canvas.width, H = canvas.height;
+  ctx.font = "18px system-ui, sans-serif";
+  ctx.fillStyle = "#555";
+  ctx.fillText("loading the run's data\u2026", 24, 40); // replaced by the first drawing
   const image = ctx.createImageData(W, H);
   const zbuf = new Float32Array(W * H);
   const idbuf = new Int32Array(W * H);
@@ -42,28 +62,32 @@
   let A = null; // the unpacked arrays
   let S = 0, F = 0, frame = 0, selected = -1, colourMode = "object";
   let centre = [0, 0, 0], radius = 1, screen = null;
+  let network = false, layerScreen = null, I = 0;
+  const layer = { nodes: 0, internal: 0, external: 0 };
   const localOf = new Map();
 
   function position(s, f, k) {
     return A.chi1[(s * F + f) * 3 + k];
   }
 
-  function project() {
+  function projectInto(out, count, at) {
     // orthographic camera: turn by yaw about z, look along +y tilted down by pitch
     const cy = Math.cos(view.yaw), sy = Math.sin(view.yaw);
     const cp = Math.cos(view.pitch), sp = Math.sin(view.pitch);
     const scale = (view.zoom * 0.45 * Math.min(W, H)) / radius;
-    screen = new Float32Array(S * 3);
-    for (let s = 0; s < S; s++) {
-      const px = position(s, frame, 0) - centre[0];
-      const py = position(s, frame, 1) - centre[1];
-      const pz = position(s, frame, 2) - centre[2];
+    for (let s = 0; s < count; s++) {
+      const px = at(s, 0) - centre[0], py = at(s, 1) - centre[1], pz = at(s, 2) - centre[2];
       const x1 = cy * px + sy * py, y1 = -sy * px + cy * py;
       const up = sp * y1 + cp * pz, depth = cp * y1 - sp * pz;
-      screen[3 * s] = W / 2 + scale * x1;
-      screen[3 * s + 1] = H / 2 - scale * up;
-      screen[3 * s + 2] = depth;
+      out[3 * s] = W / 2 + scale * x1;
+      out[3 * s + 1] = H / 2 - scale * up;
+      out[3 * s + 2] = depth;
     }
+    return out;
+  }
+
+  function project() {
+    screen = projectInto(new Float32Array(S * 3), S, (s, k) => position(s, frame, k));
   }
 
   function vertexValue(s, f) {
@@ -145,6 +169,7 @@
       }
     }
     ctx.putImageData(image, 0, 0);
+    drawNetwork();
     document.getElementById("scale").textContent = colourMode === "object" ? "" :
       `dark blue 0 to yellow ${format(top)} (the largest shown in this frame)`;
     if (selected >= 0) {
@@ -154,6 +179,76 @@
       ctx.strokeStyle = "#e41a1c";
       ctx.stroke();
     }
+  }
+
+  function layerObject(j) {
+    return j < S ? A.object[j] : A.interior_object[j - S];
+  }
+
+  function drawNetwork() {
+    // the network over the surfaces: internal edges in the object's colour, the active external
+    // edges (the saved state's: last frame only) in black, nodes as dots (fixed grey, in contact
+    // black, penetrating red)
+    layer.nodes = layer.internal = layer.external = 0;
+    if (!network) return;
+    const all = new Float32Array((S + I) * 3);
+    all.set(screen);
+    projectInto(all.subarray(3 * S), I, (j, k) => A.interior_chi1[(j * F + frame) * 3 + k]);
+    layerScreen = all;
+    const edges = A.internal_edges, ne = edges.length / 2;
+    DATA.names.forEach((_, b) => {
+      if (hidden.has(b)) return;
+      ctx.beginPath();
+      for (let e = 0; e < ne; e++) {
+        const a = edges[2 * e], c = edges[2 * e + 1];
+        if (layerObject(a) !== b) continue;
+        ctx.moveTo(all[3 * a], all[3 * a + 1]);
+        ctx.lineTo(all[3 * c], all[3 * c + 1]);
+        layer.internal++;
+      }
+      ctx.strokeStyle = COLOURS[b % COLOURS.length];
+      ctx.globalAlpha = 0.45;
+      ctx.lineWidth = 0.6;
+      ctx.stroke();
+    });
+    ctx.globalAlpha = 1.0;
+    if (frame === F - 1) {
+      const ext = A.external_edges, nx = ext.length / 2;
+      ctx.beginPath();
+      for (let e = 0; e < nx; e++) {
+        const a = ext[2 * e], c = ext[2 * e + 1];
+        if (hidden.has(layerObject(a)) || hidden.has(layerObject(c))) continue;
+        ctx.moveTo(all[3 * a], all[3 * a + 1]);
+        ctx.lineTo(all[3 * c], all[3 * c + 1]);
+        layer.external++;
+      }
+      ctx.strokeStyle = "#000";
+      ctx.lineWidth = 1.2;
+      ctx.stroke();
+    }
+    const eps1 = DATA.eps1;
+    for (let j = 0; j < S + I; j++) {
+      if (hidden.has(layerObject(j))) continue;
+      const status = j < S ? A.status[j] : A.interior_status[j - S];
+      let colour = status ? COLOURS[layerObject(j) % COLOURS.length] : "#9a9a9a";
+      if (j < S && A.chi2_count[j * F + frame] > 0) colour = "#000";
+      if (j < S && eps1 !== null && A.depth[j * F + frame] > eps1) colour = "#e41a1c";
+      ctx.fillStyle = colour;
+      ctx.fillRect(all[3 * j] - 1.5, all[3 * j + 1] - 1.5, 3, 3);
+      layer.nodes++;
+    }
+    document.getElementById("network-key").textContent =
+      `${layer.nodes} nodes, ${layer.internal} internal and ${layer.external} active external ` +
+      "edges drawn (external: the saved state's, on the last frame); grey: fixed (Status 0, " +
+      "held at P), black: in contact (chi2 non-empty), red: penetrating (deeper than eps1 " +
+      "inside another object)";
+  }
+
+  function setNetwork(on) {
+    network = Boolean(on);
+    document.getElementById("network").checked = network;
+    if (!network) document.getElementById("network-key").textContent = "";
+    render();
   }
 
   function facesNear(x, y, r) {
@@ -240,12 +335,14 @@
       colourMode = e.target.value;
       render();
     });
+    document.getElementById("network").addEventListener("change", (e) => setNetwork(e.target.checked));
     const boxes = document.getElementById("objects");
     DATA.names.forEach((name, b) => {
       const label = document.createElement("label");
       const box = document.createElement("input");
       box.type = "checkbox";
-      box.checked = true;
+      box.checked = !hidden.has(b);
+      box.id = "show-" + b;
       box.addEventListener("change", () => {
         if (box.checked) hidden.delete(b);
         else hidden.add(b);
@@ -284,11 +381,46 @@
     }, { passive: false });
   }
 
+  function startingView() {
+    // the view asked for (START), each part checked; what cannot be shown is said in the note
+    const problems = [];
+    let first = F - 1;
+    for (const name of START.hide || []) {
+      const b = DATA.names.indexOf(name);
+      if (b < 0) problems.push(`hide=${name}: no such object`);
+      else hidden.add(b);
+    }
+    if (START.colour !== undefined) {
+      if (["object", "displacement", "depth"].includes(START.colour)) colourMode = START.colour;
+      else problems.push(`colour=${START.colour}: not a colouring`);
+    }
+    document.getElementById("colour").value = colourMode;
+    if (START.round !== undefined) {
+      const k = START.round === "before" ? 0 : START.round === "after" ? F - 1
+        : DATA.frames.findIndex((f) => f.round === START.round);
+      if (k < 0) problems.push(`round=${START.round}: not recorded in this page`);
+      else first = k;
+    }
+    if (START.node !== undefined) {
+      if (localOf.has(START.node)) selected = localOf.get(START.node);
+      else problems.push(`node=${START.node}: not a surface vertex`);
+    }
+    network = Boolean(START.network);
+    document.getElementById("network").checked = network;
+    if (problems.length)
+      document.getElementById("note").textContent =
+        (DATA.note ? DATA.note + " " : "") + "Not shown as asked: " + problems.join("; ") + ".";
+    return first;
+  }
+
   async function start() {
     A = {};
     for (const key of ["ids", "faces", "object", "status", "rest", "chi1", "force", "depth",
-      "contact_force", "chi2_count", "chi3"]) A[key] = await unpack(DATA[key]);
+      "contact_force", "chi2_count", "chi3", "interior_ids", "interior_object",
+      "interior_status", "interior_chi1", "internal_edges", "external_edges"])
+      A[key] = await unpack(DATA[key]);
     S = A.ids.length;
+    I = A.interior_ids.length;
     F = DATA.frames.length;
     A.ids.forEach((id, s) => localOf.set(id, s));
     const lo = [Infinity, Infinity, Infinity], hi = [-Infinity, -Infinity, -Infinity];
@@ -302,16 +434,26 @@
     document.getElementById("run").textContent =
       `${DATA.names.join(", ")}: ${DATA.status_of_run} after ${DATA.rounds_of_run} rounds`;
     document.getElementById("note").textContent = DATA.note;
+    const first = startingView();
     wire();
-    setFrame(F - 1);
+    setFrame(first);
+    document.body.dataset.ready = "true";
   }
 
-  const ready = start();
+  const ready = start().catch((error) => {
+    document.body.dataset.ready = "error";
+    document.getElementById("loading").textContent = "could not draw the run: " + error;
+    throw error;
+  });
   window.dynnetViewer = {
     ready,
     frames: DATA.frames,
     setFrame,
     select,
+    setNetwork,
+    get layer() { return Object.assign({ on: network }, layer); },
+    get colour() { return colourMode; },
+    get hidden() { return [...hidden].map((b) => DATA.names[b]); },
     get frame() { return frame; },
     get selected() { return selected >= 0 ? A.ids[selected] : null; },
     project(nodeId) {

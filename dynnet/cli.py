@@ -5,7 +5,7 @@
     dynnet run SCENARIO --out DIR [--engine auto|direct|vectorized|object] [--mode MODE]
                                   [--max-rounds N]
                                   [--alpha A] [--repair] [--quiet] [--debug] [--checkpoint-every N]
-                                  [--require-converged]
+                                  [--require-converged] [--compare-modes]
     dynnet run --resume DIR [--repair]
     dynnet scenario list
     dynnet scenario show NAME
@@ -126,6 +126,10 @@ def build_parser() -> argparse.ArgumentParser:
     )
     run.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
                      help="show tracebacks on errors")  # fmt: skip
+    run.add_argument("--compare-modes", action="store_true",
+                     help="run the literal mode 'paper' and the mode 'converging' (rounds: "
+                     "--engine vectorized unless given) into DIR/paper and DIR/converging and "
+                     "draw them side by side into DIR/compare-modes.png")  # fmt: skip
 
     inspect_ = commands.add_parser("inspect", help="a run at a glance (objects and their node "
                                    "ids, contact, most loaded and deepest nodes), one node's "
@@ -261,8 +265,42 @@ def _resume_target(args):
     return Path(args.resume), checkpoint.load(Path(args.resume) / checkpoint.CHECKPOINT)
 
 
+def _compare_modes(args, stdout, stderr) -> int:
+    """``run --compare-modes``: the scenario in each of COMPARED_MODES, into DIR/MODE, then
+    the comparison figure (drawn with ``--no-figures`` too: it is what was asked for)."""
+    from dynnet.drawing.compare import COMPARED_MODES, write_comparison
+    from dynnet.results import check_out_dir, read_results
+
+    if args.mode is not None or args.resume is not None:
+        raise _UsageError("--compare-modes runs the modes " + " and ".join(COMPARED_MODES)
+                          + " itself: leave out --mode and --resume")  # fmt: skip
+    if args.scenario is None or args.out is None:
+        raise _UsageError("run --compare-modes needs a SCENARIO and --out DIR")
+    if importlib.util.find_spec("matplotlib") is None:
+        raise _UsageError("--compare-modes draws a figure: it needs matplotlib")
+    out = Path(args.out)
+    for mode in COMPARED_MODES:  # before either run: nothing is half done on bad input
+        check_out_dir(out / mode)
+    codes = []
+    for mode in COMPARED_MODES:
+        if not args.quiet:
+            print(f"mode {mode}:", file=stdout)
+        one = argparse.Namespace(**{**vars(args), "compare_modes": False, "mode": mode,
+                                    "out": str(out / mode),
+                                    "engine": args.engine or "vectorized"})  # fmt: skip
+        codes.append(_command_run(one, stdout, stderr))
+    results = {mode: read_results(out / mode) for mode in COMPARED_MODES}
+    path = write_comparison(out, results)
+    if not args.quiet:
+        print(f"the modes side by side -> {path}", file=stdout)
+    return max(codes)
+
+
 def _command_run(args, stdout, stderr) -> int:
     from dynnet.scenarios import load_scenario
+
+    if getattr(args, "compare_modes", False):
+        return _compare_modes(args, stdout, stderr)
 
     if not args.no_figures and importlib.util.find_spec("matplotlib") is None:
         raise _UsageError("the figures need matplotlib (pip install matplotlib), or pass "

@@ -627,3 +627,43 @@ def test_viewer_opens_on_the_view_of_its_options_and_of_the_url(browser_page, ru
     note = page.inner_text("#note")
     assert "Not shown as asked: hide=nosuch: no such object; round=999999" in note
     assert page.errors == [] and shown not in page.evaluate("window.dynnetViewer.hidden")
+
+
+def test_compare_modes_runs_both_modes_and_draws_them_side_by_side(small_scenario, tmp_path):
+    """``run --compare-modes``: the literal mode and the converging one, each a results
+    directory of its own (rounds for both), and one figure whose curves are their histories."""
+    from dynnet.drawing.compare import COMPARE_FILE, COMPARED_MODES, draw_comparison
+
+    out = tmp_path / "modes"
+    code, stdout, err = call("run", str(small_scenario), "--out", str(out), "--compare-modes",
+                             "--no-figures")  # fmt: skip
+    assert code == 0, err
+    results = {mode: read_results(out / mode) for mode in COMPARED_MODES}
+    assert [r.report["mode"] for r in results.values()] == ["paper", "converging"]
+    assert {r.report["engine"] for r in results.values()} == {"vectorized"}
+    assert stdout.splitlines()[0] == "mode paper:"
+    assert stdout.splitlines()[-1] == f"the modes side by side -> {out / COMPARE_FILE}"
+    image = _pixels(out / COMPARE_FILE)
+    assert image.shape[:2] == (750, 1000) and image[..., :3].std() > 0.05
+    drawn = draw_comparison(results)
+    for mode, res in results.items():
+        for key, field in (("depth", "max_penetration"), ("force", "max_force")):
+            values = res.history[field]
+            expected = np.where(values > 0, values, np.nan)
+            assert np.array_equal(drawn[key][mode].get_ydata(), expected, equal_nan=True)
+        assert drawn["sections"][mode].get_title().startswith(f"mode {mode!r}: ")
+    # one window for both sections
+    windows = {tuple(ax.get_xlim() + ax.get_ylim()) for ax in drawn["sections"].values()}
+    assert len(windows) == 1
+
+
+def test_compare_modes_refuses_a_mode_of_its_own_before_running(small_scenario, tmp_path):
+    code, _, err = call("run", str(small_scenario), "--out", str(tmp_path / "m"),
+                        "--compare-modes", "--mode", "paper")  # fmt: skip
+    assert code == 2 and "leave out --mode" in err and err.count("\n") == 1
+    (tmp_path / "m" / "paper").mkdir(parents=True)
+    (tmp_path / "m" / "paper" / "notes.txt").write_text("mine")
+    code, _, err = call("run", str(small_scenario), "--out", str(tmp_path / "m"),
+                        "--compare-modes")  # fmt: skip
+    assert code == 2 and "refusing to replace it" in err
+    assert not (tmp_path / "m" / "converging").exists()

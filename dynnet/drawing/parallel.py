@@ -67,11 +67,7 @@ def _lead(connections) -> None:
         signal.signal(number, signal.SIG_IGN)
     signal.pthread_sigmask(signal.SIG_UNBLOCK, _SIGNALS)
     _own_group()
-    from dynnet.drawing import convergence, figures, meshes  # noqa: F401 - imported once here
-    from dynnet.drawing._canvas import new_axes
-    from dynnet.results import Results  # noqa: F401 - as _serve needs it
-
-    new_axes("3d")  # imports matplotlib, its Agg canvas and mplot3d before any job comes
+    _warm_up()  # before the fork: both processes share what it loaded
     children = []
     for connection in connections[1:]:
         pid = os.fork()
@@ -83,6 +79,31 @@ def _lead(connections) -> None:
     _serve(connections[0])
     for pid in children:
         os.waitpid(pid, 0)
+
+
+def _warm_up() -> None:
+    """Import what the figures use and draw a small figure of the same parts (ticks, a legend,
+    a colour bar, an image, the painter): matplotlib's first drawing loads fonts and builds
+    caches, paid here while the run solves instead of after it."""
+    from dynnet.drawing import convergence, figures, meshes, scene  # noqa: F401 - loaded once
+    from dynnet.drawing._canvas import new_figure
+    from dynnet.drawing.render import Camera, render
+    from dynnet.results import Results  # noqa: F401 - as _serve needs it
+
+    figure = new_figure(size=(2.0, 1.5))
+    ax = figure.add_subplot()
+    ax.plot([0, 1], [1, 10], label="curve")
+    ax.set_yscale("log")
+    ax.set_title("title")
+    ax.legend(fontsize="small")
+    figure.suptitle("x", fontsize="medium")
+    points = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
+    picture = render(points, [[0, 1, 2]], [[0.5, 0.5, 0.5]], Camera.fit(points, (0, -90), 8, 8))
+    figure.figimage(picture)
+    from matplotlib.cm import ScalarMappable
+
+    figure.colorbar(ScalarMappable(), ax=ax, label="|chi1 - P|")
+    figure.canvas.draw()
 
 
 def _own_group(pid: int = 0) -> None:

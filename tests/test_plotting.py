@@ -278,10 +278,10 @@ def test_render_paints_the_nearer_triangle_over_the_farther():
     red, blue = [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]
     image = render(points, faces, np.array([red, blue]), camera, edges=False, ambient=1.0)
     column, row, _ = camera.pixels([[0, 0, 0]])[0]
-    assert image[int(row), int(column)].tolist() == [0, 0, 255]  # the near (y = 0) one: blue
-    assert image[2, 2].tolist() == [255, 255, 255]
+    assert image[int(row), int(column)].tolist() == [0, 0, 255, 255]  # the near one (y = 0)
+    assert image[2, 2].tolist() == [255, 255, 255, 255]
     front = render(points, faces[:1], np.array([red]), camera, edges=False, ambient=1.0)
-    assert front[int(row), int(column)].tolist() == [255, 0, 0]
+    assert front[int(row), int(column)].tolist() == [255, 0, 0, 255]
 
 
 def test_cutaway_leaves_out_the_faces_in_front_of_the_plane_and_draws_its_edge(results):

@@ -175,7 +175,7 @@ def draw_convergence(data, axes=None):
             ax.axvspan(quiet[0] - 0.5, quiet[1] + 0.5, color="#dddddd", zorder=0, linewidth=0)
         if len(lines) > 1:
             ax.legend(fontsize="small", loc="best")
-        ax.set_title(title)
+        ax.set_title(title, y=1.0)  # a fixed place: no layout of the ticks to find one
         if i >= len(axes) - 2 or len(axes) == 3:
             ax.set_xlabel(unit)
         ax.grid(True, alpha=0.3)

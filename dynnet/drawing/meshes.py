@@ -242,14 +242,14 @@ def draw_section_panels(data, figure):
     draw_section(res, right, legend=False)
     window = contact_window(res)
     y = left.get_title().split(":")[0]
-    left.set_title("whole")
+    left.set_title("whole", y=1.0)
     if window is None:
-        right.set_title("zoomed on the contact: nothing moved")
+        right.set_title("zoomed on the contact: nothing moved", y=1.0)
     else:
         x0, x1, z0, z1 = window
         right.set_xlim(x0, x1)
         right.set_ylim(z0, z1)
-        right.set_title("zoomed on the contact (the box on the left)")
+        right.set_title("zoomed on the contact (the box on the left)", y=1.0)
         left.add_patch(Rectangle((x0, z0), x1 - x0, z1 - z0, fill=False, edgecolor="black",
                                  linewidth=0.8, linestyle="-."))  # fmt: skip
     handles, labels = [], []

@@ -77,8 +77,8 @@ class Camera:
 def render(points: np.ndarray, faces: np.ndarray, colours: np.ndarray, camera: Camera, *,
            back_shade: float = 0.55, edges: bool = True,
            ambient: float = 0.3) -> np.ndarray:  # fmt: skip
-    """The triangles ``points[faces]`` painted far to near: ``(height, width, 3)`` uint8,
-    white where nothing is drawn.
+    """The triangles ``points[faces]`` painted far to near: ``(height, width, 4)`` uint8 RGBA,
+    opaque white where nothing is drawn (RGBA: matplotlib shows it without converting it).
 
     Parameters
     ----------
@@ -100,7 +100,7 @@ def render(points: np.ndarray, faces: np.ndarray, colours: np.ndarray, camera: C
 
     faces = np.asarray(faces, dtype=np.int64).reshape(-1, 3)
     colours = np.asarray(colours, dtype=float).reshape(-1, 3)
-    image = Image.new("RGB", (camera.width, camera.height), "white")
+    image = Image.new("RGBA", (camera.width, camera.height), "white")
     if not len(faces):
         return np.asarray(image)
     corners = camera.pixels(points)[faces]  # (f, 3, 3)
@@ -109,6 +109,8 @@ def render(points: np.ndarray, faces: np.ndarray, colours: np.ndarray, camera: C
     shade = np.where(normal[:, 2] >= 0, shade, shade * back_shade)  # < 0: seen from inside
     fill = np.clip(colours * shade[:, None] * 255.0, 0, 255).astype(np.uint8)
     outline = (fill * EDGE_DARKENING).astype(np.uint8) if edges else fill
+    opaque = np.full((len(fill), 1), 255, dtype=np.uint8)
+    fill, outline = np.hstack((fill, opaque)), np.hstack((outline, opaque))
     draw = ImageDraw.Draw(image)
     xy = corners[:, :, :2].tolist()
     fills, outlines = list(map(tuple, fill.tolist())), list(map(tuple, outline.tolist()))

@@ -226,7 +226,7 @@ def draw_displacement_image(data, obj: int, ax=None, *, view=None, cax=None,
     drawing = SceneDrawing(ax=ax, image=image, camera=camera, faces=np.flatnonzero(keep), cut=None)
     drawing.scale = _scale_bar(ax, camera, shown)
     _direction_arrows(ax, camera)
-    ax.set_title(f"{res.names[obj]}: max {top:.4g}")
+    ax.set_title(f"{res.names[obj]}: max {top:.4g}", y=1.0)
     bar = None
     if colorbar:
         mappable = ScalarMappable(norm=norm, cmap="viridis")

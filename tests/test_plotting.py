@@ -24,11 +24,11 @@ from dynnet.trace import Trace
 matplotlib = pytest.importorskip("matplotlib")
 
 import dynnet.drawing.scene  # noqa: E402, F401 - drawing.scene
-import dynnet.drawing.words  # noqa: E402, F401 - drawing.words
 from dynnet import drawing  # noqa: E402
 from dynnet.drawing import DPI, FIGURE_FILES, FIGURE_SIZE  # noqa: E402
 from dynnet.results import read_results  # noqa: E402
 from dynnet.viewer import viewer_data, viewer_html, write_viewer  # noqa: E402
+from dynnet.vocabulary import legend as vocabulary_legend  # noqa: E402
 
 
 def call(*argv: str) -> tuple[int, str, str]:
@@ -100,8 +100,8 @@ def _edge_pairs(res) -> tuple[set, set]:
 
 
 def test_network_draws_one_segment_per_edge_and_one_point_per_node(results):
-    """Penetrating means deeper than eps1 inside another object (from the contacts' gaps), in
-    contact means chi2 non-empty: the two are told apart, each node drawn once, and the title
+    """Penetrating means deeper than eps1 inside another object (the run's own depth, state.npz),
+    in contact means chi2 non-empty: the two are told apart, each node drawn once, and the title
     counts the active external edges as report.json does."""
     drawn = drawing.draw_network(results, layout="xz")
     internal, external = _edge_pairs(results)
@@ -109,9 +109,7 @@ def test_network_draws_one_segment_per_edge_and_one_point_per_node(results):
     assert len(drawn.internal.get_segments()) == len(internal)
     assert len(drawn.external.get_segments()) == len(external)
     chi2 = set(results["correspondences"][:, 0].tolist())
-    gaps = dict(zip(results["contact_vertices"].tolist(),
-                    results["correspondence_gaps"].tolist(), strict=True))  # fmt: skip
-    deep = {v for v, gap in gaps.items() if -gap > results.report["eps1"]}
+    deep = set(np.flatnonzero(results["depth"] > results.report["eps1"]).tolist())
     status = results["status"]
     n = len(status)
     expected = {
@@ -126,18 +124,11 @@ def test_network_draws_one_segment_per_edge_and_one_point_per_node(results):
     i = max(chi2)
     assert np.allclose(drawn.positions[i], results.positions[i][[0, 2]])
     legend = [t.get_text() for t in drawn.legend.get_texts()]
-    assert legend[-4:] == [f"{drawing.words.legend(k)}: {expected[k]}" for k in expected]
+    assert legend[-4:] == [f"{vocabulary_legend(k)}: {expected[k]}" for k in expected]
     assert legend[-1].startswith("penetrating (deeper than eps1 inside another object)")
     assert f" {results.report['active_external_edges']} active external edges" in (
         drawn.ax.get_title()
     )
-
-
-def test_legend_words_are_the_vocabulary_s():
-    """dynnet.drawing.words says what dynnet.vocabulary says (when that module is there)."""
-    vocabulary = pytest.importorskip("dynnet.vocabulary")
-    for word in drawing.words.GLOSSES:
-        assert drawing.words.legend(word) == vocabulary.legend(word)
 
 
 def _within(res, node: int, depth: int) -> set[int]:

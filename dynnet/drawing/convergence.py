@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 
 from dynnet.drawing._canvas import as_results, new_figure
-from dynnet.drawing.words import legend
+from dynnet.vocabulary import legend
 
 __all__ = ["draw_convergence"]
 
@@ -18,8 +18,8 @@ PANELS = (
     ("max_force", (("max_force", "mobile nodes"),
                    ("max_force_all", "all nodes (with the fixed nodes' reaction)")),
      "max force", True, "eps2"),
-    ("penetrating", (("penetrating", legend("inside")), ("contacts", legend("in contact"))),
-     "vertices inside / in contact", False, None),
+    ("penetrating", (("penetrating", legend("penetrating")), ("contacts", legend("in contact"))),
+     "vertices penetrating / in contact", False, None),
     ("alpha", (("alpha", "alpha"),), "alpha (step size)", True, None),
 )  # fmt: skip
 
@@ -107,7 +107,7 @@ def notes(report: dict, history) -> list[str]:
 
 
 def draw_convergence(data, axes=None):
-    """Per-round curves: max penetration, max force, vertices inside / in contact, alpha (log
+    """Per-round curves: max penetration, max force, vertices penetrating / in contact, alpha (log
     scales for depth, force and alpha when their values span more than a factor of 10; rounds
     where a log-scale value is 0 are marked along the panel's bottom; the thresholds eps1 and
     eps2 dotted; the rounds with nothing in contact after round 0 shaded). Made without

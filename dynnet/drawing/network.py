@@ -10,9 +10,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from dynnet.drawing._canvas import VIEW, as_results, final_depth, new_axes, object_colour
-from dynnet.drawing.words import legend as _legend
+from dynnet.drawing._canvas import VIEW, as_results, new_axes, object_colour
 from dynnet.errors import InputError
+from dynnet.vocabulary import legend as _legend
 
 __all__ = ["LAYOUTS", "NetworkDrawing", "draw_network", "network_graph", "project"]
 
@@ -50,6 +50,8 @@ def _state(data) -> dict:
             "depth": np.full(len(data.status), np.nan),
             "eps1": None,
         }
+    from dynnet.export import node_state
+
     res = as_results(data)
     return {
         "rest_positions": res.rest_positions,
@@ -60,7 +62,7 @@ def _state(data) -> dict:
         "internal_edges": res["internal_edges"].reshape(-1, 2),
         "correspondences": res["correspondences"].reshape(-1, 2),
         "chi3": res["chi3"],
-        "depth": final_depth(res),
+        "depth": node_state(res.arrays)["depth"],
         "eps1": res.report.get("eps1"),
     }
 
@@ -70,12 +72,12 @@ def network_graph(data, which: str = "after"):
 
     Internal edges exist in both directions (2.4.1) and an external edge ``w -> v`` exists when
     ``w`` is in ``chi2(v)`` (2.4.2, omega = 1); each pair is one edge here, with ``kind``
-    ``"internal"`` or ``"external"``. Node attributes: ``object``, ``status`` (1 mobile, 0
-    fixed), ``in_contact`` (``chi2`` non-empty), ``depth`` (how far inside another object in
-    the saved state, from its contact's gap; NaN where not known), ``penetrating`` (depth above
-    the run's eps1), ``position`` (``P`` for ``which="before"``, ``chi1`` for ``"after"``),
-    ``chi1``, ``chi2`` (sorted tuple) and ``chi3``. ``graph.graph["external_pairs"]`` counts
-    the active external edges as report.json does (one per ``w`` in ``chi2(v)``).
+    ``"internal"`` or ``"external"`` (an external one with ``directed``, 1 or 2: how many of the
+    directed edges ``w -> v``, ``v -> w`` it stands for). Node attributes: ``object``,
+    ``status`` (1 mobile, 0 fixed), ``in_contact`` (``chi2`` non-empty), ``depth`` (the depth
+    every output shows, :func:`dynnet.export.node_state`; NaN for a network not run),
+    ``penetrating`` (depth above the run's eps1), ``position`` (``P`` for ``which="before"``,
+    ``chi1`` for ``"after"``), ``chi1``, ``chi2`` (sorted tuple) and ``chi3``.
 
     Parameters
     ----------
@@ -103,10 +105,12 @@ def network_graph(data, which: str = "after"):
         for i in range(n)
     )  # fmt: skip
     graph.add_edges_from(((int(a), int(b)) for a, b in s["internal_edges"]), kind="internal")
-    graph.add_edges_from(((int(w), int(v)) for v, w in s["correspondences"]), kind="external")
+    for v, w in s["correspondences"].tolist():  # directed: w -> v and v -> w share a line here
+        if graph.has_edge(w, v):
+            graph.edges[w, v]["directed"] += 1
+        else:
+            graph.add_edge(w, v, kind="external", directed=1)
     graph.graph["names"] = s["names"]
-    graph.graph["external_pairs"] = len(s["correspondences"])
-    graph.graph["correspondences"] = s["correspondences"]
     return graph
 
 
@@ -264,9 +268,8 @@ def draw_network(
         ax.set_xticks([])
         ax.set_yticks([])
     internal = sum(1 for *_, x in graph.edges(data="kind") if x == "internal")
-    pairs = graph.graph["correspondences"]
-    inside = np.isin(pairs, list(graph.nodes)).all(axis=1) if len(pairs) else np.zeros(0, bool)
-    external = int(inside.sum())
+    # the active external edges of section 2.4.2 (report.json's count), not the lines
+    external = sum(a.get("directed", 0) for *_, a in graph.edges(data=True))
     what = (f"neighbourhood of node {node} to depth {depth}" if node is not None
             else f"network {which}")  # fmt: skip
     ax.set_title(f"{what}\n{len(graph)} nodes, {internal} internal and {external} active "

@@ -163,7 +163,7 @@ def draw_cutaway(data, which: str = "after", ax=None, *, cut: bool | float = Tru
 
 
 def _fixed_label() -> str:
-    from dynnet.drawing.words import legend
+    from dynnet.vocabulary import legend
 
     return legend("fixed")
 

@@ -139,7 +139,7 @@ def draw_convergence(data, axes=None):
         alpha = np.asarray(history.get("alpha", []), dtype=float)
         if constant_alpha(history) is not None or not np.isfinite(alpha).any():  # in the notes
             axes = figure.subplots(1, 3, sharex=True)
-            figure.subplots_adjust(wspace=0.3, left=0.07, right=0.98, top=0.86, bottom=0.4)
+            figure.subplots_adjust(wspace=0.3, left=0.07, right=0.98, top=0.86, bottom=0.5)
             panels = PANELS[:3]
         else:
             axes = figure.subplots(2, 2, sharex=True).ravel()
@@ -173,7 +173,10 @@ def draw_convergence(data, axes=None):
                                     label=f"{threshold} = {value:.3g}"))  # fmt: skip
         if quiet is not None and panel != "alpha":
             ax.axvspan(quiet[0] - 0.5, quiet[1] + 0.5, color="#dddddd", zorder=0, linewidth=0)
-        if len(lines) > 1:
+        if len(lines) > 1 and made and len(axes) == 3:  # a row of panels: legends below them
+            ax.legend(fontsize="x-small", loc="upper center", bbox_to_anchor=(0.5, -0.14),
+                      frameon=False)  # fmt: skip
+        elif len(lines) > 1:
             ax.legend(fontsize="small", loc="best")
         ax.set_title(title, y=1.0)  # a fixed place: no layout of the ticks to find one
         if i >= len(axes) - 2 or len(axes) == 3:
@@ -192,6 +195,6 @@ def draw_convergence(data, axes=None):
 
         said = notes(res.report, history)
         text = "\n".join(textwrap.fill(line, 115, subsequent_indent="  ") for line in said)
-        top = 0.28 if len(axes) == 3 else 0.2
+        top = 0.3 if len(axes) == 3 else 0.2
         drawn["notes"] = [figure.text(0.05, top, text, va="top", ha="left", fontsize="small")]
     return drawn

@@ -12,8 +12,11 @@ noisy minute hits both; ``--before DIR`` is a dynnet source tree, e.g. ``/work/m
   (its imports: scipy.spatial), making the figure processes, building the network (trimesh's
   import and the meshes), solving, writing the results, and of that the wait for the figure
   processes after the solve (the figures' part of the critical path); and the whole, wall;
-* each figure of ``dynnet run`` drawn alone in one warm process (matplotlib imported, one
-  figure drawn first), CPU seconds, and matplotlib's import.
+* each figure of ``dynnet run`` drawn alone in one warm process (matplotlib imported, all five
+  drawn once first), CPU seconds, and matplotlib's import;
+* the whole command as a subprocess (``python -m dynnet run paper --out DIR --quiet``): wall
+  and CPU seconds (user + sys of it and of its figure processes, ``os.wait4``), with and
+  without figures. On a loaded machine the CPU seconds are what the wall time follows.
 
 benchmarks/bench_startup.py times the whole command as a subprocess (the interpreter's start
 included).
@@ -77,7 +80,7 @@ costs = {"import matplotlib": time.process_time() - start}
 from dynnet.drawing import figures
 from dynnet.results import read_results
 res = read_results(sys.argv[1])
-figures.write_figures(res, sys.argv[2], ["section.png"])  # warm: fonts, caches
+figures.write_figures(res, sys.argv[2])  # warm: every figure's imports, fonts, caches
 for name in figures.FIGURE_FILES:
     start = time.process_time()
     figures.write_figures(res, sys.argv[2], [name])
@@ -93,6 +96,26 @@ def child(code: str, tree: Path, *argv: str) -> dict:
     if done.returncode != 0:
         raise SystemExit(f"{tree}: exit {done.returncode}\n{done.stderr[-3000:]}")
     return json.loads(done.stdout.strip().splitlines()[-1])
+
+
+def whole(tree: Path, out: Path, *extra: str) -> dict:
+    """Wall and CPU seconds of the command in a fresh process (its figure processes included)."""
+    import shutil
+    import time
+
+    shutil.rmtree(out, ignore_errors=True)
+    env = dict(os.environ, PYTHONPATH=str(tree))
+    start = time.perf_counter()
+    proc = subprocess.Popen([sys.executable, "-m", "dynnet", "run", "paper", "--out", str(out),
+                             "--quiet", *extra], env=env, cwd=tempfile.gettempdir(),
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)  # fmt: skip
+    stderr = proc.stderr.read()
+    _, status, usage = os.wait4(proc.pid, 0)
+    wall = time.perf_counter() - start
+    if os.waitstatus_to_exitcode(status) != 0:
+        raise SystemExit(f"{tree}: dynnet run paper failed\n{stderr.decode()[-3000:]}")
+    label = "with figures" if not extra else "--no-figures"
+    return {f"{label}: wall": wall, f"{label}: CPU": usage.ru_utime + usage.ru_stime}
 
 
 def table(title: str, unit: str, runs: dict, trees: list[str]) -> list[str]:
@@ -126,7 +149,11 @@ def main(argv=None) -> None:
         work = Path(work)
         phases = {name: [] for name in names}
         costs = {name: [] for name in names}
+        commands = {name: [] for name in names}
         for _ in range(args.repeat):
+            for extra in ((), ("--no-figures",)):
+                for name, tree in trees.items():
+                    commands[name].append(whole(tree, work / f"whole-{name}", *extra))
             for name, tree in trees.items():
                 phases[name].append(child(PHASES_CHILD, tree, str(work / f"run-{name}")))
             for name, tree in trees.items():
@@ -140,6 +167,10 @@ def main(argv=None) -> None:
                           names)))  # fmt: skip
     print()
     print("\n".join(table("one figure in a warm process", "CPU s", costs, names)))
+    print()
+    merged = {name: [{k: v for run in commands[name][i : i + 2] for k, v in run.items()}
+                     for i in range(0, len(commands[name]), 2)] for name in names}  # fmt: skip
+    print("\n".join(table("`python -m dynnet run paper --out DIR --quiet`", "s", merged, names)))
 
 
 if __name__ == "__main__":

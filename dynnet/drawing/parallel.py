@@ -1,13 +1,14 @@
 """The figures of ``dynnet run`` drawn on the machine's other core, while the run solves.
 
 Importing matplotlib and drawing the five figures takes longer than the paper's scene takes to
-solve (about 0.5 s + 1.1 s against 0.5 s, benchmarks/README.md). :class:`ParallelFigures` forks
-a process when it is made, once the input is checked: it imports matplotlib and the drawing
-code while the main process builds and solves, and forks a second one from itself (the imports
-paid once). Each draws its share of :data:`~dynnet.drawing.FIGURE_FILES` when
-:meth:`~ParallelFigures.start` hands it the finished results, while the main process writes the
-rest of the results directory. A job's arrays travel as a file (a pipe holds 64 kB: sending them
-through it would wait until the process, perhaps still drawing, reads them). The files are the
+solve (about 0.6 s + 1.0 s of CPU against 0.4 s, benchmarks/README.md). :class:`ParallelFigures`
+forks a process when it is made, once the input is checked: it imports matplotlib and the
+drawing code and draws a small figure (fonts and caches loaded) while the main process builds
+and solves, and forks a second one from itself (all of that paid once). Each draws its share
+of :data:`~dynnet.drawing.FIGURE_FILES` when :meth:`~ParallelFigures.start` hands it the
+finished results, while the main process writes the rest of the results directory. A job's
+arrays travel as a file (a pipe holds 64 kB: sending them through it would wait until the
+process, perhaps still drawing, reads them). The files are the
 same bytes as :func:`~dynnet.drawing.write_figures` writes in one process.
 
 The processes ignore SIGINT and SIGTERM (the main process handles them, docs/interruption.md)
@@ -34,8 +35,8 @@ __all__ = ["SHARES", "FigureProcessError", "ParallelFigures", "available"]
 
 #: what needs only the network at rest: drawn by the first process while the run solves
 EARLY = ("scene_before.png",)
-#: what each process draws once the run is done: about equal times (0.53 s and 0.54 s on the
-#: paper's scene, drawing and PNG encoding)
+#: what each process draws once the run is done: about equal CPU times on the paper's scene
+#: (benchmarks/bench_figures.py)
 SHARES = (
     ("scene_after.png", "displacement.png"),
     ("section.png", "convergence.png"),

@@ -22,7 +22,7 @@ __all__ = [
     "ConstantStep", "Correspondences", "Detector", "DetectorError", "DynamicNetwork",
     "DynnetError", "Explanation", "ExternalEdge", "FunctionDetector", "GammaBetaStep", "InputError",
     "InternalEdge", "Material", "NeighbourState", "Node", "RoundRecord", "RunResult",
-    "Scheduler", "Topology", "Trace", "explain", "run",
+    "Scheduler", "Topology", "Trace", "explain", "run", "show",
 ]  # fmt: skip
 
 #: the module that defines each name of ``__all__``
@@ -33,9 +33,11 @@ _HOMES = {
     "dynnet.explain": ("Explanation", "explain"),
     "dynnet.material": ("Material",),
     "dynnet.network": ("DynamicNetwork",),
+    "dynnet.notebook": ("show",),
     "dynnet.nodes": ("NeighbourState", "Node"),
-    "dynnet.scheduler": ("ConstantStep", "GammaBetaStep", "RoundRecord", "RunResult", "Scheduler",
-                         "run"),
+    "dynnet.records": ("RoundRecord", "RunResult"),
+    "dynnet.runner": ("run",),
+    "dynnet.scheduler": ("ConstantStep", "GammaBetaStep", "Scheduler"),
     "dynnet.trace": ("Trace",),
 }  # fmt: skip
 _HOME = {name: module for module, names in _HOMES.items() for name in names}
@@ -48,14 +50,10 @@ if TYPE_CHECKING:  # the same names as plain imports, for type checkers and stat
     from dynnet.material import Material
     from dynnet.network import DynamicNetwork
     from dynnet.nodes import NeighbourState, Node
-    from dynnet.scheduler import (
-        ConstantStep,
-        GammaBetaStep,
-        RoundRecord,
-        RunResult,
-        Scheduler,
-        run,
-    )
+    from dynnet.notebook import show
+    from dynnet.records import RoundRecord, RunResult
+    from dynnet.runner import run
+    from dynnet.scheduler import ConstantStep, GammaBetaStep, Scheduler
     from dynnet.trace import Trace
 
 

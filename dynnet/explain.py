@@ -55,6 +55,8 @@ from dynnet.errors import InputError, require
 from dynnet.inspection import Inspectable, Table, fields, format_value
 from dynnet.inspection import jsonable as _jsonable
 from dynnet.network import DynamicNetwork
+from dynnet.results import read_results
+from dynnet.scenarios.loader import parse_scenario
 from dynnet.scheduler import Scheduler, correction_weights
 
 __all__ = ["ContactUpdate", "Explanation", "NodeState", "Signal", "explain", "explain_captured",
@@ -543,9 +545,6 @@ def replay(directory: str | os.PathLike, round: int) -> Scheduler:
     from the report; the run is deterministic, so running ``round`` rounds again reaches the
     saved state. When the run saved a trace, the replayed positions are checked against it.
     """
-    from dynnet.results import read_results
-    from dynnet.scenarios.loader import parse_scenario
-
     results = read_results(directory)
     report = results.report
     if report.get("engine") == "direct":

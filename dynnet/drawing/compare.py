@@ -10,7 +10,11 @@ from pathlib import Path
 
 import numpy as np
 
+from dynnet.atomic import write_atomically
 from dynnet.drawing._canvas import DPI, as_results, new_figure
+from dynnet.drawing.convergence import _plain
+from dynnet.drawing.figures import PNG_COMPRESSION
+from dynnet.drawing.meshes import contact_window, draw_section
 
 __all__ = ["COMPARE_FILE", "COMPARED_MODES", "draw_comparison", "write_comparison"]
 
@@ -25,8 +29,6 @@ MODE_COLOURS = {"paper": "#b2182b", "converging": "#2166ac"}
 def _window(results: dict) -> tuple[float, float, float, float]:
     """One x-z window for every section: around the contact of the run that converged (else of
     the first), which a diverged run's blown-up surfaces may leave."""
-    from dynnet.drawing.meshes import contact_window
-
     ordered = sorted(results.values(), key=lambda res: res.report.get("status") != "converged")
     for res in ordered:
         window = contact_window(res, pad=0.3)
@@ -58,9 +60,6 @@ def draw_comparison(results: dict, figure=None) -> dict:
     """
     from matplotlib.lines import Line2D
     from matplotlib.ticker import FuncFormatter, NullLocator
-
-    from dynnet.drawing.convergence import _plain
-    from dynnet.drawing.meshes import draw_section
 
     results = {mode: as_results(data) for mode, data in results.items()}
     if figure is None:
@@ -115,9 +114,6 @@ def draw_comparison(results: dict, figure=None) -> dict:
 
 def write_comparison(directory: str | os.PathLike, results: dict) -> Path:
     """Draw :func:`draw_comparison` into ``directory / COMPARE_FILE``, atomically."""
-    from dynnet.atomic import write_atomically
-    from dynnet.drawing.figures import PNG_COMPRESSION
-
     figure = new_figure()
     draw_comparison(results, figure)
     path = Path(directory) / COMPARE_FILE

@@ -9,6 +9,11 @@ from pathlib import Path
 import numpy as np
 
 from dynnet.drawing._canvas import DPI, as_results, new_axes, new_figure
+from dynnet.drawing.convergence import draw_convergence
+from dynnet.drawing.meshes import draw_section_panels
+from dynnet.drawing.network import draw_network
+from dynnet.drawing.rounds import animate_rounds
+from dynnet.drawing.scene import draw_cutaway, draw_displacement_image
 
 __all__ = ["FIGURE_FILES", "PLOT_FILES", "default_node", "plot_run", "write_figures"]
 
@@ -55,8 +60,6 @@ def write_figures(data, out_dir: str | os.PathLike, names=FIGURE_FILES) -> dict[
 
 def _scene(which: str):
     def draw(res):
-        from dynnet.drawing.scene import draw_cutaway
-
         figure = new_figure()
         ax = figure.add_axes((0.01, 0.02, 0.76, 0.88))
         frame = res.rest_positions[np.unique(res["faces"])]
@@ -86,16 +89,12 @@ def _run_words(res) -> str:
 
 
 def _section(res):
-    from dynnet.drawing.meshes import draw_section_panels
-
     figure = new_figure()
     draw_section_panels(res, figure)
     return figure
 
 
 def _displacement(res):
-    from dynnet.drawing.scene import draw_displacement_image
-
     figure = new_figure()
     count = min(len(res.names), 3)
     for b in range(count):
@@ -107,8 +106,6 @@ def _displacement(res):
 
 
 def _convergence(res):
-    from dynnet.drawing.convergence import draw_convergence
-
     return draw_convergence(res)["max_penetration"][0].figure
 
 
@@ -133,7 +130,7 @@ def default_node(data) -> int:
 
 
 def plot_run(directory, out=None, *, node: int | None = None, depth: int = 1,
-             animate: bool = False) -> dict[str, Path]:  # fmt: skip
+             animate: bool = False, progress=None) -> dict[str, Path]:  # fmt: skip
     """All the figures of a saved run: :data:`FIGURE_FILES`, the whole network projected onto
     the x-z plane (``network.png``), the neighbourhood of ``node`` to ``depth`` laid out by
     networkx's Kamada-Kawai with the nodes' ids (``neighbourhood.png``), and with
@@ -147,14 +144,13 @@ def plot_run(directory, out=None, *, node: int | None = None, depth: int = 1,
         Where to write (default ``directory``).
     node : int, optional
         Default :func:`default_node`.
+    progress : callable, optional
+        Given to :func:`~dynnet.drawing.rounds.animate_rounds` (one call per frame).
 
     Returns
     -------
     dict of str -> Path
     """
-    from dynnet.drawing.network import draw_network
-    from dynnet.drawing.rounds import animate_rounds
-
     res = as_results(directory)
     out = Path(directory if out is None else out)
     written = write_figures(res, out)
@@ -168,5 +164,7 @@ def plot_run(directory, out=None, *, node: int | None = None, depth: int = 1,
     figure.subplots_adjust(left=0.03, right=0.6)
     written["neighbourhood.png"] = _save(figure, out / "neighbourhood.png")
     if animate:
-        written["rounds.gif"] = animate_rounds(res, Path(directory), out / "rounds.gif").path
+        written["rounds.gif"] = animate_rounds(
+            res, Path(directory), out / "rounds.gif", progress=progress
+        ).path
     return written

@@ -12,6 +12,8 @@ import numpy as np
 
 from dynnet.drawing._canvas import VIEW, as_results, new_axes, object_colour
 from dynnet.errors import InputError
+from dynnet.export import node_state
+from dynnet.network import DynamicNetwork
 from dynnet.vocabulary import legend as _legend
 
 __all__ = ["LAYOUTS", "NetworkDrawing", "draw_network", "network_graph", "project"]
@@ -34,8 +36,6 @@ NODE_STYLES = {
 
 def _state(data) -> dict:
     """The arrays the graph is built from, of a DynamicNetwork or of a run's results."""
-    from dynnet.network import DynamicNetwork
-
     if isinstance(data, DynamicNetwork):
         corr = data.correspondences()
         return {
@@ -50,8 +50,6 @@ def _state(data) -> dict:
             "depth": np.full(len(data.status), np.nan),
             "eps1": None,
         }
-    from dynnet.export import node_state
-
     res = as_results(data)
     return {
         "rest_positions": res.rest_positions,

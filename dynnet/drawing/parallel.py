@@ -29,7 +29,11 @@ from pathlib import Path
 
 import numpy as np
 
+from dynnet.drawing import figures
+from dynnet.drawing._canvas import new_figure
+from dynnet.drawing.render import Camera, render
 from dynnet.errors import DynnetError
+from dynnet.results import Results
 
 __all__ = ["SHARES", "FigureProcessError", "ParallelFigures", "available"]
 
@@ -83,14 +87,9 @@ def _lead(connections) -> None:
 
 
 def _warm_up() -> None:
-    """Import what the figures use and draw a small figure of the same parts (ticks, a legend,
-    a colour bar, an image, the painter): matplotlib's first drawing loads fonts and builds
+    """Draw a small figure of the parts the figures use (ticks, a legend, a colour bar, an
+    image, the painter): matplotlib's first drawing imports its modules, loads fonts and builds
     caches, paid here while the run solves instead of after it."""
-    from dynnet.drawing import convergence, figures, meshes, scene  # noqa: F401 - loaded once
-    from dynnet.drawing._canvas import new_figure
-    from dynnet.drawing.render import Camera, render
-    from dynnet.results import Results  # noqa: F401 - as _serve needs it
-
     figure = new_figure(size=(2.0, 1.5))
     ax = figure.add_subplot()
     ax.plot([0, 1], [1, 10], label="curve")
@@ -119,9 +118,6 @@ def _own_group(pid: int = 0) -> None:
 
 def _serve(connection) -> None:
     """Draw what each job on ``connection`` asks until told to stop (or the main process ends)."""
-    from dynnet.drawing import figures
-    from dynnet.results import Results
-
     while True:
         try:
             job = connection.recv()

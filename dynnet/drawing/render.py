@@ -13,6 +13,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from PIL import Image, ImageDraw
 
 __all__ = ["Camera", "render"]
 
@@ -96,8 +97,6 @@ def render(points: np.ndarray, faces: np.ndarray, colours: np.ndarray, camera: C
         The light every face gets; the rest, ``1 - ambient``, by its angle to the light (a
         higher ambient keeps colours that carry values readable).
     """
-    from PIL import Image, ImageDraw
-
     faces = np.asarray(faces, dtype=np.int64).reshape(-1, 3)
     colours = np.asarray(colours, dtype=float).reshape(-1, 3)
     image = Image.new("RGBA", (camera.width, camera.height), "white")

@@ -11,7 +11,9 @@ import numpy as np
 
 from dynnet.atomic import write_atomically
 from dynnet.drawing._canvas import as_results, new_figure
+from dynnet.drawing.meshes import contact_y, draw_section, section_segments
 from dynnet.errors import InputError
+from dynnet.trace import TRACE_FILE, Trace
 
 __all__ = ["Animation", "animate_rounds", "full_positions", "load_trace"]
 
@@ -19,9 +21,6 @@ __all__ = ["Animation", "animate_rounds", "full_positions", "load_trace"]
 def load_trace(source):
     """A :class:`dynnet.trace.Trace`: ``source`` itself, or read from a ``trace.npz`` file or a
     results directory holding one (InputError when there is none)."""
-    from dynnet.results import TRACE_FILE
-    from dynnet.trace import Trace
-
     if isinstance(source, Trace):
         return source
     if isinstance(source, (str, os.PathLike)):
@@ -102,7 +101,7 @@ def _moving_box(rest: np.ndarray, positions: np.ndarray, share: float = 0.25):
 
 
 def animate_rounds(data, trace, path, *, fps: float = 8.0, size=(9.0, 4.2), dpi: int = 72,
-                   figure=None, zoom: bool = True) -> Animation:  # fmt: skip
+                   figure=None, zoom: bool = True, progress=None) -> Animation:  # fmt: skip
     """Animate the rounds of a trace: the section through the contact at each recorded round
     (before dashed, that round solid) beside the max penetration depth and max force of the
     traced nodes per round, with the current round marked. One frame per record of the trace.
@@ -122,14 +121,14 @@ def animate_rounds(data, trace, path, *, fps: float = 8.0, size=(9.0, 4.2), dpi:
     zoom : bool
         Show only the region of the section where nodes move (more than 25 % of the largest
         displacement), not the whole objects.
+    progress : callable, optional
+        Called as ``progress(frames done, frames)`` after each frame (:mod:`dynnet.progress`).
 
     Returns
     -------
     Animation
     """
     from matplotlib.ticker import NullLocator
-
-    from dynnet.drawing.meshes import contact_y, draw_section, section_segments
 
     res = as_results(data)
     arrays = load_trace(trace).arrays()
@@ -178,6 +177,8 @@ def animate_rounds(data, trace, path, *, fps: float = 8.0, size=(9.0, 4.2), dpi:
                 figure.suptitle(f"round {t}: {inside} penetrating, max depth "
                                 f"{arrays['depth'][r].max():.3g}")  # fmt: skip
                 writer.grab_frame()
+                if progress is not None:
+                    progress(r + 1, len(rounds))
 
     write_atomically(path, write)
     return Animation(path=path, frames=len(rounds), figure=figure, section=section,

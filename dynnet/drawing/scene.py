@@ -10,6 +10,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from dynnet.drawing._canvas import VIEW, as_results, new_axes, object_colour, value_norm
+from dynnet.drawing.meshes import contact_view, contact_y, section_segments
+from dynnet.drawing.render import Camera, render
+from dynnet.vocabulary import legend
 
 __all__ = ["SceneDrawing", "draw_cutaway", "draw_displacement_image", "nice_length"]
 
@@ -111,9 +114,6 @@ def draw_cutaway(data, which: str = "after", ax=None, *, cut: bool | float = Tru
     from matplotlib.lines import Line2D
     from matplotlib.patches import Patch
 
-    from dynnet.drawing.meshes import contact_y, section_segments
-    from dynnet.drawing.render import Camera, render
-
     res = as_results(data)
     if which not in ("before", "after"):
         raise ValueError(f"which = {which!r}: must be 'before' or 'after'")
@@ -163,8 +163,6 @@ def draw_cutaway(data, which: str = "after", ax=None, *, cut: bool | float = Tru
 
 
 def _fixed_label() -> str:
-    from dynnet.vocabulary import legend
-
     return legend("fixed")
 
 
@@ -199,9 +197,6 @@ def draw_displacement_image(data, obj: int, ax=None, *, view=None, cax=None,
     ``ax``. Returns ``(SceneDrawing, Colorbar or None)``."""
     from matplotlib import colormaps
     from matplotlib.cm import ScalarMappable
-
-    from dynnet.drawing.meshes import contact_view
-    from dynnet.drawing.render import Camera, render
 
     res = as_results(data)
     if ax is None:

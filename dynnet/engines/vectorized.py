@@ -30,8 +30,12 @@ hold during a round.
 
 The networkx view is kept in step: :meth:`VectorizedEngine.commit` writes every node's
 ``chi1``/``chi2``/``chi3`` (and contact point) and re-wires only the external edges that changed,
-so after every round ``network.node(i)`` and ``network.graph`` show the engine's state (except
-``chi4``, which this engine never builds: it is left empty). That costs about 0.5-1 ms a round on
+so after every round ``network.node(i)`` and ``network.graph`` show the engine's ``chi1``,
+``chi2``, ``chi3`` and contact points. At the end of a run (:meth:`VectorizedEngine.finish`) the
+network is handed the rest of what the object engine leaves, computed on the first access of its
+nodes or graph by the object engine's own code: every node's ``chi4`` and every edge's signal
+from the final state, and the internal edges carry the factors used (``tests/test_graph_state.py``
+compares the whole graph with the object engine's). That costs about 0.5-1 ms a round on
 the paper's scene (``chi1`` rows are handed to the nodes as read-only views, ``chi2`` rebuilt only
 where it changed); ``Node._commit`` on every node would cost ~10 ms, twice the engine's whole
 round. While the network's nodes and graph are not built (nothing has asked for them: they are
@@ -44,13 +48,13 @@ built on first access), a commit only hands the network its arrays
 from __future__ import annotations
 
 import numpy as np
-import scipy.sparse as sp
 
 from dynnet import formulas
 from dynnet.collision.base import Correspondences
-from dynnet.contact.force import contact_nodes
+from dynnet.contact.force import contact_nodes, forces_on_nodes
 from dynnet.contact.transmitted import TransmittedContact
-from dynnet.errors import require
+from dynnet.engines.object import evaluate
+from dynnet.laplacian import InternalForces
 from dynnet.network import DynamicNetwork, NodeArrays, _chi2_rows, _contact_points
 
 
@@ -157,40 +161,24 @@ class VectorizedEngine:
     ):
         self.network = network
         self.model = TransmittedContact() if model is None else model
+        network._evaluate_on_access(None)  # a new run: nothing of an earlier one to evaluate
         n = network.n_nodes
         obj = network.object_index
         status = network.status
         self._P = network.rest_positions
         self._status = status
         self._external_input = network.external_input
-        edges = network.internal_edges.reshape(-1, 2)
-        source = np.concatenate([edges[:, 0], edges[:, 1]]).astype(np.int64)
-        target = np.concatenate([edges[:, 1], edges[:, 0]]).astype(np.int64)
-        if internal_weights is None:
-            weight = np.asarray(formulas.internal_weight(status[source], status[target]), float)
-        else:
-            given = np.asarray(internal_weights, dtype=float)
-            require(given.shape == (len(edges),), "internal_weights.shape", given.shape,
-                    f"must be ({len(edges)},), one per internal edge")  # fmt: skip
-            weight = np.concatenate([given, given])
-        order = np.lexsort((source, target, obj[source]))  # object, then target, then source
-        self.source = _read_only(source[order])
-        self.target = _read_only(target[order])
-        self.edge_weight = _read_only(weight[order])
+        self._internal = InternalForces(network, internal_weights)
+        if internal_weights is not None:  # the graph's edges carry the factors used (as the
+            network._set_internal_weights(internal_weights)  # object engine's do)
+        self.source = self._internal.source
+        self.target = self._internal.target
+        self.edge_weight = self._internal.edge_weight
         self._node_groups = [
             (np.flatnonzero(obj == o), material.K_inv)
             for o, material in enumerate(network.materials)
         ]
-        self._object_K = [
-            (group, material.K)
-            for (group, _), material in zip(self._node_groups, network.materials, strict=True)
-        ]
         self._object_K_inv = [material.K_inv for material in network.materials]
-        # The internal signal c K (d_source - d_target) is linear, so the sum over the edges
-        # directed toward v is internal_signal(K, 1, sum of c d_source, (sum of c) d_v): a
-        # weighted adjacency (row v: the weights of the edges toward v) and its row sums.
-        self._toward = sp.csr_matrix((self.edge_weight, (self.target, self.source)), shape=(n, n))
-        self._weight_toward = np.asarray(self._toward.sum(axis=1)).reshape(n)
         # the committed state: at rest (Scheduler.initialise and Scheduler.restore set it)
         self.chi1 = self.chi1_previous = self._P
         self.chi3 = _read_only(np.zeros(n, dtype=np.int64))
@@ -230,17 +218,11 @@ class VectorizedEngine:
         """The sum of the internal signals on the edges directed toward each node, ``(n, 3)``.
 
         Each directed edge's signal is ``formulas.internal_signal(K, weight, d_source,
-        d_target)`` with ``d = chi1 - P`` (section 2.11); the signal is linear in both ``d``, so
-        the sum over a node's incoming edges is that function of the weighted sums (the object
-        engine adds the edges' signals one by one: equal to rounding).
+        d_target)`` with ``d = chi1 - P`` (section 2.11), summed by
+        :class:`dynnet.laplacian.InternalForces` (the object engine adds the edges' signals one
+        by one: equal to rounding).
         """
-        d = self.chi1 - self._P
-        source_sum = self._toward @ d
-        target_sum = self._weight_toward[:, None] * d
-        total = np.empty_like(d)
-        for group, K in self._object_K:
-            total[group] = formulas.internal_signal(K, 1.0, source_sum[group], target_sum[group])
-        return total
+        return self._internal(self.chi1 - self._P)
 
     def forces(self) -> tuple[np.ndarray, int]:
         """Output functions of section 2.11 on the committed state.
@@ -334,7 +316,8 @@ class VectorizedEngine:
         of the contact forces (the force contact model's correction), ``(n, 3)``.
 
         Each contact row puts ``formulas.contact_signal(coefficient, change, normal)`` on its four
-        nodes (vertex ``+1``, triangle corners ``-beta_m``); each touched node then takes
+        nodes (vertex ``+1``, triangle corners ``-beta_m``:
+        :func:`dynnet.contact.force.distribute`); each touched node then takes
         ``formulas.transition`` from its ``chi1(t')``.
 
         Parameters
@@ -349,13 +332,8 @@ class VectorizedEngine:
         result = np.array(chi1_prime, dtype=float)
         if not len(correspondences):
             return result
-        nodes, coefficients = contact_nodes(correspondences)
-        signals = formulas.contact_signal(
-            coefficients, np.asarray(change, float)[:, None], correspondences.normals[:, None, :]
-        )
-        on = np.zeros((self.network.n_nodes, 3))
-        np.add.at(on, nodes.ravel(), signals.reshape(-1, 3))
-        touched = np.unique(nodes)
+        on = forces_on_nodes(self.network.n_nodes, correspondences, np.asarray(change, float))
+        touched = np.unique(contact_nodes(correspondences)[0])
         result[touched] = self._transition_from(result, touched, on, alpha)
         return result
 
@@ -429,7 +407,13 @@ class VectorizedEngine:
         self._rewire(self._wired, corr)
         self._wired = corr
 
-    finish = sync
+    def finish(self) -> None:
+        """The end of a run: :meth:`sync`, then leave the rest of what the object engine leaves
+        to the first access of ``network.graph`` or its nodes: every node's ``chi4`` and every
+        edge's signal, computed from the final state by the object engine's own code
+        (:func:`dynnet.engines.object.evaluate`). The rounds never pay for it."""
+        self.sync()
+        self.network._evaluate_on_access(evaluate)
 
     def _replace_external_edges(self) -> None:
         """Give the graph the model's external edges (as the object engine does): all ``2 N1 N2``

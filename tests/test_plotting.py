@@ -23,10 +23,12 @@ from dynnet.trace import Trace
 
 matplotlib = pytest.importorskip("matplotlib")
 
+import dynnet.drawing.scene  # noqa: E402, F401 - drawing.scene
 from dynnet import drawing  # noqa: E402
 from dynnet.drawing import DPI, FIGURE_FILES, FIGURE_SIZE  # noqa: E402
 from dynnet.results import read_results  # noqa: E402
 from dynnet.viewer import viewer_data, viewer_html, write_viewer  # noqa: E402
+from dynnet.vocabulary import legend as vocabulary_legend  # noqa: E402
 
 
 def call(*argv: str) -> tuple[int, str, str]:
@@ -98,25 +100,35 @@ def _edge_pairs(res) -> tuple[set, set]:
 
 
 def test_network_draws_one_segment_per_edge_and_one_point_per_node(results):
+    """Penetrating means deeper than eps1 inside another object (the run's own depth, state.npz),
+    in contact means chi2 non-empty: the two are told apart, each node drawn once, and the title
+    counts the active external edges as report.json does."""
     drawn = drawing.draw_network(results, layout="xz")
     internal, external = _edge_pairs(results)
     assert len(external) > 0, "the scene must have contacts for this test"
     assert len(drawn.internal.get_segments()) == len(internal)
     assert len(drawn.external.get_segments()) == len(external)
     chi2 = set(results["correspondences"][:, 0].tolist())
+    deep = set(np.flatnonzero(results["depth"] > results.report["eps1"]).tolist())
     status = results["status"]
     n = len(status)
     expected = {
-        "penetrating": len(chi2),
-        "fixed": sum(1 for i in range(n) if status[i] == 0 and i not in chi2),
-        "mobile": sum(1 for i in range(n) if status[i] == 1 and i not in chi2),
+        "fixed": sum(1 for i in range(n) if status[i] == 0 and i not in chi2 | deep),
+        "mobile": sum(1 for i in range(n) if status[i] == 1 and i not in chi2 | deep),
+        "in contact": len(chi2 - deep),
+        "penetrating": len(deep),
     }
     assert {k: len(c.get_offsets()) for k, c in drawn.nodes.items()} == expected
+    assert expected["in contact"] > 0
     # the xz projection puts each node at its (x, z)
     i = max(chi2)
     assert np.allclose(drawn.positions[i], results.positions[i][[0, 2]])
     legend = [t.get_text() for t in drawn.legend.get_texts()]
-    assert legend[-3:] == list(drawing.network.NODE_STYLES)
+    assert legend[-4:] == [f"{vocabulary_legend(k)}: {expected[k]}" for k in expected]
+    assert legend[-1].startswith("penetrating (deeper than eps1 inside another object)")
+    assert f" {results.report['active_external_edges']} active external edges" in (
+        drawn.ax.get_title()
+    )
 
 
 def _within(res, node: int, depth: int) -> set[int]:
@@ -210,8 +222,95 @@ def test_convergence_log_panels_mark_zeros_along_the_bottom():
     assert np.array_equal(zeros.get_xdata(), [1, 2]) and zeros.get_marker() == "v"
     assert np.array_equal(np.isnan(curve.get_ydata()), depth == 0)
     assert threshold.get_ydata()[0] == 0.06 and threshold.get_label() == "eps1 = 0.06"
-    assert lines["alpha"][0].axes.get_yscale() == "linear"  # constant: no log scale
+    assert lines["alpha"] == []  # constant: stated in the notes, not drawn
+    assert "alpha = 0.12 in every round" in lines["notes"][0].get_text()
     assert lines["max_force"] == [] and lines["penetrating"] == []
+    varying = dict(history, history_alpha=np.array([0.1, 0.2, 0.4, 0.8, 1.6, np.nan]))
+    lines = drawing.draw_convergence(Results(report={"eps1": 0.06}, arrays=varying))
+    assert np.array_equal(lines["alpha"][0].get_ydata()[:5], [0.1, 0.2, 0.4, 0.8, 1.6])
+    assert lines["alpha"][0].axes.get_yscale() == "log"  # a factor 16: a log scale
+    assert "in every round" not in lines["notes"][0].get_text()
+
+
+def test_convergence_notes_explain_alpha_the_quiet_rounds_and_the_fixed_reaction():
+    """The notes give the two stability limits from the report (2 / lambda_max and
+    2 (1 + mu) / lambda_max), the rounds after round 0 with nothing in contact (also shaded),
+    and what the all-nodes force holds; a converged run says what converged means."""
+    from dynnet.drawing.convergence import notes, quiet_rounds
+    from dynnet.results import Results
+
+    contacts = np.array([40, 0, 0, 0, 5, 9, 9])
+    history = {"history_round": np.arange(7), "history_contacts": contacts,
+               "history_max_force_all": np.full(7, 10.0),
+               "history_alpha": np.array([0.12] * 6 + [np.nan])}  # fmt: skip
+    report = {"status": "converged", "rounds": 6,
+              "settings": {"stability_limit": 0.08, "momentum": 0.5}}  # fmt: skip
+    assert quiet_rounds({"round": np.arange(7), "contacts": contacts}) == (1, 3)
+    assert quiet_rounds({"contacts": np.array([0, 0, 3])}) is None  # nothing to lose at 0
+    said = notes(report, Results(report=report, arrays=history).history)
+    assert "2 / lambda_max = 0.08" in said[0] and "2 (1 + mu) / lambda_max = 0.12" in said[0]
+    assert said[1].startswith("Rounds 1-3 (shaded): no vertex in contact")
+    assert "reaction" in said[2]
+    assert said[3].startswith("Converged: the termination rule of section 2.12 held")
+    lines = drawing.draw_convergence(Results(report=report, arrays=history))
+    spans = [p for p in lines["penetrating"][0].axes.patches]
+    assert len(spans) == 1 and spans[0].get_x() == pytest.approx(0.5)
+    assert lines["max_force"][0].get_label() == "all nodes (with the fixed nodes' reaction)"
+
+
+def test_render_paints_the_nearer_triangle_over_the_farther():
+    """Two triangles, one behind the other (seen along -y from azimuth -90): the pixel at their
+    common centre takes the nearer one's colour, a pixel outside both stays white."""
+    from dynnet.drawing.render import Camera, render
+
+    points = np.array([[-1, 0, -1], [1, 0, -1], [0, 0, 1], [-1, 1, -1], [1, 1, -1], [0, 1, 1.0]])
+    faces = np.array([[3, 4, 5], [0, 1, 2]])  # the far one first: sorting must put it below
+    camera = Camera.fit(points, (0.0, -90.0), 100, 100)
+    red, blue = [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]
+    image = render(points, faces, np.array([red, blue]), camera, edges=False, ambient=1.0)
+    column, row, _ = camera.pixels([[0, 0, 0]])[0]
+    assert image[int(row), int(column)].tolist() == [0, 0, 255, 255]  # the near one (y = 0)
+    assert image[2, 2].tolist() == [255, 255, 255, 255]
+    front = render(points, faces[:1], np.array([red]), camera, edges=False, ambient=1.0)
+    assert front[int(row), int(column)].tolist() == [255, 0, 0, 255]
+
+
+def test_cutaway_leaves_out_the_faces_in_front_of_the_plane_and_draws_its_edge(results):
+    from dynnet.drawing.meshes import contact_y, section_segments
+    from dynnet.drawing.scene import draw_cutaway
+
+    drawn = draw_cutaway(results, "after")
+    faces = results["faces"]
+    y = contact_y(results)
+    centroid_y = results.positions[faces].mean(axis=1)[:, 1]
+    camera_side = np.sign(drawn.camera._axes(drawn.camera.view)[2][1])  # -1: camera at -y
+    assert np.array_equal(drawn.faces, np.flatnonzero((centroid_y - y) * camera_side <= 0))
+    assert drawn.cut == y and 0 < len(drawn.faces) < len(faces)
+    solid, dashed = drawn.edges[:2], drawn.edges[2:]
+    for b, lines in enumerate(solid):
+        expected = section_segments(results.positions, faces[results["face_object"] == b], y)
+        assert len(lines.get_segments()) == len(expected)
+    assert all(line.get_linestyle()[0][1] for line in dashed)  # the rest positions: dashed
+    labels = [t.get_text() for t in drawn.ax.get_legend().get_texts()]
+    assert "fixed (Status 0, held at P)" in labels
+    whole = draw_cutaway(results, "before", cut=False)
+    assert len(whole.faces) == len(faces) and whole.edges == [] and whole.cut is None
+    assert drawing.scene.nice_length(90.0) == 20.0 and drawing.scene.nice_length(0.7) == 0.1
+
+
+def test_section_zooms_on_the_vertices_in_contact(results):
+    from matplotlib.figure import Figure
+
+    left, right = drawing.meshes.draw_section_panels(results, Figure())
+    x0, x1, z0, z1 = drawing.meshes.contact_window(results)
+    assert right.get_xlim() == pytest.approx((x0, x1)) or right.get_ylim() == pytest.approx(
+        (z0, z1)
+    )  # equal aspect widens one of them
+    contact = np.unique(results["correspondences"][:, 0])
+    xz = results.positions[contact][:, [0, 2]]
+    assert (xz[:, 0] >= x0).all() and (xz[:, 0] <= x1).all()
+    assert (xz[:, 1] >= z0).all() and (xz[:, 1] <= z1).all()
+    assert (x1 - x0) < np.ptp(results.positions[:, 0])  # a zoom, not the whole
 
 
 def test_section_after_is_the_cut_of_the_final_surface(results):
@@ -402,3 +501,160 @@ def test_view_command_writes_the_page(run_dir, tmp_path):
     assert (tmp_path / "v.html").read_text().startswith("<!DOCTYPE html>")
     code, _, err = call("view", str(tmp_path))
     assert code == 2 and "not a dynnet results directory" in err
+
+
+def test_viewer_page_says_loading_until_drawn():
+    """The page as written: a loading message shown while ``data-ready`` is false (the script
+    sets it true once drawn, and hides the message: test_viewer_marks_ready_...)."""
+    from importlib import resources
+
+    page = (resources.files("dynnet.viewer") / "viewer.html").read_text(encoding="utf-8")
+    assert '<body data-ready="false">' in page
+    assert '<div id="loading">loading' in page
+    assert 'body[data-ready="true"] #loading { display: none; }' in page
+
+
+def test_starting_views_are_checked_against_the_page(run_dir):
+    from dynnet.viewer import check_view
+
+    data = viewer_data(run_dir)
+    names = data["names"]
+    rounds = [f["round"] for f in data["frames"] if f["round"] is not None]
+    node = int(read_results(run_dir)["faces"][0, 0])
+    good = {"hide": names[0], "colour": "depth", "round": str(rounds[1]), "node": node,
+            "network": 1}  # fmt: skip
+    expected = {"hide": [names[0]], "colour": "depth", "round": rounds[1], "node": node,
+                "network": True}  # fmt: skip
+    assert check_view(data, good) == expected
+    assert check_view(data, {"round": "after"}) == {"round": "after"}
+    for bad, message in (
+        ({"hide": ["nosuch"]}, "view hide = \\['nosuch'\\]: no such object; the objects are"),
+        ({"colour": "rainbow"}, "view colour = 'rainbow': must be one of object"),
+        ({"round": 10**6}, f"view round = {10**6}: not recorded in the page; its rounds: 0.."),
+        ({"round": "soon"}, "view round = 'soon': must be a round number"),
+        ({"node": -1}, "view node = -1: not a surface vertex of the run"),
+        ({"zoom": 2}, "view: unknown key\\(s\\) \\['zoom'\\]"),
+    ):
+        with pytest.raises(InputError, match=message):
+            check_view(data, bad)
+    code, _, err = call("view", str(run_dir), "--hide", "nosuch", "--out", str(run_dir / "x.html"))
+    assert code == 2 and "no such object" in err and err.count("\n") == 1
+    assert not (run_dir / "x.html").exists()
+
+
+def _canvas_pixels(page) -> np.ndarray:
+    from PIL import Image
+
+    shot = page.locator("#view").screenshot()
+    return np.asarray(Image.open(io.BytesIO(shot)).convert("RGB"), dtype=float)
+
+
+def _open_ready(page, url: str) -> None:
+    """Open ``url`` and wait on the page's own mark, as a screenshot script would."""
+    page.errors.clear()
+    page.goto(url)
+    page.wait_for_selector('body[data-ready="true"]', timeout=30_000)
+
+
+def test_viewer_marks_ready_and_the_network_layer_draws_every_node_and_edge(
+    browser_page, run_dir, tmp_path
+):
+    """Waiting on data-ready alone (no script call) gives a drawn canvas and a hidden loading
+    message; with ``?network=1`` the layer draws every node, every internal edge and, on the
+    last frame, one external edge per correspondence, and the canvas changes."""
+    page = browser_page
+    html = write_viewer(run_dir, tmp_path / "view.html")
+    _open_ready(page, html.as_uri())
+    assert not page.locator("#loading").is_visible()
+    plain = _canvas_pixels(page)
+    assert plain.std() > 10.0
+    assert page.evaluate("window.dynnetViewer.layer")["nodes"] == 0
+    _open_ready(page, html.as_uri() + "?network=1")
+    res = read_results(run_dir)
+    layer = page.evaluate("window.dynnetViewer.layer")
+    assert layer == {"on": True, "nodes": len(res["status"]),
+                     "internal": len(res["internal_edges"]),
+                     "external": len(res["correspondences"])}  # fmt: skip
+    assert page.locator("#network").is_checked()
+    assert np.abs(_canvas_pixels(page) - plain).sum() > 0
+    page.evaluate("window.dynnetViewer.setFrame(1)")  # round 0: no saved external edges there
+    assert page.evaluate("window.dynnetViewer.layer")["external"] == 0
+    page.evaluate("window.dynnetViewer.setNetwork(false)")
+    assert page.evaluate("window.dynnetViewer.layer")["nodes"] == 0
+    assert page.errors == []
+
+
+def test_viewer_opens_on_the_view_of_its_options_and_of_the_url(browser_page, run_dir, tmp_path):
+    """``dynnet view --hide --colour --round --node`` (the builder's ``view``, held in the page
+    for srcdoc iframes) sets the starting view; the URL's parameters override it; a parameter
+    the page cannot show is said in the note."""
+    page = browser_page
+    res = read_results(run_dir)
+    hidden, shown = res.names[1], res.names[0]
+    node = int(res["faces"][res["face_object"] == 0][0, 0])
+    out = tmp_path / "slide.html"
+    code, _, err = call("view", str(run_dir), "--out", str(out), "--hide", hidden, "--colour",
+                        "displacement", "--round", "0", "--node", str(node))  # fmt: skip
+    assert code == 0, err
+    page.errors.clear()
+    page.set_content(out.read_text(encoding="utf-8"))  # no URL at all, as in an iframe srcdoc
+    page.wait_for_selector('body[data-ready="true"]', timeout=30_000)
+    state = "({h: dynnetViewer.hidden, c: dynnetViewer.colour, f: dynnetViewer.frame, s: "
+    viewer = page.evaluate(state + "dynnetViewer.selected})")
+    assert viewer == {"h": [hidden], "c": "displacement", "f": 1, "s": node}
+    assert "round 0" in page.inner_text("#frame-label")
+    assert not page.locator("#show-1").is_checked() and page.locator("#show-0").is_checked()
+    assert page.inner_text("#state-id").strip() == str(node)
+    _open_ready(page, out.as_uri() + f"?hide=&colour=depth&round=after&node={node}")
+    viewer = page.evaluate("({h: window.dynnetViewer.hidden, c: window.dynnetViewer.colour, "
+                           "f: window.dynnetViewer.frame})")  # fmt: skip
+    assert viewer == {
+        "h": [],
+        "c": "depth",
+        "f": len(page.evaluate("window.dynnetViewer.frames")) - 1,
+    }
+    assert page.locator("#colour").input_value() == "depth"
+    _open_ready(page, out.as_uri() + "?round=999999&hide=nosuch")
+    note = page.inner_text("#note")
+    assert "Not shown as asked: hide=nosuch: no such object; round=999999" in note
+    assert page.errors == [] and shown not in page.evaluate("window.dynnetViewer.hidden")
+
+
+def test_compare_modes_runs_both_modes_and_draws_them_side_by_side(small_scenario, tmp_path):
+    """``run --compare-modes``: the literal mode and the converging one, each a results
+    directory of its own (rounds for both), and one figure whose curves are their histories."""
+    from dynnet.drawing.compare import COMPARE_FILE, COMPARED_MODES, draw_comparison
+
+    out = tmp_path / "modes"
+    code, stdout, err = call("run", str(small_scenario), "--out", str(out), "--compare-modes",
+                             "--no-figures")  # fmt: skip
+    assert code == 0, err
+    results = {mode: read_results(out / mode) for mode in COMPARED_MODES}
+    assert [r.report["mode"] for r in results.values()] == ["paper", "converging"]
+    assert {r.report["engine"] for r in results.values()} == {"vectorized"}
+    assert stdout.splitlines()[0] == "mode paper:"
+    assert stdout.splitlines()[-1] == f"the modes side by side -> {out / COMPARE_FILE}"
+    image = _pixels(out / COMPARE_FILE)
+    assert image.shape[:2] == (750, 1000) and image[..., :3].std() > 0.05
+    drawn = draw_comparison(results)
+    for mode, res in results.items():
+        for key, field in (("depth", "max_penetration"), ("force", "max_force")):
+            values = res.history[field]
+            expected = np.where(values > 0, values, np.nan)
+            assert np.array_equal(drawn[key][mode].get_ydata(), expected, equal_nan=True)
+        assert drawn["sections"][mode].get_title().startswith(f"mode {mode!r}: ")
+    # one window for both sections
+    windows = {tuple(ax.get_xlim() + ax.get_ylim()) for ax in drawn["sections"].values()}
+    assert len(windows) == 1
+
+
+def test_compare_modes_refuses_a_mode_of_its_own_before_running(small_scenario, tmp_path):
+    code, _, err = call("run", str(small_scenario), "--out", str(tmp_path / "m"),
+                        "--compare-modes", "--mode", "paper")  # fmt: skip
+    assert code == 2 and "leave out --mode" in err and err.count("\n") == 1
+    (tmp_path / "m" / "paper").mkdir(parents=True)
+    (tmp_path / "m" / "paper" / "notes.txt").write_text("mine")
+    code, _, err = call("run", str(small_scenario), "--out", str(tmp_path / "m"),
+                        "--compare-modes")  # fmt: skip
+    assert code == 2 and "refusing to replace it" in err
+    assert not (tmp_path / "m" / "converging").exists()

@@ -1,13 +1,14 @@
 """The figures of ``dynnet run`` drawn on the machine's other core, while the run solves.
 
 Importing matplotlib and drawing the five figures takes longer than the paper's scene takes to
-solve (about 0.5 s + 1.1 s against 0.5 s, benchmarks/README.md). :class:`ParallelFigures` forks
-a process when it is made, once the input is checked: it imports matplotlib and the drawing
-code while the main process builds and solves, and forks a second one from itself (the imports
-paid once). Each draws its share of :data:`~dynnet.drawing.FIGURE_FILES` when
-:meth:`~ParallelFigures.start` hands it the finished results, while the main process writes the
-rest of the results directory. A job's arrays travel as a file (a pipe holds 64 kB: sending them
-through it would wait until the process, perhaps still drawing, reads them). The files are the
+solve (about 0.6 s + 1.0 s of CPU against 0.4 s, benchmarks/README.md). :class:`ParallelFigures`
+forks a process when it is made, once the input is checked: it imports matplotlib and the
+drawing code and draws a small figure (fonts and caches loaded) while the main process builds
+and solves, and forks a second one from itself (all of that paid once). Each draws its share
+of :data:`~dynnet.drawing.FIGURE_FILES` when :meth:`~ParallelFigures.start` hands it the
+finished results, while the main process writes the rest of the results directory. A job's
+arrays travel as a file (a pipe holds 64 kB: sending them through it would wait until the
+process, perhaps still drawing, reads them). The files are the
 same bytes as :func:`~dynnet.drawing.write_figures` writes in one process.
 
 The processes ignore SIGINT and SIGTERM (the main process handles them, docs/interruption.md)
@@ -29,7 +30,8 @@ from pathlib import Path
 import numpy as np
 
 from dynnet.drawing import figures
-from dynnet.drawing._canvas import new_axes
+from dynnet.drawing._canvas import new_figure
+from dynnet.drawing.render import Camera, render
 from dynnet.errors import DynnetError
 from dynnet.results import Results
 
@@ -37,8 +39,8 @@ __all__ = ["SHARES", "FigureProcessError", "ParallelFigures", "available"]
 
 #: what needs only the network at rest: drawn by the first process while the run solves
 EARLY = ("scene_before.png",)
-#: what each process draws once the run is done: about equal times (0.53 s and 0.54 s on the
-#: paper's scene, drawing and PNG encoding)
+#: what each process draws once the run is done: about equal CPU times on the paper's scene
+#: (benchmarks/bench_figures.py)
 SHARES = (
     ("scene_after.png", "displacement.png"),
     ("section.png", "convergence.png"),
@@ -70,8 +72,7 @@ def _lead(connections) -> None:
         signal.signal(number, signal.SIG_IGN)
     signal.pthread_sigmask(signal.SIG_UNBLOCK, _SIGNALS)
     _own_group()
-
-    new_axes("3d")  # imports matplotlib, its Agg canvas and mplot3d before any job comes
+    _warm_up()  # before the fork: both processes share what it loaded
     children = []
     for connection in connections[1:]:
         pid = os.fork()
@@ -83,6 +84,26 @@ def _lead(connections) -> None:
     _serve(connections[0])
     for pid in children:
         os.waitpid(pid, 0)
+
+
+def _warm_up() -> None:
+    """Draw a small figure of the parts the figures use (ticks, a legend, a colour bar, an
+    image, the painter): matplotlib's first drawing imports its modules, loads fonts and builds
+    caches, paid here while the run solves instead of after it."""
+    figure = new_figure(size=(2.0, 1.5))
+    ax = figure.add_subplot()
+    ax.plot([0, 1], [1, 10], label="curve")
+    ax.set_yscale("log")
+    ax.set_title("title")
+    ax.legend(fontsize="small")
+    figure.suptitle("x", fontsize="medium")
+    points = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
+    picture = render(points, [[0, 1, 2]], [[0.5, 0.5, 0.5]], Camera.fit(points, (0, -90), 8, 8))
+    figure.figimage(picture)
+    from matplotlib.cm import ScalarMappable
+
+    figure.colorbar(ScalarMappable(), ax=ax, label="|chi1 - P|")
+    figure.canvas.draw()
 
 
 def _own_group(pid: int = 0) -> None:
@@ -156,6 +177,8 @@ class ParallelFigures:
             "faces": np.asarray(network.faces, dtype=np.int64).reshape(-1, 3),
             "face_object": np.asarray(network.face_object, dtype=np.int64),
             "object_names": np.asarray(network.names, dtype=str),
+            "object_index": np.asarray(network.object_index, dtype=np.int64),
+            "status": np.asarray(network.status, dtype=np.int64),
         }
         early["positions"] = early["rest_positions"]
         scratch = self._scratch_in(Path(directory))

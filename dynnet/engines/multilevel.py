@@ -180,7 +180,11 @@ class MultilevelEngine(VectorizedEngine):
         d = (chi1[mobile] - self._P[mobile]).ravel()
         r = self._external_input[mobile].ravel() - self._A @ d
         if len(self.correspondences):
-            on = forces_on_nodes(self.network.n_nodes, self.correspondences, self.contact_forces)
+            n = self.network.n_nodes
+            on = forces_on_nodes(n, self.correspondences, self.contact_forces)
+            crease = getattr(self.model, "crease_forces", None)  # rows beyond one per vertex
+            if crease is not None:
+                on = on + crease(n, self.correspondences)
             r = r + on[mobile].ravel()
         return r
 

@@ -198,7 +198,7 @@ def main(argv=None) -> None:
     args = parser.parse_args(argv)
     from importlib.metadata import version
 
-    from dynnet.modes import OPTIONS
+    from dynnet.solve.modes import OPTIONS
     from dynnet.testing.checks import surface_crossings
 
     libraries = ", ".join(f"{name} {version(name)}" for name in LIBRARIES)

@@ -10,7 +10,8 @@ factor f (f = 2, 4, 6.25: 10244, 40964, 100004 surface vertices), interior point
 Every resolution runs in its own subprocess (so the peak memory is its own); in it, ``--repeat``
 times in turn (interleaved, so a noisy minute hits every solver):
 
-* ``direct``: ``dynnet.direct.solve_equilibrium`` (what ``engine="auto"`` runs on these scenes);
+* ``direct``: ``dynnet.solve.direct.solve_equilibrium`` (what ``engine="auto"`` runs on these
+  scenes);
 * ``rounds``: ``dynnet.run(engine="vectorized")``, the converging mode's rounds (up to
   ``--max-rounds``; only up to f = ``--rounds-up-to``, they are slow);
 * ``ARAP``: ``bench_arap.py``'s baseline (surface mesh, up to 3 passes, gap 0.04 L, its
@@ -28,8 +29,8 @@ of ``time ~ (surface vertices)^p``, pairwise and fitted over all resolutions (le
 log-log), against the target p <= 1.15.
 
 ``--auto`` times the direct solver and the rounds on the built-in scenarios instead, next to
-what ``engine="auto"`` picks for them (:func:`dynnet.direct.choose_engine`): the measurements
-behind :data:`dynnet.direct.AUTO_DIRECT_NODES`.
+what ``engine="auto"`` picks for them (:func:`dynnet.solve.direct.choose_engine`): the measurements
+behind :data:`dynnet.solve.direct.AUTO_DIRECT_NODES`.
 
 By default BLAS runs single-threaded (``OPENBLAS_NUM_THREADS=1`` etc., set before numpy loads):
 on a shared 2-core machine multi-threaded OpenBLAS stalled a 260 x 260 Cholesky for up to 0.3 s.
@@ -97,8 +98,8 @@ def child(scale: float, repeat: int, margin: float, max_rounds: int, rounds: boo
 
     import dynnet
     from dynnet import DynamicNetwork
-    from dynnet.direct import solve_equilibrium
     from dynnet.meshes import assemble
+    from dynnet.solve.direct import solve_equilibrium
 
     bodies = scene(scale, "proportional")
     net = DynamicNetwork.from_meshes(bodies)
@@ -235,8 +236,8 @@ def report(runs: list[dict], args) -> str:
 def auto_table(args) -> str:
     """Direct and rounds on the built-in scenarios, side by side, and what auto picks."""
     import dynnet
-    from dynnet.direct import choose_engine
     from dynnet.scenarios import builtin_scenarios, load_scenario
+    from dynnet.solve.direct import choose_engine
 
     options = {"margin": args.margin}
     lines = [

@@ -52,7 +52,7 @@ def timed(owner, name, label):
     setattr(owner, name, wrapper)
 import dynnet.scenarios as scenarios
 import dynnet.scenarios.loader as loader
-import dynnet.results as results
+import dynnet.files.results as results
 timed(loader, "load_scenario", "load the scenario")
 scenarios.load_scenario = loader.load_scenario
 timed(loader.Scenario, "network", "build the network")
@@ -78,7 +78,7 @@ start = time.process_time()
 import matplotlib.figure, matplotlib.backends.backend_agg  # noqa: E401
 costs = {"import matplotlib": time.process_time() - start}
 from dynnet.drawing import figures
-from dynnet.results import read_results
+from dynnet.files.results import read_results
 res = read_results(sys.argv[1])
 figures.write_figures(res, sys.argv[2])  # warm: every figure's imports, fonts, caches
 for name in figures.FIGURE_FILES:

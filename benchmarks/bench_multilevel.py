@@ -8,8 +8,8 @@ and 40,964 surface vertices), ``dynnet.run(engine="vectorized")`` in the converg
 
 * ``1 level``: the default rounds (heavy-ball momentum 0.7, the spectrum's step);
 * ``1 level, momentum auto``: Polyak's optimal heavy ball for the spectrum bounds of
-  ``dynnet.stability`` (the acceleration of the transition that needs no coarse network);
-* ``N levels``: ``options={"levels": N}`` (dynnet/engines/multilevel.py), momentum 0.3.
+  ``dynnet.solve.stability`` (the acceleration of the transition that needs no coarse network);
+* ``N levels``: ``options={"levels": N}`` (dynnet/solve/engines/multilevel.py), momentum 0.3.
 
 Per row: status (and the certificate's verdict), rounds, wall time from the built network to the
 certified result, the coarse networks' sizes and rebuilds, and rounds / the 1x rounds of the same
@@ -62,7 +62,7 @@ def measure(scales, variants, max_rounds):
 
     import dynnet
     from dynnet import DynamicNetwork
-    from dynnet.scheduler import stall_merit
+    from dynnet.solve.scheduler import stall_merit
 
     rows = []
     for scale in scales:

@@ -18,7 +18,7 @@ import numpy as np
 
 import dynnet
 from dynnet.meshes import paper_scene
-from dynnet.scheduler import StabilityWarning
+from dynnet.solve.scheduler import StabilityWarning
 
 SURFACE = {"correspondence": "surface", "band": 0.08, "hysteresis": 0.02}
 

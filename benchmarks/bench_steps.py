@@ -10,7 +10,7 @@ converging mode on the vectorised engine with only the step rule changed:
 * ``alpha = 0.1``, no momentum: the paper's choice
   (``options={"momentum": 0.0, "step": "schedule"}, alpha=0.1``);
 * constant ``alpha = c * 2 / lambda_max``, no momentum, for each ``c`` of ``--fractions``
-  (``lambda_max`` from ``dynnet.stability.spectrum`` with the mode's internal weights); the
+  (``lambda_max`` from ``dynnet.solve.stability.spectrum`` with the mode's internal weights); the
   fastest one that converges is "the best constant alpha" the ratios refer to;
 * the paper's gamma/beta schedule ``alpha = gamma^(beta chi3 + 1)``, no momentum
   (``gamma = 0.08`` with a few small ``beta``);
@@ -75,9 +75,9 @@ def network(rigid: bool):
 
 def limit_of(rigid: bool) -> tuple[float, object]:
     """``2 / lambda_max`` of the converging mode's weighted mobile Laplacian."""
-    from dynnet.modes import resolve
-    from dynnet.scheduler import internal_weights
-    from dynnet.stability import spectrum
+    from dynnet.solve.modes import resolve
+    from dynnet.solve.scheduler import internal_weights
+    from dynnet.solve.stability import spectrum
 
     net = network(rigid)
     weights = internal_weights(net, resolve("converging")["internal_weights"])
@@ -226,7 +226,7 @@ def timed(owner, name, key):
         finally:
             clock[key] = clock.get(key, 0.0) + time.perf_counter() - start
     setattr(owner, name, wrapper)
-import dynnet.scenarios, dynnet.scenarios.loader as loader, dynnet.results as results
+import dynnet.scenarios, dynnet.scenarios.loader as loader, dynnet.files.results as results
 import dynnet.drawing as drawing, dynnet.drawing.figures as figures
 timed(dynnet.scenarios, "load_scenario", "load scenario")
 timed(loader.Scenario, "network", "build network")

@@ -61,7 +61,7 @@ def main(argv=None) -> None:
     from PIL import Image
 
     from dynnet.drawing import default_node
-    from dynnet.results import read_results
+    from dynnet.files.results import read_results
 
     args.figures.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory() as work:

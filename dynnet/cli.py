@@ -44,8 +44,8 @@ import warnings
 from collections.abc import Sequence
 from pathlib import Path
 
-from dynnet.checkpoint import DEFAULT_SECONDS, Interrupted
 from dynnet.errors import DynnetError
+from dynnet.files.checkpoint import DEFAULT_SECONDS, Interrupted
 
 EXIT_OK, EXIT_INTERNAL, EXIT_INPUT, EXIT_NOT_CONVERGED = 0, 1, 2, 3
 PROG = "dynnet"
@@ -65,13 +65,13 @@ class _Parser(argparse.ArgumentParser):
 def _run_accepts(name: str) -> bool:
     import inspect
 
-    from dynnet.runner import run
+    from dynnet.solve.runner import run
 
     return name in inspect.signature(run).parameters
 
 
 def _engine_names() -> list[str]:
-    from dynnet.engines import ENGINE_NAMES
+    from dynnet.solve.engines import ENGINE_NAMES
 
     return list(ENGINE_NAMES)
 
@@ -148,7 +148,7 @@ def build_parser() -> argparse.ArgumentParser:
     written.add_argument("--csv", metavar="FILE", help="also write it as CSV")
     written.add_argument("--json", metavar="FILE", help="also write it as JSON")
 
-    from dynnet.export import FORMATS
+    from dynnet.files.export import FORMATS
 
     export = commands.add_parser("export", help="export a results directory (graph, meshes, "
                                  "trace)")  # fmt: skip
@@ -247,7 +247,7 @@ def _overrides(args) -> dict:
 
 def _check_mode(mode: str) -> None:
     try:
-        from dynnet.modes import MODES
+        from dynnet.solve.modes import MODES
     except ImportError:  # run() validates it
         return
     if mode not in MODES:
@@ -260,7 +260,7 @@ def _check_mode(mode: str) -> None:
 
 def _resume_target(args):
     """``(results directory, checkpoint or None)`` from ``--out`` and ``--resume``."""
-    from dynnet import checkpoint
+    from dynnet.files import checkpoint
 
     if args.resume is None:
         if args.scenario is None or args.out is None:
@@ -278,7 +278,7 @@ def _compare_modes(args, stdout, stderr) -> int:
     """``run --compare-modes``: the scenario in each of COMPARED_MODES, into DIR/MODE, then
     the comparison figure (drawn with ``--no-figures`` too: it is what was asked for)."""
     from dynnet.drawing.compare import COMPARED_MODES, write_comparison
-    from dynnet.results import check_out_dir, read_results
+    from dynnet.files.results import check_out_dir, read_results
 
     if args.mode is not None or args.resume is not None:
         raise _UsageError("--compare-modes runs the modes " + " and ".join(COMPARED_MODES)
@@ -331,10 +331,10 @@ def _command_run(args, stdout, stderr) -> int:
     if settings["engine"] == "direct" and (saved is not None or every):
         raise _UsageError("--engine direct solves the equilibrium without rounds: there is "
                           "nothing to checkpoint or resume")  # fmt: skip
-    from dynnet.results import check_out_dir
+    from dynnet.files.results import check_out_dir
 
     check_out_dir(out)
-    from dynnet.diagnostics import SetupWarning
+    from dynnet.solve.diagnostics import SetupWarning
 
     # after the checks: bad input costs no process and no import of numpy
     with warnings.catch_warnings():  # the setup warnings are printed below in the command's words
@@ -360,7 +360,7 @@ def _figure_writer(args):
 
 def _solve(args, stdout, stderr, scenario, settings, out, saved, figures) -> int:
     """Build the network, run it, write the results (the checks of :func:`_command_run` done)."""
-    from dynnet.results import write_results
+    from dynnet.files.results import write_results
 
     start = time.perf_counter()
     network = scenario.network()
@@ -451,12 +451,12 @@ def _command_plot(args, stdout, stderr) -> int:
 
 
 def _require_trace(directory: Path) -> None:
-    """The missing-trace error of :meth:`dynnet.trace.Trace.load` before anything is drawn or
+    """The missing-trace error of :meth:`dynnet.files.trace.Trace.load` before anything is drawn or
     written (a time series needs the trace; nothing is left half-done)."""
-    from dynnet.results import TRACE_FILE
+    from dynnet.files.results import TRACE_FILE
 
     if not (directory / TRACE_FILE).is_file():
-        from dynnet.trace import Trace
+        from dynnet.files.trace import Trace
 
         Trace.load(directory / TRACE_FILE)  # raises its one-line InputError
 
@@ -475,9 +475,9 @@ def _command_view(args, stdout, stderr) -> int:
 
 
 def _choose_engine(args, scenario, network, settings, saved):
-    """``--engine auto``'s :class:`~dynnet.direct.EngineChoice`: rounds whenever an option that
-    only rounds have is given (a trace, checkpoints, a resumed run, a step size)."""
-    from dynnet.direct import choose_engine
+    """``--engine auto``'s :class:`~dynnet.solve.direct.EngineChoice`: rounds whenever an option
+    that only rounds have is given (a trace, checkpoints, a resumed run, a step size)."""
+    from dynnet.solve.direct import choose_engine
 
     traced = args.trace is not None and args.trace.strip().lower() != "none"
     given = [
@@ -503,7 +503,8 @@ def _note_choice(result, choice) -> None:
 
 
 def _solve_directly(scenario, network, settings, progress):
-    """``(result, seconds)`` of ``--engine direct`` (:func:`dynnet.direct.solve_equilibrium`)."""
+    """``(result, seconds)`` of ``--engine direct``
+    (:func:`dynnet.solve.direct.solve_equilibrium`)."""
     start = time.perf_counter()
     try:
         result = scenario.run(callback=progress, network=network, **settings)
@@ -518,8 +519,8 @@ def _run_rounds(
 ):
     """``(result, seconds, results directory)`` of the rounds, checkpointed every
     ``--checkpoint-every`` rounds and on SIGINT / SIGTERM (docs/interruption.md)."""
-    from dynnet import checkpoint
-    from dynnet.results import write_results
+    from dynnet.files import checkpoint
+    from dynnet.files.results import write_results
 
     every = args.checkpoint_every
     file = out / checkpoint.CHECKPOINT
@@ -551,8 +552,9 @@ def _run_rounds(
 
 
 def _trace(args, network, settings):
-    """The :class:`dynnet.trace.Trace` that ``--trace`` / ``--trace-every`` ask for, or None."""
-    from dynnet.trace import Trace, default_every
+    """The :class:`dynnet.files.trace.Trace` that ``--trace`` / ``--trace-every`` ask for, or
+    None."""
+    from dynnet.files.trace import Trace, default_every
 
     every = args.trace_every
     if every is not None and every < 1:
@@ -591,8 +593,8 @@ def _show(shown, stdout, format: str = "text") -> None:
 
 def _command_inspect(args, stdout) -> int:
     from dynnet.explain import explain
-    from dynnet.results import read_results
-    from dynnet.summary import check_node, summarize
+    from dynnet.files.results import read_results
+    from dynnet.files.summary import check_node, summarize
 
     results = read_results(args.directory)
     if args.node is None:
@@ -617,7 +619,7 @@ def _command_inspect(args, stdout) -> int:
 
 
 def _command_export(args, stdout, stderr) -> int:
-    from dynnet.export import export
+    from dynnet.files.export import export
     from dynnet.progress import TerminalProgress
 
     bar = TerminalProgress(stderr, "dynnet export")
@@ -627,7 +629,7 @@ def _command_export(args, stdout, stderr) -> int:
     for path in written:
         print(f"wrote {path}", file=stdout)
     if args.format == "vtu" and not any(path.suffix == ".pvd" for path in written):
-        from dynnet.vtk_export import series_trace
+        from dynnet.files.vtk_export import series_trace
 
         _, why = series_trace(args.directory)
         print(f"{PROG}: note: {why}", file=stderr)

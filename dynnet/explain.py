@@ -1,7 +1,7 @@
 """What one round does to one node, with the paper's equations filled in (sections 2.9-2.12).
 
-:func:`explain` takes a state of a run (a :class:`~dynnet.scheduler.Scheduler` between rounds, a
-network and the round to replay it to, or a saved results directory) and returns an
+:func:`explain` takes a state of a run (a :class:`~dynnet.solve.scheduler.Scheduler` between rounds,
+a network and the round to replay it to, or a saved results directory) and returns an
 :class:`Explanation` of node ``v``'s round from it:
 
 * every incoming signal (section 2.11): internal edges ``c K (d_source - d_v)``, external edges
@@ -15,7 +15,7 @@ network and the round to replay it to, or a saved results directory) and returns
 
 The explanation is not a second copy of the round: the run's own scheduler runs it (on a copy
 when a live scheduler is explained) and hands over what its engine computed for every node
-(:meth:`~dynnet.scheduler.Scheduler.step`'s ``capture``): the total force, ``alpha``,
+(:meth:`~dynnet.solve.scheduler.Scheduler.step`'s ``capture``): the total force, ``alpha``,
 ``chi1(t')``, the correspondences and contact forces, the committed ``chi1(t+1)`` and the depths.
 Only the parts of those sums, for the one node, are spelled out with the functions of
 :mod:`dynnet.formulas` that the engines call, so the page adds up to the engine's numbers (tested
@@ -48,17 +48,17 @@ from pathlib import Path
 import numpy as np
 
 from dynnet import formulas, vocabulary
-from dynnet.atomic import write_atomically
 from dynnet.contact.creases import ContactRows
 from dynnet.contact.force import compliance, contact_nodes
 from dynnet.contact.transmitted import transmission_shares
 from dynnet.errors import InputError, require
+from dynnet.files.atomic import write_atomically
+from dynnet.files.results import read_results
 from dynnet.inspection import Inspectable, Table, fields, format_value
 from dynnet.inspection import jsonable as _jsonable
 from dynnet.network import DynamicNetwork
-from dynnet.results import read_results
 from dynnet.scenarios.loader import parse_scenario
-from dynnet.scheduler import Scheduler, correction_weights
+from dynnet.solve.scheduler import Scheduler, correction_weights
 
 __all__ = ["ContactUpdate", "Explanation", "NodeState", "Signal", "explain", "explain_captured",
            "replay"]  # fmt: skip
@@ -503,7 +503,7 @@ def explain_step(scheduler: Scheduler, node: int) -> Explanation:
 
 def _copy_of(scheduler: Scheduler) -> Scheduler:
     """A scheduler with ``scheduler``'s settings on a fresh copy of its network, in its state
-    (:meth:`~dynnet.scheduler.Scheduler.state` and ``restore``, the checkpoint's: the rounds
+    (:meth:`~dynnet.solve.scheduler.Scheduler.state` and ``restore``, the checkpoint's: the rounds
     from it are bit for bit the same), recording no trace."""
     with warnings.catch_warnings():  # the settings were warned about when the run was set up
         warnings.simplefilter("ignore")
@@ -610,8 +610,8 @@ def explain(source, node: int, *, round: int | None = None, **run_options) -> Ex
     source : Scheduler, DynamicNetwork or path
         A scheduler between rounds (its next round is explained; ``round`` must be None or its
         current round); a network (a fresh copy is run to ``round`` with ``run_options``, the
-        keyword arguments of :class:`~dynnet.scheduler.Scheduler`, e.g. ``detector``, ``mode``,
-        ``alpha``; the network itself is not touched); or a results directory written by
+        keyword arguments of :class:`~dynnet.solve.scheduler.Scheduler`, e.g. ``detector``,
+        ``mode``, ``alpha``; the network itself is not touched); or a results directory written by
         ``dynnet run`` (the run is replayed to ``round`` from its report: :func:`replay`).
     node : int
     round : int, optional

@@ -191,7 +191,8 @@ class DynamicNetwork(Inspectable):
         self.assembly = None
         self._mean_edge_length: float | None = None
         #: warnings about its setup found while building it (e.g. by a scenario: a fixed region
-        #: that matches no node), repeated in every run's ``warnings`` (:mod:`dynnet.diagnostics`)
+        #: that matches no node), repeated in every run's ``warnings``
+        #: (:mod:`dynnet.solve.diagnostics`)
         self.setup_warnings: list[str] = []
         surface = np.zeros(len(rest_positions), dtype=bool)
         if faces is None:
@@ -274,7 +275,7 @@ class DynamicNetwork(Inspectable):
     def _evaluate_on_access(self, evaluate: Callable[[DynamicNetwork], None] | None) -> None:
         """Have ``evaluate(network)`` run once, on the next access of the nodes or the graph
         (None: nothing pending). An engine that keeps arrays hands it the object engine's
-        evaluation of the final state (:func:`dynnet.engines.object.evaluate`: every node's
+        evaluation of the final state (:func:`dynnet.solve.engines.object.evaluate`: every node's
         ``chi4``, every edge's signal) at the end of a run, so that ``net.graph`` shows what the
         object engine would show, paid for only by a caller who looks at it."""
         self._pending = evaluate

@@ -67,7 +67,7 @@ def _results_directory(source):
 
     import numpy as np
 
-    from dynnet.results import REPORT, STATE, Results, write_results
+    from dynnet.files.results import REPORT, STATE, Results, write_results
 
     if isinstance(source, (str, os.PathLike)):
         yield Path(source)
@@ -101,7 +101,7 @@ def show(source, *, height: int = IFRAME_HEIGHT) -> InlineViewer:
     ----------
     source : RunResult, Results or path
         A run in memory (its trace, if it recorded one, gives the rounds), a loaded
-        :class:`~dynnet.results.Results` or a results directory (``trace.npz`` in it gives the
+        :class:`~dynnet.files.results.Results` or a results directory (``trace.npz`` in it gives the
         rounds; without one the viewer shows before and after and says so).
     height : int
         The frame's height in CSS pixels.

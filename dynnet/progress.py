@@ -3,7 +3,7 @@
 The ``dynnet`` command shows progress only where someone watches it: on a terminal, unless
 ``--quiet`` or the environment says it runs in CI (``CI`` set to anything but ``0`` / ``false``,
 as CI services set it). Library code never prints; it takes a ``progress(done, total)`` callback
-(e.g. :func:`dynnet.vtk_export.write_vtu`), which :class:`TerminalProgress` is. An operation
+(e.g. :func:`dynnet.files.vtk_export.write_vtu`), which :class:`TerminalProgress` is. An operation
 that cannot count its steps (building the viewer's page) shows the time it has taken so far
 (:meth:`TerminalProgress.ticking`). In a notebook, :class:`dynnet.notebook.NotebookProgress`
 draws the bar of :func:`dynnet.run`.

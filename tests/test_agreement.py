@@ -15,10 +15,10 @@ import pytest
 
 from dynnet import vocabulary
 from dynnet.cli import main
-from dynnet.export import export
+from dynnet.files.export import export
+from dynnet.files.results import read_results
+from dynnet.files.summary import summarize
 from dynnet.inspection import format_value
-from dynnet.results import read_results
-from dynnet.summary import summarize
 from dynnet.viewer import viewer_data
 
 

@@ -32,6 +32,7 @@ from dynnet.cli import main
 from dynnet.collision.detectors import NearestVertexDetector, RadialDetector
 from dynnet.collision.surface import SurfacePointDetector
 from dynnet.errors import InputTypeError, MeshError, ResourceError
+from dynnet.files.results import read_results
 from dynnet.limits import available_memory, memory_limit
 from dynnet.meshes import (
     Body,
@@ -42,9 +43,8 @@ from dynnet.meshes import (
     subdivided_box,
     uv_sphere,
 )
-from dynnet.modes import resolve
-from dynnet.results import read_results
 from dynnet.scenarios import load_scenario, parse_scenario
+from dynnet.solve.modes import resolve
 
 P = [[0, 0, 0], [1, 0, 0], [0.5, 0, 0], [1.5, 0, 0]]
 OBJ, STATUS, EDGES, MAT = [0, 0, 1, 1], [0, 1, 1, 0], [[0, 1], [2, 3]], Material(1.0)

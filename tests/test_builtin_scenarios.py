@@ -1,6 +1,6 @@
 """Every built-in scenario, end to end: it loads, has the documented size, converges in the
 default mode (``converging``) with run()'s default tolerances, and the results that
-:func:`dynnet.results.write_results` puts on disk pass the independent checker
+:func:`dynnet.files.results.write_results` puts on disk pass the independent checker
 (:func:`dynnet.testing.check_all`: fixed nodes unmoved, free nodes balanced, action = reaction,
 contacts closed, no vertex inside another body; surface crossings are only reported).
 
@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from dynnet.results import read_results, write_results
+from dynnet.files.results import read_results, write_results
 from dynnet.scenarios import builtin_scenarios, load_scenario, parse_scenario
 from dynnet.testing import check_all, load_state
 

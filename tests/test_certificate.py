@@ -195,8 +195,9 @@ def test_report_json_carries_the_certificate_and_the_cli_exits_3_unless_converge
 def test_the_certificate_shares_no_code_with_the_solver():
     """Independence: neither the certificate nor its geometry imports the detector, the contact
     models, the engines, the scheduler, the direct solver, the formulas or the test checks."""
-    forbidden = ("dynnet.collision", "dynnet.contact", "dynnet.engines", "dynnet.scheduler",
-                 "dynnet.direct", "dynnet.formulas", "dynnet.testing")  # fmt: skip
+    forbidden = ("dynnet.collision", "dynnet.contact", "dynnet.solve.engines",
+                 "dynnet.solve.scheduler",
+                 "dynnet.solve.direct", "dynnet.formulas", "dynnet.testing")  # fmt: skip
     for module in (certificate_module, certificate_package.geometry):
         tree = ast.parse(inspect.getsource(module))
         for node in ast.walk(tree):

@@ -43,9 +43,9 @@ from dynnet.testing.checks import (
 SOLVER_MODULES = (
     "dynnet.collision",
     "dynnet.contact",
-    "dynnet.engines",
-    "dynnet.scheduler",
-    "dynnet.direct",
+    "dynnet.solve.engines",
+    "dynnet.solve.scheduler",
+    "dynnet.solve.direct",
     "dynnet.formulas",
     "dynnet.testing",
 )

@@ -15,7 +15,7 @@ from hypothesis import HealthCheck, Phase, given, settings
 
 import dynnet
 from dynnet.errors import InputError
-from dynnet.scheduler import STATUSES
+from dynnet.solve.scheduler import STATUSES
 from dynnet.testing import certificate_of, checks, sharp_scenes, state_from_run
 
 SCENES = sharp_scenes(depth=(0.1, 3.0), cells=(4, 7), max_nodes=700)

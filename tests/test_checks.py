@@ -53,9 +53,14 @@ def test_checker_imports_no_engine_code():
             imported |= {a.name for a in node.names}
         elif isinstance(node, ast.ImportFrom) and node.module:
             imported.add(node.module)
-    forbidden = {"dynnet.formulas", "dynnet.engines", "dynnet.contact", "dynnet.scheduler"}
+    forbidden = {
+        "dynnet.formulas",
+        "dynnet.solve.engines",
+        "dynnet.contact",
+        "dynnet.solve.scheduler",
+    }
     assert not {m for m in imported if any(m.startswith(f) for f in forbidden)}
-    assert {m for m in imported if m.startswith("dynnet")} <= {"dynnet.results"}
+    assert {m for m in imported if m.startswith("dynnet")} <= {"dynnet.files.results"}
 
 
 # ------------------------------------------------------------------------------------------------
@@ -386,8 +391,8 @@ def test_saved_state_round_trip(converged_boxes, tmp_path):
     loaded = load_state(tmp_path)
     assert set(loaded) == set(arrays)
     assert check_all(loaded).ok
-    # a results directory written by dynnet.results (contact forces in it or not)
-    from dynnet.results import write_results
+    # a results directory written by dynnet.files.results (contact forces in it or not)
+    from dynnet.files.results import write_results
 
     out = write_results(converged_boxes, None, tmp_path / "run", 0.0, figures=False)
     state = load_state(out)

@@ -140,7 +140,7 @@ def test_scenario_list_and_show():
 
 
 def _engines():
-    from dynnet.scheduler import _engine_classes
+    from dynnet.solve.scheduler import _engine_classes
 
     return _engine_classes()
 

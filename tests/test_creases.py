@@ -99,7 +99,7 @@ def test_a_deep_edge_into_a_face_converges_certified_with_crease_rows(monkeypatc
     assert result.status == "converged", result.certificate.summary()
     assert result.extra_contacts["extra_contact_forces"].max() > 0
     assert certificate_of(state_from_run(result), result.eps1, result.eps2).passed
-    monkeypatch.setattr("dynnet.scheduler.DAMP_ROUNDS", 10**9)
+    monkeypatch.setattr("dynnet.solve.scheduler.DAMP_ROUNDS", 10**9)
     without = _rounds("block-edge-into-face@2x", False, 600)
     assert without.status != "converged"
 

@@ -15,9 +15,9 @@ import pytest
 
 import dynnet
 from dynnet import DynamicNetwork
-from dynnet.checkpoint import differing_arrays
 from dynnet.cli import main
-from dynnet.results import read_results, state_arrays
+from dynnet.files.checkpoint import differing_arrays
+from dynnet.files.results import read_results, state_arrays
 from dynnet.scenarios import load_scenario
 from dynnet.testing import scenes
 

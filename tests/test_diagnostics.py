@@ -1,6 +1,6 @@
-"""Warnings for setups that are probably wrong (dynnet.diagnostics): each fires on a scene made
-for it, as a Python warning, in ``RunResult.warnings``, in report.json and on the command's stderr;
-a sound scene gets none."""
+"""Warnings for setups that are probably wrong (dynnet.solve.diagnostics): each fires on a scene
+made for it, as a Python warning, in ``RunResult.warnings``, in report.json and on the command's
+stderr; a sound scene gets none."""
 
 from __future__ import annotations
 
@@ -12,8 +12,8 @@ import pytest
 
 import dynnet
 from dynnet.cli import main
-from dynnet.diagnostics import SetupWarning
 from dynnet.meshes import Body, subdivided_box
+from dynnet.solve.diagnostics import SetupWarning
 from dynnet.testing import scenes
 
 

@@ -1,5 +1,5 @@
-"""The direct equilibrium solver (dynnet.direct): KKT conditions, agreement with the rounds, a case
-checked by hand, errors.
+"""The direct equilibrium solver (dynnet.solve.direct): KKT conditions, agreement with the rounds, a
+case checked by hand, errors.
 
 Every check of the final state is recomputed here from what the nodes show (``chi1``, ``chi2``
 with weights, the contact point and force) and the internal edges on the graph, not from the
@@ -14,9 +14,9 @@ import pytest
 import dynnet
 from dynnet import DynamicNetwork, Material
 from dynnet.collision.base import Correspondences
-from dynnet.direct import solve_equilibrium
 from dynnet.errors import InputError
 from dynnet.meshes import Body, subdivided_box, uv_sphere
+from dynnet.solve.direct import solve_equilibrium
 
 #: the rounds and the direct solution must agree within this many mean edge lengths (the
 #: converging-formulation note measured 0.9-1.7 % on the paper's scene; here ~0.1-0.3 %)
@@ -266,9 +266,9 @@ def test_a_direct_solve_that_stops_improving_ends_stalled_not_at_max_iterations(
     """sphere-into-edge at twice its overlap: the outer re-linearisation cycles between contact
     sets (measured: 47 outer iterations, then "stalled"); the solve ends once its residual has not
     fallen 1 % below its best for STALL_ITERATIONS outer iterations, long before max_iterations."""
-    from dynnet import direct
     from dynnet.scenarios import load_scenario
-    from dynnet.scheduler import stall_merit
+    from dynnet.solve import direct
+    from dynnet.solve.scheduler import stall_merit
 
     scenario = load_scenario("sphere-into-edge@2x")
     result = scenario.run(network=scenario.network(), engine="direct", max_rounds=1500)

@@ -6,7 +6,9 @@ import numpy as np
 import pytest
 
 from dynnet import DynamicNetwork, Material
-from dynnet.direct import (
+from dynnet.meshes import Body, subdivided_box, uv_sphere
+from dynnet.scenarios import load_scenario
+from dynnet.solve.direct import (
     QUICK_STEPS,
     _ActiveBlock,
     _Contacts,
@@ -15,11 +17,9 @@ from dynnet.direct import (
     _start,
     solve_equilibrium,
 )
-from dynnet.measures import as_detector
-from dynnet.meshes import Body, subdivided_box, uv_sphere
-from dynnet.modes import resolve
-from dynnet.scenarios import load_scenario
-from dynnet.scheduler import internal_weights
+from dynnet.solve.measures import as_detector
+from dynnet.solve.modes import resolve
+from dynnet.solve.scheduler import internal_weights
 
 #: relative agreement of the fast and the plain computations
 TOLERANCE = 1e-10

@@ -110,7 +110,7 @@ def _section(page: str, anchor: str) -> str:
 
 def test_the_api_reference_documents_every_public_name_and_module(site):
     anchors = _anchors(site)
-    assert anchors.get("dynnet.runner.run") == "api/scheduler"
+    assert anchors.get("dynnet.solve.runner.run") == "api/scheduler"
     assert anchors.get("dynnet.network.DynamicNetwork") == "api/network"
     assert "dynnet.network.DynamicNetwork.from_arrays" in anchors
     assert "dynnet.formulas.transition" in anchors
@@ -128,14 +128,16 @@ def test_the_api_reference_documents_every_public_name_and_module(site):
 
 
 def test_numpy_sections_and_sphinx_roles_are_rendered(site):
-    run = _section((site / "api" / "scheduler" / "index.html").read_text(), "dynnet.runner.run")
+    run = _section(
+        (site / "api" / "scheduler" / "index.html").read_text(), "dynnet.solve.runner.run"
+    )
     # the numpy "Parameters" section became a table with the parameters' names
     assert "Parameters" in run and "<code>max_rounds</code>" in run and "<code>engine</code>" in run
     # grouped parameters ("gamma, beta : float") keep their own defaults (0.1 and 0.0)
     text = re.sub(r"\s+", " ", re.sub(r"<[^>]+>", " ", run))
     assert re.search(r" gamma float .*? 0\.1 beta float .*? 0\.0 eps1 ", text), text[:2000]
     # :class:`RoundRecord` became a link to its entry
-    link = r'<a [^>]*href="#dynnet\.records\.RoundRecord"[^>]*><code>RoundRecord</code>'
+    link = r'<a [^>]*href="#dynnet\.solve\.records\.RoundRecord"[^>]*><code>RoundRecord</code>'
     assert re.search(link, run)
     for api_page in (site / "api").rglob("*.html"):
         text = api_page.read_text()

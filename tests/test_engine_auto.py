@@ -1,4 +1,4 @@
-"""``engine="auto"``: which engine runs, and why (dynnet.direct.choose_engine, dynnet.run, the
+"""``engine="auto"``: which engine runs, and why (dynnet.solve.direct.choose_engine, dynnet.run, the
 command's default)."""
 
 import io
@@ -8,14 +8,14 @@ import numpy as np
 import pytest
 
 import dynnet
-import dynnet.direct
+import dynnet.solve.direct
 from dynnet import DynamicNetwork, Material
 from dynnet.cli import main
 from dynnet.collision.detectors import NearestVertexDetector
 from dynnet.collision.surface import SurfacePointDetector
-from dynnet.direct import AUTO_DIRECT_NODES, choose_engine, loose_nodes
+from dynnet.files.trace import Trace
 from dynnet.meshes import Body, paper_scene, subdivided_box
-from dynnet.trace import Trace
+from dynnet.solve.direct import AUTO_DIRECT_NODES, choose_engine, loose_nodes
 
 SCENARIO = """
 name = "boxes"
@@ -47,7 +47,7 @@ def two_boxes(floating: bool = False):
 @pytest.fixture()
 def small_threshold(monkeypatch):
     """The size rule moved below the test scenes, so that they take the direct solver."""
-    monkeypatch.setattr(dynnet.direct, "AUTO_DIRECT_NODES", 10)
+    monkeypatch.setattr(dynnet.solve.direct, "AUTO_DIRECT_NODES", 10)
 
 
 def test_the_paper_scene_is_solved_directly():
@@ -105,7 +105,7 @@ def test_run_auto_says_which_engine_ran_and_why():
         "asked": "auto", "engine": "direct", "reason": choose_engine(net).reason,
     }  # fmt: skip
     x_auto = net.positions()
-    dynnet.direct.solve_equilibrium(net)
+    dynnet.solve.direct.solve_equilibrium(net)
     np.testing.assert_array_equal(net.positions(), x_auto)  # the same solver, nothing else
     traced = dynnet.run(net, engine="auto", trace=Trace([0], 1), max_rounds=3)
     assert traced.engine == "vectorized" and traced.rounds == 3 and traced.trace is not None
@@ -193,14 +193,14 @@ def test_auto_runs_the_rounds_when_the_direct_solver_does_not_converge(
 ):
     """Where the direct solver ends without a certified result (it may cycle between contact
     sets), auto runs the rounds after it and says so, in the library and on the command line."""
-    solve = dynnet.direct.solve_equilibrium
+    solve = dynnet.solve.direct.solve_equilibrium
 
     def stalling(*args, **kwargs):
         kwargs["max_iterations"] = 1  # one outer iteration cannot settle these boxes
         return solve(*args, **kwargs)
 
-    monkeypatch.setattr(dynnet.direct, "solve_equilibrium", stalling)
-    monkeypatch.setattr(dynnet.direct, "AUTO_DIRECT_NODES", 10)
+    monkeypatch.setattr(dynnet.solve.direct, "solve_equilibrium", stalling)
+    monkeypatch.setattr(dynnet.solve.direct, "AUTO_DIRECT_NODES", 10)
     result = dynnet.run(two_boxes(), engine="auto")
     assert result.engine == "vectorized" and result.converged
     reason = result.settings["engine_choice"]["reason"]

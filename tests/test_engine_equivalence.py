@@ -25,10 +25,10 @@ from hypothesis import strategies as st
 
 from dynnet import Correspondences, DynamicNetwork, Material, Scheduler
 from dynnet.contact import TransmittedContact
-from dynnet.engines.object import ObjectEngine
-from dynnet.engines.vectorized import VectorizedEngine
 from dynnet.meshes import Body, subdivided_box
-from dynnet.scheduler import HISTORY_FIELDS, correction_weights, penetrations
+from dynnet.solve.engines.object import ObjectEngine
+from dynnet.solve.engines.vectorized import VectorizedEngine
+from dynnet.solve.scheduler import HISTORY_FIELDS, correction_weights, penetrations
 
 #: relative tolerance between the engines (they differ only in summation order)
 RTOL = 1e-9

@@ -1,4 +1,5 @@
-"""Exports (dynnet.export, dynnet export): the files read back to the state they were made of."""
+"""Exports (dynnet.files.export, dynnet export): the files read back to the state they were made
+of."""
 
 from __future__ import annotations
 
@@ -14,9 +15,9 @@ import trimesh
 import dynnet
 from dynnet.cli import main
 from dynnet.errors import InputError
-from dynnet.export import export, network_graph, node_state
-from dynnet.results import read_results
-from dynnet.scheduler import penetrations
+from dynnet.files.export import export, network_graph, node_state
+from dynnet.files.results import read_results
+from dynnet.solve.scheduler import penetrations
 from dynnet.testing.scenes import sphere_into_box
 
 
@@ -39,7 +40,7 @@ def converged():
 def test_node_state_is_the_networks(converged):
     """chi2 counts, depths (the scheduler's measure) and contact forces of the live network."""
     corr = converged.correspondences()
-    from dynnet.results import network_arrays
+    from dynnet.files.results import network_arrays
 
     state = node_state(network_arrays(converged))
     np.testing.assert_array_equal(state["chi2_count"],

@@ -13,7 +13,7 @@ from the final positions and contact forces, and ``chi1_previous = P``.
 The property test compares the whole graph (every node attribute, every edge and every edge
 attribute) between the two round engines after 1, 3 and the last round (runs limited to 1, 3
 and :data:`LAST` rounds), on generated scenes, in both modes and with every option of
-:data:`dynnet.modes.OPTIONS` switched alone (:func:`variants`).
+:data:`dynnet.solve.modes.OPTIONS` switched alone (:func:`variants`).
 """
 
 from __future__ import annotations
@@ -31,10 +31,10 @@ from dynnet import DynamicNetwork, Material, formulas
 from dynnet.contact.force import ForceEdge, forces_on_nodes
 from dynnet.edges import ExternalEdge, InternalEdge
 from dynnet.errors import InputError
-from dynnet.measures import default_detector
+from dynnet.files.results import state_arrays
 from dynnet.meshes import Body, subdivided_box
-from dynnet.modes import MODES, OPTIONS, resolve
-from dynnet.results import state_arrays
+from dynnet.solve.measures import default_detector
+from dynnet.solve.modes import MODES, OPTIONS, resolve
 
 #: the round limit of the "last round" runs (most end earlier: converged or stalled)
 LAST = 15
@@ -197,7 +197,7 @@ def test_the_vectorised_engine_leaves_the_object_engines_graph(
             else:
                 np.testing.assert_array_equal(one[name], other[name], err_msg=name)
         rule = resolve(mode, options)["internal_weights"]
-        used = dynnet.scheduler.internal_weights(network, rule)
+        used = dynnet.solve.scheduler.internal_weights(network, rule)
         np.testing.assert_array_equal(other["internal_weights"], used)
         np.testing.assert_array_equal(network.internal_weights(), used)
         if math.isfinite(second.max_penetration) and second.status != "diverged":
@@ -251,7 +251,7 @@ def test_the_direct_solvers_graph_holds_its_final_state():
             assert node.chi3 == result.rounds
             np.testing.assert_array_equal(node.chi1_previous, node.P)
         rule = resolve("converging", options)["internal_weights"]
-        used = dynnet.scheduler.internal_weights(network, rule)
+        used = dynnet.solve.scheduler.internal_weights(network, rule)
         np.testing.assert_array_equal(network.internal_weights(), used)
         np.testing.assert_array_equal(state_arrays(result)["internal_weights"], used)
         assert_signals_are_the_final_states(network)

@@ -68,7 +68,7 @@ def test_every_documented_lazy_import_is_used_and_the_lists_name_real_modules():
 
 
 def test_moved_names_keep_their_old_import_paths():
-    from dynnet import measures, records, runner, scheduler
+    from dynnet.solve import measures, records, runner, scheduler
 
     assert scheduler.run is runner.run is dynnet.run
     assert scheduler.RunResult is records.RunResult and scheduler.RoundRecord is records.RoundRecord
@@ -80,23 +80,28 @@ def test_moved_names_keep_their_old_import_paths():
 
 def test_the_scheduler_and_the_direct_solver_do_not_import_each_other():
     edges = imports.graph()
-    assert "dynnet.direct" not in edges["dynnet.scheduler"]
-    assert "dynnet.scheduler" not in edges["dynnet.direct"]
-    assert "dynnet.scheduler" not in edges["dynnet.contact.transmitted"]
-    assert "dynnet.scheduler" not in edges["dynnet.contact.force"]
-    for module in ("dynnet.records", "dynnet.measures"):  # the types below the solvers
+    assert "dynnet.solve.direct" not in edges["dynnet.solve.scheduler"]
+    assert "dynnet.solve.scheduler" not in edges["dynnet.solve.direct"]
+    assert "dynnet.solve.scheduler" not in edges["dynnet.contact.transmitted"]
+    assert "dynnet.solve.scheduler" not in edges["dynnet.contact.force"]
+    for module in ("dynnet.solve.records", "dynnet.solve.measures"):  # the types below the solvers
         below = edges[module]
-        assert not {"dynnet.scheduler", "dynnet.direct", "dynnet.runner"} & set(below), module
+        assert not {"dynnet.solve.scheduler", "dynnet.solve.direct", "dynnet.solve.runner"} & set(
+            below
+        ), module
 
 
 def test_the_command_prints_the_graph_and_dot():
     out = subprocess.run([sys.executable, "-m", "dynnet.devtools.imports"], capture_output=True,
                          text=True, check=True).stdout  # fmt: skip
     assert out.splitlines()[0].startswith("import graph of dynnet")
-    assert "dynnet.runner -> " in out and "cycles without the documented upward imports: 0" in out
+    assert (
+        "dynnet.solve.runner -> " in out
+        and "cycles without the documented upward imports: 0" in out
+    )
     dot = subprocess.run([sys.executable, "-m", "dynnet.devtools.imports", "--dot"],
                          capture_output=True, text=True, check=True).stdout  # fmt: skip
-    assert dot.startswith("digraph") and '"dynnet.runner" -> "dynnet.scheduler"' in dot
+    assert dot.startswith("digraph") and '"dynnet.solve.runner" -> "dynnet.solve.scheduler"' in dot
     ast.parse("x = 1")  # ast is what reads the sources (nothing is imported to draw the graph)
     assert importlib.util.find_spec("dynnet.devtools.imports") is not None
 
@@ -112,12 +117,16 @@ def reachable(edges: dict[str, dict[str, bool]], start: str) -> set[str]:
 
 
 def test_the_engines_imported_by_name_do_not_reach_back_to_the_scheduler():
-    """The scheduler imports the round engines by name (``dynnet.engines.ROUND_ENGINES`` and
+    """The scheduler imports the round engines by name (``dynnet.solve.engines.ROUND_ENGINES`` and
     ``MULTILEVEL_ENGINE``, so the
     command's parser lists them without numpy), an import the ast graph cannot see: none of
     them may reach the scheduler, the runner or the direct solver, or that would be a cycle."""
-    from dynnet.engines import MULTILEVEL_ENGINE, ROUND_ENGINES
+    from dynnet.solve.engines import MULTILEVEL_ENGINE, ROUND_ENGINES
 
     edges = imports.graph()
     for module, _ in (*ROUND_ENGINES.values(), MULTILEVEL_ENGINE):
-        assert not {"dynnet.scheduler", "dynnet.runner", "dynnet.direct"} & reachable(edges, module)
+        assert not {
+            "dynnet.solve.scheduler",
+            "dynnet.solve.runner",
+            "dynnet.solve.direct",
+        } & reachable(edges, module)

@@ -16,7 +16,7 @@ import dynnet
 from dynnet.cli import main
 from dynnet.errors import InputError
 from dynnet.explain import explain, replay
-from dynnet.results import read_results
+from dynnet.files.results import read_results
 from dynnet.testing.scenes import penetrating_scenes, sphere_into_box
 
 

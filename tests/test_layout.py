@@ -76,7 +76,26 @@ GEOMETRY = {
 
 #: A module moved into a subpackage: old path -> new path, and one name it defines (filled in by
 #: the regrouping, which moves the files; empty while every module is where it was).
-MOVED: dict[str, tuple[str, str]] = {}
+MOVED: dict[str, tuple[str, str]] = {
+    "dynnet.runner": ("dynnet.solve.runner", "run"),
+    "dynnet.scheduler": ("dynnet.solve.scheduler", "StabilityWarning"),
+    "dynnet.engines": ("dynnet.solve.engines", "ROUND_ENGINES"),
+    "dynnet.records": ("dynnet.solve.records", "STATUSES"),
+    "dynnet.measures": ("dynnet.solve.measures", "penetrations"),
+    "dynnet.laplacian": ("dynnet.solve.laplacian", "weighted_laplacian"),
+    "dynnet.multilevel": ("dynnet.solve.multilevel", "COARSEST_NODES"),
+    "dynnet.modes": ("dynnet.solve.modes", "resolve"),
+    "dynnet.stability": ("dynnet.solve.stability", "Spectrum"),
+    "dynnet.direct": ("dynnet.solve.direct", "METHODS"),
+    "dynnet.diagnostics": ("dynnet.solve.diagnostics", "SetupWarning"),
+    "dynnet.results": ("dynnet.files.results", "FORMAT_NAME"),
+    "dynnet.checkpoint": ("dynnet.files.checkpoint", "CHECKPOINT"),
+    "dynnet.trace": ("dynnet.files.trace", "TRACE_FILE"),
+    "dynnet.summary": ("dynnet.files.summary", "TOP"),
+    "dynnet.export": ("dynnet.files.export", "GRAPH_FORMATS"),
+    "dynnet.vtk_export": ("dynnet.files.vtk_export", "POINT_FIELDS"),
+    "dynnet.atomic": ("dynnet.files.atomic", "write_atomically"),
+}  # fmt: skip
 
 
 @pytest.mark.parametrize("path", OLD_MODULES)

@@ -6,7 +6,7 @@ import pytest
 import dynnet
 from dynnet.errors import InputError
 from dynnet.meshes import paper_scene
-from dynnet.modes import MODES, OPTIONS, resolve
+from dynnet.solve.modes import MODES, OPTIONS, resolve
 from dynnet.testing import check_all, sphere_into_box, surface_crossings, two_boxes
 
 
@@ -47,7 +47,7 @@ def test_force_contact_refuses_vertex_correspondences():
 
 def test_constant_alpha_above_the_stability_limit_warns():
     net = dynnet.DynamicNetwork.from_meshes(two_boxes())
-    with pytest.warns(dynnet.scheduler.StabilityWarning, match="stability limit"):
+    with pytest.warns(dynnet.solve.scheduler.StabilityWarning, match="stability limit"):
         dynnet.Scheduler(net, alpha=10.0)
 
 
@@ -87,7 +87,7 @@ def test_paper_mode_reports_divergence_honestly_on_the_paper_scene():
     """alpha = 0.1 is past the stability limit of the paper's own scene (paper-findings 4):
     the run stops as 'diverged', never with NaN in the state."""
     net = dynnet.DynamicNetwork.from_meshes(paper_scene())
-    with pytest.warns(dynnet.scheduler.StabilityWarning):
+    with pytest.warns(dynnet.solve.scheduler.StabilityWarning):
         result = dynnet.run(
             net,
             mode="paper",

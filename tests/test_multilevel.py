@@ -1,15 +1,15 @@
 """The multilevel rounds (options levels > 1): the coarse networks, their correction as defined
-in dynnet/engines/multilevel.py, and that the rounds still converge to a certified state."""
+in dynnet/solve/engines/multilevel.py, and that the rounds still converge to a certified state."""
 
 import numpy as np
 import pytest
 import scipy.sparse as sp
 
 import dynnet
-from dynnet.engines.multilevel import MultilevelEngine
 from dynnet.errors import InputError
-from dynnet.multilevel import Hierarchy, aggregate, strong
 from dynnet.scenarios import load_scenario
+from dynnet.solve.engines.multilevel import MultilevelEngine
+from dynnet.solve.multilevel import Hierarchy, aggregate, strong
 from dynnet.testing import sphere_into_box
 
 
@@ -141,7 +141,7 @@ def test_a_multilevel_round_is_the_transition_plus_the_coarse_correction():
     net, scheduler, engine = _pressed_engine()
     force, _ = engine.forces()
     alpha = scheduler.step_rule(scheduler.rounds, scheduler.history)
-    plain = dynnet.engines.vectorized.VectorizedEngine.transition(engine, force, alpha, 0.7)
+    plain = dynnet.solve.engines.vectorized.VectorizedEngine.transition(engine, force, alpha, 0.7)
     staged = engine.transition(force, alpha, 0.7)
     first = engine._prolongations[0]
     expected = np.array(plain)
@@ -185,7 +185,7 @@ def test_levels_are_refused_on_the_object_engine_and_without_contact_forces():
 def test_auto_runs_the_multilevel_rounds_when_levels_are_asked_for():
     """``engine="auto"`` would pick the direct solver for the paper's scene; with ``levels`` it
     runs the rounds those levels belong to, and says why."""
-    from dynnet.direct import choose_engine
+    from dynnet.solve.direct import choose_engine
 
     net = load_scenario("paper").network()
     assert choose_engine(net).engine == "direct"

@@ -158,7 +158,7 @@ def test_a_graph_built_after_a_run_shows_what_one_built_before_it_does(settings)
     nodes were built before the run (written as it went) or only afterwards (written from the
     arrays the run left); the vectorised engine and the direct solver do not build them."""
     from dynnet import run
-    from dynnet.results import network_arrays
+    from dynnet.files.results import network_arrays
 
     eager, lazy = _scene(), _scene()
     eager.graph  # noqa: B018 - built before the run

@@ -21,9 +21,9 @@ import numpy as np
 import pytest
 
 import dynnet
+from dynnet.files.results import read_results
+from dynnet.files.trace import Trace
 from dynnet.notebook import NotebookProgress, show
-from dynnet.results import read_results
-from dynnet.trace import Trace
 from dynnet.viewer import viewer_html
 
 ROOT = Path(__file__).resolve().parents[1]

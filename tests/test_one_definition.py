@@ -1,8 +1,9 @@
 """One definition per rule, and the numbers unchanged by it.
 
 The contact force distribution (:func:`dynnet.contact.force.distribute`), the weighted Laplacian
-(:func:`dynnet.laplacian.weighted_laplacian`), the internal force on every node
-(:class:`dynnet.laplacian.InternalForces`) and ``K`` / ``K_inv`` (:class:`dynnet.Material`, from
+(:func:`dynnet.solve.laplacian.weighted_laplacian`), the internal force on every node
+(:class:`dynnet.solve.laplacian.InternalForces`) and ``K`` / ``K_inv`` (:class:`dynnet.Material`,
+from
 :mod:`dynnet.formulas`) are each written once; both round engines and the direct solver call them.
 
 Byte-identical: the paper's scene is run for 6 rounds on both round engines in both modes, and
@@ -11,7 +12,7 @@ bytes: :func:`state_digest`) is compared with a pinned digest. The round engines
 computed from main's code at commit cf736d4, before the rules were merged into one place (numpy
 2.4.6, scipy 1.17.1): they are unchanged. The direct solver's state is unchanged too but for
 ``history_max_force``: its force measure now comes from the rounds' internal force
-(:class:`~dynnet.laplacian.InternalForces`) instead of its own ``-K (L d)``, which differs by
+(:class:`~dynnet.solve.laplacian.InternalForces`) instead of its own ``-K (L d)``, which differs by
 1.3e-15 relative (7e-15 absolute) in the last bits; positions, contact forces and every other
 array are byte-identical to main's (main's digest: 84ceb055...). The converging mode's digests
 were pinned again when the crease rows (:mod:`dynnet.contact.creases`) changed its rounds; the
@@ -32,12 +33,12 @@ import scipy
 
 from dynnet import Correspondences, DynamicNetwork, Material
 from dynnet.contact.force import contact_nodes, distribute, forces_on_nodes
-from dynnet.direct import _Model
-from dynnet.laplacian import InternalForces, weighted_laplacian
-from dynnet.measures import internal_weights
-from dynnet.results import state_arrays
+from dynnet.files.results import state_arrays
 from dynnet.scenarios import load_scenario
-from dynnet.stability import mobile_laplacian
+from dynnet.solve.direct import _Model
+from dynnet.solve.laplacian import InternalForces, weighted_laplacian
+from dynnet.solve.measures import internal_weights
+from dynnet.solve.stability import mobile_laplacian
 
 #: the numpy and scipy versions the digests were computed with
 PINNED_WITH = ("2.4.6", "1.17.1")

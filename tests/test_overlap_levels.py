@@ -374,7 +374,7 @@ def test_a_run_of_a_level_of_a_builtin_with_a_mesh_file_is_replayed(tmp_path, mo
     """report.json records the effective text and the built-in's file: a replay (dynnet inspect
     --round, explain) rebuilds the same deeper scene, its mesh found beside the built-in."""
     from dynnet.explain import replay
-    from dynnet.results import read_results
+    from dynnet.files.results import read_results
 
     out = tmp_path / "out"
     argv = ["run", "mesh-into-block@2x", "--out", str(out), "--no-figures", "--quiet",

@@ -8,7 +8,7 @@ import signal
 import pytest
 
 from dynnet.drawing import FIGURE_FILES, parallel, write_figures
-from dynnet.results import read_results, write_results
+from dynnet.files.results import read_results, write_results
 
 pytest.importorskip("matplotlib")
 pytestmark = pytest.mark.skipif(not parallel.available(), reason="needs fork and 2 cores")
@@ -80,7 +80,7 @@ def test_a_failing_figure_process_fails_the_write_and_leaves_nothing(
             super().start(report, {}, directory)
 
     from dynnet.scenarios import load_scenario
-    from dynnet.scheduler import run
+    from dynnet.solve.scheduler import run
 
     scenario = load_scenario(small_scenario)
     result = run(scenario.network(), max_rounds=2)

@@ -19,14 +19,14 @@ import pytest
 import dynnet
 from dynnet.cli import main
 from dynnet.errors import InputError
-from dynnet.trace import Trace
+from dynnet.files.trace import Trace
 
 matplotlib = pytest.importorskip("matplotlib")
 
 import dynnet.drawing.scene  # noqa: E402, F401 - drawing.scene
 from dynnet import drawing  # noqa: E402
 from dynnet.drawing import DPI, FIGURE_FILES, FIGURE_SIZE  # noqa: E402
-from dynnet.results import read_results  # noqa: E402
+from dynnet.files.results import read_results  # noqa: E402
 from dynnet.viewer import viewer_data, viewer_html, write_viewer  # noqa: E402
 from dynnet.vocabulary import legend as vocabulary_legend  # noqa: E402
 
@@ -211,7 +211,7 @@ def test_convergence_curves_hold_the_history_with_log_zeros_marked(results):
 
 def test_convergence_log_panels_mark_zeros_along_the_bottom():
     """A history like the paper run's: depth 15.3, then 0 for two rounds, then small."""
-    from dynnet.results import Results
+    from dynnet.files.results import Results
 
     depth = np.array([15.3, 0.0, 0.0, 0.9, 0.05, 0.01])
     history = {"history_round": np.arange(6), "history_max_penetration": depth,
@@ -237,7 +237,7 @@ def test_convergence_notes_explain_alpha_the_quiet_rounds_and_the_fixed_reaction
     2 (1 + mu) / lambda_max), the rounds after round 0 with nothing in contact (also shaded),
     and what the all-nodes force holds; a converged run says what converged means."""
     from dynnet.drawing.convergence import notes, quiet_rounds
-    from dynnet.results import Results
+    from dynnet.files.results import Results
 
     contacts = np.array([40, 0, 0, 0, 5, 9, 9])
     history = {"history_round": np.arange(7), "history_contacts": contacts,

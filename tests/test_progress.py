@@ -14,8 +14,8 @@ from pathlib import Path
 import pytest
 
 from dynnet.cli import main
+from dynnet.files.trace import Trace
 from dynnet.progress import TerminalProgress, in_ci, wanted
-from dynnet.trace import Trace
 
 ROOT = Path(__file__).resolve().parents[1]
 

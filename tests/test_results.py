@@ -10,7 +10,7 @@ import pytest
 
 import dynnet
 from dynnet.errors import InputError
-from dynnet.results import read_results, results_from_run, state_arrays, write_results
+from dynnet.files.results import read_results, results_from_run, state_arrays, write_results
 from dynnet.scenarios import parse_scenario
 
 SCENARIO = """

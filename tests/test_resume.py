@@ -18,13 +18,14 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from dynnet import DynamicNetwork, checkpoint
+from dynnet import DynamicNetwork
 from dynnet.cli import EXIT_INPUT, EXIT_NOT_CONVERGED, main
 from dynnet.collision.surface import SurfacePointDetector
 from dynnet.errors import InputError
-from dynnet.results import read_results, state_arrays, write_results
+from dynnet.files import checkpoint
+from dynnet.files.results import read_results, state_arrays, write_results
 from dynnet.scenarios import parse_scenario
-from dynnet.scheduler import Scheduler, StabilityWarning
+from dynnet.solve.scheduler import Scheduler, StabilityWarning
 from dynnet.testing import scenes
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -193,7 +193,7 @@ def test_solver_keys_follow_runs_signature(monkeypatch):
         if p.kind is p.KEYWORD_ONLY and name not in ("callback", "trace")
     }
     assert set(solver_keys()) == expected and "trace" not in expected
-    monkeypatch.setattr("dynnet.runner.run", run)
+    monkeypatch.setattr("dynnet.solve.runner.run", run)
     assert set(solver_keys()) == {"alpha", "mode", "options"}
     scenario = parse_scenario(SMALL.replace("max_rounds = 3", 'mode = "paper"\n'
                                             "options = { band = 0.3 }"))  # fmt: skip

@@ -71,7 +71,7 @@ def test_submodules_are_attributes_and_unknown_names_are_not():
     assert dynnet.meshes is importlib.import_module("dynnet.meshes")
     from dynnet import run as imported
 
-    assert imported is dynnet.scheduler.run
+    assert imported is dynnet.solve.scheduler.run
     with pytest.raises(AttributeError, match="no attribute 'no_such_name'"):
         dynnet.no_such_name  # noqa: B018
     with pytest.raises(AttributeError):

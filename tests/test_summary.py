@@ -1,5 +1,5 @@
-"""``dynnet inspect DIR`` without ``--node``: the run at a glance (dynnet.summary), and node ids
-that are not in the run refused with the valid ranges."""
+"""``dynnet inspect DIR`` without ``--node``: the run at a glance (dynnet.files.summary), and node
+ids that are not in the run refused with the valid ranges."""
 
 from __future__ import annotations
 
@@ -10,8 +10,8 @@ import pytest
 
 from dynnet.cli import main
 from dynnet.errors import InputError
-from dynnet.results import read_results
-from dynnet.summary import TOP, check_node, node_ranges, summarize
+from dynnet.files.results import read_results
+from dynnet.files.summary import TOP, check_node, node_ranges, summarize
 
 SCENARIO = """
 name = "ball-on-box"

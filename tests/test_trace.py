@@ -1,4 +1,5 @@
-"""The trace (dynnet.trace, docs/inspection.md): what it records is what the engine computed."""
+"""The trace (dynnet.files.trace, docs/inspection.md): what it records is what the engine
+computed."""
 
 from __future__ import annotations
 
@@ -11,8 +12,8 @@ import pytest
 import dynnet
 from dynnet.cli import main
 from dynnet.errors import InputError
+from dynnet.files.trace import ARRAYS, CSV_COLUMNS, Trace, default_every
 from dynnet.testing.scenes import sphere_into_box, two_boxes
-from dynnet.trace import ARRAYS, CSV_COLUMNS, Trace, default_every
 
 
 def run_traced(engine="vectorized", mode="converging", max_rounds=6, **trace_args):

@@ -8,7 +8,8 @@ from pathlib import Path
 
 import pytest
 
-from dynnet import scheduler, vocabulary
+from dynnet import vocabulary
+from dynnet.solve import scheduler
 
 PAGE = Path(__file__).resolve().parent.parent / "docs" / "vocabulary.md"
 

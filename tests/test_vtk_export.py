@@ -1,4 +1,4 @@
-"""ParaView / pyvista output (dynnet.vtk_export): every field read back with meshio equals the
+"""ParaView / pyvista output (dynnet.files.vtk_export): every field read back with meshio equals the
 saved state or the trace, the forces equal the engines' own, and the graph's signals sum to them."""
 
 from __future__ import annotations
@@ -14,12 +14,13 @@ import numpy as np
 import pytest
 
 import dynnet
-from dynnet import formulas, vtk_export
+from dynnet import formulas
 from dynnet.cli import main
-from dynnet.results import read_results, write_results
+from dynnet.files import vtk_export
+from dynnet.files.results import read_results, write_results
+from dynnet.files.trace import Trace
 from dynnet.testing import checks
 from dynnet.testing.scenes import two_boxes
-from dynnet.trace import Trace
 
 
 def call(*argv):
@@ -45,7 +46,7 @@ def test_every_object_file_reads_back_with_every_field_of_the_final_state(saved_
     code, stdout, err = call("export", str(saved_run), "--format", "vtu", "--out", str(out))
     assert code == 0, err
     res = read_results(saved_run)
-    state = dynnet.export.node_state(res.arrays)
+    state = dynnet.files.export.node_state(res.arrays)
     for name in res.names:
         mesh = meshio.read(out / f"{name}.vtu")
         assert set(mesh.point_data) == set(vtk_export.POINT_FIELDS)

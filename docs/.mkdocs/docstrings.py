@@ -8,7 +8,7 @@ so each one is rewritten into an *optional* autorefs reference: a link where the
 an object documented on the site, plain code otherwise (never a broken link, so strict builds do
 not depend on which names are documented). Names resolve like Python's: from the object outwards
 to its module, then as an absolute path; aliases (``dynnet.run``) resolve to where the object is
-defined (``dynnet.runner.run``), the identifier mkdocstrings gives its heading.
+defined (``dynnet.solve.runner.run``), the identifier mkdocstrings gives its heading.
 
 Prose after a Parameters section's entries (a paragraph at the entries' indentation, after a
 blank line, that is no ``name : type`` entry) starts a Notes section: the numpy parser would read

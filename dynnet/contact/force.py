@@ -224,7 +224,7 @@ class ForceContact:
 
     def crease_arrays(self, correspondences: Correspondences) -> dict[str, np.ndarray]:
         """The crease rows and forces that go with ``correspondences``, as ``crease_*`` arrays
-        (a checkpoint, :meth:`dynnet.scheduler.Scheduler.state`)."""
+        (a checkpoint, :meth:`dynnet.solve.scheduler.Scheduler.state`)."""
         rows, forces = self.crease_state(correspondences)
         out = {f"crease_{name}": np.array(getattr(rows, name)) for name in self.CREASE_ARRAYS}
         out["crease_forces"] = np.array(forces, dtype=float)

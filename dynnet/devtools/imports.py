@@ -8,8 +8,8 @@ functions the rule below does not allow; ``--dot`` prints the graph for Graphviz
 (``python -m dynnet.devtools.imports --dot | dot -Tsvg > imports.svg``).
 
 Imports by name (``importlib.import_module``) are not seen: the scheduler's of the round engines
-(``dynnet.engines.ROUND_ENGINES``; the test checks that none of them reaches back to it) and the
-package's own lazy public names (``dynnet.__getattr__``). Imports under ``if TYPE_CHECKING:``
+(``dynnet.solve.engines.ROUND_ENGINES``; the test checks that none of them reaches back to it) and
+the package's own lazy public names (``dynnet.__getattr__``). Imports under ``if TYPE_CHECKING:``
 never run and are left out. Importing ``dynnet.a.b`` runs
 ``dynnet/a/__init__.py`` first, so it counts as importing ``dynnet.a`` too (except from inside
 ``dynnet.a``, whose package is already being imported).
@@ -60,18 +60,20 @@ LAZY_IMPORTS = {
 #: modules loaded by ``import dynnet`` or the command's start without numpy (tests/test_startup.py):
 #: they import the dynnet modules a command or a public name needs when it is used
 STARTUP_MODULES = (
-    "dynnet", "dynnet.cli", "dynnet.checkpoint", "dynnet.export", "dynnet.scenarios.loader",
+    "dynnet", "dynnet.cli", "dynnet.files.checkpoint", "dynnet.files.export",
+    "dynnet.scenarios.loader",
     "dynnet.notebook", "dynnet.study", "dynnet.study.command", "dynnet.study.plot",
     "dynnet.study.runner", "dynnet.study.spec",
 )  # fmt: skip
 
 #: function-level imports that point up the layers, left out of the cycle test, each with why
 UPWARD_IMPORTS = {
-    ("dynnet.scheduler", "dynnet.runner"): (
-        "alias: dynnet.scheduler.run, the old path of dynnet.run (moved to dynnet.runner so that "
+    ("dynnet.solve.scheduler", "dynnet.solve.runner"): (
+        "alias: dynnet.solve.scheduler.run, the old path of dynnet.run (moved to "
+        "dynnet.solve.runner so that "
         "it can pick the rounds or the direct solver), in the module's __getattr__"
     ),
-    ("dynnet.results", "dynnet.notebook"): (
+    ("dynnet.files.results", "dynnet.notebook"): (
         "Results.view() shows the run inline in a notebook (dynnet.notebook.show), which reads "
         "results; the same split as write_results' figures"
     ),
@@ -79,11 +81,12 @@ UPWARD_IMPORTS = {
         "a study runs each case as the command does (dynnet.cli.main, in the case's process), "
         "while the command's 'dynnet study' runs the study"
     ),
-    ("dynnet.export", "dynnet.vtk_export"): (
-        "export() hands the VTU formats to dynnet.vtk_export, which uses export's per-node state "
+    ("dynnet.files.export", "dynnet.files.vtk_export"): (
+        "export() hands the VTU formats to dynnet.files.vtk_export, which uses export's per-node "
+        "state "
         "(node_state): a helper to move below both with the layout"
     ),
-    ("dynnet.results", "dynnet.drawing"): (
+    ("dynnet.files.results", "dynnet.drawing"): (
         "write_results draws the figures (figures=True) while drawing reads results: breaking it "
         "needs results.py split into the format (below drawing) and the directory writer (above "
         "it), a move left to the layout of issue 12 point 4"

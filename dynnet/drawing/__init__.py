@@ -5,8 +5,9 @@ an animation of the rounds from a saved trace.
 matplotlib is imported lazily, inside the functions (``import dynnet.drawing`` does not import
 it), and only through its object API on the Agg canvas (no pyplot, no global backend change,
 nothing shown). Every ``draw_*`` function takes an optional ``ax`` (a new figure is made without
-one) and returns what it drew. The data argument ``data`` is a :class:`dynnet.results.Results`
-(from :func:`dynnet.results.read_results`), a :class:`dynnet.RunResult` or a results directory.
+one) and returns what it drew. The data argument ``data`` is a :class:`dynnet.files.results.Results`
+(from :func:`dynnet.files.results.read_results`), a :class:`dynnet.RunResult` or a results
+directory.
 
 Modules: :mod:`~dynnet.drawing.meshes` (scene, section, displacement),
 :mod:`~dynnet.drawing.convergence`, :mod:`~dynnet.drawing.network` (graph),

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from dynnet.results import Results, read_results, results_from_run
+from dynnet.files.results import Results, read_results, results_from_run
 
 #: every figure of :func:`dynnet.drawing.write_figures` is FIGURE_SIZE inches at DPI dots per
 #: inch: 1000 x 750 pixels
@@ -24,8 +24,8 @@ def object_colour(b: int) -> str:
 
 
 def as_results(data):
-    """``data`` as a :class:`dynnet.results.Results`: a Results, a :class:`dynnet.RunResult`, or
-    a results directory (path)."""
+    """``data`` as a :class:`dynnet.files.results.Results`: a Results, a :class:`dynnet.RunResult`,
+    or a results directory (path)."""
     import os
 
     if isinstance(data, Results):

@@ -10,11 +10,11 @@ from pathlib import Path
 
 import numpy as np
 
-from dynnet.atomic import write_atomically
 from dynnet.drawing._canvas import DPI, as_results, new_figure
 from dynnet.drawing.convergence import _plain
 from dynnet.drawing.figures import PNG_COMPRESSION
 from dynnet.drawing.meshes import contact_window, draw_section
+from dynnet.files.atomic import write_atomically
 
 __all__ = ["COMPARE_FILE", "COMPARED_MODES", "draw_comparison", "write_comparison"]
 

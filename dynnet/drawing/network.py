@@ -12,7 +12,7 @@ import numpy as np
 
 from dynnet.drawing._canvas import VIEW, as_results, new_axes, object_colour
 from dynnet.errors import InputError
-from dynnet.export import node_state
+from dynnet.files.export import node_state
 from dynnet.network import DynamicNetwork
 from dynnet.vocabulary import legend as _legend
 
@@ -73,7 +73,7 @@ def network_graph(data, which: str = "after"):
     ``"internal"`` or ``"external"`` (an external one with ``directed``, 1 or 2: how many of the
     directed edges ``w -> v``, ``v -> w`` it stands for). Node attributes: ``object``,
     ``status`` (1 mobile, 0 fixed), ``in_contact`` (``chi2`` non-empty), ``depth`` (the depth
-    every output shows, :func:`dynnet.export.node_state`; NaN for a network not run),
+    every output shows, :func:`dynnet.files.export.node_state`; NaN for a network not run),
     ``penetrating`` (depth above the run's eps1), ``position`` (``P`` for ``which="before"``,
     ``chi1`` for ``"after"``), ``chi1``, ``chi2`` (sorted tuple) and ``chi3``.
 

@@ -33,7 +33,7 @@ from dynnet.drawing import figures
 from dynnet.drawing._canvas import new_figure
 from dynnet.drawing.render import Camera, render
 from dynnet.errors import DynnetError
-from dynnet.results import Results
+from dynnet.files.results import Results
 
 __all__ = ["SHARES", "FigureProcessError", "ParallelFigures", "available"]
 

@@ -1,4 +1,4 @@
-"""The rounds of a run from its trace (:class:`dynnet.trace.Trace`, ``trace.npz``): the
+"""The rounds of a run from its trace (:class:`dynnet.files.trace.Trace`, ``trace.npz``): the
 section through the contact animated round by round (GIF, or MP4 with ffmpeg)."""
 
 from __future__ import annotations
@@ -9,18 +9,18 @@ from pathlib import Path
 
 import numpy as np
 
-from dynnet.atomic import write_atomically
 from dynnet.drawing._canvas import as_results, new_figure
 from dynnet.drawing.meshes import contact_y, draw_section, section_segments
 from dynnet.errors import InputError
-from dynnet.trace import TRACE_FILE, Trace
+from dynnet.files.atomic import write_atomically
+from dynnet.files.trace import TRACE_FILE, Trace
 
 __all__ = ["Animation", "animate_rounds", "full_positions", "load_trace"]
 
 
 def load_trace(source):
-    """A :class:`dynnet.trace.Trace`: ``source`` itself, or read from a ``trace.npz`` file or a
-    results directory holding one (InputError when there is none)."""
+    """A :class:`dynnet.files.trace.Trace`: ``source`` itself, or read from a ``trace.npz`` file or
+    a results directory holding one (InputError when there is none)."""
     if isinstance(source, Trace):
         return source
     if isinstance(source, (str, os.PathLike)):
@@ -111,7 +111,7 @@ def animate_rounds(data, trace, path, *, fps: float = 8.0, size=(9.0, 4.2), dpi:
     data : Results, RunResult or results directory
         The run (for its faces and rest positions).
     trace : Trace or path
-        A :class:`dynnet.trace.Trace`, a ``trace.npz`` or a results directory holding one; it
+        A :class:`dynnet.files.trace.Trace`, a ``trace.npz`` or a results directory holding one; it
         must hold all nodes.
     path : path
         ``.gif`` (Pillow) or ``.mp4`` (needs ffmpeg; a clear error otherwise). Written

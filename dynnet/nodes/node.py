@@ -8,8 +8,8 @@ A :class:`Node` stands for one vertex ``a_i`` of an object. It keeps the constan
 * ``chi3``: how many times the state has been updated;
 * ``chi4``: the neighbours' ``(chi1, chi2)`` as of the start of the round.
 
-The state is read-only from outside; only the scheduler (:mod:`dynnet.scheduler`) writes it, once
-per round, for all nodes together (synchronous rounds).
+The state is read-only from outside; only the scheduler (:mod:`dynnet.solve.scheduler`) writes it,
+once per round, for all nodes together (synchronous rounds).
 """
 
 from __future__ import annotations

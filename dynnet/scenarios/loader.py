@@ -161,7 +161,7 @@ def solver_keys() -> dict[str, inspect.Parameter]:
     """The valid ``[solver]`` keys: every keyword-only parameter of :func:`dynnet.run` except
     ``callback``, read from its signature (so new options are accepted as soon as run() has
     them)."""
-    from dynnet.runner import run
+    from dynnet.solve.runner import run
 
     return {
         name: p
@@ -173,19 +173,20 @@ def solver_keys() -> dict[str, inspect.Parameter]:
 def _run_default(name: str) -> Any:
     """The default of :func:`dynnet.run`'s parameter ``name`` (``inspect.Parameter.empty`` when
     it has none or no such parameter)."""
-    from dynnet.runner import run
+    from dynnet.solve.runner import run
 
     parameter = inspect.signature(run).parameters.get(name)
     return inspect.Parameter.empty if parameter is None else parameter.default
 
 
 def _check_mode(table: dict, path: str) -> None:
-    """Validate ``mode`` and ``options`` with :func:`dynnet.modes.resolve`, when both exist."""
+    """Validate ``mode`` and ``options`` with :func:`dynnet.solve.modes.resolve`, when both
+    exist."""
     keys = solver_keys()
     if "mode" not in keys:
         return
     try:
-        from dynnet.modes import resolve
+        from dynnet.solve.modes import resolve
     except ImportError:
         return
     mode = table.get("mode", keys["mode"].default)
@@ -198,7 +199,7 @@ def _check_mode(table: dict, path: str) -> None:
 
 def default_engine() -> str:
     """``"auto"``: :func:`dynnet.run` picks the direct solver or the vectorised rounds
-    (:func:`dynnet.direct.choose_engine`)."""
+    (:func:`dynnet.solve.direct.choose_engine`)."""
     return "auto"
 
 
@@ -248,7 +249,7 @@ def _known_modes() -> tuple[str, ...] | None:
     if "mode" not in solver_keys():
         return ("paper",)
     try:
-        from dynnet.modes import MODES
+        from dynnet.solve.modes import MODES
     except ImportError:
         return None
     return tuple(MODES)
@@ -339,7 +340,7 @@ def _check_solver(table: object, path: str = "solver") -> dict:
     for key, value in table.items():
         _check_solver_value(value, keys[key], f"{path}.{key}")
     if "engine" in table:
-        from dynnet.scheduler import engine_names
+        from dynnet.solve.scheduler import engine_names
 
         engines = engine_names()
         engine = table["engine"]
@@ -943,8 +944,8 @@ class Scenario:
 
     def run(self, callback: Callable | None = None, network=None, trace=None, **overrides):
         """Build the network and the detector and :func:`dynnet.run` them (with ``trace``, a
-        :class:`dynnet.trace.Trace`, if given)."""
-        from dynnet.runner import run
+        :class:`dynnet.files.trace.Trace`, if given)."""
+        from dynnet.solve.runner import run
 
         network = self.network() if network is None else network
         settings = self.run_settings(**overrides)
@@ -955,11 +956,11 @@ class Scenario:
 
 
 def _empty_fixed_regions(specs, bodies) -> list[str]:
-    """A warning (:mod:`dynnet.diagnostics`) for every fixed region that matches no node."""
+    """A warning (:mod:`dynnet.solve.diagnostics`) for every fixed region that matches no node."""
     import numpy as np
 
-    from dynnet import diagnostics
     from dynnet.meshes import fixed_mask
+    from dynnet.solve import diagnostics
 
     found: list[str] = []
     for i, (spec, body) in enumerate(zip(specs, bodies, strict=True)):

@@ -14,8 +14,8 @@ import json
 import os
 from pathlib import Path
 
-from dynnet.atomic import write_atomically
 from dynnet.errors import InputError
+from dynnet.files.atomic import write_atomically
 
 __all__ = ["STUDY_FIGURE", "plot_study"]
 

@@ -5,10 +5,10 @@ and for each case ``cases/<case>.toml`` (its scenario), ``cases/<case>/`` (its r
 what ``dynnet run cases/<case>.toml --out cases/<case>`` writes, atomically, since that is what
 runs) and ``cases/<case>.json`` (its record: identity, state, error, outcome), and the table of
 every case, ``table.csv`` and ``table.parquet``. Every file is written atomically
-(:mod:`dynnet.atomic`).
+(:mod:`dynnet.files.atomic`).
 
 A case's *identity* is what its results depend on, as a checkpoint's is
-(:func:`dynnet.checkpoint.identity`): its scenario text, the figures setting, the bytes of its
+(:func:`dynnet.files.checkpoint.identity`): its scenario text, the figures setting, the bytes of its
 mesh files and the dynnet version. Run again into the same directory, a study skips every case
 whose record says ``done`` with the same identity, continues a case interrupted during its rounds
 from its checkpoint (``dynnet run --resume``) and runs the others (failed ones again).
@@ -27,8 +27,8 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-from dynnet.atomic import write_atomically
 from dynnet.errors import InputError
+from dynnet.files.atomic import write_atomically
 
 __all__ = [
     "CASES",
@@ -106,7 +106,7 @@ def case_outcome(directory: str | os.PathLike) -> dict:
     ``|chi1 - P|``."""
     import numpy as np
 
-    from dynnet.results import read_results
+    from dynnet.files.results import read_results
 
     results = read_results(directory)
     report = results.report
@@ -166,8 +166,9 @@ def run_case(job: dict) -> dict:
 
 #: What a case imports (about 3 s on the machine of benchmarks/README.md), imported once by
 #: the local workers' fork server rather than by each worker.
-_PRELOAD = ("dynnet.cli", "dynnet.meshes", "dynnet.scheduler", "dynnet.direct",
-            "dynnet.certificate", "dynnet.results", "dynnet.drawing.figures", "matplotlib.figure",
+_PRELOAD = ("dynnet.cli", "dynnet.meshes", "dynnet.solve.scheduler", "dynnet.solve.direct",
+            "dynnet.certificate", "dynnet.files.results", "dynnet.drawing.figures",
+            "matplotlib.figure",
             "matplotlib.backends.backend_agg", "mpl_toolkits.mplot3d")  # fmt: skip
 
 
@@ -360,12 +361,12 @@ def run_study(
 def _resumable(results: Path, source: str) -> bool:
     """Whether the case's results directory holds a checkpoint of this very scenario (a case
     interrupted during its rounds): ``dynnet run --resume`` continues it."""
-    from dynnet.checkpoint import CHECKPOINT
+    from dynnet.files.checkpoint import CHECKPOINT
 
     file = results / CHECKPOINT
     if not file.is_file():
         return False
-    from dynnet import checkpoint
+    from dynnet.files import checkpoint
 
     try:
         saved = checkpoint.load(file)

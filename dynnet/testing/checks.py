@@ -2,8 +2,8 @@
 
 Everything here is derived again from the arrays of ``state.npz`` (docs/results-format.md) and
 the paper's text (section 2.11 for the forces): this module does not import
-``dynnet.formulas``, ``dynnet.engines``, ``dynnet.contact`` or ``dynnet.scheduler``, so a bug
-there cannot hide itself. The geometry (winding numbers, point-triangle distances,
+``dynnet.formulas``, ``dynnet.solve.engines``, ``dynnet.contact`` or ``dynnet.solve.scheduler``, so
+a bug there cannot hide itself. The geometry (winding numbers, point-triangle distances,
 segment-triangle crossings) is plain numpy written for this module.
 
 The checks (each returns a :class:`CheckResult`; each ``assert_*`` variant raises
@@ -39,7 +39,7 @@ from typing import Any
 
 import numpy as np
 
-from dynnet.results import state_arrays
+from dynnet.files.results import state_arrays
 
 __all__ = [
     "CheckResult",
@@ -229,9 +229,10 @@ def load_state(path_or_dir: str | os.PathLike) -> dict[str, np.ndarray]:
 def state_from_run(result) -> dict[str, np.ndarray]:
     """The state arrays of a :class:`dynnet.RunResult` in memory, with the contact forces.
 
-    Uses :func:`dynnet.results.state_arrays` and adds ``contact_vertices``, ``contact_forces``,
-    ``contact_normals`` (from the nodes' ``contact``, the converging mode) and ``contact_margin``
-    (the run's option ``margin`` times the mean edge length) when they are not already there.
+    Uses :func:`dynnet.files.results.state_arrays` and adds ``contact_vertices``,
+    ``contact_forces``, ``contact_normals`` (from the nodes' ``contact``, the converging mode) and
+    ``contact_margin`` (the run's option ``margin`` times the mean edge length) when they are not
+    already there.
     """
     arrays = dict(state_arrays(result))
     if "contact_vertices" not in arrays:
@@ -254,7 +255,9 @@ def _state(state: Any) -> Mapping[str, np.ndarray]:
         return load_state(state)
     if hasattr(state, "network") and hasattr(state, "history"):  # a RunResult
         return state_from_run(state)
-    if hasattr(state, "arrays") and isinstance(state.arrays, Mapping):  # dynnet.results.Results
+    if hasattr(state, "arrays") and isinstance(
+        state.arrays, Mapping
+    ):  # dynnet.files.results.Results
         return state.arrays
     if isinstance(state, Mapping):
         return state

@@ -30,12 +30,12 @@ from pathlib import Path
 
 import numpy as np
 
-from dynnet.atomic import write_atomically
 from dynnet.drawing._canvas import as_results
 from dynnet.drawing.rounds import full_positions, load_trace
 from dynnet.errors import InputError
-from dynnet.export import node_state
-from dynnet.trace import TRACE_FILE
+from dynnet.files.atomic import write_atomically
+from dynnet.files.export import node_state
+from dynnet.files.trace import TRACE_FILE
 
 __all__ = [
     "COLOURINGS", "VALUE_BUDGET", "VIEWER_FILE", "VIEW_KEYS", "check_view", "viewer_data",

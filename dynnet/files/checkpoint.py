@@ -3,10 +3,10 @@
 A checkpoint is one file, ``checkpoint.npz`` in the results directory, written atomically (a
 temporary file, flushed to disk, then renamed over the old one): it is always a complete round.
 It holds, as plain arrays (``np.load(..., allow_pickle=False)``), everything the next rounds
-depend on (:meth:`dynnet.scheduler.Scheduler.state`): ``chi1`` and last round's ``chi1``
+depend on (:meth:`dynnet.solve.scheduler.Scheduler.state`): ``chi1`` and last round's ``chi1``
 (momentum), ``chi2`` with its triangles, normals and gaps, the contact forces, the depths
 detected, the history; and, as JSON in its ``meta`` entry, the round counter, the status, the
-step rule's values (:class:`~dynnet.scheduler.AdaptiveStep` changes ``alpha`` as it goes), the
+step rule's values (:class:`~dynnet.solve.scheduler.AdaptiveStep` changes ``alpha`` as it goes), the
 momentum and the spectrum, and the *identity* of the run: the scenario's text, the settings of
 :func:`dynnet.run`, a fingerprint of the network built from them and the dynnet version.
 Resuming with anything else is refused.
@@ -163,10 +163,10 @@ def identity(scenario, settings: dict, network) -> dict:
 
 
 def scheduler_for(scenario, network, settings: dict, trace=None):
-    """The :class:`~dynnet.scheduler.Scheduler` :meth:`Scenario.run` would run (its detector,
+    """The :class:`~dynnet.solve.scheduler.Scheduler` :meth:`Scenario.run` would run (its detector,
     ``settings`` as from :meth:`Scenario.run_settings`), recording ``trace`` if given (a resumed
     run's trace starts at the round it resumes from)."""
-    from dynnet.scheduler import Scheduler
+    from dynnet.solve.scheduler import Scheduler
 
     detector = scenario.detector(scenario.mode(settings))
     return Scheduler(network, detector, trace=trace, **settings)
@@ -318,7 +318,7 @@ def run_rounds(
     callback: Callable | None = None,
     guard: SignalGuard | None = None,
 ):
-    """Run ``scheduler`` to termination as :meth:`~dynnet.scheduler.Scheduler.run` does, with
+    """Run ``scheduler`` to termination as :meth:`~dynnet.solve.scheduler.Scheduler.run` does, with
     checkpoints.
 
     A checkpoint is written to ``path`` every ``every`` rounds (0: never; None: whenever

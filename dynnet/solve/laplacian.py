@@ -2,8 +2,9 @@
 force on every node, each built here once.
 
 * :func:`weighted_laplacian`: ``L = D - W`` with ``W`` the internal edges weighted by their factors
-  (``(1/2)^(Status Status)`` or a mode's); the stability analysis (:mod:`dynnet.stability`) takes
-  its mobile block, the direct solver (:mod:`dynnet.direct`) factors it object by object.
+  (``(1/2)^(Status Status)`` or a mode's); the stability analysis (:mod:`dynnet.solve.stability`)
+  takes its mobile block, the direct solver (:mod:`dynnet.solve.direct`) factors it object by
+  object.
 * :class:`InternalForces`: the sum of the internal signals ``c K (d_source - d_target)``
   (:func:`dynnet.formulas.internal_signal`) on the edges directed toward every node, on whole
   arrays; the vectorised engine's rounds and the direct solver's force measure call it. The object

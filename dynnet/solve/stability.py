@@ -16,8 +16,8 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.linalg import ArpackError, ArpackNoConvergence, eigsh
 
-from dynnet.laplacian import weighted_laplacian
 from dynnet.network import DynamicNetwork
+from dynnet.solve.laplacian import weighted_laplacian
 
 
 @dataclass(frozen=True)
@@ -53,7 +53,7 @@ class Spectrum:
 
 def mobile_laplacian(network: DynamicNetwork, weights: np.ndarray | None = None) -> sp.csr_matrix:
     """The weighted graph Laplacian of the internal edges
-    (:func:`dynnet.laplacian.weighted_laplacian`), mobile rows and columns only.
+    (:func:`dynnet.solve.laplacian.weighted_laplacian`), mobile rows and columns only.
 
     ``weights`` are the edge factors (default: the network's ``(1/2)^(Status Status)``).
     """

@@ -8,7 +8,7 @@ The model, with ``d = x - P`` (fixed nodes have ``d = 0``):
 
 * internal forces ``-A d``, ``A = sum over objects of (L_w restricted to the object) kron K_obj``
   with ``L_w`` the Laplacian of the internal edges weighted by
-  :func:`dynnet.measures.internal_weights` (the same factors as the rounds), mobile rows and
+  :func:`dynnet.solve.measures.internal_weights` (the same factors as the rounds), mobile rows and
   columns only;
 * external input ``s_in``;
 * contact ``c`` (a row of the detector's :class:`~dynnet.collision.base.Correspondences`): vertex
@@ -43,8 +43,8 @@ faster than the surface (benchmarks/bench_direct.py: time ~ vertices^1.4 from f 
 ^2.0-2.2 from 2 to 4; 0.17, 1.2-1.5 and 25-31 s at f = 1, 2, 4, peak 1.6 GB at f = 4).
 
 The final state is written into the network's nodes and graph by a
-:class:`~dynnet.engines.vectorized.VectorizedEngine`, as after the vectorised rounds: ``chi1``,
-``chi2`` with weights, ``chi3`` = outer iterations, the contact point with its force, the
+:class:`~dynnet.solve.engines.vectorized.VectorizedEngine`, as after the vectorised rounds:
+``chi1``, ``chi2`` with weights, ``chi3`` = outer iterations, the contact point with its force, the
 external edges of the final correspondences, the internal edges' factors; ``chi1_previous`` is
 ``P`` (there is no previous round); every node's ``chi4`` and every edge's signal are those the
 object engine computes from the final state (its output functions at the final positions and
@@ -65,7 +65,6 @@ from cholespy import CholeskySolverD, MatrixType
 from scipy.sparse.csgraph import connected_components
 from scipy.sparse.linalg import splu
 
-from dynnet import diagnostics
 from dynnet.collision.base import Correspondences
 from dynnet.collision.surface import SurfacePointDetector
 from dynnet.contact.creases import ContactRows, carry, crease_rows, faces_at
@@ -75,11 +74,13 @@ from dynnet.contact.force import (
     distribute,
     forces_on_nodes,
 )
-from dynnet.engines import ROUND_ENGINES
-from dynnet.engines.vectorized import VectorizedEngine
 from dynnet.errors import InputError, require
-from dynnet.laplacian import InternalForces, weighted_laplacian
-from dynnet.measures import (
+from dynnet.network import DynamicNetwork
+from dynnet.solve import diagnostics
+from dynnet.solve.engines import ROUND_ENGINES
+from dynnet.solve.engines.vectorized import VectorizedEngine
+from dynnet.solve.laplacian import InternalForces, weighted_laplacian
+from dynnet.solve.measures import (
     as_detector,
     extra_contact_arrays,
     final_state,
@@ -90,9 +91,8 @@ from dynnet.measures import (
     refuse_unresolvable,
     stall_merit,
 )
-from dynnet.modes import resolve
-from dynnet.network import DynamicNetwork
-from dynnet.records import RoundRecord, RunResult
+from dynnet.solve.modes import resolve
+from dynnet.solve.records import RoundRecord, RunResult
 
 METHODS = ("schur", "kkt")
 
@@ -290,7 +290,7 @@ class _Model:
     # -- forces ----------------------------------------------------------------------------------
     def internal_forces(self, d: np.ndarray) -> np.ndarray:
         """``-A d`` on every node, fixed ones included, ``(n, 3)``: the rounds' internal signals
-        (:class:`dynnet.laplacian.InternalForces`)."""
+        (:class:`dynnet.solve.laplacian.InternalForces`)."""
         return self._internal(d)
 
 
@@ -621,7 +621,7 @@ def solve_equilibrium(
         Dense Schur complement on a once-factored ``A`` (fast), or the sparse KKT matrix
         factored every active-set step.
     callback : callable, optional
-        Called with each outer iteration's :class:`~dynnet.records.RoundRecord`.
+        Called with each outer iteration's :class:`~dynnet.solve.records.RoundRecord`.
 
     Returns
     -------
@@ -864,7 +864,7 @@ def choose_engine(
         What the run will be given (None: the mode's default).
     mode : str
     options : mapping, optional
-        The run's options (validated by :func:`dynnet.modes.resolve`).
+        The run's options (validated by :func:`dynnet.solve.modes.resolve`).
     rounds_for : str, optional
         Why the caller needs rounds, if it does (e.g. "a trace").
 

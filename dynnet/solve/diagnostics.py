@@ -10,7 +10,7 @@ library user sees it once and can filter it, and it is recorded in ``RunResult.w
 * (from the scenario loader) a fixed region that matches no node of its object.
 
 Scenes that cannot be resolved at all are not warned about but refused
-(:func:`dynnet.scheduler.refuse_unresolvable`).
+(:func:`dynnet.solve.scheduler.refuse_unresolvable`).
 """
 
 from __future__ import annotations

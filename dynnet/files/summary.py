@@ -3,7 +3,7 @@
 :func:`summarize` reads a results directory's arrays (``state.npz``, docs/results-format.md) and
 returns a :class:`RunSummary`: the objects with their node id ranges, the nodes in contact (a
 non-empty ``chi2``), the nodes carrying the largest contact forces and the deepest ones (the
-depth every output shows, :func:`dynnet.export.node_state`). :func:`check_node` refuses a node
+depth every output shows, :func:`dynnet.files.export.node_state`). :func:`check_node` refuses a node
 id that is not in the run, naming the valid ranges.
 """
 
@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from dynnet.errors import InputError
-from dynnet.export import node_state
+from dynnet.files.export import node_state
 from dynnet.inspection import Inspectable, Table
 
 __all__ = ["RunSummary", "check_node", "node_ranges", "summarize"]
@@ -80,7 +80,7 @@ class RunSummary(Inspectable):
 
 
 def summarize(results) -> RunSummary:
-    """The :class:`RunSummary` of a :class:`dynnet.results.Results` (or its ``arrays``)."""
+    """The :class:`RunSummary` of a :class:`dynnet.files.results.Results` (or its ``arrays``)."""
     arrays = getattr(results, "arrays", results)
     report = getattr(results, "report", {})
     names = [str(n) for n in arrays["object_names"]]

@@ -8,8 +8,8 @@ every edge's signal, the transition of section 2.9 moves every node by
 penetrating node part of the way to its corresponding vertices, and section 2.12 measures the
 depth.
 
-This engine computes exactly what :class:`dynnet.engines.object.ObjectEngine` computes, by calling
-the *same* functions of :mod:`dynnet.formulas` (``internal_weight``, ``internal_signal``,
+This engine computes exactly what :class:`dynnet.solve.engines.object.ObjectEngine` computes, by
+calling the *same* functions of :mod:`dynnet.formulas` (``internal_weight``, ``internal_signal``,
 ``external_signal``, ``transition``, ``momentum``, ``correspondence_target``, ``correction``,
 ``penetration_depth``, ``contact_signal``), once per round on arrays instead of once per node or
 edge:
@@ -53,9 +53,9 @@ from dynnet import formulas
 from dynnet.collision.base import Correspondences
 from dynnet.contact.force import contact_nodes, forces_on_nodes
 from dynnet.contact.transmitted import TransmittedContact
-from dynnet.engines.object import evaluate
-from dynnet.laplacian import InternalForces
 from dynnet.network import DynamicNetwork, NodeArrays, _chi2_rows, _contact_points
+from dynnet.solve.engines.object import evaluate
+from dynnet.solve.laplacian import InternalForces
 
 
 def _read_only(array: np.ndarray) -> np.ndarray:
@@ -94,8 +94,8 @@ class VectorizedEngine:
     """Runs the per-node and per-edge steps of a round on arrays (same results as the object
     engine, to rounding).
 
-    The :class:`~dynnet.scheduler.Scheduler` drives it through the same methods as
-    :class:`~dynnet.engines.object.ObjectEngine`; every method reads the committed state and
+    The :class:`~dynnet.solve.scheduler.Scheduler` drives it through the same methods as
+    :class:`~dynnet.solve.engines.object.ObjectEngine`; every method reads the committed state and
     returns staged arrays.
 
     Parameters
@@ -219,8 +219,8 @@ class VectorizedEngine:
 
         Each directed edge's signal is ``formulas.internal_signal(K, weight, d_source,
         d_target)`` with ``d = chi1 - P`` (section 2.11), summed by
-        :class:`dynnet.laplacian.InternalForces` (the object engine adds the edges' signals one
-        by one: equal to rounding).
+        :class:`dynnet.solve.laplacian.InternalForces` (the object engine adds the edges' signals
+        one by one: equal to rounding).
         """
         return self._internal(self.chi1 - self._P)
 
@@ -411,7 +411,7 @@ class VectorizedEngine:
         """The end of a run: :meth:`sync`, then leave the rest of what the object engine leaves
         to the first access of ``network.graph`` or its nodes: every node's ``chi4`` and every
         edge's signal, computed from the final state by the object engine's own code
-        (:func:`dynnet.engines.object.evaluate`). The rounds never pay for it."""
+        (:func:`dynnet.solve.engines.object.evaluate`). The rounds never pay for it."""
         self.sync()
         self.network._evaluate_on_access(evaluate)
 

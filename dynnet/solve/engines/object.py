@@ -3,7 +3,7 @@
 This is the reference and the teaching view: every signal is computed by an edge object's output
 function and stored on the edge, every position by a node's transition function, so any node and
 edge can be inspected after any round. It is slow (Python objects);
-:mod:`dynnet.engines.vectorized` runs the same formulas on arrays.
+:mod:`dynnet.solve.engines.vectorized` runs the same formulas on arrays.
 """
 
 from __future__ import annotations
@@ -65,7 +65,7 @@ def evaluate(network: DynamicNetwork) -> None:
 class ObjectEngine:
     """Runs the per-node and per-edge steps of a round on a :class:`DynamicNetwork`.
 
-    The :class:`~dynnet.scheduler.Scheduler` drives it. Every method reads the committed state
+    The :class:`~dynnet.solve.scheduler.Scheduler` drives it. Every method reads the committed state
     and returns staged arrays; sums over incoming edges are taken in ascending source id, so
     results never depend on the order nodes are visited in.
 

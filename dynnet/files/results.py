@@ -20,11 +20,11 @@ import numpy as np
 
 import dynnet
 from dynnet.certificate import certify
-from dynnet.checkpoint import CHECKPOINT
 from dynnet.errors import InputError, InputTypeError
+from dynnet.files.checkpoint import CHECKPOINT
+from dynnet.files.trace import TRACE_FILE, Trace
 from dynnet.inspection import Inspectable, Table, fields, history_table
 from dynnet.inspection import jsonable as _jsonable
-from dynnet.trace import TRACE_FILE, Trace
 
 __all__ = [
     "FORMAT_NAME",
@@ -208,7 +208,7 @@ def _report(result, scenario, arrays, wall_time_s: float, setup_time_s: float | 
 
 def _is_replaceable(directory: Path) -> bool:
     """An existing directory may be replaced when it is empty or holds a previous report or a
-    checkpoint (:mod:`dynnet.checkpoint`)."""
+    checkpoint (:mod:`dynnet.files.checkpoint`)."""
     return directory.is_dir() and (
         not any(directory.iterdir())
         or (directory / REPORT).is_file()
@@ -351,7 +351,8 @@ class Results(Inspectable):
 
     @property
     def trace(self):
-        """The run's :class:`dynnet.trace.Trace` (``trace.npz``); InputError when not saved."""
+        """The run's :class:`dynnet.files.trace.Trace` (``trace.npz``); InputError when not
+        saved."""
         if self.directory is None:
             raise InputError("results held in memory have no trace file")
         trace = Trace.load(self.directory / TRACE_FILE)
@@ -459,7 +460,7 @@ def read_results(directory: str | os.PathLike) -> Results:
     missing = [name for name in _REQUIRED_ARRAYS if name not in arrays]
     if missing:
         raise InputError(f"{state_file}: lacks the arrays {', '.join(missing)}; not written by "
-                         "dynnet.results.write_results")  # fmt: skip
+                         "dynnet.files.results.write_results")  # fmt: skip
     meshes = {}
     for name in arrays["object_names"]:
         file = directory / mesh_file_name(str(name))

@@ -2,9 +2,9 @@
 factors (2.11), the fixed and held nodes, the arrays the certificate judges, the refusal of
 scenes no round can resolve, the stall measure and the mode's default detector.
 
-Below the solvers: the round scheduler (:mod:`dynnet.scheduler`) and the direct solver
-(:mod:`dynnet.direct`) both call these, and neither imports the other. ``dynnet.scheduler``
-re-exports every name.
+Below the solvers: the round scheduler (:mod:`dynnet.solve.scheduler`) and the direct solver
+(:mod:`dynnet.solve.direct`) both call these, and neither imports the other.
+``dynnet.solve.scheduler`` re-exports every name.
 """
 
 from __future__ import annotations
@@ -21,7 +21,7 @@ from dynnet.collision.detectors import NearestVertexDetector
 from dynnet.collision.surface import SurfacePointDetector
 from dynnet.errors import InputError, InputTypeError, require
 from dynnet.network import DynamicNetwork
-from dynnet.records import RoundRecord
+from dynnet.solve.records import RoundRecord
 
 
 def penetrations(positions: np.ndarray, correspondences: Correspondences) -> np.ndarray:

@@ -2,8 +2,8 @@
 fine network's (the multilevel transition of docs/converging.md; not in the paper).
 
 A round of the converging mode moves every mobile node by ``alpha K_inv F``: one Jacobi step on
-the mobile-node Laplacian ``L`` (:func:`dynnet.stability.mobile_laplacian`). It damps a mode of
-wavelength ``w`` (in edges) by about ``1 - c / w^2`` a round, so the smooth modes of a fine mesh
+the mobile-node Laplacian ``L`` (:func:`dynnet.solve.stability.mobile_laplacian`). It damps a mode
+of wavelength ``w`` (in edges) by about ``1 - c / w^2`` a round, so the smooth modes of a fine mesh
 take rounds in proportion to the square of its resolution. A coarse network fixes that:
 
 * **aggregation**: the mobile nodes are grouped into aggregates, each a node and its not yet
@@ -22,7 +22,7 @@ weighted Jacobi rounds of every node on its own level (each node moves by its re
 diagonal: a round of that level's network), the remaining residual summed into the aggregates
 (``P^T r``), the coarse level's correction brought back (``P x_c``), and as many Jacobi rounds
 again. Pre- and post-smoothing are the same, so the cycle is a symmetric positive definite
-operator ``B ~ L^-1``. The multilevel rounds (:mod:`dynnet.engines.multilevel`) run the coarse
+operator ``B ~ L^-1``. The multilevel rounds (:mod:`dynnet.solve.engines.multilevel`) run the coarse
 part of such a cycle after every transition of the fine network, on coarse networks that also
 hold the contacts (:meth:`Hierarchy.galerkin`).
 """

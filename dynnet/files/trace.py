@@ -10,7 +10,7 @@ same way and the vectorised engine needs no per-node Python loop.
 Examples
 --------
 >>> import numpy as np, dynnet
->>> from dynnet.trace import Trace
+>>> from dynnet.files.trace import Trace
 >>> P = np.zeros((5, 3)); P[:, 0] = [0.0, 1.0, 2.0, 1.6, 2.6]
 >>> net = dynnet.DynamicNetwork.from_arrays(P, [0, 0, 0, 1, 1], [0, 1, 1, 1, 0],
 ...     [[0, 1], [1, 2], [3, 4]], [dynnet.Material(1.0), dynnet.Material(2.0)])
@@ -42,14 +42,14 @@ from pathlib import Path
 import numpy as np
 
 from dynnet import vocabulary
-from dynnet.atomic import write_atomically
 from dynnet.errors import InputError, require
+from dynnet.files.atomic import write_atomically
 from dynnet.inspection import Inspectable, Table, elide, fields, format_value
 from dynnet.inspection import jsonable as _jsonable
 
 __all__ = ["TRACE_FILE", "NodeHistory", "Trace", "default_every"]
 
-#: the trace file of ``dynnet run --trace`` in a results directory (:mod:`dynnet.results`)
+#: the trace file of ``dynnet run --trace`` in a results directory (:mod:`dynnet.files.results`)
 TRACE_FILE = "trace.npz"
 
 #: the arrays of a trace file and their dtypes (the contract)
@@ -197,8 +197,8 @@ class Trace(Inspectable):
     def record(self, round_record, engine, force: np.ndarray, depth: np.ndarray) -> None:
         """Record the state the scheduler has just evaluated, if its round is due.
 
-        ``round_record`` is the round's :class:`~dynnet.scheduler.RoundRecord` (its ``alpha`` is
-        read later: the scheduler sets it after this call); ``force`` the total force on every
+        ``round_record`` is the round's :class:`~dynnet.solve.scheduler.RoundRecord` (its ``alpha``
+        is read later: the scheduler sets it after this call); ``force`` the total force on every
         node; ``depth`` the penetration of every row of ``engine.correspondences``. Rounds not due
         are kept by reference only, so that :meth:`finish` can add the final state.
         """

@@ -20,7 +20,7 @@ Examples
 --------
 >>> import tempfile, pathlib, meshio, dynnet
 >>> from dynnet.testing.scenes import two_boxes
->>> from dynnet.results import write_results
+>>> from dynnet.files.results import write_results
 >>> result = dynnet.run(dynnet.DynamicNetwork.from_meshes(two_boxes()), engine="vectorized")
 >>> run_dir = write_results(result, None, pathlib.Path(tempfile.mkdtemp()) / "run", 0.0,
 ...                         figures=False)
@@ -41,15 +41,15 @@ from pathlib import Path
 import numpy as np
 
 from dynnet import formulas
-from dynnet.atomic import write_atomically
 from dynnet.collision.base import Correspondences
 from dynnet.contact.force import forces_on_nodes
 from dynnet.contact.transmitted import TransmittedContact, transmission_shares
 from dynnet.errors import InputError
-from dynnet.export import node_state
-from dynnet.modes import resolve
-from dynnet.results import REPORT, TRACE_FILE, mesh_file_name, read_results
-from dynnet.trace import Trace
+from dynnet.files.atomic import write_atomically
+from dynnet.files.export import node_state
+from dynnet.files.results import REPORT, TRACE_FILE, mesh_file_name, read_results
+from dynnet.files.trace import Trace
+from dynnet.solve.modes import resolve
 
 __all__ = [
     "CELL_FIELDS", "GRAPH_FILE", "POINT_FIELDS", "SERIES_FILE", "VTU_DIR", "edge_signals",

@@ -1,9 +1,9 @@
 """What a run returns (sections 2.12 and after): one :class:`RoundRecord` per evaluated state and
 the :class:`RunResult`, with the statuses a run can end in.
 
-Below every solver: the round scheduler (:mod:`dynnet.scheduler`), the direct solver
-(:mod:`dynnet.direct`) and :func:`dynnet.run` (:mod:`dynnet.runner`) all return these types, and
-none of them imports another for it. ``dynnet.scheduler`` re-exports every name.
+Below every solver: the round scheduler (:mod:`dynnet.solve.scheduler`), the direct solver
+(:mod:`dynnet.solve.direct`) and :func:`dynnet.run` (:mod:`dynnet.solve.runner`) all return these
+types, and none of them imports another for it. ``dynnet.solve.scheduler`` re-exports every name.
 """
 
 from __future__ import annotations
@@ -76,11 +76,11 @@ class RunResult(Inspectable):
     eps2: float
     engine: str
     settings: dict = field(default_factory=dict)
-    #: the :class:`dynnet.trace.Trace` recorded, if one was passed to :func:`run`
+    #: the :class:`dynnet.files.trace.Trace` recorded, if one was passed to :func:`run`
     trace: object = None
     #: the :class:`~dynnet.certificate.Certificate` of the final state
     certificate: Certificate | None = None
-    #: setups that are probably wrong (:mod:`dynnet.diagnostics`), one sentence each
+    #: setups that are probably wrong (:mod:`dynnet.solve.diagnostics`), one sentence each
     warnings: list[str] = field(default_factory=list)
     #: the contacts beyond one per vertex in the final state (a vertex in a crease,
     #: :mod:`dynnet.contact.creases`), as the ``extra_contact_*`` arrays of ``state.npz``

@@ -56,7 +56,7 @@ OPTIONS: dict[str, tuple] = {
     "margin": float,
     # force contact, vectorised engine: the networks the rounds use, the fine one included; > 1
     # adds coarse networks (aggregates of nodes) whose correction follows every transition
-    # (dynnet/engines/multilevel.py, docs/converging.md)
+    # (dynnet/solve/engines/multilevel.py, docs/converging.md)
     "levels": int,
 }
 

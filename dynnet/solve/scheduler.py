@@ -14,8 +14,9 @@ are staged and committed together, so the order nodes are visited in never matte
 7. ``chi3 += 1`` and commit.
 
 The initial state (2.10) is the correction step applied to the rest positions. What a mode changes
-is listed in :mod:`dynnet.modes`; the engines (who computes the per-node and per-edge steps) are in
-:mod:`dynnet.engines`.
+is listed in :mod:`dynnet.solve.modes`; the engines (who computes the per-node and per-edge steps)
+are in
+:mod:`dynnet.solve.engines`.
 """
 
 from __future__ import annotations
@@ -30,14 +31,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from dynnet import diagnostics, formulas
+from dynnet import formulas
 from dynnet.certificate import Certificate
 from dynnet.collision.base import Correspondences, Detector
 from dynnet.contact import CONTACT_MODELS
 from dynnet.contact.transmitted import correction_weights
-from dynnet.engines import ENGINE_NAMES, MULTILEVEL_ENGINE, ROUND_ENGINES
 from dynnet.errors import InputError, InputTypeError, require
-from dynnet.measures import (
+from dynnet.network import DynamicNetwork
+from dynnet.solve import diagnostics
+from dynnet.solve.engines import ENGINE_NAMES, MULTILEVEL_ENGINE, ROUND_ENGINES
+from dynnet.solve.measures import (
     as_detector,
     check_callback,
     extra_contact_arrays,
@@ -50,10 +53,9 @@ from dynnet.measures import (
     refuse_unresolvable,
     stall_merit,
 )
-from dynnet.modes import resolve
-from dynnet.network import DynamicNetwork
-from dynnet.records import HISTORY_FIELDS, STALL_ROUNDS, STATUSES, RoundRecord, RunResult
-from dynnet.stability import Spectrum, spectrum
+from dynnet.solve.modes import resolve
+from dynnet.solve.records import HISTORY_FIELDS, STALL_ROUNDS, STATUSES, RoundRecord, RunResult
+from dynnet.solve.stability import Spectrum, spectrum
 
 
 class StabilityWarning(UserWarning):
@@ -67,8 +69,8 @@ def _engine_classes() -> dict[str, type]:
 
 def engine_names() -> tuple[str, ...]:
     """What :func:`run`'s ``engine`` takes: the round engines, "direct" (no rounds: the
-    equilibrium solved directly, :func:`dynnet.direct.solve_equilibrium`) and "auto" (one of
-    them, chosen by :func:`dynnet.direct.choose_engine`)."""
+    equilibrium solved directly, :func:`dynnet.solve.direct.solve_equilibrium`) and "auto" (one of
+    them, chosen by :func:`dynnet.solve.direct.choose_engine`)."""
     return ENGINE_NAMES
 
 
@@ -133,7 +135,8 @@ class AdaptiveStep:
         return self.alpha
 
 
-# --- results and the measures every solver shares (re-exported: dynnet.scheduler.X keeps working)
+# --- results and the measures every solver shares (re-exported: dynnet.solve.scheduler.X keeps
+# working)
 
 __all__ = [
     "DAMP_ROUNDS", "HISTORY_FIELDS", "STALL_ROUNDS", "STATUSES", "AdaptiveStep", "ConstantStep",
@@ -152,10 +155,12 @@ DAMP_ROUNDS = 50
 
 
 def __getattr__(name: str):
-    """``dynnet.scheduler.run``: :func:`dynnet.run` moved to :mod:`dynnet.runner` (it picks the
-    rounds or the direct solver, so it sits above both); the old path keeps working."""
+    """``dynnet.solve.scheduler.run``: :func:`dynnet.run` moved to :mod:`dynnet.solve.runner` (it
+    picks the rounds or the direct solver, so it sits above both); the old path keeps working."""
     if name == "run":
-        from dynnet.runner import run  # alias of a moved name (dynnet.devtools.imports.ALIASES)
+        from dynnet.solve.runner import (
+            run,  # alias of a moved name (dynnet.devtools.imports.ALIASES)
+        )
 
         return run
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
@@ -212,7 +217,7 @@ class Scheduler:
         self.stall_rounds = stall_rounds
         GammaBetaStep(gamma, beta)  # section 2.9's ranges hold whichever step rule is used
         self._step_arguments = {"alpha": alpha, "gamma": gamma, "beta": beta}
-        #: a :class:`dynnet.trace.Trace` recording every evaluated state, or None
+        #: a :class:`dynnet.files.trace.Trace` recording every evaluated state, or None
         self.trace = trace
         engines = _engine_classes()
         require(engine in engines, "engine", engine, f"one of {tuple(engines)}")
@@ -246,7 +251,7 @@ class Scheduler:
         self.status: str | None = None
         #: the judge's verdict on the final state, set by :meth:`finish`
         self.certificate: Certificate | None = None
-        #: the setup warnings issued (:mod:`dynnet.diagnostics`)
+        #: the setup warnings issued (:mod:`dynnet.solve.diagnostics`)
         self.warnings: list[str] = []
         self._best = (math.inf, 0)  # the best stall merit and the round it was reached
         self._detected = np.zeros(0)
@@ -497,8 +502,8 @@ class Scheduler:
 
     def state(self) -> dict:
         """Everything the next rounds depend on, after a completed round (a checkpoint,
-        :mod:`dynnet.checkpoint`): the round counter and status, the history, the step rule's and
-        the momentum's values, and in ``"arrays"`` the committed ``chi1``, last round's ``chi1``
+        :mod:`dynnet.files.checkpoint`): the round counter and status, the history, the step rule's
+        and the momentum's values, and in ``"arrays"`` the committed ``chi1``, last round's ``chi1``
         (momentum), ``chi2`` with its triangles, normals and gaps, the contact forces and the
         depths detected. ``chi3`` is the round counter; ``chi4`` is rebuilt by every round.
         """

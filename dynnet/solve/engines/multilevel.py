@@ -4,7 +4,7 @@ mode's option ``levels``; not in the paper, docs/converging.md).
 A round of the vectorised engine moves every mobile node by one transition (section 2.9, with
 momentum): a Jacobi step, which damps smooth displacements by a fraction of a percent a round on
 a fine mesh. The multilevel round adds, after that transition and before detection, the
-correction of the coarse networks of :mod:`dynnet.multilevel`:
+correction of the coarse networks of :mod:`dynnet.solve.multilevel`:
 
 * the residual of every mobile node at ``chi1(t')``, in force units: the external input, the
   internal signals and the contact forces it carries (``r = s_in - A d + G^T lambda``, ``A`` the
@@ -32,11 +32,11 @@ import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 
 from dynnet.contact.force import compliance, contact_nodes, forces_on_nodes
-from dynnet.engines.vectorized import VectorizedEngine
 from dynnet.errors import InputError
-from dynnet.multilevel import COARSEST_NODES, Hierarchy
 from dynnet.network import DynamicNetwork
-from dynnet.stability import mobile_laplacian
+from dynnet.solve.engines.vectorized import VectorizedEngine
+from dynnet.solve.multilevel import COARSEST_NODES, Hierarchy
+from dynnet.solve.stability import mobile_laplacian
 
 #: the momentum of the multilevel rounds unless options.momentum is given (when there is a coarse
 #: level): the coarse networks already move the smooth modes, and the single level's 0.7 made
@@ -98,10 +98,10 @@ class MultilevelEngine(VectorizedEngine):
     Parameters
     ----------
     network, model, internal_weights
-        As :class:`~dynnet.engines.vectorized.VectorizedEngine`.
+        As :class:`~dynnet.solve.engines.vectorized.VectorizedEngine`.
     levels : int
         The most networks used, the fine one included (2: one coarse level). Fewer when the
-        coarsening stops first (:class:`dynnet.multilevel.Hierarchy`); ``levels = 1`` is the
+        coarsening stops first (:class:`dynnet.solve.multilevel.Hierarchy`); ``levels = 1`` is the
         vectorised engine's round.
     coarsest : int
         The coarsening stops at a network of at most this many nodes.

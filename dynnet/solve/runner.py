@@ -1,24 +1,24 @@
 """``dynnet.run``: one entry for every way of solving a network (sections 2.9-2.12).
 
-It picks the solver: the synchronous rounds of :class:`~dynnet.scheduler.Scheduler` (engines
+It picks the solver: the synchronous rounds of :class:`~dynnet.solve.scheduler.Scheduler` (engines
 "object" and "vectorized"), the converging mode's equilibrium solved directly
-(:func:`dynnet.direct.solve_equilibrium`, engine "direct"), or one of them by size and setup
-(engine "auto", :func:`dynnet.direct.choose_engine`). It sits above both: the scheduler and the
-direct solver share their result types (:mod:`dynnet.records`) and measures
-(:mod:`dynnet.measures`) and never import each other.
+(:func:`dynnet.solve.direct.solve_equilibrium`, engine "direct"), or one of them by size and setup
+(engine "auto", :func:`dynnet.solve.direct.choose_engine`). It sits above both: the scheduler and
+the direct solver share their result types (:mod:`dynnet.solve.records`) and measures
+(:mod:`dynnet.solve.measures`) and never import each other.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping
 
-from dynnet import direct
 from dynnet.collision.base import Detector
 from dynnet.errors import require
-from dynnet.measures import check_callback
 from dynnet.network import DynamicNetwork
-from dynnet.records import STALL_ROUNDS, RoundRecord, RunResult
-from dynnet.scheduler import Scheduler
+from dynnet.solve import direct
+from dynnet.solve.measures import check_callback
+from dynnet.solve.records import STALL_ROUNDS, RoundRecord, RunResult
+from dynnet.solve.scheduler import Scheduler
 
 
 def run(
@@ -49,9 +49,9 @@ def run(
         Default: the mode's (closest surface points with a contact band for "converging",
         nearest penetrating vertices for "paper").
     mode : {"converging", "paper"}
-        The literal formalism, or the formulation that converges (:mod:`dynnet.modes`).
+        The literal formalism, or the formulation that converges (:mod:`dynnet.solve.modes`).
     options : mapping, optional
-        Individual options overriding the mode's (see :data:`dynnet.modes.OPTIONS`).
+        Individual options overriding the mode's (see :data:`dynnet.solve.modes.OPTIONS`).
     alpha : float, optional
         A constant step size. Without it: the paper's ``gamma ** (beta * chi3 + 1)`` in mode
         "paper", a step from the network's spectrum in mode "converging".
@@ -66,11 +66,11 @@ def run(
         Node-by-node over the graph (inspectable), or whole arrays (fast); same results. Or the
         equilibrium solved directly (a sparse factorisation with an active set of contacts). Or
         "auto": the direct solver where it applies and was measured faster, else the vectorised
-        rounds (:func:`dynnet.direct.choose_engine`); ``result.engine`` is the one that ran and
-        ``result.settings["engine_choice"]`` says why.
+        rounds (:func:`dynnet.solve.direct.choose_engine`); ``result.engine`` is the one that ran
+        and ``result.settings["engine_choice"]`` says why.
     callback : callable, optional
         Called with each :class:`RoundRecord` (progress reporting).
-    trace : dynnet.trace.Trace, optional
+    trace : dynnet.files.trace.Trace, optional
         Records the state of chosen nodes every round (``result.trace``); not with "direct".
     stall_rounds : int or None
         End as ``"stalled"`` when the residual (the larger of penetration / eps1 and force /
@@ -93,7 +93,8 @@ def run(
     -----
     The final state is in ``network`` (``network.node(i)``) and ``result.network``.
     ``engine="direct"`` solves the converging mode's equilibrium directly instead of running
-    rounds (:func:`dynnet.direct.solve_equilibrium`; ``alpha``, ``gamma``, ``beta`` do not apply).
+    rounds (:func:`dynnet.solve.direct.solve_equilibrium`; ``alpha``, ``gamma``, ``beta`` do not
+    apply).
     """
     check_callback(callback)
     if engine == "auto":

@@ -1,6 +1,6 @@
 """Exports: the network as GraphML / GEXF, the meshes as PLY / OBJ / GLB, the trace as CSV, and
 for ParaView / pyvista the objects with their state and the rounds as VTU + PVD, the network's
-edges with their signals as VTU lines (:mod:`dynnet.vtk_export`).
+edges with their signals as VTU lines (:mod:`dynnet.files.vtk_export`).
 
 The graph is the paper's directed network (section 2.4) in its current state: one node per vertex
 with its state as attributes, internal edges in both directions (2.4.1) and the external edges
@@ -29,8 +29,8 @@ import os
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from dynnet.atomic import write_atomically
 from dynnet.errors import InputError
+from dynnet.files.atomic import write_atomically
 
 if TYPE_CHECKING:
     import networkx as nx
@@ -45,15 +45,15 @@ __all__ = [
 GRAPH_FORMATS = {"graphml": ".graphml", "gexf": ".gexf"}
 #: the mesh formats (trimesh's exporters)
 MESH_FORMATS = ("ply", "obj", "glb")
-#: the VTK formats (:mod:`dynnet.vtk_export`, through meshio)
+#: the VTK formats (:mod:`dynnet.files.vtk_export`, through meshio)
 VTK_FORMATS = ("vtu", "vtk-graph")
 FORMATS = (*GRAPH_FORMATS, *MESH_FORMATS, "csv", *VTK_FORMATS)
 
 
 def _arrays(source) -> dict[str, np.ndarray]:
     """The state arrays (``state.npz``'s names) of a network, a Results or a results directory."""
+    from dynnet.files.results import Results, network_arrays, read_results
     from dynnet.network import DynamicNetwork
-    from dynnet.results import Results, network_arrays, read_results
 
     if isinstance(source, DynamicNetwork):
         return network_arrays(source)
@@ -106,7 +106,7 @@ def network_graph(source, *, gephi: bool = False) -> nx.DiGraph:
     """The network as a :class:`networkx.DiGraph` with plain attributes (see the module notes).
 
     ``source`` is a :class:`~dynnet.DynamicNetwork` (its current state), a
-    :class:`~dynnet.results.Results` or a results directory (the saved final state). ``gephi``
+    :class:`~dynnet.files.results.Results` or a results directory (the saved final state). ``gephi``
     adds Gephi's ``viz`` position (GEXF only: GraphML has no nested attributes).
     """
     import networkx as nx
@@ -145,7 +145,7 @@ def write_meshes(source, directory: str | os.PathLike, format: str = "ply") -> l
     ``<name>-after.<format>`` (trimesh's exporters), each file written atomically."""
     import trimesh
 
-    from dynnet.results import _object_meshes, mesh_file_name
+    from dynnet.files.results import _object_meshes, mesh_file_name
 
     if format not in MESH_FORMATS:
         raise InputError(f"format = {format!r}: a mesh format is one of {MESH_FORMATS}")
@@ -173,13 +173,13 @@ def export(directory: str | os.PathLike, format: str, out: str | os.PathLike | N
     written."""
     import networkx as nx
 
-    from dynnet.results import read_results
+    from dynnet.files.results import read_results
 
     if format not in FORMATS:
         raise InputError(f"format = {format!r}: must be one of {', '.join(FORMATS)}")
     directory = Path(directory)
     if format in VTK_FORMATS:
-        from dynnet import vtk_export
+        from dynnet.files import vtk_export
 
         if format == "vtu":
             return vtk_export.write_vtu(directory, out, progress=progress)

@@ -198,33 +198,24 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 class _Progress:
-    """One self-overwriting line on stderr: round, max penetration, max force."""
+    """One self-overwriting line on stderr (:class:`dynnet.progress.TerminalProgress`): round,
+    max penetration, max force."""
 
     def __init__(self, stream, max_rounds: int | None):
-        self.stream = stream
+        from dynnet.progress import TerminalProgress
+
+        self.line = TerminalProgress(stream, "", active=True)
         self.max_rounds = max_rounds
-        self.start = time.perf_counter()
-        self.last = 0.0
-        self.width = 0
 
     def __call__(self, record) -> None:
-        now = time.perf_counter()
-        if now - self.last < 0.1:
-            return
-        self.last = now
         limit = f"/{self.max_rounds}" if self.max_rounds is not None else ""
-        line = (
+        self.line.show(
             f"round {record.round}{limit}  max penetration {record.max_penetration:.4g}  "
-            f"max force {record.max_force:.4g}  {now - self.start:.1f} s"
+            f"max force {record.max_force:.4g}"
         )
-        self.width = max(self.width, len(line))
-        self.stream.write("\r" + line.ljust(self.width))
-        self.stream.flush()
 
     def close(self) -> None:
-        if self.width:
-            self.stream.write("\r" + " " * self.width + "\r")
-            self.stream.flush()
+        self.line.close()
 
 
 def _overrides(args) -> dict:

@@ -56,20 +56,25 @@ class TerminalProgress:
 
     def _write(self, text: str) -> None:
         with self._lock:
-            line = f"{self.label}: {text}  {time.perf_counter() - self.start:.1f} s"
+            prefix = f"{self.label}: " if self.label else ""
+            line = f"{prefix}{text}  {time.perf_counter() - self.start:.1f} s"
             self.width = max(self.width, len(line))
             self.stream.write("\r" + line.ljust(self.width))
             self.stream.flush()
 
-    def __call__(self, done: int, total: int | None = None) -> None:
+    def show(self, text: str, *, last: bool = False) -> None:
+        """Show ``text`` (then the seconds so far), at most 10 times a second unless ``last``."""
         if not self.active:
             return
         now = time.perf_counter()
-        if now - self.last < 0.1 and done != total:
+        if now - self.last < 0.1 and not last:
             return
         self.last = now
+        self._write(text)
+
+    def __call__(self, done: int, total: int | None = None) -> None:
         share = f" ({100 * done // total} %)" if total else ""
-        self._write(f"{done}/{total}{share}" if total else f"{done}")
+        self.show(f"{done}/{total}{share}" if total else f"{done}", last=done == total)
 
     @contextmanager
     def ticking(self, what: str, every: float = 0.25):

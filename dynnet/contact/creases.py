@@ -44,6 +44,19 @@ from dynnet.collision.surface import _closest_points
 CONCAVE_SINE = 0.05
 
 
+def corner_rows(found: Correspondences) -> tuple[np.ndarray, np.ndarray]:
+    """Each surface correspondence's four nodes ``(v, m1, m2, m3)`` and coefficients
+    ``(1, -b1, -b2, -b3)``: ``+lambda n`` on the vertex, ``-b_m lambda n`` on corner ``m``."""
+    c = len(found)
+    nodes = np.empty((c, 4), dtype=np.int64)
+    coefficients = np.empty((c, 4))
+    nodes[:, 0] = found.vertices
+    nodes[:, 1:] = found.targets.reshape(c, 3)
+    coefficients[:, 0] = 1.0
+    coefficients[:, 1:] = -found.weights.reshape(c, 3)
+    return nodes, coefficients
+
+
 @dataclass(frozen=True, eq=False)
 class ContactRows:
     """Contact rows: per row its four nodes ``(v, m1, m2, m3)``, coefficients ``(1, -b1, -b2,
@@ -71,12 +84,7 @@ class ContactRows:
     def of(cls, found: Correspondences) -> ContactRows:
         """The detector's rows (surface correspondences) as contact rows."""
         c = len(found)
-        nodes = np.empty((c, 4), dtype=np.int64)
-        coefficients = np.empty((c, 4))
-        nodes[:, 0] = found.vertices
-        nodes[:, 1:] = found.targets.reshape(c, 3)
-        coefficients[:, 0] = 1.0
-        coefficients[:, 1:] = -found.weights.reshape(c, 3)
+        nodes, coefficients = corner_rows(found)
         return cls(nodes, coefficients, np.asarray(found.normals, float).reshape(c, 3),
                    np.asarray(found.gaps, float).reshape(c),
                    np.asarray(found.faces, np.int64).reshape(c))  # fmt: skip

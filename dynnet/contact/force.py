@@ -22,7 +22,14 @@ import numpy as np
 
 from dynnet import formulas
 from dynnet.collision.base import Correspondences
-from dynnet.contact.creases import ContactRows, carry, crease_rows, faces_at, persisting_rows
+from dynnet.contact.creases import (
+    ContactRows,
+    carry,
+    corner_rows,
+    crease_rows,
+    faces_at,
+    persisting_rows,
+)
 from dynnet.errors import InputError
 from dynnet.inspection import Inspectable, fields
 from dynnet.nodes import Node
@@ -33,14 +40,7 @@ def contact_nodes(correspondences) -> tuple[np.ndarray, np.ndarray]:
     (of surface correspondences, or of :class:`~dynnet.contact.creases.ContactRows`)."""
     if isinstance(correspondences, ContactRows):
         return correspondences.nodes, correspondences.coefficients
-    c = len(correspondences)
-    nodes = np.empty((c, 4), dtype=np.int64)
-    coefficients = np.empty((c, 4))
-    nodes[:, 0] = correspondences.vertices
-    nodes[:, 1:] = correspondences.targets.reshape(c, 3)
-    coefficients[:, 0] = 1.0
-    coefficients[:, 1:] = -correspondences.weights.reshape(c, 3)
-    return nodes, coefficients
+    return corner_rows(correspondences)
 
 
 def carried_forces(

@@ -16,9 +16,9 @@ same command again to resume), 2 on bad input.
 from __future__ import annotations
 
 import argparse
-import time
 
 from dynnet.errors import InputError
+from dynnet.progress import TerminalProgress
 
 __all__ = ["add_parser", "command"]
 
@@ -41,24 +41,18 @@ def add_parser(commands) -> None:
 
 
 class _Progress:
-    """One self-overwriting line on stderr: cases done / failed / running of the total."""
+    """One self-overwriting line on stderr (:class:`dynnet.progress.TerminalProgress`): cases
+    done / failed / running of the total, at every change."""
 
     def __init__(self, stream):
-        self.stream = stream
-        self.start = time.perf_counter()
-        self.width = 0
+        self.line = TerminalProgress(stream, "", active=True)
 
     def __call__(self, done: int, failed: int, running: int, total: int) -> None:
-        line = (f"cases {done + failed}/{total}: {done} done, {failed} failed, {running} "
-                f"running  {time.perf_counter() - self.start:.1f} s")  # fmt: skip
-        self.width = max(self.width, len(line))
-        self.stream.write("\r" + line.ljust(self.width))
-        self.stream.flush()
+        self.line.show(f"cases {done + failed}/{total}: {done} done, {failed} failed, "
+                       f"{running} running", last=True)  # fmt: skip
 
     def close(self) -> None:
-        if self.width:
-            self.stream.write("\r" + " " * self.width + "\r")
-            self.stream.flush()
+        self.line.close()
 
 
 def command(args, stdout, stderr) -> int:

@@ -307,7 +307,10 @@ def test_a_directory_that_is_not_a_study_is_refused(tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["notes.txt", "tiny.toml"]
 
 
-def test_progress_counts_cases_on_a_terminal_and_nothing_otherwise(tmp_path):
+def test_progress_counts_cases_on_a_terminal_and_nothing_otherwise(tmp_path, monkeypatch):
+    """On a terminal the line counts the cases; not on a pipe, nor on a terminal in CI."""
+    monkeypatch.delenv("CI", raising=False)
+
     class Terminal(io.StringIO):
         def isatty(self) -> bool:
             return True
@@ -323,6 +326,11 @@ def test_progress_counts_cases_on_a_terminal_and_nothing_otherwise(tmp_path):
     lines = plain.getvalue().splitlines()
     assert len(lines) == 2 and all(" failed: " in line for line in lines)  # the warnings only
     assert out.getvalue().startswith("2 cases: 0 done (0 before), 2 failed, 0 not run -> ")
+    monkeypatch.setenv("CI", "true")
+    in_ci = Terminal()
+    assert main(["study", str(file), "--out", str(tmp_path / "c"), "--workers", "1"],
+                stdout=io.StringIO(), stderr=in_ci) == 0  # fmt: skip
+    assert "cases 2/2" not in in_ci.getvalue() and " failed: " in in_ci.getvalue()
 
 
 # --- the plot ------------------------------------------------------------------------------------

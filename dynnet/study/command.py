@@ -18,7 +18,7 @@ from __future__ import annotations
 import argparse
 
 from dynnet.errors import InputError
-from dynnet.progress import TerminalProgress
+from dynnet.progress import TerminalProgress, wanted
 
 __all__ = ["add_parser", "command"]
 
@@ -82,7 +82,7 @@ def command(args, stdout, stderr) -> int:
         raise InputError("--workers is for local processes; with --scheduler the cluster's "
                          "workers run the cases")  # fmt: skip
     study = load_study(words[0])  # every case validated before anything runs
-    progress = _Progress(stderr) if stderr.isatty() else None
+    progress = _Progress(stderr) if wanted(stderr) else None
     try:
         run = run_study(study, args.out, workers=args.workers, scheduler=args.scheduler,
                         progress=progress)  # fmt: skip

@@ -164,8 +164,9 @@ def run_case(job: dict) -> dict:
     return {"state": "done", "error": None, "seconds": seconds, "outcome": outcome}
 
 
-#: What a case imports (about 3 s on the machine of benchmarks/README.md), imported once by
-#: the local workers' fork server rather than by each worker.
+#: What a case imports (about 1.5 s on the machine of benchmarks/README.md), imported once
+#: before the local workers start (by this process on Linux, which then forks them; by a fork
+#: server elsewhere) rather than by each worker.
 _PRELOAD = ("dynnet.cli", "dynnet.meshes", "dynnet.solve.scheduler", "dynnet.solve.direct",
             "dynnet.certificate", "dynnet.files.results", "dynnet.drawing.figures",
             "matplotlib.figure",
@@ -375,6 +376,30 @@ def _resumable(results: Path, source: str) -> bool:
     return saved.identity["scenario"]["text"] == source
 
 
+def _worker_context():
+    """How the local workers start, each with what a case imports already imported.
+
+    On Linux they are forked from this process once it has imported :data:`_PRELOAD` (it runs
+    no other thread then: the study's progress draws from this thread): the imports are paid
+    once, as when the cases run one after another. Elsewhere on POSIX (macOS, where forking a
+    process that has loaded system frameworks is unsafe) they fork from a fork server that
+    imported them; on Windows they are spawned and import them each.
+    """
+    import importlib
+    import multiprocessing
+    import sys
+
+    if sys.platform.startswith("linux"):
+        for module in _PRELOAD:
+            importlib.import_module(module)
+        return multiprocessing.get_context("fork")
+    if os.name == "posix":
+        context = multiprocessing.get_context("forkserver")
+        context.set_forkserver_preload(list(_PRELOAD))
+        return context
+    return multiprocessing.get_context("spawn")
+
+
 def _run_locally(jobs: list, workers: int, finished, report) -> None:
     """The jobs on ``workers`` local processes; a SIGINT lets the running cases end (or
     checkpoint) and starts no other."""
@@ -382,14 +407,11 @@ def _run_locally(jobs: list, workers: int, finished, report) -> None:
     from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
     from concurrent.futures.process import BrokenProcessPool
 
-    if os.name == "posix":  # workers forked from a server that has imported what a case needs
-        context = multiprocessing.get_context("forkserver")
-        context.set_forkserver_preload(list(_PRELOAD))
-    else:
-        context = multiprocessing.get_context("spawn")
+    context = _worker_context()
     executor = ProcessPoolExecutor(min(workers, len(jobs)), mp_context=context,
                                    initializer=_local_worker)  # fmt: skip
     pending = {executor.submit(run_case, job): job for job in jobs}
+    import pyarrow.parquet  # noqa: F401 - the table's writer, loaded while the workers run
     try:
         while pending:
             report(min(workers, sum(f.running() for f in pending)))

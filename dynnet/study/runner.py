@@ -403,7 +403,6 @@ def _worker_context():
 def _run_locally(jobs: list, workers: int, finished, report) -> None:
     """The jobs on ``workers`` local processes; a SIGINT lets the running cases end (or
     checkpoint) and starts no other."""
-    import multiprocessing
     from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
     from concurrent.futures.process import BrokenProcessPool
 

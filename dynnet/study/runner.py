@@ -411,6 +411,7 @@ def _run_locally(jobs: list, workers: int, finished, report) -> None:
                                    initializer=_local_worker)  # fmt: skip
     pending = {executor.submit(run_case, job): job for job in jobs}
     import pyarrow.parquet  # noqa: F401 - the table's writer, loaded while the workers run
+
     try:
         while pending:
             report(min(workers, sum(f.running() for f in pending)))

@@ -483,6 +483,29 @@ def test_viewer_shows_the_traced_state_of_a_clicked_vertex(browser_page, run_dir
     assert page.errors == []
 
 
+def test_viewer_fits_a_narrow_window_and_a_click_still_picks_the_vertex_under_it(
+    browser_page, run_dir, tmp_path
+):
+    """On a page narrower than the canvas (a docs site's column, a phone) the viewer shrinks to
+    the window instead of scrolling sideways, and a click maps to the canvas's own pixel."""
+    page = browser_page
+    page.set_viewport_size({"width": 560, "height": 800})
+    try:
+        _open(page, write_viewer(run_dir, tmp_path / "narrow.html"))
+        assert page.evaluate("document.documentElement.scrollWidth") <= 560
+        shown = page.evaluate("document.getElementById('view').clientWidth")
+        assert shown < page.evaluate("document.getElementById('view').width")
+        trace = Trace.load(run_dir / "trace.npz")
+        contacts = np.flatnonzero(trace.chi2_count[-1] > 0).tolist()
+        node = page.evaluate(f"{contacts}.filter(i => window.dynnetViewer.visible(i))")[0]
+        x, y = page.evaluate(f"window.dynnetViewer.project({node})")
+        page.mouse.click(x, y)
+        assert page.evaluate("window.dynnetViewer.selected") == node
+        assert page.errors == []
+    finally:
+        page.set_viewport_size({"width": 1280, "height": 800})
+
+
 def test_viewer_without_trace_in_the_browser(browser_page, run_dir, tmp_path):
     page = browser_page
     bare = tmp_path / "bare"

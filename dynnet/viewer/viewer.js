@@ -311,8 +311,10 @@
   }
 
   function canvasPoint(event) {
+    // the canvas's own pixel under the event: the page may show it smaller than W x H
     const rect = canvas.getBoundingClientRect();
-    return [event.clientX - rect.left - canvas.clientLeft, event.clientY - rect.top - canvas.clientTop];
+    return [(event.clientX - rect.left - canvas.clientLeft) * W / canvas.clientWidth,
+            (event.clientY - rect.top - canvas.clientTop) * H / canvas.clientHeight];
   }
 
   function wire() {
@@ -460,7 +462,8 @@
       // page (viewport) coordinates of node nodeId in the current view, or null
       if (!localOf.has(nodeId)) return null;
       const s = localOf.get(nodeId), rect = canvas.getBoundingClientRect();
-      return [rect.left + canvas.clientLeft + screen[3 * s], rect.top + canvas.clientTop + screen[3 * s + 1]];
+      return [rect.left + canvas.clientLeft + screen[3 * s] * canvas.clientWidth / W,
+              rect.top + canvas.clientTop + screen[3 * s + 1] * canvas.clientHeight / H];
     },
     visible(nodeId) {
       // true when a face drawn at the node's pixel has it as a corner (it is not hidden)

@@ -31,6 +31,9 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 
+import os
+
+from dynnet.contact.creases import ContactRows
 from dynnet.contact.force import compliance, contact_nodes, forces_on_nodes
 from dynnet.errors import InputError
 from dynnet.network import DynamicNetwork
@@ -47,6 +50,7 @@ MOMENTUM = 0.3
 #: last build (0: whenever one did). On the paper's scene 0 and 0.05 took the same rounds at f = 1
 #: and 2 (59, 89; 0.05 with a sixth fewer rebuilds) and both stalled at f = 4 (386 rounds)
 REBUILD_FRACTION = 0.0
+PREDICT = os.environ.get('ML_PREDICT', '1') == '1'
 
 
 def stiffness_operator(network: DynamicNetwork, laplacian: sp.spmatrix) -> sp.csr_matrix:
@@ -145,31 +149,49 @@ class MultilevelEngine(VectorizedEngine):
         self.coarse = first is not None
         self._pressed: np.ndarray | None = None
         self._coarse: Hierarchy | None = None
+        self._springs = None
         self.rebuilds = 0
 
     def reset(self) -> None:
         super().reset()
         self._pressed, self._coarse = None, None
 
+    def _contact_rows(self):
+        """Every contact row of the committed state (the detector's, then the crease rows of
+        :mod:`dynnet.contact.creases`) and its force."""
+        corr = self.correspondences
+        rows = ContactRows.of(corr) if len(corr) else ContactRows.empty()
+        forces = np.asarray(self.contact_forces, dtype=float)
+        crease_state = getattr(self.model, "crease_state", None)
+        if crease_state is not None and len(corr):
+            creases, crease_forces = crease_state(corr)
+            rows, forces = rows.join(creases), np.r_[forces, crease_forces]
+        return rows, forces
+
     def _coarse_networks(self, alpha: float) -> Hierarchy:
         """The coarse hierarchy holding the pressed contacts as springs (rebuilt when they have
         changed by more than :data:`REBUILD_FRACTION`)."""
-        corr = self.correspondences
-        forces = np.asarray(self.contact_forces)
-        pressed = corr.vertices[forces > 0] if len(corr) else np.zeros(0, np.int64)
+        rows, forces = self._contact_rows()
+        pressed = np.flatnonzero(forces > 0)
+        n_faces = 0 if self.network.topology.faces is None else len(self.network.topology.faces)
+        keys = np.sort(rows.keys(n_faces)[pressed]) if len(pressed) else np.zeros(0, np.int64)
+        self._springs = None
+        if len(pressed):
+            D = compliance(self.network, rows)[pressed]
+            G = gap_jacobian(rows, pressed, self._slot, self._A.shape[0])
+            self._springs = (G, 1.0 / (alpha * D), forces[pressed])
         if self._pressed is not None:
-            changed = len(np.setxor1d(pressed, self._pressed, assume_unique=True))
-            if changed <= REBUILD_FRACTION * max(len(pressed), len(self._pressed)):
+            changed = len(np.setxor1d(keys, self._pressed, assume_unique=True))
+            if changed <= REBUILD_FRACTION * max(len(keys), len(self._pressed)):
                 return self._coarse
         first = self._prolongations[0]
         H = self._coarse_A
-        rows = np.flatnonzero(forces > 0) if len(corr) else np.zeros(0, np.int64)
-        if len(rows):
-            D = compliance(self.network, corr)[rows]
-            GP = (gap_jacobian(corr, rows, self._slot, self._A.shape[0]) @ first).tocsr()
-            H = (H + GP.T @ sp.diags(1.0 / (alpha * D)) @ GP).tocsr()
+        if self._springs is not None:
+            G, W, _ = self._springs
+            GP = (G @ first).tocsr()
+            H = (H + GP.T @ sp.diags(W) @ GP).tocsr()
         self._coarse = Hierarchy.galerkin(H, self._prolongations[1:])
-        self._pressed = pressed
+        self._pressed = keys
         self.rebuilds += 1
         return self._coarse
 
@@ -195,7 +217,13 @@ class MultilevelEngine(VectorizedEngine):
             return np.zeros((len(self.mobile), 3))
         first = self._prolongations[0]
         coarse = self._coarse_networks(alpha)
-        return (first @ coarse.vcycle(first.T @ self.residual(chi1))).reshape(-1, 3)
+        r = self.residual(chi1)
+        if self._springs is not None and PREDICT:
+            G, W, lam = self._springs
+            moved = (chi1[self.mobile] - self.chi1[self.mobile]).ravel()
+            predicted = np.maximum(0.0, lam - W * (G @ moved))
+            r = r + G.T @ (predicted - lam)
+        return (first @ coarse.vcycle(first.T @ r)).reshape(-1, 3)
 
     def transition(
         self, total_force: np.ndarray, alpha: float, mu: float | None = None

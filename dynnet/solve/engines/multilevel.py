@@ -31,8 +31,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 
-import os
-
+from dynnet import formulas
 from dynnet.contact.creases import ContactRows
 from dynnet.contact.force import compliance, contact_nodes, forces_on_nodes
 from dynnet.errors import InputError
@@ -50,7 +49,6 @@ MOMENTUM = 0.3
 #: last build (0: whenever one did). On the paper's scene 0 and 0.05 took the same rounds at f = 1
 #: and 2 (59, 89; 0.05 with a sixth fewer rebuilds) and both stalled at f = 4 (386 rounds)
 REBUILD_FRACTION = 0.0
-PREDICT = os.environ.get('ML_PREDICT', '1') == '1'
 
 
 def stiffness_operator(network: DynamicNetwork, laplacian: sp.spmatrix) -> sp.csr_matrix:
@@ -179,7 +177,7 @@ class MultilevelEngine(VectorizedEngine):
         if len(pressed):
             D = compliance(self.network, rows)[pressed]
             G = gap_jacobian(rows, pressed, self._slot, self._A.shape[0])
-            self._springs = (G, 1.0 / (alpha * D), forces[pressed])
+            self._springs = (G, D, forces[pressed])
         if self._pressed is not None:
             changed = len(np.setxor1d(keys, self._pressed, assume_unique=True))
             if changed <= REBUILD_FRACTION * max(len(keys), len(self._pressed)):
@@ -187,9 +185,9 @@ class MultilevelEngine(VectorizedEngine):
         first = self._prolongations[0]
         H = self._coarse_A
         if self._springs is not None:
-            G, W, _ = self._springs
+            G, D, _ = self._springs
             GP = (G @ first).tocsr()
-            H = (H + GP.T @ sp.diags(W) @ GP).tocsr()
+            H = (H + GP.T @ sp.diags(1.0 / (alpha * D)) @ GP).tocsr()
         self._coarse = Hierarchy.galerkin(H, self._prolongations[1:])
         self._pressed = keys
         self.rebuilds += 1
@@ -210,19 +208,33 @@ class MultilevelEngine(VectorizedEngine):
             r = r + on[mobile].ravel()
         return r
 
+    def released(self, chi1: np.ndarray, alpha: float) -> np.ndarray:
+        """The change of every pressed contact's force that the move from the committed
+        ``chi1`` to ``chi1`` (the transition's ``chi1(t')``) asks for: the force update
+        (:func:`dynnet.formulas.contact_force_update`) of the gap that move opened, linearised
+        (``G (chi1(t') - chi1)``), minus the committed force. ``(p,)``, zeros without springs
+        (:meth:`coarse_correction` adds ``G^T`` of it to the residual)."""
+        if self._springs is None:
+            return np.zeros(0)
+        G, D, force = self._springs
+        opened = G @ (chi1[self.mobile] - self.chi1[self.mobile]).ravel()
+        return formulas.contact_force_update(force, opened, alpha, D) - force
+
     def coarse_correction(self, chi1: np.ndarray, alpha: float) -> np.ndarray:
         """``P B_c P^T r``: what the coarse networks add to every mobile node at ``chi1``,
-        ``(m, 3)`` (zero without a coarse level)."""
+        ``(m, 3)`` (zero without a coarse level). ``r`` is the residual at ``chi1`` with every
+        pressed contact's force as its own update will leave it (:meth:`released`): the
+        transition has already moved the contact nodes apart by what the committed force asks,
+        and the force update takes that force off again; counting it twice pushed the bodies
+        out of the contact band (box-corner-into-sphere cycled between the detector's rows and
+        the persisting rows, every second round out of contact)."""
         if not self._prolongations:
             return np.zeros((len(self.mobile), 3))
         first = self._prolongations[0]
         coarse = self._coarse_networks(alpha)
         r = self.residual(chi1)
-        if self._springs is not None and PREDICT:
-            G, W, lam = self._springs
-            moved = (chi1[self.mobile] - self.chi1[self.mobile]).ravel()
-            predicted = np.maximum(0.0, lam - W * (G @ moved))
-            r = r + G.T @ (predicted - lam)
+        if self._springs is not None:
+            r = r + self._springs[0].T @ self.released(chi1, alpha)
         return (first @ coarse.vcycle(first.T @ r)).reshape(-1, 3)
 
     def transition(

@@ -6,6 +6,8 @@ import pytest
 import scipy.sparse as sp
 
 import dynnet
+from dynnet import formulas
+from dynnet.contact.creases import ContactRows
 from dynnet.errors import InputError
 from dynnet.scenarios import load_scenario
 from dynnet.solve.engines.multilevel import MultilevelEngine
@@ -106,30 +108,46 @@ def test_the_residual_is_the_sum_of_the_networks_signals():
                                force[engine.mobile], rtol=1e-10, atol=1e-10)  # fmt: skip
 
 
+def _pressed_rows(engine):
+    """Every pressed row of the committed state (the detector's and the crease rows), by hand:
+    its nodes, coefficients, normal and force."""
+    corr = engine.correspondences
+    rows = [([int(corr.vertices[c]), *corr.targets[3 * c : 3 * c + 3].tolist()],
+             [1.0, *(-corr.weights[3 * c : 3 * c + 3]).tolist()], corr.normals[c],
+             float(engine.contact_forces[c])) for c in range(len(corr))]  # fmt: skip
+    creases, forces = engine.model.crease_state(corr)
+    rows += [(creases.nodes[c].tolist(), creases.coefficients[c].tolist(), creases.normals[c],
+              float(forces[c])) for c in range(len(creases))]  # fmt: skip
+    every = ContactRows.of(corr).join(creases)
+    D = dynnet.contact.force.compliance(engine.network, every)
+    return [(*row, D[c]) for c, row in enumerate(rows) if row[3] > 0]
+
+
+def _gap_row(engine, nodes, coefficients, normal):
+    """The change of a row's gap per displacement of the mobile nodes, ``(3m,)``."""
+    slot = {int(v): s for s, v in enumerate(engine.mobile)}
+    g = np.zeros(3 * len(engine.mobile))
+    for node, c in zip(nodes, coefficients, strict=True):
+        if node in slot:
+            g[3 * slot[node] : 3 * slot[node] + 3] += c * np.asarray(normal)
+    return g
+
+
 def test_the_coarse_network_holds_the_pressed_contacts_as_springs():
     """The first coarse network is ``P^T (A + G^T W G) P``, ``W = 1 / (alpha D)`` over the
-    pressed contacts, built here contact by contact from the correspondences."""
+    pressed rows (the detector's and the crease rows), built here row by row."""
     net, scheduler, engine = _pressed_engine()
     alpha = scheduler.step_rule(scheduler.rounds, scheduler.history)
     engine._pressed = None  # rebuild them now, from this state (not reused from a past round)
     engine.coarse_correction(engine.chi1, alpha)
     mobile = engine.mobile
-    m = len(mobile)
     L = _laplacian(net.n_nodes, net.internal_edges, net.internal_weights(), mobile)
     obj = net.object_index[mobile]
     A = sum(np.kron(L * np.outer(obj == o, obj == o), material.K)
             for o, material in enumerate(net.materials))  # fmt: skip
-    corr = engine.correspondences
-    slot = {int(v): s for s, v in enumerate(mobile)}
-    D = dynnet.contact.force.compliance(net, corr)
-    for row in np.flatnonzero(engine.contact_forces > 0):
-        g = np.zeros(3 * m)
-        nodes = [int(corr.vertices[row]), *corr.targets[3 * row : 3 * row + 3].tolist()]
-        coefficients = [1.0, *(-corr.weights[3 * row : 3 * row + 3]).tolist()]
-        for node, c in zip(nodes, coefficients, strict=True):
-            if node in slot:
-                g[3 * slot[node] : 3 * slot[node] + 3] += c * corr.normals[row]
-        A += np.outer(g, g) / (alpha * D[row])
+    for nodes, coefficients, normal, _, D in _pressed_rows(engine):
+        g = _gap_row(engine, nodes, coefficients, normal)
+        A += np.outer(g, g) / (alpha * D)
     P = engine._prolongations[0].toarray()
     np.testing.assert_allclose(engine._coarse.levels[0].A.toarray(), P.T @ A @ P,
                                rtol=1e-9, atol=1e-9 * np.abs(A).max())  # fmt: skip
@@ -137,15 +155,22 @@ def test_the_coarse_network_holds_the_pressed_contacts_as_springs():
 
 def test_a_multilevel_round_is_the_transition_plus_the_coarse_correction():
     """``chi1(t')`` of a multilevel round: the vectorised engine's transition, then
-    ``P B_c P^T r`` at it on the mobile nodes (fixed nodes never move)."""
+    ``P B_c P^T r`` at it on the mobile nodes (fixed nodes never move), where ``r`` counts every
+    pressed row's force as its update leaves it after the gap the transition opened,
+    ``formulas.contact_force_update(lambda, g . (chi1(t') - chi1), alpha, D)``."""
     net, scheduler, engine = _pressed_engine()
     force, _ = engine.forces()
     alpha = scheduler.step_rule(scheduler.rounds, scheduler.history)
     plain = dynnet.solve.engines.vectorized.VectorizedEngine.transition(engine, force, alpha, 0.7)
     staged = engine.transition(force, alpha, 0.7)
     first = engine._prolongations[0]
-    expected = np.array(plain)
+    moved = (plain - engine.chi1)[engine.mobile].ravel()
     r = engine.residual(plain)
+    for nodes, coefficients, normal, lam, D in _pressed_rows(engine):
+        g = _gap_row(engine, nodes, coefficients, normal)
+        after = formulas.contact_force_update(lam, g @ moved, alpha, D)
+        r = r + g * (after - lam)
+    expected = np.array(plain)
     expected[engine.mobile] += (first @ engine._coarse.vcycle(first.T @ r)).reshape(-1, 3)
     np.testing.assert_allclose(staged, expected, rtol=1e-12, atol=1e-12)
     fixed = net.status == 0
@@ -153,12 +178,11 @@ def test_a_multilevel_round_is_the_transition_plus_the_coarse_correction():
     assert np.abs(staged - plain).max() > 1e-6  # the coarse levels did move the nodes
 
 
-@pytest.mark.parametrize("name", ["paper", "sphere-into-edge"])
+@pytest.mark.parametrize("name", ["paper", "sphere-into-edge", "box-corner-into-sphere"])
 def test_multilevel_rounds_converge_and_are_certified(name):
-    """On the paper's scene and a sharp one (a sphere on an edge) the multilevel rounds reach a
-    state the certificate passes, in no more rounds than the single level here. (On
-    box-corner-into-sphere they stall since the crease rows of dynnet.contact.creases: see
-    docs/converging.md.)"""
+    """On the paper's scene, a sphere on an edge and a box pressed on its corner (with crease
+    rows) the multilevel rounds reach a state the certificate passes, in at most a quarter more
+    rounds than the single level."""
     net = load_scenario(name).network()
     single = dynnet.run(net, engine="vectorized", max_rounds=1500)
     multi = dynnet.run(net, engine="vectorized", max_rounds=1500, options={"levels": 4})

@@ -58,6 +58,9 @@ OPTIONS: dict[str, tuple] = {
     # adds coarse networks (aggregates of nodes) whose correction follows every transition
     # (dynnet/solve/engines/multilevel.py, docs/converging.md)
     "levels": int,
+    # with levels > 1: Anderson mixing of the results of this many past rounds while the contact
+    # rows stay the same ("off": none; the multilevel rounds' default is 3)
+    "anderson": (int, "off"),
 }
 
 MODES: dict[str, dict] = {
@@ -75,6 +78,7 @@ MODES: dict[str, dict] = {
         "momentum": 0.0,
         "margin": 0.0,
         "levels": 1,
+        "anderson": "off",
     },
     "converging": {
         "correspondence": "surface",
@@ -90,6 +94,7 @@ MODES: dict[str, dict] = {
         "momentum": 0.7,
         "margin": 0.1,
         "levels": 1,
+        "anderson": "off",
     },
 }
 
@@ -149,5 +154,11 @@ def resolve(mode: str, options: Mapping | None = None) -> dict:
         raise InputError(
             "options.levels > 1 needs options.contact = 'force': the coarse networks hold the "
             "contact forces as springs"
+        )
+    if resolved["anderson"] != "off" and resolved["levels"] == 1:
+        raise InputError(
+            "options.anderson needs options.levels > 1: Anderson mixing is part of the multilevel "
+            "rounds (on the single level's heavy ball it took 103 rounds instead of 72 on the "
+            "paper's scene)"
         )
     return resolved

@@ -203,6 +203,28 @@ class Hierarchy:
         return x
 
 
+def anderson_weights(changes: list[np.ndarray]) -> np.ndarray:
+    """Anderson mixing's ``gamma`` (type II, Walker and Ni 2011): the least-squares solution of
+    ``min || f_k - sum_j gamma_j (f_{j+1} - f_j) ||`` over the last rounds' changes ``f_j``
+    (oldest first, ``k + 1`` vectors), ``(k,)``.
+
+    For a linear iteration ``x -> M x + b`` with ``k`` = the dimension it is exact: the mixture
+    of the results ``g_k - sum_j gamma_j (g_{j+1} - g_j)`` is the fixed point.
+
+    >>> M, b = np.array([[0.9, 0.0], [0.1, 0.5]]), np.array([1.0, 1.0])
+    >>> xs = [np.zeros(2)]
+    >>> for _ in range(2):
+    ...     xs.append(M @ xs[-1] + b)
+    >>> gs = [M @ x + b for x in xs]
+    >>> gamma = anderson_weights([g - x for g, x in zip(gs, xs)])
+    >>> mixture = gs[-1] - sum(c * (gs[j + 1] - gs[j]) for j, c in enumerate(gamma))
+    >>> np.allclose(mixture, np.linalg.solve(np.eye(2) - M, b))
+    True
+    """
+    differences = np.stack([b - a for a, b in zip(changes[:-1], changes[1:], strict=True)], axis=1)
+    return np.linalg.lstsq(differences, changes[-1], rcond=None)[0]
+
+
 def _dense_solver(A: sp.csr_matrix):
     """A dense solve of the coarsest level (None past :data:`DENSE_ROWS` rows): Cholesky, or
     (singular: a body no fixed node holds) the pseudo-inverse, which leaves such a body's rigid

@@ -239,6 +239,10 @@ class Scheduler:
             self.engine = engine_class(network, self.model, weights, levels=opts["levels"])
             if self.engine.coarse and "momentum" not in (options or {}):
                 self.options["momentum"] = multilevel.MOMENTUM
+            if self.engine.coarse and "anderson" not in (options or {}):
+                self.options["anderson"] = multilevel.ANDERSON
+            memory = self.options["anderson"]
+            self.engine.anderson = 0 if memory == "off" else memory
         else:
             self.engine = engines[engine](network, self.model, weights)
         self._spectrum = None

@@ -37,7 +37,7 @@ from dynnet.contact.force import compliance, contact_nodes, forces_on_nodes
 from dynnet.errors import InputError
 from dynnet.network import DynamicNetwork
 from dynnet.solve.engines.vectorized import VectorizedEngine
-from dynnet.solve.multilevel import COARSEST_NODES, Hierarchy
+from dynnet.solve.multilevel import COARSEST_NODES, Hierarchy, anderson_weights
 from dynnet.solve.stability import mobile_laplacian
 
 #: the momentum of the multilevel rounds unless options.momentum is given (when there is a coarse
@@ -49,6 +49,12 @@ MOMENTUM = 0.3
 #: last build (0: whenever one did). On the paper's scene 0 and 0.05 took the same rounds at f = 1
 #: and 2 (59, 89; 0.05 with a sixth fewer rebuilds) and both stalled at f = 4 (386 rounds)
 REBUILD_FRACTION = 0.0
+#: the rounds Anderson mixing combines unless options.anderson says otherwise (when there is a
+#: coarse level; paper's scene: 35 rounds at f = 1 and 62 at f = 2, without it 56 and 70)
+ANDERSON = 3
+#: the Anderson history restarts when a round's change grew more than this factor over the last
+#: round's (the mixture went the wrong way)
+ANDERSON_RESTART = 2.0
 
 
 def stiffness_operator(network: DynamicNetwork, laplacian: sp.spmatrix) -> sp.csr_matrix:
@@ -128,6 +134,7 @@ class MultilevelEngine(VectorizedEngine):
         internal_weights: np.ndarray | None = None,
         levels: int = 4,
         coarsest: int = COARSEST_NODES,
+        anderson: int = 0,
     ):
         super().__init__(network, model, internal_weights)
         weights = network.internal_weights() if internal_weights is None else internal_weights
@@ -149,10 +156,13 @@ class MultilevelEngine(VectorizedEngine):
         self._coarse: Hierarchy | None = None
         self._springs = None
         self.rebuilds = 0
+        #: the rounds mixed by Anderson acceleration (0: none), and their results
+        self.anderson = int(anderson)
+        self._history: list = []
 
     def reset(self) -> None:
         super().reset()
-        self._pressed, self._coarse = None, None
+        self._pressed, self._coarse, self._history = None, None, []
 
     def _contact_rows(self):
         """Every contact row of the committed state (the detector's, then the crease rows of
@@ -236,6 +246,59 @@ class MultilevelEngine(VectorizedEngine):
         if self._springs is not None:
             r = r + self._springs[0].T @ self.released(chi1, alpha)
         return (first @ coarse.vcycle(first.T @ r)).reshape(-1, 3)
+
+    def commit(self, chi1, correspondences, contact_forces, chi3) -> None:
+        """The vectorised engine's commit, of the Anderson mixture of the last rounds' results
+        (:meth:`mixed`) when ``options.anderson`` asks for it."""
+        if self.anderson and contact_forces is not None:
+            chi1, contact_forces, previous = self.mixed(chi1, correspondences, contact_forces,
+                                                        chi3)  # fmt: skip
+            self.chi1 = previous  # what the commit keeps as chi1_previous (momentum)
+        super().commit(chi1, correspondences, contact_forces, chi3)
+
+    def mixed(self, chi1, correspondences, forces, chi3):
+        """Anderson mixing of the rounds (Walker and Ni 2011, type II): the state to commit
+        instead of the round's result ``g_k`` = (``chi1``, the committed ``chi1`` as the next
+        ``chi1_previous``, every contact row's force), from the results of the last
+        ``anderson + 1`` rounds: ``g_k - sum_j gamma_j (g_{j+1} - g_j)`` with ``gamma`` from
+        :func:`~dynnet.solve.multilevel.anderson_weights` of the positions' changes
+        ``f_j = g_j - x_j``, the forces clipped at 0. The history restarts whenever the contact
+        rows (the detector's and the crease rows) differ from the last round's, when the
+        change grew more than :data:`ANDERSON_RESTART` times, or when ``chi3`` is not the next
+        round's (a new run, a restored checkpoint). Returns ``(chi1, forces, chi1_previous)``;
+        with fewer than two rounds in the history, the round's own result."""
+        creases, crease_forces = self.model.crease_state(correspondences)
+        rows = ContactRows.of(correspondences).join(creases) if len(correspondences) else creases
+        n_faces = len(self.network.topology.faces)
+        key = rows.keys(n_faces)
+        x = np.concatenate([np.ravel(self.chi1), np.ravel(self.chi1_previous)])
+        g = np.concatenate([np.ravel(chi1), np.ravel(self.chi1)])
+        every = np.r_[np.asarray(forces, dtype=float), crease_forces]
+        entry = (g - x, g, every, key)
+        history = self._history
+        follows = len(self.chi3) and int(chi3) == int(self.chi3[0]) + 1
+        if (
+            not follows
+            or not history
+            or not np.array_equal(history[-1][3], key)
+            or np.linalg.norm(entry[0]) > ANDERSON_RESTART * np.linalg.norm(history[-1][0])
+        ):
+            history = []  # fmt: skip
+        self._history = history = [*history, entry][-(self.anderson + 1) :]
+        if len(history) < 2:
+            return chi1, forces, np.array(self.chi1)
+        gamma = anderson_weights([h[0] for h in history])
+        steps = list(zip(history[:-1], history[1:], strict=True))
+        g_mixed = g - np.stack([b[1] - a[1] for a, b in steps], axis=1) @ gamma
+        every = np.maximum(0.0, every - np.stack([b[2] - a[2] for a, b in steps], axis=1) @ gamma)
+        primary = len(correspondences)
+        if len(creases):
+            arrays = self.model.crease_arrays(correspondences)
+            arrays["crease_forces"] = every[primary:]
+            self.model.restore_creases(correspondences, arrays)
+        n = self.network.n_nodes
+        return (g_mixed[: 3 * n].reshape(n, 3), every[:primary],
+                g_mixed[3 * n :].reshape(n, 3))  # fmt: skip
 
     def transition(
         self, total_force: np.ndarray, alpha: float, mu: float | None = None

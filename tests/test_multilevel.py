@@ -178,17 +178,46 @@ def test_a_multilevel_round_is_the_transition_plus_the_coarse_correction():
     assert np.abs(staged - plain).max() > 1e-6  # the coarse levels did move the nodes
 
 
-@pytest.mark.parametrize("name", ["paper", "sphere-into-edge", "box-corner-into-sphere"])
+def test_anderson_mixes_the_rounds_only_while_the_contact_rows_stay():
+    """With ``anderson = 3`` the engine keeps the results of up to four rounds; the history
+    starts again (one entry: the round's own result is committed) in every round whose contact
+    rows differ from the last round's, and no mixed contact force is negative."""
+    net, scheduler, engine = _pressed_engine()
+    engine.anderson = 3
+    engine._history = []
+    lengths, same = [], []
+    for _ in range(25):
+        before = engine._history[-1][3] if engine._history else None
+        if not scheduler.step():
+            break
+        key = engine._history[-1][3]
+        lengths.append(len(engine._history))
+        same.append(before is not None and np.array_equal(before, key))
+        assert (engine.contact_forces >= 0).all()
+    lengths = np.array(lengths)
+    assert (lengths[~np.array(same)] == 1).all()
+    assert lengths.max() == 4  # the contact rows did stay for a while: the rounds were mixed
+    assert (lengths <= 4).all()
+
+
+@pytest.mark.parametrize(
+    "name", ["paper", "sphere-into-edge", "box-corner-into-sphere", "paper-rigid-sphere"]
+)
 def test_multilevel_rounds_converge_and_are_certified(name):
-    """On the paper's scene, a sphere on an edge and a box pressed on its corner (with crease
-    rows) the multilevel rounds reach a state the certificate passes, in at most a quarter more
-    rounds than the single level."""
+    """On the paper's scene, a sphere on an edge, a box pressed on its corner (with crease rows)
+    and a rigid sphere the multilevel rounds (with Anderson mixing, their default) reach a state
+    the certificate passes, in at most a quarter more rounds than the single level."""
     net = load_scenario(name).network()
     single = dynnet.run(net, engine="vectorized", max_rounds=1500)
     multi = dynnet.run(net, engine="vectorized", max_rounds=1500, options={"levels": 4})
     assert multi.status == "converged", multi.certificate.summary()
     assert multi.certificate.passed
     assert multi.settings["options"]["levels"] == 4
+    # with a coarse network (sphere-into-edge's fine network is too small for one) the multilevel
+    # defaults apply: momentum 0.3 and Anderson mixing of 3 rounds
+    coarse = multi.settings["momentum"] == 0.3
+    assert multi.settings["options"]["anderson"] == (3 if coarse else "off")
+    assert coarse or name == "sphere-into-edge"
     assert multi.rounds <= 1.25 * single.rounds, (multi.rounds, single.rounds)
 
 

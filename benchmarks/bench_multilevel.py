@@ -9,7 +9,8 @@ and 40,964 surface vertices), ``dynnet.run(engine="vectorized")`` in the converg
 * ``1 level``: the default rounds (heavy-ball momentum 0.7, the spectrum's step);
 * ``1 level, momentum auto``: Polyak's optimal heavy ball for the spectrum bounds of
   ``dynnet.solve.stability`` (the acceleration of the transition that needs no coarse network);
-* ``N levels``: ``options={"levels": N}`` (dynnet/solve/engines/multilevel.py), momentum 0.3.
+* ``N levels``: ``options={"levels": N}`` (dynnet/solve/engines/multilevel.py), momentum 0.3 and
+  Anderson mixing of 3 rounds (their defaults); ``4 levels, no Anderson`` without the mixing.
 
 Per row: status (and the certificate's verdict), rounds, wall time from the built network to the
 certified result, the coarse networks' sizes and rebuilds, and rounds / the 1x rounds of the same
@@ -40,6 +41,7 @@ VARIANTS = {
     "1 level, momentum auto": {"momentum": "auto"},
     "2 levels": {"levels": 2},
     "3 levels": {"levels": 3},
+    "4 levels, no Anderson": {"levels": 4, "anderson": "off"},
     "4 levels": {"levels": 4},
 }
 
@@ -82,6 +84,7 @@ def measure(scales, variants, max_rounds):
                 "sizes": getattr(engine, "sizes", None),
                 "rebuilds": getattr(engine, "rebuilds", None),
                 "momentum": scheduler.momentum, "merits": merits,
+                "anderson": scheduler.options["anderson"],
             })  # fmt: skip
             print(f"# {scale} {label}: {result.status} {result.rounds} {wall:.1f} s",
                   file=sys.stderr, flush=True)  # fmt: skip
@@ -92,8 +95,8 @@ def table(rows) -> str:
     first = {r["variant"]: r["rounds"] for r in rows if r["scale"] == rows[0]["scale"]}
     lines = [
         "| f | nodes | variant | status | certified | rounds | rounds / 1x | wall s | networks "
-        "(nodes) | rebuilds | momentum |",
-        "|---:|---:|---|---|---|---:|---:|---:|---|---:|---:|",
+        "(nodes) | rebuilds | momentum | anderson |",
+        "|---:|---:|---|---|---|---:|---:|---:|---|---:|---:|---:|",
     ]
     for r in rows:
         sizes = " / ".join(f"{s:,}" for s in r["sizes"]) if r["sizes"] else "-"
@@ -102,7 +105,7 @@ def table(rows) -> str:
             f"| {r['scale']:g} | {r['nodes']:,} | {r['variant']} | {r['status']} | "
             f"{'yes' if r['certified'] else 'NO'} | {r['rounds']} | {ratio:.2f} | "
             f"{r['wall']:.2f} | {sizes} | {r['rebuilds'] if r['rebuilds'] is not None else '-'} "
-            f"| {r['momentum']:.3g} |"
+            f"| {r['momentum']:.3g} | {r.get('anderson', 'off')} |"
         )
     return "\n".join(lines)
 

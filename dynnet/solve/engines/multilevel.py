@@ -8,19 +8,24 @@ correction of the coarse networks of :mod:`dynnet.solve.multilevel`:
 
 * the residual of every mobile node at ``chi1(t')``, in force units: the external input, the
   internal signals and the contact forces it carries (``r = s_in - A d + G^T lambda``, ``A`` the
-  internal edges' stiffness ``sum over objects of L_w kron K``, ``G`` the contacts' gap Jacobian);
+  internal edges' stiffness ``sum over objects of L_w kron K``, ``G`` the contact rows' gap
+  Jacobian), with every pressed row's force as its own update will leave it after the gap the
+  transition opened (:meth:`MultilevelEngine.released`);
 * summed into the aggregates of the first coarse level (``P^T r``, ``P = P_scalar kron I_3``);
 * the coarse networks solve ``H_c e = P^T r`` by one V-cycle, where ``H_c = P^T (A + G^T W G) P``
-  also holds every pressed contact (``lambda > 0``) as a spring of the stiffness its own force
-  update uses, ``W = 1 / (alpha D)`` (:func:`dynnet.formulas.contact_force_update`): the coarse
-  networks see the contacts, so a displacement of the interface moves both bodies together;
+  also holds every pressed contact row (``lambda > 0``: the detector's and the crease rows of
+  :mod:`dynnet.contact.creases`) as a spring of the stiffness its own force update uses,
+  ``W = 1 / (alpha D)`` (:func:`dynnet.formulas.contact_force_update`): the coarse networks see
+  the contacts, so a displacement of the interface moves both bodies together;
 * every mobile node moves by its share ``P e``.
 
 The contact forces, detection and correction are then those of every round (the coarse levels
 only change where the nodes are when the detector looks), so a fixed point is the same
 equilibrium and the same certificate judges it. The coarse networks are rebuilt when the set of
-pressed contacts has changed since they were built (:data:`REBUILD_FRACTION`; their
-prolongations, from the internal edges alone, never change).
+pressed rows has changed since they were built (:data:`REBUILD_FRACTION`; their prolongations,
+from the internal edges alone, never change). With ``options.anderson = m`` the state committed
+is the Anderson mixture of the last ``m + 1`` rounds' results while the contact rows stay the
+same (:meth:`MultilevelEngine.mixed`); a fixed point of the rounds is one of the mixture.
 
 Vectorised only: the object engine is the per-node reference of the single-level rounds.
 """
@@ -113,6 +118,8 @@ class MultilevelEngine(VectorizedEngine):
         vectorised engine's round.
     coarsest : int
         The coarsening stops at a network of at most this many nodes.
+    anderson : int
+        The past rounds whose results Anderson mixing combines with this round's (0: none).
 
     Attributes
     ----------
@@ -123,6 +130,8 @@ class MultilevelEngine(VectorizedEngine):
         Nodes of every network, fine (its mobile nodes) first.
     rebuilds : int
         How often the coarse networks were rebuilt for a new set of pressed contacts.
+    anderson : int
+        As the parameter (the scheduler sets it from ``options.anderson``).
     """
 
     name = "vectorized"

@@ -939,7 +939,8 @@ def _adjacency(faces: np.ndarray, n_nodes: int) -> _Adjacency:
     # the edge opposite corner k joins the other two corners
     pairs = np.stack([faces[:, [1, 2]], faces[:, [2, 0]], faces[:, [0, 1]]], axis=1)  # (f, 3, 2)
     pairs = np.sort(pairs.reshape(-1, 2), axis=1)
-    unique, edge = np.unique(pairs, axis=0, return_inverse=True)
+    # the edges numbered as np.unique(pairs, axis=0) would, by one integer key per pair (faster)
+    unique, edge = np.unique(pairs[:, 0] * np.int64(n_nodes) + pairs[:, 1], return_inverse=True)
     edge = edge.reshape(-1)
     order = np.argsort(edge, kind="stable")
     edge_start = np.searchsorted(edge[order], np.arange(unique.shape[0] + 1))

@@ -133,25 +133,31 @@ def crease_rows(positions, faces_all, found: Correspondences, reach: float,
     first = np.repeat(start[corners] - np.cumsum(count) + count, count)
     face = at_node[first + np.arange(int(count.sum()))]
     n_faces = np.int64(len(faces_all))
-    key = np.unique(row * n_faces + face)
+    key = np.sort(row * n_faces + face)  # distinct (row, face) pairs, as np.unique (faster)
+    key = key[np.r_[True, key[1:] != key[:-1]]]
     row, face = key // n_faces, key % n_faces
     keep = face != f0[row]
     row, face = row[keep], face[keep]
     if not row.size:
         return ContactRows.empty()
-    n_f, centre_f = _unit_normals(positions, faces_all[face])
-    n_0, centre_0 = _unit_normals(positions, faces_all[f0[row]])
+    # each face's normal and centre once (row by row the same numbers)
+    used, slot = np.unique(np.concatenate([face, f0[row]]), return_inverse=True)
+    normal, centre = _unit_normals(positions, faces_all[used])
+    n_f, centre_f = normal[slot[: face.size]], centre[slot[: face.size]]
+    n_0, centre_0 = normal[slot[face.size :]], centre[slot[face.size :]]
     between = centre_f - centre_0
     distance = np.linalg.norm(between, axis=1)
     concave = (np.einsum("ij,ij->i", n_0, between) > CONCAVE_SINE * distance) & (
         np.einsum("ij,ij->i", n_f, -between) > CONCAVE_SINE * distance
     )
+    # the concave pairs only (few) go on to the plane gap and the projection
+    row, face, n_f = row[concave], face[concave], n_f[concave]
     x = positions[found.vertices[row]]
     a, b, c = (positions[faces_all[face, k]] for k in range(3))
     gap = np.einsum("ij,ij->i", n_f, x - a)
     projected = x - gap[:, None] * n_f
     bary = _barycentric(projected, a, b, c)
-    accept = concave & (gap < reach) & np.all(bary >= 0.0, axis=1)
+    accept = (gap < reach) & np.all(bary >= 0.0, axis=1)
     rows = np.flatnonzero(accept)
     nodes = np.empty((rows.size, 4), dtype=np.int64)
     nodes[:, 0] = found.vertices[row[rows]]

@@ -169,11 +169,17 @@ class _InverseBlock:
 
     def block(self, local: np.ndarray) -> np.ndarray:
         """``(L^-1)[local][:, local]`` for distinct local node indices ``local``."""
-        missing = local[self.slot[local] < 0]
-        if len(missing):
-            self._extend(missing)
-        where = self.slot[local]
+        where = self.slots(local)
         return self.T[np.ix_(where, where)]
+
+    def slots(self, local: np.ndarray) -> np.ndarray:
+        """The rows of :attr:`T` of local node indices ``local`` (repeats allowed), solving for
+        the nodes not asked for before."""
+        where = self.slot[local]
+        if (where < 0).any():
+            self._extend(np.unique(local[where < 0]))
+            where = self.slot[local]
+        return where
 
     def _extend(self, missing: np.ndarray) -> None:
         k, new = len(self.known), len(missing)
@@ -366,47 +372,44 @@ class _Contacts:
 
     def schur(self) -> np.ndarray:
         """``S = G A^-1 G^T`` (dense ``c x c``): per object ``(B L^-1 B^T) o (N K^-1 N^T)`` with
-        ``B`` (sparse, ``c x u``) the coefficients of the object's ``u`` contact nodes.
+        ``B`` (sparse) the coefficients of the contacts on the object's nodes, numbered as the
+        rows of the kept block ``T`` of ``L^-1`` (:class:`_InverseBlock`): ``B T B^T`` is two
+        sparse-times-dense products, with no gathered copy of ``T``.
 
-        Objects whose ``K^-1`` are multiples ``kappa K0`` of one matrix share one product and one
-        elementwise one: ``([B_1 ... B_k] diag(kappa_i L_i^-1) [B_1 ... B_k]^T) o (N K0 N^T)``
-        (the paper's scene: two ``c x c`` products instead of four)."""
+        Objects whose ``K^-1`` are multiples ``kappa K0`` of one matrix share one elementwise
+        product: ``(sum_i kappa_i B_i L_i^-1 B_i^T) o (N K0 N^T)`` (the paper's scene: one
+        ``c x c`` elementwise product instead of two)."""
         model = self.model
         c = len(self)
         obj = model.network.object_index
-        groups: dict[bytes, tuple[np.ndarray, list, list]] = {}  # shape -> (shape, B, kappa)
+        groups: dict[bytes, tuple[np.ndarray, list]] = {}  # shape -> (shape, [(B, T, kappa)])
         for o, entry in enumerate(model.objects):
             if entry is None:
                 continue
             here = (obj[self.nodes] == o) & model.mobile[self.nodes]
             if not here.any():
                 continue
-            unique, inverse = np.unique(self.nodes[here], return_inverse=True)
-            rows = np.nonzero(here)[0]
-            B = sp.csr_matrix((self.coefficients[here], (rows, inverse)), shape=(c, len(unique)))
+            inverse = entry["inverse"]
+            slots = inverse.slots(model.local[self.nodes[here]])
+            B = sp.csr_matrix((self.coefficients[here], (np.nonzero(here)[0], slots)),
+                              shape=(c, len(inverse.known)))  # fmt: skip
             kappa = float(np.trace(model.K_inv[o])) / 3.0
             shape = model.K_inv[o] / kappa
-            _, Bs, members = groups.setdefault(np.round(shape, 12).tobytes(), (shape, [], []))
-            Bs.append(B)
-            members.append((o, unique, kappa))
-        S = np.zeros((c, c))
-        for shape, Bs, members in groups.values():
-            # kappa L^-1 B^T of every member, stacked (sum of u) x c, written block by block
-            stacked = np.empty((sum(len(unique) for _, unique, _ in members), c))
-            start = 0
-            for B, (o, unique, kappa) in zip(Bs, members, strict=True):
-                block = model.inverse_block(o, unique)
-                stacked[start : start + len(unique)] = kappa * (B @ block).T
-                start += len(unique)
-            product = sp.hstack(Bs, format="csr") @ stacked
-            del stacked
+            groups.setdefault(np.round(shape, 12).tobytes(), (shape, []))[1].append(
+                (B, inverse.T, kappa)
+            )
+        S = None
+        for shape, members in groups.values():
+            product = None
+            for B, T, kappa in members:
+                term = B @ (B @ T).T  # B T B^T (T symmetric)
+                term *= kappa
+                product = term if product is None else product + term
             weights = self.normals @ shape
             for rows in range(0, c, _ROWS):  # o (N K0 N^T), a band of rows at a time
                 product[rows : rows + _ROWS] *= weights[rows : rows + _ROWS] @ self.normals.T
-            if len(groups) == 1:
-                return product
-            S += product
-        return S
+            S = product if S is None else S + product
+        return np.zeros((c, c)) if S is None else S
 
 
 # --- the solver --------------------------------------------------------------------------------
@@ -745,7 +748,9 @@ def solve_equilibrium(
         history.append(record)
         if callback is not None:
             callback(record)
-        now_active = frozenset(rows.keys(n_faces)[lam_found > 0].tolist())
+        # the pressed vertices (a vertex whose contact moved on to a neighbouring face, or that
+        # gained a crease row, is still the same contact, as carry() has it)
+        now_active = frozenset(rows.vertices[lam_found > 0].tolist())
         settled = now_active == active_vertices
         active_vertices = now_active
         previous_rows, previous_lam, previous_primary = rows, lam_found, len(found)

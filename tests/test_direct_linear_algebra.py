@@ -9,6 +9,7 @@ from dynnet import DynamicNetwork, Material
 from dynnet.meshes import Body, subdivided_box, uv_sphere
 from dynnet.scenarios import load_scenario
 from dynnet.solve.direct import (
+    BORDERED_FROM,
     QUICK_STEPS,
     _ActiveBlock,
     _Contacts,
@@ -77,12 +78,12 @@ def random_positive(n, rng):
 )
 def test_active_block_solves_exactly_on_an_old_factor(added, dropped):
     rng = np.random.default_rng(added * 10 + dropped)
-    M = random_positive(200, rng)
+    M = random_positive(500, rng)
     block = _ActiveBlock(M)
-    first = np.sort(rng.choice(200, 120, replace=False))
+    first = np.sort(rng.choice(500, BORDERED_FROM + 40, replace=False))
     b = rng.standard_normal(len(first))
     np.testing.assert_allclose(block.solve(first, b), np.linalg.solve(M[np.ix_(first, first)], b))
-    outside = np.setdiff1d(np.arange(200), first)
+    outside = np.setdiff1d(np.arange(500), first)
     keep = np.sort(rng.choice(first, len(first) - dropped, replace=False))
     second = np.union1d(keep, rng.choice(outside, added, replace=False))
     b = rng.standard_normal(len(second))
@@ -91,12 +92,26 @@ def test_active_block_solves_exactly_on_an_old_factor(added, dropped):
     assert block.base is first  # solved on the old factor, not refactored
 
 
+def test_active_block_refactors_small_sets():
+    """Below BORDERED_FROM rows a new factorization is as fast: a small change refactors."""
+    rng = np.random.default_rng(3)
+    M = random_positive(120, rng)
+    block = _ActiveBlock(M)
+    block.solve(np.arange(100), np.ones(100))
+    changed = np.arange(1, 101)  # one dropped, one added
+    b = rng.standard_normal(len(changed))
+    np.testing.assert_allclose(block.solve(changed, b),
+                               np.linalg.solve(M[np.ix_(changed, changed)], b))  # fmt: skip
+    assert block.base is changed
+
+
 def test_active_block_refactors_after_large_changes():
     rng = np.random.default_rng(7)
-    M = random_positive(100, rng)
+    M = random_positive(BORDERED_FROM + 70, rng)
+    base = BORDERED_FROM + 50
     block = _ActiveBlock(M)
-    block.solve(np.arange(80), np.ones(80))
-    changed = np.arange(30, 100)  # 30 dropped, 20 added: more than 80 / 8
+    block.solve(np.arange(base), np.ones(base))
+    changed = np.arange(base // 8, base + 20)  # base / 8 dropped, 20 added: more than base / 8
     b = rng.standard_normal(len(changed))
     np.testing.assert_allclose(block.solve(changed, b),
                                np.linalg.solve(M[np.ix_(changed, changed)], b))  # fmt: skip

@@ -415,6 +415,13 @@ class _Contacts:
 # --- the solver --------------------------------------------------------------------------------
 
 
+#: :class:`_ActiveBlock` solves on an old factor only for sets of at least this many rows: below,
+#: a new factorization was as fast or faster (one or three rows changed: 0.14 / 0.37 ms at 100
+#: rows, 0.59 / 0.58 ms at 200, 3.4 / 1.3 ms at 400; a sixteenth of the rows added and as many
+#: dropped: 3.0 / 3.7 ms at 400, 14 / 12 ms at 800)
+BORDERED_FROM = 256
+
+
 class _ActiveBlock:
     """Solves ``M_II x = b`` for the active sets ``I`` of one active-set loop, refactoring only
     when ``I`` changed much.
@@ -424,7 +431,7 @@ class _ActiveBlock:
     and a factor of the Schur complement of the ``|A|`` added rows) with ``x_D = 0`` imposed by
     a capacitance matrix (``|D| x |D|``): ``|A| + |D| + 1`` solves with the factor instead of a
     new factorization, cheaper while ``|A| + |D| <= |I0| / 8`` (a factor costs ``|I|^3 / 3``,
-    a solve ``2 |I0|^2`` per right-hand side).
+    a solve ``2 |I0|^2`` per right-hand side) and ``|I0| >=`` :data:`BORDERED_FROM`.
     """
 
     def __init__(self, M: np.ndarray):
@@ -436,7 +443,8 @@ class _ActiveBlock:
         if self.base is not None:
             added = idx[~np.isin(idx, self.base, assume_unique=True)]
             dropped = self.base[~np.isin(self.base, idx, assume_unique=True)]
-            if len(added) + len(dropped) <= len(self.base) // 8:
+            small = len(added) + len(dropped) <= len(self.base) // 8
+            if small and len(self.base) >= BORDERED_FROM:
                 return self._bordered(idx, b, added, dropped)
         try:  # factored in the copy the indexing makes
             self.factor = scipy.linalg.cho_factor(self.M[np.ix_(idx, idx)], overwrite_a=True,

@@ -391,7 +391,9 @@ class _Contacts:
                 continue
             inverse = entry["inverse"]
             slots = inverse.slots(model.local[self.nodes[here]])
-            B = sp.csr_matrix((self.coefficients[here], (np.nonzero(here)[0], slots)),
+            # row by row (contacts in order, at most 4 distinct nodes each): CSR as it stands
+            indptr = np.concatenate([[0], np.cumsum(here.sum(axis=1))])
+            B = sp.csr_matrix((self.coefficients[here], slots, indptr),
                               shape=(c, len(inverse.known)))  # fmt: skip
             kappa = float(np.trace(model.K_inv[o])) / 3.0
             shape = model.K_inv[o] / kappa

@@ -18,9 +18,14 @@ array are byte-identical to main's (main's digest: 84ceb055...). The converging 
 were pinned again when the crease rows (:mod:`dynnet.contact.creases`) changed its rounds; the
 merge was checked array by array against the contact branch's own state (equal but for the new
 ``depth`` array and ``history_penetrating``, which now counts depths beyond eps1, and the direct
-solver's ``history_max_force`` above). Digests depend on the floating
-point libraries: with other numpy / scipy versions the comparison is skipped (saying so), and
-the engines are still compared with each other, which holds everywhere.
+solver's ``history_max_force`` above). The direct solver's digest was pinned again for issue 11
+(its speed): the Schur block is summed in another order (alone: positions differ by 1.2e-13,
+contact forces by 9e-12 of 5.5), and an outer iteration counts as settled when the same vertices
+are pressed (before: the same vertex-face pairs), so it stops after 7 outer iterations instead of
+8, both certified: positions differ by 2.3e-3 (3.8e-4 L, the eighth iteration's step), contact
+forces by 0.2 (a crease row's share of one vertex's force), the history has 7 rows. Digests depend
+on the floating point libraries: with other numpy / scipy versions the comparison is skipped
+(saying so), and the engines are still compared with each other, which holds everywhere.
 """
 
 from __future__ import annotations
@@ -49,7 +54,7 @@ PINNED = {
     ("converging", "vectorized"): "41b22d2abcf43f12512aec20e00b7406757ba1592502449695bf0b5bbe36daff",  # noqa: E501
     ("paper", "object"): "4c9c59201c3d56295cb1630c65af907f0c96db0ace54be683b553fe6b474ce7f",
     ("paper", "vectorized"): "3561355be01b06b03e31588be581a99dfd7f9e2ac354fa67e6f54da515a9776d",
-    ("converging", "direct"): "415f09d03b3a3f99301f9f92326d9dacd927b1037c72736493efb11dc2436aa6",
+    ("converging", "direct"): "0a89b5ad9b90b152b54e88b9525008bc5b28e5806f11befc9da182ebaccb1649",
 }  # fmt: skip
 
 

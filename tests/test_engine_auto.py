@@ -15,7 +15,12 @@ from dynnet.collision.detectors import NearestVertexDetector
 from dynnet.collision.surface import SurfacePointDetector
 from dynnet.files.trace import Trace
 from dynnet.meshes import Body, paper_scene, subdivided_box
-from dynnet.solve.direct import AUTO_DIRECT_NODES, choose_engine, loose_nodes
+from dynnet.solve.direct import (
+    AUTO_DIRECT_MAX_NODES,
+    AUTO_DIRECT_NODES,
+    choose_engine,
+    loose_nodes,
+)
 
 SCENARIO = """
 name = "boxes"
@@ -64,6 +69,16 @@ def test_small_networks_run_rounds():
     choice = choose_engine(net)
     assert choice.engine == "vectorized"
     assert choice.reason == f"{net.n_nodes} nodes < {AUTO_DIRECT_NODES}"
+
+
+def test_networks_past_the_direct_solvers_memory_run_rounds(monkeypatch):
+    """Past AUTO_DIRECT_MAX_NODES the direct solver's dense blocks would not fit: rounds."""
+    net = DynamicNetwork.from_meshes(paper_scene())
+    assert AUTO_DIRECT_NODES <= net.n_nodes <= AUTO_DIRECT_MAX_NODES
+    monkeypatch.setattr(dynnet.solve.direct, "AUTO_DIRECT_MAX_NODES", net.n_nodes - 1)
+    choice = choose_engine(net)
+    assert choice.engine == "vectorized"
+    assert choice.reason.startswith(f"{net.n_nodes} nodes > {net.n_nodes - 1}")
 
 
 @pytest.mark.usefixtures("small_threshold")

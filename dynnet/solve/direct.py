@@ -832,6 +832,14 @@ def solve_equilibrium(
 #: were also solved faster directly (0.3-0.5), but there the rounds take at most ~0.25 s and
 #: record the per-round trace that ``dynnet inspect``, ``plot --animate`` and ``view`` read.
 AUTO_DIRECT_NODES = 1500
+#: ... and of at most this many: its dense contact blocks (``c x c`` for ``c`` contacts, and the
+#: block of each object's ``L^-1`` over its contact nodes) grow as the square of the contacts,
+#: about as the square of the nodes. Measured on benchmarks/bench_scaling.py's scenes (issue 11,
+#: session 5): 52,612 nodes (f = 4) converged certified, 1.5 GB peak; 127,028 nodes (f = 6.25,
+#: 100,004 surface vertices) ran out of memory (6 GB of address space) in its first Schur block,
+#: one array of c x u (u the contact nodes) alone 1.25 GiB. 70,000 nodes is where the f = 4 peak,
+#: scaled by the square, reaches 3 GB.
+AUTO_DIRECT_MAX_NODES = 70_000
 
 
 @dataclass(frozen=True)
@@ -870,7 +878,8 @@ def choose_engine(
     3. the contact model is not "force", or the detector does not give surface points (a
        detector other than :class:`~dynnet.collision.surface.SurfacePointDetector`);
     4. some mobile node is tied to no fixed node (:func:`loose_nodes`: ``A`` would be singular);
-    5. the network has fewer than :data:`AUTO_DIRECT_NODES` nodes.
+    5. the network has fewer than :data:`AUTO_DIRECT_NODES` nodes, or more than
+       :data:`AUTO_DIRECT_MAX_NODES` (where the direct solver's dense blocks exceed the memory).
 
     Parameters
     ----------
@@ -907,4 +916,7 @@ def choose_engine(
     n = network.n_nodes
     if n < AUTO_DIRECT_NODES:
         return EngineChoice(rounds, f"{n} nodes < {AUTO_DIRECT_NODES}")
+    if n > AUTO_DIRECT_MAX_NODES:
+        return EngineChoice(rounds, f"{n} nodes > {AUTO_DIRECT_MAX_NODES} (the direct solver's "
+                                    "dense contact blocks would not fit in memory)")  # fmt: skip
     return EngineChoice("direct", f"converging, force contact, {n} nodes >= {AUTO_DIRECT_NODES}")

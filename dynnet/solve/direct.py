@@ -23,7 +23,8 @@ Algorithm (:func:`solve_equilibrium`):
 
 * outer loop: detect at the current positions (new triangles, normals, barycentric weights, with
   the detector's hysteresis); stop when the positions move less than ``eps1``, every mobile node's
-  net force is below ``eps2`` and the active contact set did not change;
+  net force is below ``eps2`` and the pressed vertices (``lambda > 0``) are those of the last
+  outer iteration;
 * inner loop, for fixed ``n, beta``: an active set (primal-dual: drop active contacts with
   ``lambda < 0``, add contacts with ``g < 0``) until it settles; active contacts are equalities
   ``g = -C lambda`` with a small compliance ``C = compliance * (G diag(A)^-1 G^T)_cc`` (contacts

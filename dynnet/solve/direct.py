@@ -41,7 +41,9 @@ Algorithm (:func:`solve_equilibrium`):
 Cost: the contact block is dense, ``c x c`` for ``c`` contacts, and each outer iteration factors
 its active rows (``|I|^3 / 3``): on the paper's scene refined by f (``c ~ 250 f^2``) this grows
 faster than the surface (benchmarks/bench_direct.py: time ~ vertices^1.4 from f = 1 to 2,
-^2.0-2.2 from 2 to 4; 0.17, 1.2-1.5 and 25-31 s at f = 1, 2, 4, peak 1.6 GB at f = 4).
+^2.0-2.2 from 2 to 4; 0.17, 1.2-1.5 and 25-31 s at f = 1, 2, 4, peak 1.6 GB at f = 4), and at
+f = 6.25 (127,028 nodes) the first Schur block does not fit in 6 GB (benchmarks/README.md,
+issue 11, session 5): ``engine="auto"`` stops at :data:`AUTO_DIRECT_MAX_NODES`.
 
 The final state is written into the network's nodes and graph by a
 :class:`~dynnet.solve.engines.vectorized.VectorizedEngine`, as after the vectorised rounds:

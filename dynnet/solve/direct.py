@@ -23,7 +23,8 @@ Algorithm (:func:`solve_equilibrium`):
 
 * outer loop: detect at the current positions (new triangles, normals, barycentric weights, with
   the detector's hysteresis); stop when the positions move less than ``eps1``, every mobile node's
-  net force is below ``eps2`` and the active contact set did not change;
+  net force is below ``eps2`` and the pressed vertices (``lambda > 0``) are those of the last
+  outer iteration;
 * inner loop, for fixed ``n, beta``: an active set (primal-dual: drop active contacts with
   ``lambda < 0``, add contacts with ``g < 0``) until it settles; active contacts are equalities
   ``g = -C lambda`` with a small compliance ``C = compliance * (G diag(A)^-1 G^T)_cc`` (contacts
@@ -40,7 +41,9 @@ Algorithm (:func:`solve_equilibrium`):
 Cost: the contact block is dense, ``c x c`` for ``c`` contacts, and each outer iteration factors
 its active rows (``|I|^3 / 3``): on the paper's scene refined by f (``c ~ 250 f^2``) this grows
 faster than the surface (benchmarks/bench_direct.py: time ~ vertices^1.4 from f = 1 to 2,
-^2.0-2.2 from 2 to 4; 0.17, 1.2-1.5 and 25-31 s at f = 1, 2, 4, peak 1.6 GB at f = 4).
+^2.0-2.2 from 2 to 4; 0.17, 1.2-1.5 and 25-31 s at f = 1, 2, 4, peak 1.6 GB at f = 4), and at
+f = 6.25 (127,028 nodes) the first Schur block does not fit in 6 GB (benchmarks/README.md,
+issue 11, session 5): ``engine="auto"`` stops at :data:`AUTO_DIRECT_MAX_NODES`.
 
 The final state is written into the network's nodes and graph by a
 :class:`~dynnet.solve.engines.vectorized.VectorizedEngine`, as after the vectorised rounds:
@@ -169,11 +172,17 @@ class _InverseBlock:
 
     def block(self, local: np.ndarray) -> np.ndarray:
         """``(L^-1)[local][:, local]`` for distinct local node indices ``local``."""
-        missing = local[self.slot[local] < 0]
-        if len(missing):
-            self._extend(missing)
-        where = self.slot[local]
+        where = self.slots(local)
         return self.T[np.ix_(where, where)]
+
+    def slots(self, local: np.ndarray) -> np.ndarray:
+        """The rows of :attr:`T` of local node indices ``local`` (repeats allowed), solving for
+        the nodes not asked for before."""
+        where = self.slot[local]
+        if (where < 0).any():
+            self._extend(np.unique(local[where < 0]))
+            where = self.slot[local]
+        return where
 
     def _extend(self, missing: np.ndarray) -> None:
         k, new = len(self.known), len(missing)
@@ -366,50 +375,56 @@ class _Contacts:
 
     def schur(self) -> np.ndarray:
         """``S = G A^-1 G^T`` (dense ``c x c``): per object ``(B L^-1 B^T) o (N K^-1 N^T)`` with
-        ``B`` (sparse, ``c x u``) the coefficients of the object's ``u`` contact nodes.
+        ``B`` (sparse) the coefficients of the contacts on the object's nodes, numbered as the
+        rows of the kept block ``T`` of ``L^-1`` (:class:`_InverseBlock`): ``B T B^T`` is two
+        sparse-times-dense products, with no gathered copy of ``T``.
 
-        Objects whose ``K^-1`` are multiples ``kappa K0`` of one matrix share one product and one
-        elementwise one: ``([B_1 ... B_k] diag(kappa_i L_i^-1) [B_1 ... B_k]^T) o (N K0 N^T)``
-        (the paper's scene: two ``c x c`` products instead of four)."""
+        Objects whose ``K^-1`` are multiples ``kappa K0`` of one matrix share one elementwise
+        product: ``(sum_i kappa_i B_i L_i^-1 B_i^T) o (N K0 N^T)`` (the paper's scene: one
+        ``c x c`` elementwise product instead of two)."""
         model = self.model
         c = len(self)
         obj = model.network.object_index
-        groups: dict[bytes, tuple[np.ndarray, list, list]] = {}  # shape -> (shape, B, kappa)
+        groups: dict[bytes, tuple[np.ndarray, list]] = {}  # shape -> (shape, [(B, T, kappa)])
         for o, entry in enumerate(model.objects):
             if entry is None:
                 continue
             here = (obj[self.nodes] == o) & model.mobile[self.nodes]
             if not here.any():
                 continue
-            unique, inverse = np.unique(self.nodes[here], return_inverse=True)
-            rows = np.nonzero(here)[0]
-            B = sp.csr_matrix((self.coefficients[here], (rows, inverse)), shape=(c, len(unique)))
+            inverse = entry["inverse"]
+            slots = inverse.slots(model.local[self.nodes[here]])
+            # row by row (contacts in order, at most 4 distinct nodes each): CSR as it stands
+            indptr = np.concatenate([[0], np.cumsum(here.sum(axis=1))])
+            B = sp.csr_matrix((self.coefficients[here], slots, indptr),
+                              shape=(c, len(inverse.known)))  # fmt: skip
             kappa = float(np.trace(model.K_inv[o])) / 3.0
             shape = model.K_inv[o] / kappa
-            _, Bs, members = groups.setdefault(np.round(shape, 12).tobytes(), (shape, [], []))
-            Bs.append(B)
-            members.append((o, unique, kappa))
-        S = np.zeros((c, c))
-        for shape, Bs, members in groups.values():
-            # kappa L^-1 B^T of every member, stacked (sum of u) x c, written block by block
-            stacked = np.empty((sum(len(unique) for _, unique, _ in members), c))
-            start = 0
-            for B, (o, unique, kappa) in zip(Bs, members, strict=True):
-                block = model.inverse_block(o, unique)
-                stacked[start : start + len(unique)] = kappa * (B @ block).T
-                start += len(unique)
-            product = sp.hstack(Bs, format="csr") @ stacked
-            del stacked
+            groups.setdefault(np.round(shape, 12).tobytes(), (shape, []))[1].append(
+                (B, inverse.T, kappa)
+            )
+        S = None
+        for shape, members in groups.values():
+            product = None
+            for B, T, kappa in members:
+                term = B @ (B @ T).T  # B T B^T (T symmetric)
+                term *= kappa
+                product = term if product is None else product + term
             weights = self.normals @ shape
             for rows in range(0, c, _ROWS):  # o (N K0 N^T), a band of rows at a time
                 product[rows : rows + _ROWS] *= weights[rows : rows + _ROWS] @ self.normals.T
-            if len(groups) == 1:
-                return product
-            S += product
-        return S
+            S = product if S is None else S + product
+        return np.zeros((c, c)) if S is None else S
 
 
 # --- the solver --------------------------------------------------------------------------------
+
+
+#: :class:`_ActiveBlock` solves on an old factor only for sets of at least this many rows: below,
+#: a new factorization was as fast or faster (one or three rows changed: 0.14 / 0.37 ms at 100
+#: rows, 0.59 / 0.58 ms at 200, 3.4 / 1.3 ms at 400; a sixteenth of the rows added and as many
+#: dropped: 3.0 / 3.7 ms at 400, 14 / 12 ms at 800)
+BORDERED_FROM = 256
 
 
 class _ActiveBlock:
@@ -421,7 +436,7 @@ class _ActiveBlock:
     and a factor of the Schur complement of the ``|A|`` added rows) with ``x_D = 0`` imposed by
     a capacitance matrix (``|D| x |D|``): ``|A| + |D| + 1`` solves with the factor instead of a
     new factorization, cheaper while ``|A| + |D| <= |I0| / 8`` (a factor costs ``|I|^3 / 3``,
-    a solve ``2 |I0|^2`` per right-hand side).
+    a solve ``2 |I0|^2`` per right-hand side) and ``|I0| >=`` :data:`BORDERED_FROM`.
     """
 
     def __init__(self, M: np.ndarray):
@@ -433,7 +448,8 @@ class _ActiveBlock:
         if self.base is not None:
             added = idx[~np.isin(idx, self.base, assume_unique=True)]
             dropped = self.base[~np.isin(self.base, idx, assume_unique=True)]
-            if len(added) + len(dropped) <= len(self.base) // 8:
+            small = len(added) + len(dropped) <= len(self.base) // 8
+            if small and len(self.base) >= BORDERED_FROM:
                 return self._bordered(idx, b, added, dropped)
         try:  # factored in the copy the indexing makes
             self.factor = scipy.linalg.cho_factor(self.M[np.ix_(idx, idx)], overwrite_a=True,
@@ -745,7 +761,9 @@ def solve_equilibrium(
         history.append(record)
         if callback is not None:
             callback(record)
-        now_active = frozenset(rows.keys(n_faces)[lam_found > 0].tolist())
+        # the pressed vertices (a vertex whose contact moved on to a neighbouring face, or that
+        # gained a crease row, is still the same contact, as carry() has it)
+        now_active = frozenset(rows.vertices[lam_found > 0].tolist())
         settled = now_active == active_vertices
         active_vertices = now_active
         previous_rows, previous_lam, previous_primary = rows, lam_found, len(found)
@@ -817,6 +835,14 @@ def solve_equilibrium(
 #: were also solved faster directly (0.3-0.5), but there the rounds take at most ~0.25 s and
 #: record the per-round trace that ``dynnet inspect``, ``plot --animate`` and ``view`` read.
 AUTO_DIRECT_NODES = 1500
+#: ... and of at most this many: its dense contact blocks (``c x c`` for ``c`` contacts, and the
+#: block of each object's ``L^-1`` over its contact nodes) grow as the square of the contacts,
+#: about as the square of the nodes. Measured on benchmarks/bench_scaling.py's scenes (issue 11,
+#: session 5): 52,612 nodes (f = 4) converged certified, 1.5 GB peak; 127,028 nodes (f = 6.25,
+#: 100,004 surface vertices) ran out of memory (6 GB of address space) in its first Schur block,
+#: one array of c x u (u the contact nodes) alone 1.25 GiB. 70,000 nodes is where the f = 4 peak,
+#: scaled by the square, reaches 3 GB.
+AUTO_DIRECT_MAX_NODES = 70_000
 
 
 @dataclass(frozen=True)
@@ -855,7 +881,8 @@ def choose_engine(
     3. the contact model is not "force", or the detector does not give surface points (a
        detector other than :class:`~dynnet.collision.surface.SurfacePointDetector`);
     4. some mobile node is tied to no fixed node (:func:`loose_nodes`: ``A`` would be singular);
-    5. the network has fewer than :data:`AUTO_DIRECT_NODES` nodes.
+    5. the network has fewer than :data:`AUTO_DIRECT_NODES` nodes, or more than
+       :data:`AUTO_DIRECT_MAX_NODES` (where the direct solver's dense blocks exceed the memory).
 
     Parameters
     ----------
@@ -892,4 +919,7 @@ def choose_engine(
     n = network.n_nodes
     if n < AUTO_DIRECT_NODES:
         return EngineChoice(rounds, f"{n} nodes < {AUTO_DIRECT_NODES}")
+    if n > AUTO_DIRECT_MAX_NODES:
+        return EngineChoice(rounds, f"{n} nodes > {AUTO_DIRECT_MAX_NODES} (the direct solver's "
+                                    "dense contact blocks would not fit in memory)")  # fmt: skip
     return EngineChoice("direct", f"converging, force contact, {n} nodes >= {AUTO_DIRECT_NODES}")

@@ -56,9 +56,10 @@ import dynnet.files.results as results
 timed(loader, "load_scenario", "load the scenario")
 scenarios.load_scenario = loader.load_scenario
 timed(loader.Scenario, "network", "build the network")
-timed(cli, "_figure_writer", "make the figure processes")
-timed(cli, "_solve_directly", "solve (direct)")
-timed(cli, "_run_rounds", "solve (rounds) + write")
+import dynnet.run_scenario as run_scenario
+timed(run_scenario, "figure_writer", "make the figure processes")
+timed(run_scenario, "_solve_directly", "solve (direct)")
+timed(run_scenario, "_run_rounds", "solve (rounds) + write")
 timed(results, "write_results", "write the results")
 try:
     from dynnet.drawing import parallel

@@ -34,17 +34,14 @@ and an error in the arguments answer at once.
 from __future__ import annotations
 
 import argparse
+import functools
 import importlib.util
 import math
-import signal
 import sys
-import time
 import traceback
-import warnings
 from collections.abc import Sequence
 from pathlib import Path
 
-from dynnet.errors import DynnetError
 from dynnet.files.checkpoint import DEFAULT_SECONDS, Interrupted
 
 EXIT_OK, EXIT_INTERNAL, EXIT_INPUT, EXIT_NOT_CONVERGED = 0, 1, 2, 3
@@ -250,19 +247,18 @@ def _check_mode(mode: str) -> None:
 
 
 def _resume_target(args):
-    """``(results directory, checkpoint or None)`` from ``--out`` and ``--resume``."""
-    from dynnet.files import checkpoint
-
+    """``(results directory, whether to resume from its checkpoint)`` from ``--out`` and
+    ``--resume``."""
     if args.resume is None:
         if args.scenario is None or args.out is None:
             raise _UsageError("run needs a SCENARIO and --out DIR (or --resume DIR)")
-        return Path(args.out), None
+        return Path(args.out), False
     if args.out is not None and Path(args.out).resolve() != Path(args.resume).resolve():
         raise _UsageError(
             f"--out {args.out!r} with --resume {args.resume!r}: a resumed run "
             "writes its results where its checkpoint is; leave out --out"
         )
-    return Path(args.resume), checkpoint.load(Path(args.resume) / checkpoint.CHECKPOINT)
+    return Path(args.resume), True
 
 
 def _compare_modes(args, stdout, stderr) -> int:
@@ -297,102 +293,31 @@ def _compare_modes(args, stdout, stderr) -> int:
 
 
 def _command_run(args, stdout, stderr) -> int:
-    from dynnet.scenarios import load_scenario
-
+    """``run``: the scenario into its results directory (:func:`dynnet.run_scenario.run_scenario`),
+    then the one line of what it did."""
     if getattr(args, "compare_modes", False):
         return _compare_modes(args, stdout, stderr)
+    from dynnet.run_scenario import run_scenario
 
-    if not args.no_figures and importlib.util.find_spec("matplotlib") is None:
-        raise _UsageError("the figures need matplotlib (pip install matplotlib), or pass "
-                          "--no-figures")  # fmt: skip
     overrides = _overrides(args)
-    every = args.checkpoint_every
-    if every is not None and every < 0:
-        raise _UsageError(f"--checkpoint-every {every}: must be >= 0 (0: only when interrupted)")
-    out, saved = _resume_target(args)
-    scenario = (
-        load_scenario(args.scenario, repair=args.repair)
-        if args.scenario is not None
-        else saved.scenario(repair=args.repair)
-    )
-    if saved is not None:  # the checkpoint's settings, unless given again
-        overrides = {**saved.identity["settings"],
-                     **{k: v for k, v in overrides.items() if v is not None}}  # fmt: skip
-    settings = scenario.run_settings(**overrides)  # validates before the slow part
-    if settings["engine"] == "direct" and (saved is not None or every):
-        raise _UsageError("--engine direct solves the equilibrium without rounds: there is "
-                          "nothing to checkpoint or resume")  # fmt: skip
-    from dynnet.files.results import check_out_dir
-
-    check_out_dir(out)
-    from dynnet.solve.diagnostics import SetupWarning
-
-    # after the checks: bad input costs no process and no import of numpy
-    with warnings.catch_warnings():  # the setup warnings are printed below in the command's words
-        warnings.simplefilter("ignore", SetupWarning)
-        with _blas_threads(), _figure_writer(args) as figures:
-            return _solve(args, stdout, stderr, scenario, settings, out, saved, figures)
-
-
-def _figure_writer(args):
-    """What draws the figures: two processes forked now, which import matplotlib while the run
-    builds and solves (:class:`dynnet.drawing.parallel.ParallelFigures`), where that is
-    possible; else True (drawn in this process at the end) or False (``--no-figures``)."""
-    import contextlib
-
-    if args.no_figures:
-        return contextlib.nullcontext(False)
-    from dynnet.drawing import parallel
-
-    if not parallel.available():
-        return contextlib.nullcontext(True)
-    return parallel.ParallelFigures()
-
-
-def _solve(args, stdout, stderr, scenario, settings, out, saved, figures) -> int:
-    """Build the network, run it, write the results (the checks of :func:`_command_run` done)."""
-    from dynnet.files.results import write_results
-
-    start = time.perf_counter()
-    network = scenario.network()
-    setup = time.perf_counter() - start
-    choice = None
-    if settings["engine"] == "auto":  # chosen here: the rounds' path checkpoints and traces
-        choice = _choose_engine(args, scenario, network, settings, saved)
-        settings = {**settings, "engine": choice.engine}
-    direct = settings["engine"] == "direct"
-    if figures not in (True, False):  # the scene at rest is drawn while the run solves
-        figures.start_early(network, out.absolute().parent)
-    if not args.quiet:
-        for name, changes in scenario.mesh_repairs().items():
-            done = ", ".join(f"{what.replace('_', ' ')}: {n}" for what, n in changes.items())
-            print(f"repaired the mesh of {name}: {done or 'nothing to repair'}", file=stdout)
-    trace = None if direct else _trace(args, network, settings)
+    out, resume = _resume_target(args)
     progress = None
     if not args.quiet and _progress_wanted(stderr):
-        progress = _Progress(stderr, settings.get("max_rounds"))
-    if direct:
-        result, wall = _solve_directly(scenario, network, settings, progress)
-        if choice is not None and not result.converged:  # auto: the rounds after all
-            choice = choice.fallen_back(result)
-            settings = {**settings, "engine": choice.engine}
-            direct = False
-            trace = _trace(args, network, settings)
-            if progress is not None:
-                progress = _Progress(stderr, settings.get("max_rounds"))
-    if direct:
-        _note_choice(result, choice)
-        out = write_results(result, scenario, out, wall, setup_time_s=setup, figures=figures)
-    else:
-        result, wall, out = _run_rounds(args, scenario, network, settings, trace, progress, out,
-                                        saved, setup, figures, choice)  # fmt: skip
+        progress = functools.partial(_Progress, stderr)
+    run = run_scenario(
+        args.scenario, out, resume=resume, repair=args.repair, overrides=overrides,
+        figures=not args.no_figures, trace=args.trace, trace_every=args.trace_every,
+        checkpoint_every=args.checkpoint_every, progress=progress,
+        on_network=None if args.quiet else functools.partial(_print_repairs, stdout),
+    )  # fmt: skip
+    result, choice = run.result, run.choice
     if not args.quiet:
         engine = result.engine if choice is None else f"{result.engine}, auto: {choice.reason}"
-        unit = "outer iterations" if direct else "rounds"
+        unit = "outer iterations" if run.direct else "rounds"
         print(
-            f"{result.status}: {result.rounds} {unit} ({engine}) in {wall:.2f} s, "
+            f"{result.status}: {result.rounds} {unit} ({engine}) in {run.wall_time_s:.2f} s, "
             f"max penetration {result.max_penetration:.4g}, "
-            f"max residual force {result.max_residual_force:.4g} -> {out}",
+            f"max residual force {result.max_residual_force:.4g} -> {run.out}",
             file=stdout,
         )
         if result.certificate is not None:
@@ -404,6 +329,12 @@ def _solve(args, stdout, stderr, scenario, settings, out, saved, figures) -> int
               f"{EXIT_NOT_CONVERGED}", file=stderr)  # fmt: skip
         return EXIT_NOT_CONVERGED
     return EXIT_OK
+
+
+def _print_repairs(stdout, scenario) -> None:
+    for name, changes in scenario.mesh_repairs().items():
+        done = ", ".join(f"{what.replace('_', ' ')}: {n}" for what, n in changes.items())
+        print(f"repaired the mesh of {name}: {done or 'nothing to repair'}", file=stdout)
 
 
 def _progress_wanted(stream) -> bool:
@@ -463,110 +394,6 @@ def _command_view(args, stdout, stderr) -> int:
         page = write_viewer(args.directory, args.out, view=view)
     print(page, file=stdout)
     return EXIT_OK
-
-
-def _choose_engine(args, scenario, network, settings, saved):
-    """``--engine auto``'s :class:`~dynnet.solve.direct.EngineChoice`: rounds whenever an option
-    that only rounds have is given (a trace, checkpoints, a resumed run, a step size)."""
-    from dynnet.solve.direct import choose_engine
-
-    traced = args.trace is not None and args.trace.strip().lower() != "none"
-    given = [
-        flag
-        for flag, present in (
-            ("--resume", saved is not None),
-            ("--checkpoint-every", args.checkpoint_every is not None),
-            ("--trace", traced), ("--trace-every", args.trace_every is not None),
-            ("--alpha", settings.get("alpha") is not None),
-        )
-        if present
-    ]  # fmt: skip
-    mode = scenario.mode(settings)
-    return choose_engine(network, scenario.detector(mode), mode=mode,
-                         options=settings.get("options"),
-                         rounds_for=given[0] if given else None)  # fmt: skip
-
-
-def _note_choice(result, choice) -> None:
-    """Record ``--engine auto``'s choice (or nothing) in the result's settings (report.json)."""
-    if choice is not None:
-        result.settings["engine_choice"] = choice.as_dict()
-
-
-def _solve_directly(scenario, network, settings, progress):
-    """``(result, seconds)`` of ``--engine direct``
-    (:func:`dynnet.solve.direct.solve_equilibrium`)."""
-    start = time.perf_counter()
-    try:
-        result = scenario.run(callback=progress, network=network, **settings)
-    finally:
-        if progress is not None:
-            progress.close()
-    return result, time.perf_counter() - start
-
-
-def _run_rounds(
-    args, scenario, network, settings, trace, progress, out, saved, setup, figures, choice
-):
-    """``(result, seconds, results directory)`` of the rounds, checkpointed every
-    ``--checkpoint-every`` rounds and on SIGINT / SIGTERM (docs/interruption.md)."""
-    from dynnet.files import checkpoint
-    from dynnet.files.results import write_results
-
-    every = args.checkpoint_every
-    file = out / checkpoint.CHECKPOINT
-    start = time.perf_counter()  # the solve time counts the spectrum's eigen-solve too
-    scheduler = checkpoint.scheduler_for(scenario, network, settings, trace=trace)
-    built = time.perf_counter() - start
-    identity = checkpoint.identity(scenario, settings, network)
-    if saved is not None:
-        checkpoint.require_same_run(saved, identity)
-    with checkpoint.SignalGuard() as guard:  # a signal: a checkpoint, then Interrupted
-        try:
-            result, wall = checkpoint.run_rounds(
-                scheduler, file, identity, resume=saved, callback=progress, guard=guard,
-                every=every,
-            )  # fmt: skip
-            wall += built
-        finally:
-            if progress is not None:
-                progress.close()
-        guard.defer = False
-        _note_choice(result, choice)
-        try:
-            out = write_results(result, scenario, out, wall, setup_time_s=setup,
-                                figures=figures)  # fmt: skip
-        except checkpoint.Interrupted as stop:
-            checkpoint.save(file, scheduler, identity, wall)  # the finished rounds
-            raise checkpoint.Interrupted(stop.signal, file, scheduler.rounds) from None
-    return result, wall, out
-
-
-def _trace(args, network, settings):
-    """The :class:`dynnet.files.trace.Trace` that ``--trace`` / ``--trace-every`` ask for, or
-    None."""
-    from dynnet.files.trace import Trace, default_every
-
-    every = args.trace_every
-    if every is not None and every < 1:
-        raise _UsageError(f"--trace-every {every}: must be >= 1")
-    choice = (args.trace or "all").strip().lower()
-    if choice == "none":
-        return None
-    nodes = "all"
-    if choice != "all":
-        try:
-            nodes = [int(x) for x in choice.split(",")]
-        except ValueError:
-            raise _UsageError(f"--trace {args.trace!r}: must be all, none or node ids like "
-                              "1,5,9") from None  # fmt: skip
-        bad = [i for i in nodes if not 0 <= i < network.n_nodes]
-        if bad:
-            raise _UsageError(f"--trace {args.trace!r}: node ids {bad} are not in 0 .. "
-                              f"{network.n_nodes - 1}")  # fmt: skip
-    if every is None:
-        every = default_every(network.n_nodes, settings.get("max_rounds", 1000))
-    return Trace(nodes, every)
 
 
 def _show(shown, stdout, format: str = "text") -> None:
@@ -675,62 +502,19 @@ def main(argv: Sequence[str] | None = None, *, stdout=None, stderr=None) -> int:
 
             return study_command(args, stdout, stderr)
         return _command_scenario(args, stdout)
-    except Interrupted as stop:
-        print(f"{PROG}: {_interrupted(stop)}", file=stderr)
-        return stop.exit_status
-    except KeyboardInterrupt:
-        print(f"{PROG}: interrupted", file=stderr)
-        return 130
-    except MemoryError:  # past the estimates of dynnet.limits
+    except _UsageError as error:
         if debug:
             traceback.print_exc(file=stderr)
-        print(f"{PROG}: error: out of memory: use coarser meshes or fewer interior points",
-              file=stderr)  # fmt: skip
+        print(f"{PROG}: error: {_one_line(str(error) or type(error).__name__)}", file=stderr)
         return EXIT_INPUT
-    except (_UsageError, DynnetError, OSError) as error:
-        if debug:
+    except (Interrupted, KeyboardInterrupt, Exception) as error:  # noqa: BLE001 - the last line
+        from dynnet.run_scenario import failure  # of defence, reported on one line
+
+        if debug and not isinstance(error, (Interrupted, KeyboardInterrupt)):
             traceback.print_exc(file=stderr)
-        message = str(error) or type(error).__name__
-        if isinstance(error, OSError) and error.filename is not None:
-            message = f"{error.strerror or error}: {error.filename}"
-        print(f"{PROG}: error: {_one_line(message)}", file=stderr)
-        return EXIT_INPUT
-    except Exception as error:  # noqa: BLE001 - the last line of defence, reported on one line
-        if debug:
-            traceback.print_exc(file=stderr)
-        hint = "" if debug else " (run with --debug for the traceback)"
-        print(f"{PROG}: internal error: {type(error).__name__}: {_one_line(str(error))}{hint}",
-              file=stderr)  # fmt: skip
-        return EXIT_INTERNAL
-
-
-def _blas_threads():
-    """One BLAS thread for the run unless the environment sets a number (``OMP_NUM_THREADS``,
-    ``OPENBLAS_NUM_THREADS``, ``MKL_NUM_THREADS``): the rounds' products are small and tall, and
-    on 2 cores a second BLAS thread made them slower, never faster (a direct solve of the paper's
-    scene took 2.6 s with it and 0.35 s without, benchmarks/README.md). threadpoolctl limits
-    the libraries loaded when it is called: numpy's and scipy's BLAS are loaded first."""
-    import contextlib
-    import os
-
-    names = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
-    if any(os.environ.get(name) for name in names):
-        return contextlib.nullcontext()
-    import numpy  # noqa: F401 - loads numpy's BLAS
-    import scipy.linalg  # noqa: F401 - loads scipy's
-    from threadpoolctl import threadpool_limits
-
-    return threadpool_limits(limits=1, user_api="blas")
-
-
-def _interrupted(stop: Interrupted) -> str:
-    name = signal.Signals(stop.signal).name
-    if stop.checkpoint is None:
-        return f"interrupted by {name}: stopped at once (an earlier checkpoint, if any, is kept)"
-    return (
-        f"interrupted by {name} after round {stop.rounds}: checkpoint written to "
-        f"{stop.checkpoint}; continue with: {PROG} run --resume {stop.checkpoint.parent}"
-    )
+        status, line = failure(error, debug=debug)
+        print(f"{PROG}: {line}", file=stderr)
+        return status
 
 
 def _one_line(message: str) -> str:

@@ -67,27 +67,27 @@ def _results_directory(source):
 
     import numpy as np
 
-    from dynnet.files.results import REPORT, STATE, Results, write_results
+    from dynnet.files.run_files import REPORT, STATE, RunFiles, write_run_files
 
     if isinstance(source, (str, os.PathLike)):
         yield Path(source)
         return
-    if isinstance(source, Results) and source.directory is not None:
+    if isinstance(source, RunFiles) and source.directory is not None:
         yield source.directory
         return
-    if not isinstance(source, Results) and not (hasattr(source, "network")
+    if not isinstance(source, RunFiles) and not (hasattr(source, "network")
                                                 and hasattr(source, "history")):  # fmt: skip
         raise TypeError(f"source: {type(source).__name__} is not a RunResult, Results or a "
                         "results directory")  # fmt: skip
     scratch = Path(tempfile.mkdtemp(prefix="dynnet-show-"))
     try:
         run_dir = scratch / "run"
-        if isinstance(source, Results):
+        if isinstance(source, RunFiles):
             run_dir.mkdir()
             np.savez(run_dir / STATE, **source.arrays)
             (run_dir / REPORT).write_text(json.dumps(source.report, allow_nan=False))
         else:
-            write_results(source, None, run_dir, float("nan"), figures=False)
+            write_run_files(source, None, run_dir, float("nan"))
         yield run_dir
     finally:
         shutil.rmtree(scratch, ignore_errors=True)

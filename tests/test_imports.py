@@ -13,15 +13,31 @@ import dynnet
 from dynnet.devtools import imports
 
 
-def test_the_import_graph_has_no_cycle_but_through_the_documented_upward_imports():
+def test_the_import_graph_has_no_cycle_at_module_or_function_level():
+    """No exception is left: any import that closes a cycle (an upward one, at module level or
+    inside a function) fails this test."""
+    assert imports.UPWARD_IMPORTS == {}
+    assert imports.cycles(imports.graph()) == []
+
+
+def test_the_layers_that_were_cycles_point_one_way():
+    """What closed the last cycles (issue 12): the study and the command both run a scenario
+    through dynnet.run_scenario (the study never imports the command); the drawing, the viewer
+    and the notebook read dynnet.files.run_files and never reach dynnet.files.results, which
+    draws the figures and views a run above them; the scheduler's old path of dynnet.run does
+    not import the runner."""
     edges = imports.graph()
-    assert imports.components(imports.without_upward(edges)) == []
-    for importer, imported in imports.UPWARD_IMPORTS:  # each documented one is still there ...
-        assert edges[importer].get(imported) is True, (importer, imported)  # ... and lazy
-    # and each closes a cycle: its target reaches back to its importer (else it is no exception)
-    below = imports.without_upward(edges)
-    for importer, imported in imports.UPWARD_IMPORTS:
-        assert importer in reachable(below, imported), (importer, imported)
+    assert "dynnet.cli" not in reachable(edges, "dynnet.study.runner")
+    assert "dynnet.run_scenario" in edges["dynnet.study.runner"]
+    assert "dynnet.run_scenario" in edges["dynnet.cli"]
+    for low in ("dynnet.drawing", "dynnet.viewer", "dynnet.notebook", "dynnet.files.export",
+                "dynnet.files.vtk_export", "dynnet.testing.checks"):  # fmt: skip
+        assert "dynnet.files.results" not in reachable(edges, low), low
+    assert {"dynnet.drawing", "dynnet.notebook"} <= set(edges["dynnet.files.results"])
+    assert "dynnet.solve.runner" not in reachable(edges, "dynnet.solve.scheduler")
+    from dynnet.files import results, run_files
+
+    assert issubclass(results.Results, run_files.RunFiles) and callable(results.Results.view)
 
 
 def test_no_import_inside_a_function_outside_the_documented_rule():
@@ -95,10 +111,7 @@ def test_the_command_prints_the_graph_and_dot():
     out = subprocess.run([sys.executable, "-m", "dynnet.devtools.imports"], capture_output=True,
                          text=True, check=True).stdout  # fmt: skip
     assert out.splitlines()[0].startswith("import graph of dynnet")
-    assert (
-        "dynnet.solve.runner -> " in out
-        and "cycles without the documented upward imports: 0" in out
-    )
+    assert "dynnet.solve.runner -> " in out and "\ncycles: 0\n" in out
     dot = subprocess.run([sys.executable, "-m", "dynnet.devtools.imports", "--dot"],
                          capture_output=True, text=True, check=True).stdout  # fmt: skip
     assert dot.startswith("digraph") and '"dynnet.solve.runner" -> "dynnet.solve.scheduler"' in dot

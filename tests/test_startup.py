@@ -86,12 +86,13 @@ def test_a_submodule_imported_first_does_not_hide_the_name_it_shares():
 
 
 def test_the_run_limits_blas_to_one_thread_though_numpy_is_imported_later():
-    """threadpoolctl limits the BLAS libraries loaded when it is called: the command's limit
-    loads numpy's and scipy's first (the start imported neither)."""
+    """threadpoolctl limits the BLAS libraries loaded when it is called: the run's limit
+    (dynnet.run_scenario.blas_threads) loads numpy's and scipy's first (the start imported
+    neither)."""
     code = """
 import json, sys
-import dynnet.cli as cli
-with cli._blas_threads():
+import dynnet.run_scenario as run_scenario
+with run_scenario.blas_threads():
     import numpy, scipy.linalg
     from threadpoolctl import threadpool_info
     print(json.dumps([lib["num_threads"] for lib in threadpool_info()

@@ -9,7 +9,8 @@ functions the rule below does not allow; ``--dot`` prints the graph for Graphviz
 
 Imports by name (``importlib.import_module``) are not seen: the scheduler's of the round engines
 (``dynnet.solve.engines.ROUND_ENGINES``; the test checks that none of them reaches back to it) and
-the package's own lazy public names (``dynnet.__getattr__``). Imports under ``if TYPE_CHECKING:``
+the package's own lazy public names (``dynnet.__getattr__``, through which the old path
+``dynnet.solve.scheduler.run`` gives ``dynnet.run``). Imports under ``if TYPE_CHECKING:``
 never run and are left out. Importing ``dynnet.a.b`` runs
 ``dynnet/a/__init__.py`` first, so it counts as importing ``dynnet.a`` too (except from inside
 ``dynnet.a``, whose package is already being imported).
@@ -17,16 +18,16 @@ never run and are left out. Importing ``dynnet.a.b`` runs
 The rule the test (``tests/test_imports.py``) holds the package to, with its one documented list
 of exceptions:
 
-* no import cycle, at module or function level, except through the edges of
-  :data:`UPWARD_IMPORTS` (each says why it points up, and the test fails when one is gone);
+* no import cycle, at module or function level (:data:`UPWARD_IMPORTS`, the list of documented
+  exceptions, is empty);
 * no import inside a function except of a module in :data:`LAZY_IMPORTS` (heavy or optional:
   each says why it waits until it is needed), or in the modules of :data:`STARTUP_MODULES`, which
   ``import dynnet`` and the command's start (``dynnet --help``) load without numpy, scipy or
-  networkx (``tests/test_startup.py``), so they import what a command needs when it runs, or
-  through a module's ``__getattr__`` that gives a moved name its old import path (the alias
-  edges of :data:`UPWARD_IMPORTS`). Standard-library modules are not counted (cheap, and never a
-  cycle). hypothesis and playwright (the test extra) need no entry: only modules a run never
-  loads import them (``dynnet.testing``'s strategies, at their top; the tests).
+  networkx (``tests/test_startup.py``), so they import what a command needs when it runs
+  (``dynnet run`` answers bad input before numpy too: :mod:`dynnet.run_scenario`).
+  Standard-library modules are not counted (cheap, and never a cycle). hypothesis and
+  playwright (the test extra) need no entry: only modules a run never loads import them
+  (``dynnet.testing``'s strategies, at their top; the tests).
 """
 
 from __future__ import annotations
@@ -61,37 +62,19 @@ LAZY_IMPORTS = {
 #: they import the dynnet modules a command or a public name needs when it is used
 STARTUP_MODULES = (
     "dynnet", "dynnet.cli", "dynnet.files.checkpoint", "dynnet.files.export",
-    "dynnet.scenarios.loader",
+    "dynnet.files.per_node", "dynnet.run_scenario", "dynnet.scenarios.loader",
     "dynnet.notebook", "dynnet.study", "dynnet.study.command", "dynnet.study.plot",
     "dynnet.study.runner", "dynnet.study.spec",
 )  # fmt: skip
 
-#: function-level imports that point up the layers, left out of the cycle test, each with why
-UPWARD_IMPORTS = {
-    ("dynnet.solve.scheduler", "dynnet.solve.runner"): (
-        "alias: dynnet.solve.scheduler.run, the old path of dynnet.run (moved to "
-        "dynnet.solve.runner so that "
-        "it can pick the rounds or the direct solver), in the module's __getattr__"
-    ),
-    ("dynnet.files.results", "dynnet.notebook"): (
-        "Results.view() shows the run inline in a notebook (dynnet.notebook.show), which reads "
-        "results; the same split as write_results' figures"
-    ),
-    ("dynnet.study.runner", "dynnet.cli"): (
-        "a study runs each case as the command does (dynnet.cli.main, in the case's process), "
-        "while the command's 'dynnet study' runs the study"
-    ),
-    ("dynnet.files.export", "dynnet.files.vtk_export"): (
-        "export() hands the VTU formats to dynnet.files.vtk_export, which uses export's per-node "
-        "state "
-        "(node_state): a helper to move below both with the layout"
-    ),
-    ("dynnet.files.results", "dynnet.drawing"): (
-        "write_results draws the figures (figures=True) while drawing reads results: breaking it "
-        "needs results.py split into the format (below drawing) and the directory writer (above "
-        "it), a move left to the layout of issue 12 point 4"
-    ),
-}
+#: function-level imports that point up the layers, left out of the cycle test, each with why:
+#: none is left (issue 12). The alias of a moved name is the public name itself
+#: (``dynnet.solve.scheduler.run`` returns ``dynnet.run``, which the package imports by name); a
+#: method that needs a higher layer lives on a class of that layer (``Results.view`` in
+#: :mod:`dynnet.files.results`, above the notebook; the files without figures below the drawing
+#: in :mod:`dynnet.files.run_files`); the command and the study both call
+#: :mod:`dynnet.run_scenario`. The test fails on any entry added here that closes no cycle.
+UPWARD_IMPORTS: dict[tuple[str, str], str] = {}
 
 PACKAGE = "dynnet"
 

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from dynnet.files.results import Results, read_results, results_from_run
+from dynnet.files.run_files import RunFiles, read_run_files, run_files_from_run
 
 #: every figure of :func:`dynnet.drawing.write_figures` is FIGURE_SIZE inches at DPI dots per
 #: inch: 1000 x 750 pixels
@@ -28,12 +28,12 @@ def as_results(data):
     or a results directory (path)."""
     import os
 
-    if isinstance(data, Results):
+    if isinstance(data, RunFiles):
         return data
     if isinstance(data, (str, os.PathLike)):
-        return read_results(data)
+        return read_run_files(data)
     if hasattr(data, "network") and hasattr(data, "history"):
-        return results_from_run(data)
+        return run_files_from_run(data)
     raise TypeError(
         f"data: {type(data).__name__} is neither a Results, a RunResult nor a results directory"
     )

@@ -33,7 +33,7 @@ from dynnet.drawing import figures
 from dynnet.drawing._canvas import new_figure
 from dynnet.drawing.render import Camera, render
 from dynnet.errors import DynnetError
-from dynnet.files.results import Results
+from dynnet.files.run_files import RunFiles
 
 __all__ = ["SHARES", "FigureProcessError", "ParallelFigures", "available"]
 
@@ -131,7 +131,7 @@ def _serve(connection) -> None:
                 raise FileNotFoundError(f"{directory}: the results directory is gone")
             with np.load(file, allow_pickle=False) as stored:  # ParallelFigures._hand_over's
                 arrays = {name: stored[name] for name in stored.files}
-            data = Results(report=report, arrays=arrays, meshes={}, directory=Path(directory))
+            data = RunFiles(report=report, arrays=arrays, meshes={}, directory=Path(directory))
             written = figures.write_figures(data, directory, names)
             connection.send(("ok", sorted(written)))
         except BaseException as error:  # noqa: BLE001 - reported to the main process

@@ -31,6 +31,7 @@ from typing import TYPE_CHECKING
 
 from dynnet.errors import InputError
 from dynnet.files.atomic import write_atomically
+from dynnet.files.per_node import node_state
 
 if TYPE_CHECKING:
     import networkx as nx
@@ -52,54 +53,17 @@ FORMATS = (*GRAPH_FORMATS, *MESH_FORMATS, "csv", *VTK_FORMATS)
 
 def _arrays(source) -> dict[str, np.ndarray]:
     """The state arrays (``state.npz``'s names) of a network, a Results or a results directory."""
-    from dynnet.files.results import Results, network_arrays, read_results
+    from dynnet.files.run_files import RunFiles, network_arrays, read_run_files
     from dynnet.network import DynamicNetwork
 
     if isinstance(source, DynamicNetwork):
         return network_arrays(source)
-    if isinstance(source, Results):
+    if isinstance(source, RunFiles):
         return source.arrays
     if isinstance(source, (str, os.PathLike)):
-        return read_results(source).arrays
+        return read_run_files(source).arrays
     raise TypeError(f"source: {type(source).__name__} is not a DynamicNetwork, Results or a "
                     "results directory")  # fmt: skip
-
-
-def node_state(arrays: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
-    """Per node, ``(n,)`` each: ``chi2_count``, ``depth`` and ``contact_force`` (0 without a
-    contact): what GraphML, the viewer and ``dynnet inspect`` show.
-
-    ``depth`` is the run's own measure of the state (``state.npz``'s ``depth``, the array the
-    termination test of section 2.12 took its maximum of, the trace's last record). Without it
-    (a network not run, a directory of an older dynnet) it is measured as the two modes do: the
-    detector's gap for surface correspondences, the corrected positions for vertex ones."""
-    import numpy as np
-
-    from dynnet import formulas
-
-    n = len(arrays["positions"])
-    positions = arrays["positions"]
-    pairs = arrays["correspondences"]
-    vertices, rows = np.unique(pairs[:, 0], return_inverse=True)
-    count = np.zeros(n, dtype=np.int64)
-    np.add.at(count, pairs[:, 0], 1)
-    if "depth" in arrays:
-        depth = np.asarray(arrays["depth"], dtype=float)
-    elif "contact_vertices" in arrays:
-        depth = np.zeros(n)
-        depth[arrays["contact_vertices"]] = np.maximum(-arrays["correspondence_gaps"], 0.0)
-    else:
-        target = np.zeros((len(vertices), 3))
-        np.add.at(target, rows, arrays["correspondence_weights"][:, None] * positions[pairs[:, 1]])
-        depth = np.zeros(n)
-        if len(vertices):
-            depth[vertices] = formulas.penetration(
-                formulas.penetration_depth(positions[vertices], target)
-            )
-    force = np.zeros(n)
-    if "contact_forces" in arrays:
-        force[arrays["contact_vertices"]] = arrays["contact_forces"]
-    return {"chi2_count": count, "depth": depth, "contact_force": force}
 
 
 def network_graph(source, *, gephi: bool = False) -> nx.DiGraph:
@@ -145,7 +109,7 @@ def write_meshes(source, directory: str | os.PathLike, format: str = "ply") -> l
     ``<name>-after.<format>`` (trimesh's exporters), each file written atomically."""
     import trimesh
 
-    from dynnet.files.results import _object_meshes, mesh_file_name
+    from dynnet.files.run_files import _object_meshes, mesh_file_name
 
     if format not in MESH_FORMATS:
         raise InputError(f"format = {format!r}: a mesh format is one of {MESH_FORMATS}")
@@ -173,7 +137,7 @@ def export(directory: str | os.PathLike, format: str, out: str | os.PathLike | N
     written."""
     import networkx as nx
 
-    from dynnet.files.results import read_results
+    from dynnet.files.run_files import read_run_files
 
     if format not in FORMATS:
         raise InputError(f"format = {format!r}: must be one of {', '.join(FORMATS)}")
@@ -184,7 +148,7 @@ def export(directory: str | os.PathLike, format: str, out: str | os.PathLike | N
         if format == "vtu":
             return vtk_export.write_vtu(directory, out, progress=progress)
         return [vtk_export.write_graph(directory, out)]
-    results = read_results(directory)
+    results = read_run_files(directory)
     if format in GRAPH_FORMATS:
         path = Path(out) if out is not None else directory / f"network{GRAPH_FORMATS[format]}"
         graph = network_graph(results, gephi=format == "gexf")

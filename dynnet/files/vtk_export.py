@@ -46,8 +46,8 @@ from dynnet.contact.force import forces_on_nodes
 from dynnet.contact.transmitted import TransmittedContact, transmission_shares
 from dynnet.errors import InputError
 from dynnet.files.atomic import write_atomically
-from dynnet.files.export import node_state
-from dynnet.files.results import REPORT, TRACE_FILE, mesh_file_name, read_results
+from dynnet.files.per_node import node_state
+from dynnet.files.run_files import REPORT, TRACE_FILE, mesh_file_name, read_run_files
 from dynnet.files.trace import Trace
 from dynnet.solve.modes import resolve
 
@@ -269,7 +269,7 @@ def write_vtu(directory, out=None, *, series: bool = True, progress=None) -> lis
     ``progress``, if given, is called as ``progress(done, total)`` after each file. Returns
     the files written, the object files first (the ``.pvd`` last)."""
 
-    results = read_results(directory)
+    results = read_run_files(directory)
     arrays, report = results.arrays, results.report
     out = Path(directory) / VTU_DIR if out is None else Path(out)
     _check_out(out)
@@ -323,7 +323,7 @@ def write_graph(directory, out=None) -> Path:
     ``DIR/network-graph.vtu``, atomically. Returns the path."""
     import meshio
 
-    results = read_results(directory)
+    results = read_run_files(directory)
     arrays, report = results.arrays, results.report
     signals = edge_signals(arrays, report)
     fields = node_fields(arrays, report)

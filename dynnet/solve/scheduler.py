@@ -31,6 +31,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+import dynnet
 from dynnet import formulas
 from dynnet.certificate import Certificate
 from dynnet.collision.base import Correspondences, Detector
@@ -156,13 +157,11 @@ DAMP_ROUNDS = 50
 
 def __getattr__(name: str):
     """``dynnet.solve.scheduler.run``: :func:`dynnet.run` moved to :mod:`dynnet.solve.runner` (it
-    picks the rounds or the direct solver, so it sits above both); the old path keeps working."""
+    picks the rounds or the direct solver, so it sits above both); the old path keeps working as
+    the public name itself, which the package imports by name on first use (``dynnet.__getattr__``),
+    so this module imports nothing above it."""
     if name == "run":
-        from dynnet.solve.runner import (
-            run,  # alias of a moved name (dynnet.devtools.imports.ALIASES)
-        )
-
-        return run
+        return dynnet.run
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 

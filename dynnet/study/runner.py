@@ -29,6 +29,7 @@ from pathlib import Path
 
 from dynnet.errors import InputError
 from dynnet.files.atomic import write_atomically
+from dynnet.files.checkpoint import Interrupted
 
 __all__ = [
     "CASES",
@@ -53,8 +54,6 @@ TABLE_CSV = "table.csv"
 TABLE_PARQUET = "table.parquet"
 FORMAT_NAME = "dynnet-study"
 FORMAT_VERSION = 1
-#: ``dynnet run``'s exit statuses after SIGINT / SIGTERM (a checkpoint was written or not).
-_INTERRUPTED = (130, 143)
 
 
 def timeless_report(report: dict) -> dict:
@@ -134,29 +133,25 @@ def case_outcome(directory: str | os.PathLike) -> dict:
 
 
 def run_case(job: dict) -> dict:
-    """Run one case as ``dynnet run CASE.toml --out DIR --quiet`` (in this process) and return
-    its record's ``state`` (``done``, ``failed`` or ``interrupted``), ``error`` and outcome.
+    """Run one case as ``dynnet run CASE.toml --out DIR --quiet`` does
+    (:func:`dynnet.run_scenario.run_scenario`, in this process) and return its record's ``state``
+    (``done``, ``failed`` or ``interrupted``), ``error`` (the command's line for it) and outcome.
 
     ``job`` is plain data (it travels to other processes and machines): ``toml`` and ``out``
     (paths), ``figures`` (bool) and ``resume`` (continue from ``out``'s checkpoint).
     """
-    from dynnet.cli import main
+    from dynnet.run_scenario import failure, run_scenario
 
-    argv = ["run", "--resume", job["out"]] if job["resume"] else ["run", job["toml"], "--out",
-                                                                  job["out"]]  # fmt: skip
-    argv.append("--quiet")
-    if not job["figures"]:
-        argv.append("--no-figures")
-    stdout, stderr = io.StringIO(), io.StringIO()
     start = time.perf_counter()
-    status = main(argv, stdout=stdout, stderr=stderr)
+    try:
+        run_scenario(None if job["resume"] else job["toml"], job["out"], resume=job["resume"],
+                     figures=job["figures"])  # fmt: skip
+    except (Interrupted, KeyboardInterrupt) as stop:
+        return {"state": "interrupted", "error": f"dynnet: {failure(stop)[1]}"}
+    except Exception as error:  # noqa: BLE001 - a failed case is a row of the table, not a crash
+        return {"state": "failed", "error": failure(error)[1],
+                "seconds": time.perf_counter() - start}  # fmt: skip
     seconds = time.perf_counter() - start
-    lines = [line for line in stderr.getvalue().splitlines() if line.strip()]
-    if status in _INTERRUPTED:
-        return {"state": "interrupted", "error": lines[-1] if lines else None}
-    if status != 0:
-        error = lines[-1] if lines else f"dynnet run exited with status {status}"
-        return {"state": "failed", "error": error.removeprefix("dynnet: "), "seconds": seconds}
     try:
         outcome = case_outcome(job["out"])
     except InputError as error:
@@ -166,7 +161,7 @@ def run_case(job: dict) -> dict:
 
 #: What a case imports (about 3 s on the machine of benchmarks/README.md), imported once by
 #: the local workers' fork server rather than by each worker.
-_PRELOAD = ("dynnet.cli", "dynnet.meshes", "dynnet.solve.scheduler", "dynnet.solve.direct",
+_PRELOAD = ("dynnet.run_scenario", "dynnet.meshes", "dynnet.solve.scheduler", "dynnet.solve.direct",
             "dynnet.certificate", "dynnet.files.results", "dynnet.drawing.figures",
             "matplotlib.figure",
             "matplotlib.backends.backend_agg", "mpl_toolkits.mplot3d")  # fmt: skip

@@ -39,7 +39,7 @@ from typing import Any
 
 import numpy as np
 
-from dynnet.files.results import state_arrays
+from dynnet.files.run_files import state_arrays
 
 __all__ = [
     "CheckResult",

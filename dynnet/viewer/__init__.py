@@ -34,7 +34,7 @@ from dynnet.drawing._canvas import as_results
 from dynnet.drawing.rounds import full_positions, load_trace
 from dynnet.errors import InputError
 from dynnet.files.atomic import write_atomically
-from dynnet.files.export import node_state
+from dynnet.files.per_node import node_state
 from dynnet.files.trace import TRACE_FILE
 
 __all__ = [

@@ -60,7 +60,7 @@ def test_checker_imports_no_engine_code():
         "dynnet.solve.scheduler",
     }
     assert not {m for m in imported if any(m.startswith(f) for f in forbidden)}
-    assert {m for m in imported if m.startswith("dynnet")} <= {"dynnet.files.results"}
+    assert {m for m in imported if m.startswith("dynnet")} <= {"dynnet.files.run_files"}
 
 
 # ------------------------------------------------------------------------------------------------

@@ -20,6 +20,25 @@ def test_the_import_graph_has_no_cycle_at_module_or_function_level():
     assert imports.cycles(imports.graph()) == []
 
 
+def test_no_module_imports_a_higher_layer_and_every_module_has_one():
+    edges = imports.graph()
+    assert [m for m in edges if imports.layer(m) is None] == []
+    assert imports.upward_imports(edges) == []
+
+
+def test_an_upward_import_is_found_at_module_and_function_level(tmp_path):
+    """On a package made for the test: the formulas importing the network (module level) and
+    the network importing the command (in a function) are both upward."""
+    root = tmp_path / "dynnet"
+    root.mkdir()
+    (root / "__init__.py").write_text("")
+    (root / "formulas.py").write_text("import dynnet.network\n")
+    (root / "network.py").write_text("def f():\n    import dynnet.cli\n")
+    (root / "cli.py").write_text("import dynnet.formulas\n")
+    up = imports.upward_imports(imports.graph(root))
+    assert up == [("dynnet.formulas", "dynnet.network"), ("dynnet.network", "dynnet.cli")]
+
+
 def test_the_layers_that_were_cycles_point_one_way():
     """What closed the last cycles (issue 12): the study and the command both run a scenario
     through dynnet.run_scenario (the study never imports the command); the drawing, the viewer

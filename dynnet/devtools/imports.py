@@ -19,7 +19,7 @@ The rule the test (``tests/test_imports.py``) holds the package to, with its one
 of exceptions:
 
 * no import cycle, at module or function level (:data:`UPWARD_IMPORTS`, the list of documented
-  exceptions, is empty);
+  exceptions, is empty), and no import of a higher layer of :data:`LAYERS`;
 * no import inside a function except of a module in :data:`LAZY_IMPORTS` (heavy or optional:
   each says why it waits until it is needed), or in the modules of :data:`STARTUP_MODULES`, which
   ``import dynnet`` and the command's start (``dynnet --help``) load without numpy, scipy or
@@ -75,6 +75,32 @@ STARTUP_MODULES = (
 #: in :mod:`dynnet.files.run_files`); the command and the study both call
 #: :mod:`dynnet.run_scenario`. The test fails on any entry added here that closes no cycle.
 UPWARD_IMPORTS: dict[tuple[str, str], str] = {}
+
+#: The layers of the package, lowest first (DESIGN.md's "dependencies point one way", refined):
+#: a module imports only modules of its own layer or of a lower one (:func:`upward_imports`). A
+#: module's layer is that of the longest prefix listed (``dynnet.files.results`` is above the
+#: drawing that ``dynnet.files``' other modules are below).
+LAYERS = (
+    ("the base: errors, words, tables, constants, formulas", (
+        "dynnet", "dynnet.errors", "dynnet.vocabulary", "dynnet.inspection", "dynnet.limits",
+        "dynnet.progress", "dynnet.devtools", "dynnet.material", "dynnet.formulas",
+        "dynnet.regions")),
+    ("the geometry kernels and the detector's types", (
+        "dynnet.collision", "dynnet.collision.base", "dynnet.collision.geometry")),
+    ("the paper's objects (sections 2.3-2.6) and the meshes", (
+        "dynnet.nodes", "dynnet.edges", "dynnet.network", "dynnet.meshes", "dynnet.mesh_checks")),
+    ("detection, contact and the certificate", (
+        "dynnet.collision.detectors", "dynnet.collision.surface", "dynnet.contact",
+        "dynnet.certificate")),
+    ("the solvers (sections 2.9-2.12)", ("dynnet.solve",)),
+    ("the files of a run and the scenarios", ("dynnet.files", "dynnet.scenarios")),
+    ("the drawing, the viewer, the notebook", ("dynnet.drawing", "dynnet.viewer",
+                                              "dynnet.notebook")),
+    ("the results with figures, explain, the checker", (
+        "dynnet.files.results", "dynnet.explain", "dynnet.testing")),
+    ("a scenario run into a directory", ("dynnet.run_scenario",)),
+    ("the commands", ("dynnet.study", "dynnet.cli", "dynnet.__main__")),
+)  # fmt: skip
 
 PACKAGE = "dynnet"
 
@@ -191,6 +217,23 @@ def graph(root: Path | None = None) -> dict[str, dict[str, bool]]:
     return edges
 
 
+def layer(module: str) -> int | None:
+    """The index in :data:`LAYERS` of ``module``'s layer (its longest listed prefix), or None."""
+    best, length = None, -1
+    for index, (_, prefixes) in enumerate(LAYERS):
+        for prefix in prefixes:
+            if (module == prefix or module.startswith(prefix + ".")) and len(prefix) > length:
+                best, length = index, len(prefix)
+    return best
+
+
+def upward_imports(edges: dict[str, dict[str, bool]]) -> list[tuple[str, str]]:
+    """The imports (module or function level) of a module of a higher layer of :data:`LAYERS`
+    than the importer's."""
+    return [(m, t) for m in sorted(edges) for t in sorted(edges[m])
+            if layer(m) is not None and layer(t) is not None and layer(t) > layer(m)]  # fmt: skip
+
+
 def without_upward(edges: dict[str, dict[str, bool]]) -> dict[str, dict[str, bool]]:
     """``edges`` less the documented :data:`UPWARD_IMPORTS`."""
     return {m: {t: lazy for t, lazy in targets.items() if (m, t) not in UPWARD_IMPORTS}
@@ -298,6 +341,9 @@ def report(root: Path | None = None) -> str:
         for members in found:
             lines.append(f"  {len(members)} modules: {', '.join(members)}")
             lines.append("    e.g. " + " -> ".join(_path_through(members, graph_)))
+    up = upward_imports(edges)
+    lines.append(f"imports up the layers (LAYERS): {len(up)}")
+    lines += [f"  {m} -> {t}" for m, t in up]
     bad = forbidden_function_imports(root)
     lines.append(f"imports inside functions outside the rule: {len(bad)}")
     lines += [f"  {i.importer}:{i.line} imports {i.imported}" for i in bad]

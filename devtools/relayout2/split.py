@@ -232,7 +232,7 @@ EDITS = [
 CODE_DIRS = ("dynnet", "tests", "benchmarks")
 TEXT_DIRS = ("docs",)
 TEXT_FILES = ("README.md", "mkdocs.yml")
-BANNER = re.compile(r"^# -{20,}\s*$")
+BANNER = re.compile(r"^# -{3,}(.*-{10,})?\s*$")  # "# -----" or "# --- title ------"
 
 
 # ------------------------------------------------------------------------------------------------
@@ -308,6 +308,25 @@ def read_module(path: Path) -> Module:
         keep = [line for i, line in enumerate(leading)
                 if line.startswith("#:") or not (first + i >= 1
                                                  and BANNER.match(gap[first + i - 1]))]  # fmt: skip
+        # indented comments right after the previous statement end its body: they go with it
+        trailing = 0
+        while trailing < first and gap[trailing].startswith((" ", "\t")) and \
+                gap[trailing].lstrip().startswith("#"):  # fmt: skip
+            trailing += 1
+        if trailing and pieces and pieces[-1].node.end_lineno == previous_end:
+            pieces[-1].text += "".join(gap[:trailing])
+        elif trailing:
+            problems.append(f"{path}:{previous_end + 1}: a comment after an import or __all__ "
+                            "the split would drop")  # fmt: skip
+        # any other comment of the gap would be lost: only banners and their titles may go
+        for i in range(trailing, first):
+            line = gap[i]
+            if not line.lstrip().startswith("#") or BANNER.match(line):
+                continue
+            if i >= 1 and BANNER.match(gap[i - 1]):  # a banner's title
+                continue
+            problems.append(f"{path}:{previous_end + 1 + i}: a comment between statements the "
+                            f"split would drop: {line.rstrip()!r}")  # fmt: skip
         text = "".join(keep) + "".join(lines[start - 1 : node.end_lineno])
         previous_end = node.end_lineno
         if isinstance(node, (ast.Import, ast.ImportFrom)):

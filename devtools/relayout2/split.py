@@ -825,7 +825,7 @@ def layout_table(p: Plan, exported: set[str]) -> str:
         if names:
             rows.append(f'    "{p.split.old}.{sub}": [\n'
                         + wrap_items([f'"{n}"' for n in names], "        ") + "\n    ],\n")
-    return (f"#: The same for ``{p.split.old}`` (split by relayout2/split.py).\n"
+    return (f"#: The same for ``{p.split.old}`` (split by devtools/relayout2/split.py).\n"
             f"{p.split.layout_table} = {{\n" + "".join(rows) + "}  # fmt: skip\n")  # fmt: skip
 
 

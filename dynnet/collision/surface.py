@@ -103,7 +103,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import cKDTree
 
-from dynnet.collision import geometry
+from dynnet.collision import deep, geometry
 from dynnet.collision.base import Correspondences, Topology
 from dynnet.errors import require
 
@@ -125,6 +125,9 @@ DIRECTION_TOLERANCE = 1e-6
 
 #: The contact direction rules (:func:`_normals_and_gaps`).
 NORMALS = ("smooth", "feature")
+#: the correspondence of a vertex whose closest point is on the far side of the other body:
+#: that closest point, or the exit of the ray along its own inward normal (dynnet.collision.deep)
+DEEP = ("closest", "ray")
 
 #: Width of the smoothed normals' turns, in barycentric weight (:func:`_smooth_normals`): within
 #: it of an edge the contact direction turns from the face's normal to the edge's pseudo-normal,
@@ -289,6 +292,7 @@ class SurfacePointDetector:
         fast: bool = True,
         skin: float | None = None,
         normals: str = "smooth",
+        deep: str = "closest",
     ):
         for name, value in (("band", band), ("hysteresis", hysteresis)):
             require(isinstance(value, (int, float)) and np.isfinite(value) and value >= 0,
@@ -305,6 +309,8 @@ class SurfacePointDetector:
         self.skin = None if skin is None else float(skin)
         require(normals in NORMALS, "normals", normals, f"one of {NORMALS}")
         self.normals = normals
+        require(deep in DEEP, "deep", deep, f"one of {DEEP}")
+        self.deep = deep
         self._static: _Static | None = None
         self._adjacency: tuple[Topology, _Adjacency] | None = None
         self._epoch: _Epoch | None = None
@@ -340,7 +346,19 @@ class SurfacePointDetector:
             epoch = self._build(static, positions, epoch)
             found = self._evaluate(static, epoch, positions, np.zeros(positions.shape[0]),
                                    previous, True)  # fmt: skip
-        return found
+        return self._deep(found, positions, topology)
+
+    def _deep(self, found: Correspondences, positions, topology: Topology) -> Correspondences:
+        """The far-side rows on the ray's exit (``deep="ray"``, :mod:`dynnet.collision.deep`)."""
+        if self.deep == "closest":
+            return found
+        faces, adjacency = topology.faces, self._adjacency_for(topology)
+        return deep.redirect(
+            found, positions, topology,
+            lambda face, bary: _smooth_normals(positions, faces, adjacency, face, bary),
+            lambda vertices: _unit_rows(_vertex_pseudo_normals(positions, faces, adjacency,
+                                                               vertices)),
+        )  # fmt: skip
 
     def _still_valid(self, static: _Static, epoch: _Epoch, moved: np.ndarray) -> bool:
         """Whether the vertices without lists are still certainly out of contact."""
@@ -418,7 +436,7 @@ class SurfacePointDetector:
                                                        sign, contact)  # fmt: skip
             found.append(_rows(candidates, points, positions, faces_all, adjacency, face, bary,
                                near, contact, sign, self.normals))  # fmt: skip
-        return _combine(found, faces_all)
+        return self._deep(_combine(found, faces_all), positions, topology)
 
     def _adjacency_for(self, topology: Topology) -> _Adjacency:
         """The topology's edge and vertex adjacency (:class:`_Adjacency`), built once."""

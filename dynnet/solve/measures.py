@@ -179,6 +179,7 @@ def default_detector(options: dict, length: float):
         return SurfacePointDetector(
             band=(options["band"] + options["margin"]) * length,
             hysteresis=options["hysteresis"] * length,
+            deep=options["deep"],
         )
     return NearestVertexDetector()
 

@@ -58,6 +58,10 @@ OPTIONS: dict[str, tuple] = {
     # adds coarse networks (aggregates of nodes) whose correction follows every transition
     # (dynnet/solve/engines/multilevel.py, docs/converging.md)
     "levels": int,
+    # surface correspondence only: a vertex inside another body whose closest point lies on the
+    # far side of it keeps that point, or takes the exit of the ray along its own inward normal
+    # (dynnet/collision/deep.py; issue 10, deep overlaps)
+    "deep": ("closest", "ray"),
 }
 
 MODES: dict[str, dict] = {
@@ -75,6 +79,7 @@ MODES: dict[str, dict] = {
         "momentum": 0.0,
         "margin": 0.0,
         "levels": 1,
+        "deep": "closest",
     },
     "converging": {
         "correspondence": "surface",
@@ -90,6 +95,7 @@ MODES: dict[str, dict] = {
         "momentum": 0.7,
         "margin": 0.1,
         "levels": 1,
+        "deep": "ray",
     },
 }
 
@@ -144,6 +150,11 @@ def resolve(mode: str, options: Mapping | None = None) -> dict:
         raise InputError(
             "options.margin > 0 needs options.contact = 'force': the margin is a target gap for "
             "the contact forces"
+        )
+    if resolved["deep"] != "closest" and resolved["correspondence"] != "surface":
+        raise InputError(
+            f"options.deep = {resolved['deep']!r} needs options.correspondence = 'surface': it "
+            "chooses a point of the other surface"
         )
     if resolved["levels"] > 1 and resolved["contact"] != "force":
         raise InputError(

@@ -106,6 +106,39 @@ RELAXATION = 0.5
 STALL_ITERATIONS = 30
 
 
+#: The proximal weight of the loose nodes (a body held by contacts only, whose stiffness alone is
+#: singular), relative to each one's degree: each outer iteration minimises the energy plus
+#: ``rho_v / 2 (d_v - d_k)^T K (d_v - d_k)`` over the loose nodes, ``d_k`` the last iteration's
+#: displacement (the proximal point method, Rockafellar, "Monotone operators and the proximal
+#: point algorithm", SIAM J. Control Optim. 14, 1976: on a convex problem with a minimiser the
+#: iterates converge to one, however singular). At a fixed point ``d = d_k`` the term is 0: the
+#: equilibrium is the unregularised one, and every measure and the certificate use the true
+#: forces.
+PROXIMAL = 1e-3
+
+
+def _refuse_untouched_loose(network: DynamicNetwork, found: Correspondences) -> None:
+    """A loose piece (:func:`loose_nodes`) that touches no other object at the start has no
+    equilibrium of its own (any rigid motion is one): :class:`~dynnet.errors.InputError`."""
+    loose = loose_nodes(network)
+    if not loose.any():
+        return
+    touched = np.zeros(network.n_nodes, dtype=bool)
+    touched[found.vertices] = True
+    touched[found.targets] = True
+    obj = network.object_index
+    for o in np.unique(obj[loose]):
+        if not touched[obj == o].any():
+            first = int(np.flatnonzero(loose & (obj == o))[0])
+            raise InputError(
+                f"object {network.names[o]!r}: {int((loose & (obj == o)).sum())} mobile node(s) "
+                f"(e.g. node {first}) are not connected to any fixed node by internal edges and "
+                "it touches no other object, so its equilibrium is not unique (any rigid motion "
+                "is one); fix at least one of its nodes (Status 0) or press it against another "
+                "object"
+            )
+
+
 def loose_nodes(network: DynamicNetwork) -> np.ndarray:
     """``(n,) bool``: the mobile nodes that no path of internal edges ties to a fixed node (they
     would move as a rigid body: the direct solver refuses them)."""
@@ -194,7 +227,7 @@ class _InverseBlock:
 class _Model:
     """``A`` (per object), the mobile numbering and the internal forces of a network."""
 
-    def __init__(self, network: DynamicNetwork, weights: np.ndarray):
+    def __init__(self, network: DynamicNetwork, weights: np.ndarray, proximal: float = 0.0):
         self.network = network
         n = network.n_nodes
         self.n = n
@@ -206,9 +239,16 @@ class _Model:
         self.edge_i, self.edge_j, self.w = i, j, np.asarray(weights, dtype=float)
         self.K = np.stack([m.K for m in network.materials])
         self.K_inv = np.stack([m.K_inv for m in network.materials])
-        self._check_regular()
+        self.loose = loose_nodes(network)
+        if not proximal:
+            self._check_regular()
         #: the weighted Laplacian of every node: internal forces are ``-K (laplacian @ d)``
         self.laplacian = weighted_laplacian(network, self.w)
+        #: ``rho_v`` of the proximal term ``rho_v / 2 (d_v - d_k)^T K (d_v - d_k)`` on the loose
+        #: nodes (:data:`PROXIMAL` times their degree; 0 elsewhere): ``L + diag(rho)`` is regular
+        self.rho = np.where(self.loose, proximal * self.laplacian.diagonal(), 0.0)
+        if self.loose.any():
+            self.laplacian = (self.laplacian + sp.diags(self.rho)).tocsr()
         self.degree = self.laplacian.diagonal()
         self._internal = InternalForces(network, self.w)
         # per object: its mobile nodes, the scalar Laplacian, its factor and L^-1's block
@@ -290,8 +330,14 @@ class _Model:
     # -- forces ----------------------------------------------------------------------------------
     def internal_forces(self, d: np.ndarray) -> np.ndarray:
         """``-A d`` on every node, fixed ones included, ``(n, 3)``: the rounds' internal signals
-        (:class:`dynnet.solve.laplacian.InternalForces`)."""
+        (:class:`dynnet.solve.laplacian.InternalForces`; without the proximal term)."""
         return self._internal(d)
+
+    def proximal_force(self, d: np.ndarray) -> np.ndarray:
+        """``rho_v K d_v`` on every node ``(n, 3)``: the proximal term's pull towards ``d``
+        (the last outer iteration's displacement; 0 off the loose nodes)."""
+        obj = self.network.object_index
+        return self.rho[:, None] * np.einsum("nab,nb->na", self.K[obj], d)
 
 
 # --- the contact block -------------------------------------------------------------------------
@@ -654,13 +700,18 @@ def solve_equilibrium(
     margin = opts["margin"] * length
     weights = internal_weights(network, opts["internal_weights"])
     started = time.perf_counter()
-    model = _Model(network, weights)
-    factor_time = time.perf_counter() - started
     P = network.rest_positions
+    found = _detect(detector, network, P, None)
+    refuse_unresolvable(network, found, eps1)
+    _refuse_untouched_loose(network, found)
+    factor_started = time.perf_counter()
+    model = _Model(network, weights, proximal=PROXIMAL)
+    factor_time = time.perf_counter() - factor_started
     s_in = np.asarray(network.external_input, dtype=float)
     mobile = model.mobile
     tol = 1e-9 * length
     blow_up = 1e3 * max(float(np.ptp(P, axis=0).max()), length)
+    proximal = bool(model.loose.any())
     d_free = model.solve_A(s_in) if method == "schur" else None
 
     faces = network.topology.faces
@@ -692,8 +743,6 @@ def solve_equilibrium(
         )
 
     d = np.zeros((model.n, 3))
-    found = _detect(detector, network, P, None)
-    refuse_unresolvable(network, found, eps1)
     warned = diagnostics.before_run(network, found)
     previous_rows, previous_lam, previous_primary = None, None, 0
     history: list[RoundRecord] = []
@@ -712,7 +761,10 @@ def solve_equilibrium(
         penetrating = contacts.gaps(d) < -tol
         full_start = np.flatnonzero((carried > 0) | penetrating)
         C = compliance * contacts.jacobi
+        force_in = s_in + model.proximal_force(d) if proximal else s_in
         if method == "schur":
+            if proximal:  # the proximal point of the last iteration's d (see PROXIMAL)
+                d_free = model.solve_A(force_in)
             M = contacts.schur()
             M.flat[:: len(C) + 1] += C  # S + diag(C), in place
             q = contacts.gaps(d_free)
@@ -724,7 +776,7 @@ def solve_equilibrium(
                 steps += more
             d_new = d_free + model.solve_A(contacts.forces(lam))
         else:
-            lam, d_new, steps = _kkt_active_set(model, contacts, C, s_in, full_start, tol)
+            lam, d_new, steps = _kkt_active_set(model, contacts, C, force_in, full_start, tol)
         inner_steps.append(steps)
         lam_found = np.zeros(len(rows))
         lam_found[contacts.rows] = lam

@@ -11,11 +11,14 @@ The rule (:func:`redirect`), after Hermann, Faure and Raffin, "Ray-traced collis
 deformable bodies" (GRAPP 2008), who cast a ray from each vertex inside the other body along its
 own inward normal to the other body's surface:
 
-1. *suspect*: a row inside the other body (``g < 0``) whose direction ``n`` (the other surface's
-   normal at the closest point) points the way of the vertex's own outward normal ``m``,
-   ``n . m > FAR_SIDE``. Within a shallow contact they oppose (``n . m`` near -1: the vertex
-   is pushed back the way its surface faces the other body); every row of the built-in scenarios
-   at 1x has ``n . m <= FAR_SIDE`` (none is redirected, the 1x results are unchanged);
+1. *suspect*: a row deeper inside the other body than its triangle's longest edge
+   (``-g > h``) whose direction ``n`` (the other surface's normal at the closest point) points
+   the way of the vertex's own outward normal ``m``, ``n . m > FAR_SIDE``. Within a contact
+   they oppose (``n . m`` near -1: the vertex is pushed back the way its surface faces the other
+   body); at a sharp edge of the vertex's own body pressed into the other a little off its
+   face they can agree while the vertex is shallow (a box's edge a tenth of its faces from the
+   other box's side), and the closest point is then the right one. No row of the built-in
+   scenarios at 1x is a suspect (none is redirected: the 1x results are unchanged);
 2. *the ray*: from the vertex along ``-m``, its first crossing of the other body's surface (where
    it leaves that body) and of its own surface (the triangles at the vertex not counted);
 3. *redirected* when the ray leaves the other body first: that surface lies within the vertex's
@@ -93,12 +96,19 @@ def first_exits(origins: np.ndarray, directions: np.ndarray, positions: np.ndarr
     return best_face, best_bary, best_t
 
 
-def far_side(found: Correspondences, own_normals: np.ndarray) -> np.ndarray:
-    """``(c,) bool``: the rows inside the other body (``gap < 0``) whose direction points the
-    way of the vertex's own normal (``n . m > FAR_SIDE``): their closest point may be on the far
-    side."""
+def far_side(found: Correspondences, own_normals: np.ndarray, sizes: np.ndarray) -> np.ndarray:
+    """``(c,) bool``: the rows deeper inside the other body than their triangle's longest edge
+    (``-gap > sizes``) whose direction points the way of the vertex's own normal
+    (``n . m > FAR_SIDE``): their closest point may be on the far side."""
     facing = np.einsum("ij,ij->i", found.normals, own_normals)
-    return (found.gaps < 0) & (facing > FAR_SIDE)
+    return (-found.gaps > sizes) & (facing > FAR_SIDE)
+
+
+def longest_edges(positions: np.ndarray, triangles: np.ndarray) -> np.ndarray:
+    """``(c,)``: the longest edge of each triangle ``(c, 3)`` node ids."""
+    corners = positions[triangles]
+    edges = corners - np.roll(corners, 1, axis=1)
+    return np.sqrt(np.einsum("cka,cka->ck", edges, edges)).max(axis=1)
 
 
 def redirect(found: Correspondences, positions: np.ndarray, topology: Topology, normals_at,
@@ -118,7 +128,8 @@ def redirect(found: Correspondences, positions: np.ndarray, topology: Topology, 
         return found
     faces_all = topology.faces
     own = vertex_normals(found.vertices)
-    rows = np.flatnonzero(far_side(found, own))
+    sizes = longest_edges(positions, faces_all[found.faces])
+    rows = np.flatnonzero(far_side(found, own, sizes))
     if not rows.size:
         return found
     face = found.faces.copy()

@@ -102,8 +102,14 @@ METHODS = ("schur", "kkt")
 #: corners), the full re-linearisation can cycle between contact sets.
 RELAX_AFTER = 3
 RELAXATION = 0.5
-#: ... and after which the solve ends "stalled" (as the rounds' ``stall_rounds``).
+#: ... and after which the solve, if its relaxation is down to :data:`RELAX_FLOOR`, ends
+#: "stalled" (as the rounds' ``stall_rounds``); otherwise the relaxation is halved and the count
+#: starts again (a cycle that 0.5 did not damp: ``block-edge-into-face@3x`` cycled at 220 eps2
+#: with 0.5 and converged at 0.25 in 78 iterations, ``sphere-into-corner@3x`` in 60; a solve that
+#: converges within the first count is the same as with 0.5 alone: halving it sooner stalled
+#: ``paper-rigid-sphere@2x``).
 STALL_ITERATIONS = 30
+RELAX_FLOOR = 0.125
 
 
 #: The proximal weight of the loose nodes (a body held by contacts only, whose stiffness alone is
@@ -749,7 +755,7 @@ def solve_equilibrium(
     status = "max_rounds"
     inner_steps = []
     active_vertices = None
-    best, best_iteration, relax = math.inf, 0, 1.0
+    best, best_iteration, relax, phase = math.inf, 0, 1.0, 0
     rows = with_creases(found, P)
     final_found, final_rows, final_lam = found, rows, np.zeros(len(rows))
     iteration = 0
@@ -812,11 +818,14 @@ def solve_equilibrium(
         merit = stall_merit(record, eps1, eps2, "mobile")
         if merit < 0.99 * best:
             best, best_iteration = merit, iteration
-        elif iteration - best_iteration >= RELAX_AFTER:
+        elif iteration - best_iteration >= RELAX_AFTER and relax == 1.0:
             relax = RELAXATION
-        if iteration - best_iteration >= STALL_ITERATIONS:
-            status = "stalled"
-            break
+        if iteration - best_iteration >= STALL_ITERATIONS * (1 + phase):
+            if relax * RELAXATION < RELAX_FLOOR:
+                status = "stalled"
+                break
+            relax *= RELAXATION  # a cycle the last factor did not damp: a smaller one
+            phase += 1
     solve_time = time.perf_counter() - started
     # the nodes get the final state as after the vectorised rounds (arrays written at once)
     engine = VectorizedEngine(network, ForceContact(margin=margin), weights)

@@ -264,8 +264,10 @@ def test_callback_sees_every_outer_iteration():
 
 def test_a_direct_solve_that_stops_improving_ends_stalled_not_at_max_iterations():
     """sphere-into-edge at twice its overlap: the outer re-linearisation cycles between contact
-    sets (measured: 47 outer iterations, then "stalled"); the solve ends once its residual has not
-    fallen 1 % below its best for STALL_ITERATIONS outer iterations, long before max_iterations."""
+    sets (measured: 47 outer iterations, then "stalled"; since the smaller relaxations after a
+    stall, 34 and "uncertified": balanced, with 8 edges through faces); a solve ends once its
+    residual has not fallen 1 % below its best for STALL_ITERATIONS outer iterations at its
+    smallest relaxation, long before max_iterations."""
     from dynnet.scenarios import load_scenario
     from dynnet.solve import direct
     from dynnet.solve.scheduler import stall_merit
@@ -273,7 +275,9 @@ def test_a_direct_solve_that_stops_improving_ends_stalled_not_at_max_iterations(
     scenario = load_scenario("sphere-into-edge@2x")
     result = scenario.run(network=scenario.network(), engine="direct", max_rounds=1500)
     assert result.rounds < 200
-    assert result.status in ("stalled", "converged")
+    assert result.status in ("stalled", "converged", "uncertified")
+    assert (result.status == "uncertified") == (not result.certificate.passed
+                                                and result.status != "stalled")  # fmt: skip
     if result.status == "stalled":
         merits = [stall_merit(r, result.eps1, result.eps2, "mobile") for r in result.history]
         best = 0  # the last iteration that improved the best by 1 % (the solver's rule)

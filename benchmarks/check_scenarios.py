@@ -103,6 +103,8 @@ def main(argv=None) -> None:
               "third law / 1 %", "certificate / solve", "note"]  # fmt: skip
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     converged = {engine: 0 for engine in args.engines}
+    # refused because fixed nodes overlap fixed nodes: no deformation can resolve the scene
+    ill_posed = {engine: 0 for engine in args.engines}
     total = 0
     with tempfile.TemporaryDirectory() as tmp:
         for base in args.scenarios:
@@ -114,13 +116,17 @@ def main(argv=None) -> None:
                     if cells[7] not in ("-",):
                         cells[7] = f"{cells[7]} ({rest})"
                     converged[engine] += ok
+                    ill_posed[engine] += cells[2] == "refused" and "both are fixed" in cells[-1]
                     lines.append("| " + " | ".join(cells) + " |")
                     print(lines[-1], file=sys.stderr, flush=True)
                 total += 1
     print("\n".join(lines))
     print()
     for engine, count in converged.items():
-        print(f"{engine}: {count} of {total} converged and certified")
+        print(
+            f"{engine}: {count} of {total} converged and certified; {ill_posed[engine]} refused "
+            "at once because fixed nodes overlap fixed nodes (no deformation resolves them)"
+        )
     print("\nvalues are over their limit (< 1 passes; bold fails); n/e: not evaluated")
 
 

@@ -104,6 +104,23 @@ def far_side(found: Correspondences, own_normals: np.ndarray, sizes: np.ndarray)
     return (-found.gaps > sizes) & (facing > FAR_SIDE)
 
 
+def turned(found: Correspondences, previous: Correspondences | None,
+           face_object: np.ndarray) -> np.ndarray:  # fmt: skip
+    """``(c,) bool``: the rows inside the other body whose vertex's last row (``previous``: the
+    last round's or outer iteration's answer) on the same other object pointed against this
+    row's direction: it was redirected, and stays a suspect while it is inside (it does not
+    switch back and forth as its depth passes its triangle's size)."""
+    out = np.zeros(len(found), dtype=bool)
+    if previous is None or not len(previous) or previous.normals is None:
+        return out
+    at = np.minimum(np.searchsorted(previous.vertices, found.vertices), len(previous) - 1)
+    old = previous.faces[at]
+    valid = (previous.vertices[at] == found.vertices) & (old >= 0) & (old < len(face_object))
+    old = np.where(valid, old, 0)
+    opposed = np.einsum("ij,ij->i", previous.normals[at], found.normals) < 0
+    return valid & (face_object[old] == face_object[found.faces]) & opposed & (found.gaps < 0)
+
+
 def longest_edges(positions: np.ndarray, triangles: np.ndarray) -> np.ndarray:
     """``(c,)``: the longest edge of each triangle ``(c, 3)`` node ids."""
     corners = positions[triangles]
@@ -111,16 +128,19 @@ def longest_edges(positions: np.ndarray, triangles: np.ndarray) -> np.ndarray:
     return np.sqrt(np.einsum("cka,cka->ck", edges, edges)).max(axis=1)
 
 
-def redirect(found: Correspondences, positions: np.ndarray, topology: Topology, normals_at,
-             vertex_normals) -> Correspondences:  # fmt: skip
+def redirect(found: Correspondences, positions: np.ndarray, topology: Topology,
+             previous: Correspondences | None, normals_at, vertex_normals
+             ) -> Correspondences:  # fmt: skip
     """``found`` with its far-side rows (:func:`far_side`) on the other body's surface where the
     ray along the vertex's own inward normal leaves it, where that exit lies within the vertex's
     own body along the ray (it leaves the other body before its own: the surface it passed
     through); see the module doc.
 
-    ``normals_at(face, bary) -> (k, 3)``: the detector's contact direction at a surface point
-    (its smoothed normal); ``vertex_normals(vertices) -> (k, 3)``: unit outward normals of the
-    vertices on their own surface (the angle-weighted pseudo-normals). A row keeps its closest
+    ``previous``: the detector's last answer, or None (its redirected rows stay suspects,
+    :func:`turned`). ``normals_at(face, bary) -> (k, 3)``: the detector's contact direction at
+    a surface point (its smoothed normal); ``vertex_normals(vertices) -> (k, 3)``: unit outward
+    normals of the vertices on their own surface (the angle-weighted pseudo-normals). A row
+    keeps its closest
     point where the ray finds no such exit or the exit would not put the vertex inside
     (``n . (x - c) >= 0``).
     """
@@ -129,7 +149,8 @@ def redirect(found: Correspondences, positions: np.ndarray, topology: Topology, 
     faces_all = topology.faces
     own = vertex_normals(found.vertices)
     sizes = longest_edges(positions, faces_all[found.faces])
-    rows = np.flatnonzero(far_side(found, own, sizes))
+    suspect = far_side(found, own, sizes) | turned(found, previous, topology.face_object)
+    rows = np.flatnonzero(suspect)
     if not rows.size:
         return found
     face = found.faces.copy()

@@ -338,7 +338,7 @@ class SurfacePointDetector:
         certain = 4.0 * float(moved[static.watched].max(initial=0.0)) + epoch.slack <= epoch.skin
         if not certain and not self._still_valid(static, epoch, moved):
             epoch, moved, certain = self._build(static, positions, epoch), None, True
-        previous = previous if self._keeps(previous) else None
+        given, previous = previous, (previous if self._keeps(previous) else None)
         if moved is None:
             moved = np.zeros(positions.shape[0])
         found = self._evaluate(static, epoch, positions, moved, previous, certain)
@@ -346,15 +346,16 @@ class SurfacePointDetector:
             epoch = self._build(static, positions, epoch)
             found = self._evaluate(static, epoch, positions, np.zeros(positions.shape[0]),
                                    previous, True)  # fmt: skip
-        return self._deep(found, positions, topology)
+        return self._deep(found, positions, topology, given)
 
-    def _deep(self, found: Correspondences, positions, topology: Topology) -> Correspondences:
+    def _deep(self, found: Correspondences, positions, topology: Topology,
+              previous: Correspondences | None) -> Correspondences:  # fmt: skip
         """The far-side rows on the ray's exit (``deep="ray"``, :mod:`dynnet.collision.deep`)."""
         if self.deep == "closest":
             return found
         faces, adjacency = topology.faces, self._adjacency_for(topology)
         return deep.redirect(
-            found, positions, topology,
+            found, positions, topology, previous,
             lambda face, bary: _smooth_normals(positions, faces, adjacency, face, bary),
             lambda vertices: _unit_rows(_vertex_pseudo_normals(positions, faces, adjacency,
                                                                vertices)),
@@ -436,7 +437,7 @@ class SurfacePointDetector:
                                                        sign, contact)  # fmt: skip
             found.append(_rows(candidates, points, positions, faces_all, adjacency, face, bary,
                                near, contact, sign, self.normals))  # fmt: skip
-        return self._deep(_combine(found, faces_all), positions, topology)
+        return self._deep(_combine(found, faces_all), positions, topology, previous)
 
     def _adjacency_for(self, topology: Topology) -> _Adjacency:
         """The topology's edge and vertex adjacency (:class:`_Adjacency`), built once."""

@@ -23,7 +23,9 @@ Algorithm (:func:`solve_equilibrium`):
 
 * outer loop: detect at the current positions (new triangles, normals, barycentric weights, with
   the detector's hysteresis); stop when the positions move less than ``eps1``, every mobile node's
-  net force is below ``eps2`` and the active contact set did not change;
+  net force is below ``eps2`` and the active contact set did not change; a body held by no fixed
+  node (``A`` singular on it) gets the proximal term of :data:`PROXIMAL` (``A`` is then regular;
+  the term is 0 at the fixed point);
 * inner loop, for fixed ``n, beta``: an active set (primal-dual: drop active contacts with
   ``lambda < 0``, add contacts with ``g < 0``) until it settles; active contacts are equalities
   ``g = -C lambda`` with a small compliance ``C = compliance * (G diag(A)^-1 G^T)_cc`` (contacts
@@ -655,7 +657,8 @@ def solve_equilibrium(
     Parameters
     ----------
     network : DynamicNetwork
-        Every object needs a fixed node (else :class:`~dynnet.errors.InputError`: singular).
+        A body no fixed node holds is solved with the proximal term of :data:`PROXIMAL` (it must
+        touch another object at the start, else :class:`~dynnet.errors.InputError`).
     detector : Detector or callable, optional
         Default: the converging mode's :class:`~dynnet.collision.surface.SurfacePointDetector`
         (band and hysteresis from ``options``).

@@ -104,21 +104,25 @@ def far_side(found: Correspondences, own_normals: np.ndarray, sizes: np.ndarray)
     return (-found.gaps > sizes) & (facing > FAR_SIDE)
 
 
-def turned(found: Correspondences, previous: Correspondences | None,
+def turned(found: Correspondences, previous: Correspondences | None, positions: np.ndarray,
            face_object: np.ndarray) -> np.ndarray:  # fmt: skip
     """``(c,) bool``: the rows inside the other body whose vertex's last row (``previous``: the
-    last round's or outer iteration's answer) on the same other object pointed against this
-    row's direction: it was redirected, and stays a suspect while it is inside (it does not
-    switch back and forth as its depth passes its triangle's size)."""
+    last round's or outer iteration's answer) on the same other object was deep (deeper than its
+    triangle's longest edge) and pointed against this row's direction: it was redirected, and
+    stays a suspect while it is inside (it does not switch back and forth as its depth passes its
+    triangle's size)."""
     out = np.zeros(len(found), dtype=bool)
-    if previous is None or not len(previous) or previous.normals is None:
+    if (previous is None or not len(previous) or previous.normals is None
+            or len(previous.targets) != 3 * len(previous)):  # fmt: skip
         return out
     at = np.minimum(np.searchsorted(previous.vertices, found.vertices), len(previous) - 1)
     old = previous.faces[at]
     valid = (previous.vertices[at] == found.vertices) & (old >= 0) & (old < len(face_object))
     old = np.where(valid, old, 0)
     opposed = np.einsum("ij,ij->i", previous.normals[at], found.normals) < 0
-    return valid & (face_object[old] == face_object[found.faces]) & opposed & (found.gaps < 0)
+    was_deep = -previous.gaps[at] > longest_edges(positions, previous.targets.reshape(-1, 3)[at])
+    same = face_object[old] == face_object[found.faces]
+    return valid & same & opposed & was_deep & (found.gaps < 0)
 
 
 def longest_edges(positions: np.ndarray, triangles: np.ndarray) -> np.ndarray:
@@ -149,7 +153,7 @@ def redirect(found: Correspondences, positions: np.ndarray, topology: Topology,
     faces_all = topology.faces
     own = vertex_normals(found.vertices)
     sizes = longest_edges(positions, faces_all[found.faces])
-    suspect = far_side(found, own, sizes) | turned(found, previous, topology.face_object)
+    suspect = far_side(found, own, sizes) | turned(found, previous, positions, topology.face_object)
     rows = np.flatnonzero(suspect)
     if not rows.size:
         return found

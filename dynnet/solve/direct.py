@@ -24,7 +24,8 @@ Algorithm (:func:`solve_equilibrium`):
 * outer loop: detect at the current positions (new triangles, normals, barycentric weights, with
   the detector's hysteresis); stop when the positions move less than ``eps1``, every mobile node's
   net force is below ``eps2`` and the pressed vertices (``lambda > 0``) are those of the last
-  outer iteration;
+  outer iteration; a body held by no fixed node (``A`` singular on it) gets the proximal term of
+  :data:`PROXIMAL` (``A`` is then regular; the term is 0 at the fixed point);
 * inner loop, for fixed ``n, beta``: an active set (primal-dual: drop active contacts with
   ``lambda < 0``, add contacts with ``g < 0``) until it settles; active contacts are equalities
   ``g = -C lambda`` with a small compliance ``C = compliance * (G diag(A)^-1 G^T)_cc`` (contacts
@@ -105,8 +106,47 @@ METHODS = ("schur", "kkt")
 #: corners), the full re-linearisation can cycle between contact sets.
 RELAX_AFTER = 3
 RELAXATION = 0.5
-#: ... and after which the solve ends "stalled" (as the rounds' ``stall_rounds``).
+#: ... and after which the solve, if its relaxation is down to :data:`RELAX_FLOOR`, ends
+#: "stalled" (as the rounds' ``stall_rounds``); otherwise the relaxation is halved and the count
+#: starts again (a cycle that 0.5 did not damp: ``block-edge-into-face@3x`` cycled at 220 eps2
+#: with 0.5 and converged at 0.25 in 78 iterations, ``sphere-into-corner@3x`` in 60; a solve that
+#: converges within the first count is the same as with 0.5 alone: halving it sooner stalled
+#: ``paper-rigid-sphere@2x``).
 STALL_ITERATIONS = 30
+RELAX_FLOOR = 0.125
+
+
+#: The proximal weight of the loose nodes (a body held by contacts only, whose stiffness alone is
+#: singular), relative to each one's degree: each outer iteration minimises the energy plus
+#: ``rho_v / 2 (d_v - d_k)^T K (d_v - d_k)`` over the loose nodes, ``d_k`` the last iteration's
+#: displacement (the proximal point method, Rockafellar, "Monotone operators and the proximal
+#: point algorithm", SIAM J. Control Optim. 14, 1976: on a convex problem with a minimiser the
+#: iterates converge to one, however singular). At a fixed point ``d = d_k`` the term is 0: the
+#: equilibrium is the unregularised one, and every measure and the certificate use the true
+#: forces.
+PROXIMAL = 1e-3
+
+
+def _refuse_untouched_loose(network: DynamicNetwork, found: Correspondences) -> None:
+    """A loose piece (:func:`loose_nodes`) that touches no other object at the start has no
+    equilibrium of its own (any rigid motion is one): :class:`~dynnet.errors.InputError`."""
+    loose = loose_nodes(network)
+    if not loose.any():
+        return
+    touched = np.zeros(network.n_nodes, dtype=bool)
+    touched[found.vertices] = True
+    touched[found.targets] = True
+    obj = network.object_index
+    for o in np.unique(obj[loose]):
+        if not touched[obj == o].any():
+            first = int(np.flatnonzero(loose & (obj == o))[0])
+            raise InputError(
+                f"object {network.names[o]!r}: {int((loose & (obj == o)).sum())} mobile node(s) "
+                f"(e.g. node {first}) are not connected to any fixed node by internal edges and "
+                "it touches no other object, so its equilibrium is not unique (any rigid motion "
+                "is one); fix at least one of its nodes (Status 0) or press it against another "
+                "object"
+            )
 
 
 def loose_nodes(network: DynamicNetwork) -> np.ndarray:
@@ -203,7 +243,7 @@ class _InverseBlock:
 class _Model:
     """``A`` (per object), the mobile numbering and the internal forces of a network."""
 
-    def __init__(self, network: DynamicNetwork, weights: np.ndarray):
+    def __init__(self, network: DynamicNetwork, weights: np.ndarray, proximal: float = 0.0):
         self.network = network
         n = network.n_nodes
         self.n = n
@@ -215,9 +255,16 @@ class _Model:
         self.edge_i, self.edge_j, self.w = i, j, np.asarray(weights, dtype=float)
         self.K = np.stack([m.K for m in network.materials])
         self.K_inv = np.stack([m.K_inv for m in network.materials])
-        self._check_regular()
+        self.loose = loose_nodes(network)
+        if not proximal:
+            self._check_regular()
         #: the weighted Laplacian of every node: internal forces are ``-K (laplacian @ d)``
         self.laplacian = weighted_laplacian(network, self.w)
+        #: ``rho_v`` of the proximal term ``rho_v / 2 (d_v - d_k)^T K (d_v - d_k)`` on the loose
+        #: nodes (:data:`PROXIMAL` times their degree; 0 elsewhere): ``L + diag(rho)`` is regular
+        self.rho = np.where(self.loose, proximal * self.laplacian.diagonal(), 0.0)
+        if self.loose.any():
+            self.laplacian = (self.laplacian + sp.diags(self.rho)).tocsr()
         self.degree = self.laplacian.diagonal()
         self._internal = InternalForces(network, self.w)
         # per object: its mobile nodes, the scalar Laplacian, its factor and L^-1's block
@@ -299,8 +346,14 @@ class _Model:
     # -- forces ----------------------------------------------------------------------------------
     def internal_forces(self, d: np.ndarray) -> np.ndarray:
         """``-A d`` on every node, fixed ones included, ``(n, 3)``: the rounds' internal signals
-        (:class:`dynnet.solve.laplacian.InternalForces`)."""
+        (:class:`dynnet.solve.laplacian.InternalForces`; without the proximal term)."""
         return self._internal(d)
+
+    def proximal_force(self, d: np.ndarray) -> np.ndarray:
+        """``rho_v K d_v`` on every node ``(n, 3)``: the proximal term's pull towards ``d``
+        (the last outer iteration's displacement; 0 off the loose nodes)."""
+        obj = self.network.object_index
+        return self.rho[:, None] * np.einsum("nab,nb->na", self.K[obj], d)
 
 
 # --- the contact block -------------------------------------------------------------------------
@@ -619,7 +672,8 @@ def solve_equilibrium(
     Parameters
     ----------
     network : DynamicNetwork
-        Every object needs a fixed node (else :class:`~dynnet.errors.InputError`: singular).
+        A body no fixed node holds is solved with the proximal term of :data:`PROXIMAL` (it must
+        touch another object at the start, else :class:`~dynnet.errors.InputError`).
     detector : Detector or callable, optional
         Default: the converging mode's :class:`~dynnet.collision.surface.SurfacePointDetector`
         (band and hysteresis from ``options``).
@@ -670,13 +724,18 @@ def solve_equilibrium(
     margin = opts["margin"] * length
     weights = internal_weights(network, opts["internal_weights"])
     started = time.perf_counter()
-    model = _Model(network, weights)
-    factor_time = time.perf_counter() - started
     P = network.rest_positions
+    found = _detect(detector, network, P, None)
+    refuse_unresolvable(network, found, eps1)
+    _refuse_untouched_loose(network, found)
+    factor_started = time.perf_counter()
+    model = _Model(network, weights, proximal=PROXIMAL)
+    factor_time = time.perf_counter() - factor_started
     s_in = np.asarray(network.external_input, dtype=float)
     mobile = model.mobile
     tol = 1e-9 * length
     blow_up = 1e3 * max(float(np.ptp(P, axis=0).max()), length)
+    proximal = bool(model.loose.any())
     d_free = model.solve_A(s_in) if method == "schur" else None
 
     faces = network.topology.faces
@@ -708,15 +767,13 @@ def solve_equilibrium(
         )
 
     d = np.zeros((model.n, 3))
-    found = _detect(detector, network, P, None)
-    refuse_unresolvable(network, found, eps1)
     warned = diagnostics.before_run(network, found)
     previous_rows, previous_lam, previous_primary = None, None, 0
     history: list[RoundRecord] = []
     status = "max_rounds"
     inner_steps = []
     active_vertices = None
-    best, best_iteration, relax = math.inf, 0, 1.0
+    best, best_iteration, relax, phase = math.inf, 0, 1.0, 0
     rows = with_creases(found, P)
     final_found, final_rows, final_lam = found, rows, np.zeros(len(rows))
     iteration = 0
@@ -728,7 +785,10 @@ def solve_equilibrium(
         penetrating = contacts.gaps(d) < -tol
         full_start = np.flatnonzero((carried > 0) | penetrating)
         C = compliance * contacts.jacobi
+        force_in = s_in + model.proximal_force(d) if proximal else s_in
         if method == "schur":
+            if proximal:  # the proximal point of the last iteration's d (see PROXIMAL)
+                d_free = model.solve_A(force_in)
             M = contacts.schur()
             M.flat[:: len(C) + 1] += C  # S + diag(C), in place
             q = contacts.gaps(d_free)
@@ -740,7 +800,7 @@ def solve_equilibrium(
                 steps += more
             d_new = d_free + model.solve_A(contacts.forces(lam))
         else:
-            lam, d_new, steps = _kkt_active_set(model, contacts, C, s_in, full_start, tol)
+            lam, d_new, steps = _kkt_active_set(model, contacts, C, force_in, full_start, tol)
         inner_steps.append(steps)
         lam_found = np.zeros(len(rows))
         lam_found[contacts.rows] = lam
@@ -778,11 +838,14 @@ def solve_equilibrium(
         merit = stall_merit(record, eps1, eps2, "mobile")
         if merit < 0.99 * best:
             best, best_iteration = merit, iteration
-        elif iteration - best_iteration >= RELAX_AFTER:
+        elif iteration - best_iteration >= RELAX_AFTER and relax == 1.0:
             relax = RELAXATION
-        if iteration - best_iteration >= STALL_ITERATIONS:
-            status = "stalled"
-            break
+        if iteration - best_iteration >= STALL_ITERATIONS * (1 + phase):
+            if relax * RELAXATION < RELAX_FLOOR:
+                status = "stalled"
+                break
+            relax *= RELAXATION  # a cycle the last factor did not damp: a smaller one
+            phase += 1
     solve_time = time.perf_counter() - started
     # the nodes get the final state as after the vectorised rounds (arrays written at once)
     engine = VectorizedEngine(network, ForceContact(margin=margin), weights)

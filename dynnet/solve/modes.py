@@ -61,6 +61,10 @@ OPTIONS: dict[str, tuple] = {
     # with levels > 1: Anderson mixing of the results of this many past rounds while the contact
     # rows stay the same ("off": none; the multilevel rounds' default is 3)
     "anderson": (int, "off"),
+    # surface correspondence only: a vertex inside another body whose closest point lies on the
+    # far side of it keeps that point, or takes the exit of the ray along its own inward normal
+    # (dynnet/collision/deep.py; issue 10, deep overlaps)
+    "deep": ("closest", "ray"),
 }
 
 MODES: dict[str, dict] = {
@@ -79,6 +83,7 @@ MODES: dict[str, dict] = {
         "margin": 0.0,
         "levels": 1,
         "anderson": "off",
+        "deep": "closest",
     },
     "converging": {
         "correspondence": "surface",
@@ -95,6 +100,7 @@ MODES: dict[str, dict] = {
         "margin": 0.1,
         "levels": 1,
         "anderson": "off",
+        "deep": "ray",
     },
 }
 
@@ -149,6 +155,11 @@ def resolve(mode: str, options: Mapping | None = None) -> dict:
         raise InputError(
             "options.margin > 0 needs options.contact = 'force': the margin is a target gap for "
             "the contact forces"
+        )
+    if resolved["deep"] != "closest" and resolved["correspondence"] != "surface":
+        raise InputError(
+            f"options.deep = {resolved['deep']!r} needs options.correspondence = 'surface': it "
+            "chooses a point of the other surface"
         )
     if resolved["levels"] > 1 and resolved["contact"] != "force":
         raise InputError(

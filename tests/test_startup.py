@@ -103,3 +103,36 @@ with cli._blas_threads():
                           check=True, env=env)  # fmt: skip
     threads = json.loads(proc.stdout.strip().splitlines()[-1])
     assert len(threads) >= 2 and set(threads) == {1}  # numpy's and scipy's BLAS
+
+
+def test_help_loads_neither_the_study_files_parser_nor_the_scenario_loader():
+    """``dynnet --help`` adds ``dynnet study`` from :mod:`dynnet.study.command` alone (the study
+    package's names wait until used): the parsers of study and scenario files stay unloaded."""
+    code = """
+import contextlib, io, json, sys
+from dynnet.cli import main
+with contextlib.redirect_stdout(io.StringIO()):
+    try:
+        main(["--help"])
+    except SystemExit:
+        pass
+print(json.dumps(sorted(m for m in sys.modules if m.startswith("dynnet"))))
+"""
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          check=True)  # fmt: skip
+    loaded = json.loads(proc.stdout.strip().splitlines()[-1])
+    assert "dynnet.study.command" in loaded  # the probe ran the parser
+    for module in ("dynnet.study.spec", "dynnet.study.runner", "dynnet.study.plot",
+                   "dynnet.scenarios", "dynnet.scenarios.loader"):  # fmt: skip
+        assert module not in loaded, module
+
+
+def test_every_study_name_is_the_object_its_module_defines():
+    import dynnet.study as study
+
+    assert sorted(study._HOME) == sorted(study.__all__)
+    for name in study.__all__:
+        assert getattr(study, name) is getattr(importlib.import_module(study._HOME[name]), name)
+    assert set(study.__all__) <= set(dir(study))
+    with pytest.raises(AttributeError, match="no attribute 'no_such_name'"):
+        study.no_such_name  # noqa: B018

@@ -57,7 +57,8 @@ class _Progress:
 
 def command(args, stdout, stderr) -> int:
     """Run ``dynnet study`` with parsed ``args``; returns the exit status."""
-    from dynnet.study import builtin_studies, builtin_study_source, load_study, run_study
+    from dynnet.study.runner import run_study
+    from dynnet.study.spec import builtin_studies, builtin_study_source, load_study
 
     words = args.target
     if words == ["list"]:

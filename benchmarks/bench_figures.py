@@ -42,7 +42,9 @@ T0 = time.perf_counter()
 import dynnet.cli as cli
 phases = {"import dynnet.cli": time.perf_counter() - T0}
 def timed(owner, name, label):
-    original = getattr(owner, name)
+    original = getattr(owner, name, None)
+    if original is None:  # an older tree without this function
+        return
     def wrapper(*args, **kwargs):
         start = time.perf_counter()
         try:
@@ -52,7 +54,9 @@ def timed(owner, name, label):
     setattr(owner, name, wrapper)
 import dynnet.scenarios as scenarios
 import dynnet.scenarios.loader as loader
-import dynnet.files.results as results
+import importlib, os, dynnet  # noqa: E401
+flat = not os.path.isdir(os.path.join(os.path.dirname(dynnet.__file__), "files"))  # before 30387bc
+results = importlib.import_module("dynnet.results" if flat else "dynnet.files.results")
 timed(loader, "load_scenario", "load the scenario")
 scenarios.load_scenario = loader.load_scenario
 timed(loader.Scenario, "network", "build the network")
@@ -77,8 +81,11 @@ import json, sys, time
 start = time.process_time()
 import matplotlib.figure, matplotlib.backends.backend_agg  # noqa: E401
 costs = {"import matplotlib": time.process_time() - start}
+import importlib, os, dynnet  # noqa: E401
 from dynnet.drawing import figures
-from dynnet.files.results import read_results
+flat = not os.path.isdir(os.path.join(os.path.dirname(dynnet.__file__), "files"))  # before 30387bc
+results = importlib.import_module("dynnet.results" if flat else "dynnet.files.results")
+read_results = results.read_results
 res = read_results(sys.argv[1])
 figures.write_figures(res, sys.argv[2])  # warm: every figure's imports, fonts, caches
 for name in figures.FIGURE_FILES:

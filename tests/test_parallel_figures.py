@@ -113,3 +113,15 @@ def test_closing_while_drawing_stops_both_processes_at_once(saved_run, tmp_path)
     written = sorted(p.name for p in tmp_path.iterdir())
     time.sleep(0.5)
     assert sorted(p.name for p in tmp_path.iterdir()) == written
+
+
+def test_the_parent_is_unfrozen_after_the_fork():
+    """The objects frozen for the fork (gc.freeze, so the figure processes' collections do not
+    copy the pages they share) are given back to the parent's collector: nothing of the parent's
+    is kept out of its collections, so nothing of it can leak."""
+    import gc
+
+    frozen = gc.get_freeze_count()
+    with parallel.ParallelFigures():
+        assert gc.get_freeze_count() == frozen
+    assert gc.get_freeze_count() == frozen

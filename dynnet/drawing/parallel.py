@@ -11,6 +11,10 @@ arrays travel as a file (a pipe holds 64 kB: sending them through it would wait 
 process, perhaps still drawing, reads them). The files are the
 same bytes as :func:`~dynnet.drawing.write_figures` writes in one process.
 
+Before each fork the objects the new process inherits are frozen (:func:`gc.freeze`): its
+collections of the oldest generation would otherwise visit every one of them and so copy every
+page it shares with its parent (0.2-0.3 s of a figure process's CPU, benchmarks/README.md).
+
 The processes ignore SIGINT and SIGTERM (the main process handles them, docs/interruption.md)
 and end with :meth:`~ParallelFigures.close`, or when the main process ends: a process whose pipe
 closes exits.
@@ -18,6 +22,7 @@ closes exits.
 
 from __future__ import annotations
 
+import gc
 import multiprocessing
 import os
 import shutil
@@ -73,6 +78,7 @@ def _lead(connections) -> None:
     signal.pthread_sigmask(signal.SIG_UNBLOCK, _SIGNALS)
     _own_group()
     _warm_up()  # before the fork: both processes share what it loaded
+    gc.freeze()  # what the sibling inherits is never scanned by its collections (see below)
     children = []
     for connection in connections[1:]:
         pid = os.fork()
@@ -160,9 +166,11 @@ class ParallelFigures:
         self._process = context.Process(target=_lead, args=([child for _, child in pipes],),
                                         daemon=True, name="dynnet-figures")  # fmt: skip
         blocked = signal.pthread_sigmask(signal.SIG_BLOCK, _SIGNALS)  # held until we unblock
+        gc.freeze()  # the objects the process inherits: out of its collections' reach
         try:
             self._process.start()
         finally:
+            gc.unfreeze()
             signal.pthread_sigmask(signal.SIG_SETMASK, blocked)
         _own_group(self._process.pid)
         for _, child in pipes:

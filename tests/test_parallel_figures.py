@@ -14,9 +14,8 @@ pytest.importorskip("matplotlib")
 pytestmark = pytest.mark.skipif(not parallel.available(), reason="needs fork and 2 cores")
 
 
-def test_the_shares_cover_every_figure_once():
-    names = [*parallel.EARLY, *(name for share in parallel.SHARES for name in share)]
-    assert sorted(names) == sorted(FIGURE_FILES)
+def test_the_early_and_late_figures_are_every_figure_once():
+    assert sorted([*parallel.EARLY, *parallel.LATE]) == sorted(FIGURE_FILES)
 
 
 def test_figures_drawn_in_two_processes_are_the_bytes_drawn_in_one(saved_run, tmp_path):
@@ -125,3 +124,49 @@ def test_the_parent_is_unfrozen_after_the_fork():
     with parallel.ParallelFigures():
         assert gc.get_freeze_count() == frozen
     assert gc.get_freeze_count() == frozen
+
+
+def test_a_figure_goes_to_whichever_process_is_free(
+    saved_run, small_scenario, tmp_path, monkeypatch
+):
+    """While the first process is held on ``scene_before.png`` (its early job), the second draws
+    every figure of LATE, one after the other: none waits behind the busy process."""
+    import threading
+    import time
+
+    from dynnet.drawing import figures as figure_module
+    from dynnet.scenarios import load_scenario
+
+    draw, release = figure_module.write_figures, tmp_path / "release"
+
+    def held(data, directory, names=FIGURE_FILES):  # inherited by the forked processes
+        if tuple(names) == parallel.EARLY:
+            while not release.exists():
+                time.sleep(0.01)
+        written = draw(data, directory, names)
+        for name in names:
+            (tmp_path / f"{name}.pid").write_text(str(os.getpid()))
+        return written
+
+    monkeypatch.setattr(figure_module, "write_figures", held)
+    res = read_results(saved_run)
+    (tmp_path / "out").mkdir()
+    markers = [tmp_path / f"{name}.pid" for name in parallel.LATE]
+
+    def release_when_late_drawn():
+        deadline = time.monotonic() + 120.0
+        while not all(m.exists() for m in markers) and time.monotonic() < deadline:
+            time.sleep(0.02)
+        release.touch()
+
+    with parallel.ParallelFigures() as figures:
+        figures.start_early(load_scenario(small_scenario).network(), tmp_path)
+        figures.start(res.report, res.arrays, tmp_path / "out")
+        releaser = threading.Thread(target=release_when_late_drawn)
+        releaser.start()
+        assert figures.wait() == sorted(FIGURE_FILES)
+        releaser.join()
+        lead = figures._process.pid
+    drawers = {m.read_text() for m in markers}
+    assert len(drawers) == 1 and drawers != {str(lead)}
+    assert (tmp_path / "scene_before.png.pid").read_text() == str(lead)

@@ -4,12 +4,13 @@ Importing matplotlib and drawing the five figures takes longer than the paper's 
 solve (about 0.6 s + 1.0 s of CPU against 0.4 s, benchmarks/README.md). :class:`ParallelFigures`
 forks a process when it is made, once the input is checked: it imports matplotlib and the
 drawing code and draws a small figure (fonts and caches loaded) while the main process builds
-and solves, and forks a second one from itself (all of that paid once). Each draws its share
-of :data:`~dynnet.drawing.FIGURE_FILES` when :meth:`~ParallelFigures.start` hands it the
-finished results, while the main process writes the rest of the results directory. A job's
-arrays travel as a file (a pipe holds 64 kB: sending them through it would wait until the
-process, perhaps still drawing, reads them). The files are the
-same bytes as :func:`~dynnet.drawing.write_figures` writes in one process.
+and solves, and forks a second one from itself (all of that paid once). Once
+:meth:`~ParallelFigures.start` hands them the finished results, the figures of :data:`LATE` go
+one at a time, the costliest first, to whichever process is free (the first may still be
+drawing ``scene_before.png``), while the main process writes the rest of the results directory.
+A job's arrays travel as a file (a pipe holds 64 kB: sending them through it would wait until
+the process, perhaps still drawing, reads them), read once per process. The files are the same
+bytes as :func:`~dynnet.drawing.write_figures` writes in one process.
 
 Before each fork the objects the new process inherits are frozen (:func:`gc.freeze`): its
 collections of the oldest generation would otherwise visit every one of them and so copy every
@@ -24,6 +25,7 @@ from __future__ import annotations
 
 import gc
 import multiprocessing
+import multiprocessing.connection
 import os
 import shutil
 import signal
@@ -40,16 +42,16 @@ from dynnet.drawing.render import Camera, render
 from dynnet.errors import DynnetError
 from dynnet.files.results import Results
 
-__all__ = ["SHARES", "FigureProcessError", "ParallelFigures", "available"]
+__all__ = ["EARLY", "LATE", "FigureProcessError", "ParallelFigures", "available"]
 
 #: what needs only the network at rest: drawn by the first process while the run solves
 EARLY = ("scene_before.png",)
-#: what each process draws once the run is done: about equal CPU times on the paper's scene
-#: (benchmarks/bench_figures.py)
-SHARES = (
-    ("scene_after.png", "displacement.png"),
-    ("section.png", "convergence.png"),
-)
+#: what needs the run's results, in the order they are handed out: the costliest first (CPU
+#: seconds on the paper's scene, benchmarks/bench_figures.py), so that the last to finish is a
+#: short one
+LATE = ("convergence.png", "scene_after.png", "displacement.png", "section.png")
+#: the figure processes: the machine's two cores, the main process idle while they draw
+PROCESSES = 2
 
 
 class FigureProcessError(DynnetError, RuntimeError):
@@ -123,7 +125,10 @@ def _own_group(pid: int = 0) -> None:
 
 
 def _serve(connection) -> None:
-    """Draw what each job on ``connection`` asks until told to stop (or the main process ends)."""
+    """Draw what each job on ``connection`` asks until told to stop (or the main process ends).
+    The jobs of one arrays file share one :class:`~dynnet.files.results.Results` (read once, as
+    :func:`~dynnet.drawing.write_figures` shares it between its figures)."""
+    read = (None, None)
     while True:
         try:
             job = connection.recv()
@@ -135,10 +140,12 @@ def _serve(connection) -> None:
         try:
             if not Path(directory).is_dir():
                 raise FileNotFoundError(f"{directory}: the results directory is gone")
-            with np.load(file, allow_pickle=False) as stored:  # ParallelFigures._hand_over's
-                arrays = {name: stored[name] for name in stored.files}
-            data = Results(report=report, arrays=arrays, meshes={}, directory=Path(directory))
-            written = figures.write_figures(data, directory, names)
+            if read[0] != (file, directory):
+                with np.load(file, allow_pickle=False) as stored:  # ParallelFigures._arrays_file's
+                    arrays = {name: stored[name] for name in stored.files}
+                data = Results(report=report, arrays=arrays, meshes={}, directory=Path(directory))
+                read = ((file, directory), data)
+            written = figures.write_figures(read[1], directory, names)
             connection.send(("ok", sorted(written)))
         except BaseException as error:  # noqa: BLE001 - reported to the main process
             connection.send(("error", f"{type(error).__name__}: {error}",
@@ -146,18 +153,20 @@ def _serve(connection) -> None:
 
 
 class ParallelFigures:
-    """Two figure processes, forked now; :meth:`start` gives them a run's results, :meth:`wait`
-    returns the files written. A context manager (:meth:`close` on exit).
+    """``processes`` figure processes, forked now; :meth:`start` gives them a run's results,
+    :meth:`wait` returns the files written. A context manager (:meth:`close` on exit).
 
     ``write_results(..., figures=ParallelFigures())`` uses it in place of drawing in process.
     """
 
-    def __init__(self, shares=SHARES):
+    def __init__(self, processes: int = PROCESSES):
         context = multiprocessing.get_context("fork")
-        self.shares = tuple(tuple(share) for share in shares)
-        pipes = [context.Pipe() for _ in self.shares]
+        pipes = [context.Pipe() for _ in range(processes)]
         self._connections = [parent for parent, _ in pipes]
+        #: the processes drawing (a job sent, its reply not read) and the figures still to hand out
         self._pending = []
+        self._queue: list[tuple] = []
+        self._written: list[str] = []
         self._jobs = 0
         #: a directory of our own beside the results: the jobs' files, the early figures
         self._scratch: Path | None = None
@@ -166,11 +175,13 @@ class ParallelFigures:
         self._process = context.Process(target=_lead, args=([child for _, child in pipes],),
                                         daemon=True, name="dynnet-figures")  # fmt: skip
         blocked = signal.pthread_sigmask(signal.SIG_BLOCK, _SIGNALS)  # held until we unblock
+        ours = gc.get_freeze_count() == 0  # else whoever froze before unfreezes (dynnet.cli)
         gc.freeze()  # the objects the process inherits: out of its collections' reach
         try:
             self._process.start()
         finally:
-            gc.unfreeze()
+            if ours:
+                gc.unfreeze()
             signal.pthread_sigmask(signal.SIG_SETMASK, blocked)
         _own_group(self._process.pid)
         for _, child in pipes:
@@ -194,15 +205,19 @@ class ParallelFigures:
         self._early = True
 
     def start(self, report: dict, arrays: dict, directory: Path) -> None:
-        """Hand every process its share of the figures of these results (not waiting)."""
+        """Hand the figures of these results to the processes, one each to those free; the rest
+        go out in :meth:`wait` as they finish (not waiting here)."""
         self._directory = directory
-        shares = list(self.shares)
-        if not self._early:  # no start_early: the first process draws those figures too
-            shares[0] = EARLY + shares[0]
+        names = LATE if self._early else LATE + EARLY  # no start_early: EARLY drawn now too
         self._scratch_in(Path(directory).absolute().parent)
         file = self._arrays_file(arrays)
-        for connection, names in zip(self._connections, shares, strict=True):
-            self._send(connection, (report, file, str(directory), names))
+        self._queue = [(report, file, str(directory), (name,)) for name in names]
+        for connection in list(self._pending):  # done with scene_before.png already?
+            if connection.poll():
+                self._collect(connection)
+        for connection in self._connections:
+            if connection not in self._pending and self._queue:
+                self._send(connection, self._queue.pop(0))
 
     def _scratch_in(self, parent: Path) -> Path:
         """The directory of our own (made in ``parent`` the first time)."""
@@ -228,23 +243,31 @@ class ParallelFigures:
         self._pending.append(connection)
 
     def wait(self) -> list[str]:
-        """The file names written by the jobs :meth:`start` gave; raises
-        :class:`FigureProcessError` if a process failed or died."""
-        written = []
-        pending, self._pending = self._pending, []
-        for connection in pending:
-            try:
-                reply = connection.recv()
-            except (EOFError, OSError) as error:
-                raise FigureProcessError(f"a figure process died: {error!r}") from None
-            if reply[0] != "ok":
-                raise FigureProcessError(f"drawing the figures failed: {reply[1]}\n{reply[2]}")
-            written.extend(reply[1])
+        """The file names written by the jobs :meth:`start` gave, each remaining figure handed
+        to the first process free; raises :class:`FigureProcessError` if a process failed or
+        died."""
+        while self._pending:
+            for connection in multiprocessing.connection.wait(self._pending):
+                self._collect(connection)
+                if self._queue:
+                    self._send(connection, self._queue.pop(0))
+        written, self._written = self._written, []
         if self._early:  # drawn before the directory existed: moved into it
             for name in EARLY:
                 os.replace(self._scratch / name, Path(self._directory) / name)
         self._remove_scratch()
         return sorted(written)
+
+    def _collect(self, connection) -> None:
+        """Read the reply of ``connection``'s process to its job: the files it wrote."""
+        try:
+            reply = connection.recv()
+        except (EOFError, OSError) as error:
+            raise FigureProcessError(f"a figure process died: {error!r}") from None
+        if reply[0] != "ok":
+            raise FigureProcessError(f"drawing the figures failed: {reply[1]}\n{reply[2]}")
+        self._written.extend(reply[1])
+        self._pending.remove(connection)
 
     def _remove_scratch(self) -> None:
         if self._scratch is not None:
@@ -255,7 +278,7 @@ class ParallelFigures:
         """Stop the processes: at once if they are still drawing (a failed or interrupted write
         is being cleaned up), else when they have read the stop."""
         drawing = bool(self._pending)
-        self._pending = []
+        self._pending, self._queue, self._written = [], [], []
         self._remove_scratch()
         if drawing:  # both, at once: nothing more may be written into the directory
             try:

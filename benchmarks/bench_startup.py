@@ -2,7 +2,7 @@
 
     python benchmarks/bench_startup.py [--before DIR] [--repeat 7] [--commands NAME ...]
                                        [--large F] [--large-rounds N] [--importtime]
-                                       [--profile]
+                                       [--profile] [--bytecode]
 
 Every command runs as a fresh process (the installed ``dynnet`` script, so the interpreter's
 start and every import are counted), ``--repeat`` times, and the table gives the median wall
@@ -23,6 +23,10 @@ both) and the last column is after / before. The commands (``--commands``, defau
   cube divisions, interior spacing ``11.25 / F^(2/3)``; F = 6.25 gives 100,004 surface
   vertices) run with ``--no-figures --max-rounds N`` (``--large-rounds``, default 20): build,
   ``Scheduler()``, N rounds and the results; its peak RSS is reported too.
+
+``--bytecode`` first compiles each tree's ``dynnet/`` in place (``python -m compileall``, into
+its ``__pycache__``), as an installed package is: its modules are then read as bytecode, even
+under ``PYTHONDONTWRITEBYTECODE=1``, instead of compiled from source in every run.
 
 ``--importtime`` adds the largest imports (``python -X importtime``) of ``dynnet --help`` and of
 the ``error`` command; ``--profile`` the top of a cProfile of ``dynnet run paper --out DIR``
@@ -242,12 +246,19 @@ def main(argv=None) -> None:
     parser.add_argument("--large-rounds", type=int, default=20, metavar="N")
     parser.add_argument("--importtime", action="store_true")
     parser.add_argument("--profile", action="store_true")
+    parser.add_argument("--bytecode", action="store_true",
+                        help="compile each tree's dynnet/ first (as installed)")  # fmt: skip
     args = parser.parse_args(argv)
     if args.before is not None:
         args.before = args.before.resolve()
+    if args.bytecode:
+        for tree in filter(None, (ROOT, args.before)):
+            subprocess.run([sys.executable, "-m", "compileall", "-q", str(tree / "dynnet")],
+                           check=True, stdout=subprocess.DEVNULL)  # fmt: skip
     print(f"python {platform.python_version()}, {os.cpu_count()} cpus, load "
           f"{' '.join(f'{x:.1f}' for x in os.getloadavg())}, PYTHONDONTWRITEBYTECODE="
-          f"{os.environ.get('PYTHONDONTWRITEBYTECODE', '(unset)')}", flush=True)  # fmt: skip
+          f"{os.environ.get('PYTHONDONTWRITEBYTECODE', '(unset)')}"
+          f"{', dynnet compiled first' if args.bytecode else ''}", flush=True)  # fmt: skip
     with tempfile.TemporaryDirectory() as tmp:
         work = Path(tmp)
         print("\n".join(timing_table(args, work)), flush=True)

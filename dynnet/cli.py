@@ -34,6 +34,8 @@ and an error in the arguments answer at once.
 from __future__ import annotations
 
 import argparse
+import contextlib
+import gc
 import importlib.util
 import math
 import signal
@@ -661,7 +663,8 @@ def main(argv: Sequence[str] | None = None, *, stdout=None, stderr=None) -> int:
         args = build_parser().parse_args(argv)
         debug = args.debug
         if args.command == "run":
-            return _command_run(args, stdout, stderr)
+            with _fewer_collections():
+                return _command_run(args, stdout, stderr)
         if args.command == "plot":
             return _command_plot(args, stdout, stderr)
         if args.command == "view":
@@ -721,6 +724,22 @@ def _blas_threads():
     from threadpoolctl import threadpool_limits
 
     return threadpool_limits(limits=1, user_api="blas")
+
+
+@contextlib.contextmanager
+def _fewer_collections():
+    """The cyclic garbage collector's first threshold at 200,000 allocations (700 by default)
+    for a run, as mypy's command sets it: the run imports numpy, scipy and trimesh (the figure
+    processes matplotlib), whose ~100,000 long-lived objects the default collections visited
+    again and again (0.1-0.15 s of the paper run's 1.5 s of CPU, benchmarks/README.md); cycles
+    are still collected, less often. Put back afterwards (``main`` may run in a caller's
+    process)."""
+    thresholds = gc.get_threshold()
+    gc.set_threshold(200_000, 30, 30)
+    try:
+        yield
+    finally:
+        gc.set_threshold(*thresholds)
 
 
 def _interrupted(stop: Interrupted) -> str:

@@ -136,3 +136,22 @@ def test_every_study_name_is_the_object_its_module_defines():
     assert set(study.__all__) <= set(dir(study))
     with pytest.raises(AttributeError, match="no attribute 'no_such_name'"):
         study.no_such_name  # noqa: B018
+
+
+def test_a_run_puts_the_collector_thresholds_back(small_scenario, tmp_path):
+    """``dynnet run`` raises the collector's first threshold for itself only: after a run, and
+    after a bad input, the caller's process has its own thresholds again."""
+    import gc
+
+    from dynnet.cli import main
+
+    before = gc.get_threshold()
+    gc.set_threshold(900, 11, 12)
+    try:
+        assert main(["run", str(small_scenario), "--out", str(tmp_path / "out"), "--quiet",
+                     "--no-figures"]) == 0  # fmt: skip
+        assert gc.get_threshold() == (900, 11, 12)
+        assert main(["run", str(tmp_path / "missing.toml"), "--out", str(tmp_path / "x")]) == 2
+        assert gc.get_threshold() == (900, 11, 12)
+    finally:
+        gc.set_threshold(*before)

@@ -60,7 +60,9 @@ def corner_rows(found: Correspondences) -> tuple[np.ndarray, np.ndarray]:
 @dataclass(frozen=True, eq=False)
 class ContactRows:
     """Contact rows: per row its four nodes ``(v, m1, m2, m3)``, coefficients ``(1, -b1, -b2,
-    -b3)``, unit normal, gap and face (for the key ``(vertex, face)``)."""
+    -b3)``, unit normal, gap and face (for the key ``(vertex, face)``). An edge-edge row
+    (:mod:`dynnet.contact.edges`) has nodes ``(a0, a1, b0, b1)``, coefficients ``(1 - s, s,
+    -(1 - t), -t)`` and, in ``faces``, its key (< 0)."""
 
     nodes: np.ndarray  # (c, 4) int
     coefficients: np.ndarray  # (c, 4)
@@ -90,7 +92,10 @@ class ContactRows:
                    np.asarray(found.faces, np.int64).reshape(c))  # fmt: skip
 
     def keys(self, n_faces: int) -> np.ndarray:
-        return self.vertices * np.int64(n_faces) + self.faces
+        """``vertex * n_faces + face`` of a vertex-face row; an edge-edge row
+        (:mod:`dynnet.contact.edges`) has its own negative key in ``faces``."""
+        return np.where(self.faces >= 0, self.vertices * np.int64(n_faces) + self.faces,
+                        self.faces)  # fmt: skip
 
     def join(self, other: ContactRows) -> ContactRows:
         names = ("nodes", "coefficients", "normals", "gaps", "faces")
@@ -222,8 +227,9 @@ def carry(
             out[rows] = forces[j]
             taken[j] = True
     # a vertex with no current row keeps its rows' forces (it was pushed out of the band in one
-    # round); a vertex with current rows has its load on them
-    orphan = ~np.isin(previous.vertices, current.vertices)
+    # round); a vertex with current rows has its load on them. (An edge-edge row, negative key,
+    # is kept by its own rule: dynnet.contact.edges.)
+    orphan = (previous.faces >= 0) & ~np.isin(previous.vertices, current.vertices)
     return out, np.flatnonzero(~taken & (np.asarray(forces) > 0) & orphan)
 
 

@@ -30,6 +30,7 @@ from dynnet.contact.creases import (
     faces_at,
     persisting_rows,
 )
+from dynnet.contact.edges import EdgeContact
 from dynnet.errors import InputError
 from dynnet.inspection import Inspectable, fields
 from dynnet.nodes import Node
@@ -180,6 +181,7 @@ class ForceContact:
         #: the reach of the crease rows (:mod:`dynnet.contact.creases`; None: none)
         self.creases = creases
         self._faces_at = None
+        self._edge_contact = None
         # the crease rows of the state last corrected, for the detector rows ``_for`` (the
         # engine's committed correspondences: any other state has no crease rows)
         self._for: Correspondences | None = None
@@ -244,6 +246,14 @@ class ForceContact:
         self._crease_forces = np.asarray(arrays["crease_forces"], dtype=float).reshape(-1)
         self._for = correspondences
 
+    def edge_contact(self, network) -> EdgeContact:
+        """The edge-edge rows' rule for ``network``'s surface (:mod:`dynnet.contact.edges`),
+        built once."""
+        faces = network.topology.faces
+        if self._edge_contact is None or self._edge_contact.source is not faces:
+            self._edge_contact = EdgeContact(faces, network.topology.face_object)
+        return self._edge_contact
+
     # -- the correction -------------------------------------------------------------------------
     def correct(self, engine, chi1_prime, correspondences, alpha, previous):
         """Update every contact force from its gap at ``chi1(t')``, then move the nodes by what the
@@ -269,6 +279,12 @@ class ForceContact:
                     if old_correspondences.on_surface and len(old_correspondences)
                     else ContactRows.empty()).join(old_creases)  # fmt: skip
         old_all_forces = np.r_[np.asarray(old_forces, float), old_crease_forces]
+        edge_kept, edge_kept_from = ContactRows.empty(), np.zeros(0, np.int64)
+        if creases:  # edges kept from passing through edges (contact.edges)
+            edge_rows, edge_kept, edge_kept_from = self.edge_contact(network).rows(
+                chi1_prime, self.creases, old_rows, old_all_forces
+            )
+            rows = rows.join(edge_rows)
         n_faces = 0 if faces is None else len(faces)
         carried, left = carry(old_rows, old_all_forces, len(old_correspondences), rows, primary,
                               n_faces)  # fmt: skip
@@ -277,6 +293,9 @@ class ForceContact:
             kept, persisting = persisting_rows(chi1_prime, faces, old_rows.take(left), self.margin)
             rows = rows.join(persisting)
             carried = np.r_[carried, old_all_forces[left[kept]]]
+        if len(edge_kept):  # an edge-edge row no longer held: released the same way
+            rows = rows.join(edge_kept)
+            carried = np.r_[carried, old_all_forces[edge_kept_from]]
         D = compliance(network, rows)
         movable = D > 0
         updated = np.zeros(len(rows))

@@ -68,6 +68,7 @@ from scipy.sparse.linalg import splu
 from dynnet.collision.base import Correspondences
 from dynnet.collision.surface import SurfacePointDetector
 from dynnet.contact.creases import ContactRows, carry, crease_rows, faces_at
+from dynnet.contact.edges import EdgeContact
 from dynnet.contact.force import (
     ForceContact,
     contact_nodes,
@@ -668,12 +669,17 @@ def solve_equilibrium(
     adjacency = None if faces is None else faces_at(faces, network.n_nodes)
     reach = (opts["band"] + opts["margin"]) * length
 
-    def with_creases(found, positions) -> ContactRows:
-        """The detector's rows and the crease rows (:mod:`dynnet.contact.creases`)."""
+    edges = None if faces is None else EdgeContact(faces, network.topology.face_object)
+
+    def with_creases(found, positions, held=None, held_forces=None) -> ContactRows:
+        """The detector's rows, the crease rows (:mod:`dynnet.contact.creases`) and the
+        edge-edge rows (:mod:`dynnet.contact.edges`; ``held``: last iteration's rows)."""
         rows = ContactRows.of(found)
-        if not len(found) or faces is None:
+        if faces is None:
             return rows
-        return rows.join(crease_rows(positions, faces, found, reach, adjacency))
+        if len(found):
+            rows = rows.join(crease_rows(positions, faces, found, reach, adjacency))
+        return rows.join(edges.rows(positions, reach, held, held_forces)[0])
 
     def measure(d, found, rows, lam_found, iteration):
         positions = P + d
@@ -739,7 +745,7 @@ def solve_equilibrium(
             break
         # re-detect at the new positions; the forces carry over by vertex
         fresh = _detect(detector, network, P + d, found)
-        fresh_rows = with_creases(fresh, P + d)
+        fresh_rows = with_creases(fresh, P + d, rows, lam_found)
         lam_fresh = carry(rows, lam_found, len(found), fresh_rows, len(fresh), n_faces)[0]
         record = measure(d, fresh, fresh_rows, lam_fresh, iteration)
         history.append(record)

@@ -23,9 +23,12 @@ Activation is continuous (a row appearing or vanishing with a force on it is wha
 from settling when this was tried without it, session 4):
 
 * a pair gets a new row, at force 0, only where both closest points are inside the edges
-  (``0 <= s, t <= 1``), the edges cross at more than :data:`MIN_SINE` and ``g`` is below
-  ``reach`` (the crease rows' reach: band plus margin, so the row exists before its gap reaches
-  the margin, and starts without force);
+  (``0 <= s, t <= 1``), the edges cross at more than :data:`MIN_SINE`, both are convex and
+  facing (:data:`MIN_CONVEX`, :data:`MIN_FACING`) and ``|g|`` is below ``reach`` (the crease
+  rows' reach: band plus margin, so the row exists before its gap reaches the margin, and
+  starts without force; a pair whose lines are farther apart is no contact, however its
+  normal is oriented: deeper crossings are first undone by the vertex-face rows of the
+  vertices inside);
 * a row that carried a force last round is *held* while ``s`` and ``t`` stay within
   :data:`HOLD` of ``[0, 1]`` (weights clipped to ``[0, 1]``) and the edges are not near
   parallel (:data:`HOLD_SINE`), its force carried (key: the pair of edges);
@@ -230,7 +233,7 @@ class EdgeContact:
         convex = np.minimum(convex_a, convex_b)
         new = inside & (np.abs(facing) > MIN_FACING) & (convex > MIN_CONVEX)
         keep = near & (np.abs(facing) > HOLD_FACING) & (convex > 0.0)
-        accept = (gap < reach) & (new | (was_held & keep))
+        accept = (gap < reach) & ((new & (gap > -reach)) | (was_held & keep))
         rows = self._make(first[accept], second[accept], s[accept], t[accept], normal[accept],
                           gap[accept], keys[accept])  # fmt: skip
         # a held pair no longer held: kept along its last normal while its force is released

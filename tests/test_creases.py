@@ -186,7 +186,7 @@ def test_a_kept_row_loses_at_least_half_its_force_each_round():
     while scheduler.step():
         corr = scheduler.engine.correspondences
         rows, forces = scheduler.model.crease_state(corr)
-        kept = ~np.isin(rows.vertices, corr.vertices)
+        kept = (rows.faces >= 0) & ~np.isin(rows.vertices, corr.vertices)  # edge-edge: own rule
         now = dict(zip(rows.keys(n_faces)[kept].tolist(), forces[kept].tolist(), strict=True))
         for key, force in now.items():
             if key in previous:

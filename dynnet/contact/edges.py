@@ -30,8 +30,14 @@ from settling when this was tried without it, session 4):
   normal is oriented: deeper crossings are first undone by the vertex-face rows of the
   vertices inside);
 * a row that carried a force last round is *held* while ``s`` and ``t`` stay within
-  :data:`HOLD` of ``[0, 1]`` (weights clipped to ``[0, 1]``) and the edges are not near
-  parallel (:data:`HOLD_SINE`), its force carried (key: the pair of edges);
+  :data:`HOLD` of ``[0, 1]`` (weights clipped to ``[0, 1]``), the edges are not near parallel
+  (:data:`HOLD_SINE`) and ``g`` is below ``reach``, its force carried (key: the pair of edges)
+  and its normal oriented as last round's: whatever the edges' convexity and pseudo-normals do
+  meanwhile (pressed into each other they dent: measured on ``cylinder-across-edge@3x``, rows
+  whose edges turned concave or whose pseudo-normals turned past the normal were dropped with a
+  force, and the direct solver's residual jumped from 3 to 400 eps2 every 8 iterations). A held
+  row whose gap opens past the margin loses its force by the projected update, and with it the
+  hold;
 * past that, it is *kept* with its last normal while the force is released (at least half a round,
   :data:`dynnet.contact.force.RELEASE`), as the crease module's kept rows are.
 
@@ -62,11 +68,8 @@ HOLD = 0.1
 #: surface's edge passes over another's.
 MIN_FACING = 0.5
 
-#: A held row lasts while its normal is within about 70 degrees of that direction.
-HOLD_FACING = 0.3
-
 #: A new row needs both edges convex (each face's centroid below the other's plane by this sine,
-#: about 1 degree); a held row, convex at all. An edge can pass through another body with both
+#: about 1 degree). An edge can pass through another body with both
 #: ends outside only across a convex edge of that body, and only where it is convex itself
 #: (the other edge enters one of its faces and leaves through the other): flat and concave edges
 #: get no row (on flat contact patches such rows would only repeat the vertex-face rows there:
@@ -228,12 +231,14 @@ class EdgeContact:
         outward_a, convex_a = _pseudo_normals(positions, self.faces, self.edges, first)
         outward, _ = _unit(outward_b - outward_a)
         facing = np.einsum("ij,ij->i", normal, outward)
-        normal *= np.where(facing < 0, -1.0, 1.0)[:, None]
+        # a held row keeps its orientation (the pseudo-normals can turn past it in a dent)
+        reference = outward.copy()
+        reference[was_held] = held.normals[held_index[unique[was_held]]] if n_held else 0.0
+        normal *= np.where(np.einsum("ij,ij->i", normal, reference) < 0, -1.0, 1.0)[:, None]
         gap = np.einsum("ij,ij->i", normal, pa - pb)
         convex = np.minimum(convex_a, convex_b)
-        new = inside & (np.abs(facing) > MIN_FACING) & (convex > MIN_CONVEX)
-        keep = near & (np.abs(facing) > HOLD_FACING) & (convex > 0.0)
-        accept = (gap < reach) & ((new & (gap > -reach)) | (was_held & keep))
+        new = inside & (np.abs(facing) > MIN_FACING) & (convex > MIN_CONVEX) & (gap > -reach)
+        accept = (gap < reach) & (np.where(was_held, near, new))
         rows = self._make(first[accept], second[accept], s[accept], t[accept], normal[accept],
                           gap[accept], keys[accept])  # fmt: skip
         # a held pair no longer held: kept along its last normal while its force is released

@@ -69,6 +69,7 @@ from dynnet.collision.base import Correspondences
 from dynnet.collision.surface import SurfacePointDetector
 from dynnet.contact.creases import ContactRows, carry, crease_rows, faces_at
 from dynnet.contact.edges import EdgeContact
+from dynnet.contact.normals import hold_normals
 from dynnet.contact.force import (
     ForceContact,
     contact_nodes,
@@ -744,7 +745,8 @@ def solve_equilibrium(
             history.append(measure(np.nan_to_num(d), found, rows, lam_found, iteration))
             break
         # re-detect at the new positions; the forces carry over by vertex
-        fresh = _detect(detector, network, P + d, found)
+        fresh = hold_normals(_detect(detector, network, P + d, found), found,
+                             lam_found[: len(found)], P + d)  # fmt: skip
         fresh_rows = with_creases(fresh, P + d, rows, lam_found)
         lam_fresh = carry(rows, lam_found, len(found), fresh_rows, len(fresh), n_faces)[0]
         record = measure(d, fresh, fresh_rows, lam_fresh, iteration)

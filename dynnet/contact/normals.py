@@ -1,0 +1,88 @@
+"""Held contact normals: a contact that keeps its face keeps its direction (the converging mode).
+
+The detector gives each contact vertex the other surface's *smoothed* normal at its closest point
+(:mod:`dynnet.collision.surface`): the face's normal in its interior, turning to the edge's or
+corner's pseudo-normal near the face's border. Where it turns steeply (a sharp edge of the other
+body), a vertex pushed along one direction moves its closest point to where the normal is the
+other, and back: the contact direction flips every round or outer iteration while everything
+stays outside (measured: ``cylinder-across-edge@3x`` on the direct solver stalled at 330 eps2,
+one vertex's normal on the same face alternating 17.7 degrees each iteration;
+``block-edge-into-face@3x`` on the rounds, ``cylinder-across-edge@2x`` on the direct solver
+likewise).
+
+The rule (hysteresis on the direction where it turns): a contact row whose vertex had a row on
+the *same face* last round, with a force, keeps last round's normal while the detector's new one
+is within :data:`HOLD_ANGLE` of it and one of the two is a turned one (off the face's own normal
+by more than :data:`TURNED_ANGLE`: the closest point near the face's border); its gap is
+measured along the held normal, ``g = n_held . (x - c)`` with ``c`` the closest point (the
+weights are the detector's). Otherwise (another face, no force, a larger turn, or both normals
+the face's: a contact inside a face follows the face as it tilts) the detector's normal is taken,
+so a contact inside a face ends along the face's normal exactly as before.
+
+Why it terminates where the flip did not: a held row is a fixed plane, the case the projected
+force update settles on (a flat face); a normal changes only by a jump of more than
+:data:`HOLD_ANGLE`, which a period-2 flip of a smaller amplitude never makes. Why it stays right:
+for any unit ``n``, ``n . (x - c) <= |x - c|``, the distance to the closest point, so a vertex held
+at a gap >= margin along a held normal is at least that far from the other surface (the
+non-penetration the certificate checks is never traded away); what the held normal changes is
+only the direction of the contact force, by less than :data:`HOLD_ANGLE`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from dynnet.collision.base import Correspondences
+
+#: A row keeps last round's normal while the detector's differs from it by less than this
+#: (degrees): above the flips measured (9-18 degrees between two directions, see the module doc),
+#: well below a sharp edge's turn (45 degrees across a cube's edge).
+HOLD_ANGLE = 25.0
+
+#: A normal counts as turned (its closest point in the smoothing zone near the face's border)
+#: when it is off the face's own normal by more than this (degrees).
+TURNED_ANGLE = 1.0
+
+
+def hold_normals(
+    found: Correspondences,
+    previous: Correspondences | None,
+    forces: np.ndarray | None,
+    positions: np.ndarray,
+    angle: float = HOLD_ANGLE,
+) -> Correspondences:
+    """``found`` with the normal (and the gap along it) of every row that the rule holds taken
+    from ``previous`` (last round's rows, with their ``forces``), at ``positions``."""
+    if (not len(found) or previous is None or forces is None or not len(previous)
+            or not found.on_surface or not previous.on_surface):  # fmt: skip
+        return found
+    forces = np.asarray(forces, dtype=float)
+    row = np.minimum(np.searchsorted(previous.vertices, found.vertices), len(previous) - 1)
+    old = previous.normals[row]
+    held = (
+        (previous.vertices[row] == found.vertices)
+        & (previous.faces[row] == found.faces)
+        & (forces[row] > 0)
+        & (np.einsum("ij,ij->i", old, found.normals) > np.cos(np.radians(angle)))
+    )
+    if not held.any():
+        return found
+    targets, weights = found.targets.reshape(-1, 3), found.weights.reshape(-1, 3)
+    positions = np.asarray(positions, dtype=float)
+    a, b, c = (positions[targets[:, k]] for k in range(3))
+    face = np.cross(b - a, c - a)
+    face /= np.maximum(np.linalg.norm(face, axis=1), 1e-300)[:, None]
+    straight = np.cos(np.radians(TURNED_ANGLE))
+    turned = (np.abs(np.einsum("ij,ij->i", face, old)) < straight) | (
+        np.abs(np.einsum("ij,ij->i", face, found.normals)) < straight
+    )
+    held &= turned
+    if not held.any():
+        return found
+    normals = np.where(held[:, None], old, found.normals)
+    closest = np.einsum("cj,cja->ca", weights, positions[targets])
+    gaps = np.where(held, np.einsum("ij,ij->i", normals, positions[found.vertices] - closest),
+                    found.gaps)  # fmt: skip
+    return dataclasses.replace(found, normals=normals, gaps=gaps)

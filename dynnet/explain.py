@@ -331,7 +331,18 @@ def _external_signals(scheduler, positions, corr, forces, node, extra=None) -> l
     for row in np.flatnonzero((nodes == node).any(axis=1)):
         members = nodes[row].tolist()
         lam, normal = forces[row], rows.normals[row]
-        if members[0] == node:  # the contact vertex: beta_m lambda n from each corner m
+        if rows.faces[row] < 0:  # an edge-edge row (contact.edges): c lambda n, from the other edge
+            mine = members.index(node)
+            c = coefficients[row, mine]
+            others = [j for j in range(4) if (j < 2) != (mine < 2)]
+            total = float(np.abs(coefficients[row, others]).sum()) or 1.0
+            for j in others:
+                share = abs(coefficients[row, j]) / total
+                vector = formulas.contact_signal(c * share, lam, normal)
+                out.append(Signal("contact", members[j], vector,
+                                  f"edge-edge: c {format_value(c)} x share {format_value(share)} "
+                                  f"x lambda {format_value(lam)} x n {_v(normal)}"))  # fmt: skip
+        elif members[0] == node:  # the contact vertex: beta_m lambda n from each corner m
             for m, beta in zip(members[1:], -coefficients[row, 1:], strict=True):
                 vector = formulas.contact_signal(beta, lam, normal)
                 out.append(Signal("contact", m, vector, f"beta {format_value(beta)} x lambda "

@@ -161,3 +161,25 @@ def test_sphere_pressed_twice_as_deep_into_an_edge_ends_intersection_free(engine
                         max_rounds=400)  # fmt: skip
     assert result.status == "converged", result.certificate.summary()
     assert result.certificate["edge_crossings"].value == 0
+
+
+def test_explain_adds_up_on_the_nodes_of_an_edge_row():
+    """explain on the four nodes of an edge-edge row: its signals sum to the engine's total
+    force on the node, and the row's share comes from the other edge's nodes."""
+    from dynnet.explain import explain
+
+    scheduler = Scheduler(DynamicNetwork.from_meshes(crossing_ridges()), engine="vectorized")
+    scheduler.initialise()
+    for _ in range(3):
+        scheduler.step()
+    rows, forces = scheduler.model.crease_state(scheduler.engine.correspondences)
+    edge = np.flatnonzero((rows.faces < 0) & (forces > 0))
+    assert edge.size, "no edge-edge row with a force: the test would prove nothing"
+    scheduler.engine.snapshot()
+    total, _ = scheduler.engine.forces()
+    objects = scheduler.network.object_index
+    for node in rows.nodes[edge[0]].tolist():
+        e = explain(scheduler, node)
+        np.testing.assert_allclose(np.sum([s.vector for s in e.signals], axis=0), total[node],
+                                   rtol=1e-10, atol=1e-13)  # fmt: skip
+        assert all(objects[s.source] != objects[node] for s in e.signals if s.kind == "contact")

@@ -238,7 +238,10 @@ class EdgeContact:
         gap = np.einsum("ij,ij->i", normal, pa - pb)
         convex = np.minimum(convex_a, convex_b)
         new = inside & (np.abs(facing) > MIN_FACING) & (convex > MIN_CONVEX) & (gap > -reach)
-        accept = (gap < reach) & (np.where(was_held, near, new))
+        import os
+
+        hc = float(os.environ.get("HOLD_CONVEX", "-9"))
+        accept = (gap < reach) & (np.where(was_held, near & (convex > hc), new))
         rows = self._make(first[accept], second[accept], s[accept], t[accept], normal[accept],
                           gap[accept], keys[accept])  # fmt: skip
         # a held pair no longer held: kept along its last normal while its force is released

@@ -103,6 +103,45 @@ def forces_on_nodes(n_nodes: int, correspondences: Correspondences, magnitudes) 
     return distribute(n_nodes, nodes, coefficients, correspondences.normals, magnitudes)
 
 
+def contact_rows(positions, found: Correspondences, faces, reach, margin, adjacency=None,
+                 edge_contact: EdgeContact | None = None,
+                 previous=None) -> tuple[ContactRows, np.ndarray, int]:  # fmt: skip
+    """Every contact row of the force contact at ``positions``, the one rule the rounds and the
+    direct solver share: the detector's rows ``found`` (one per vertex), then with a ``reach``
+    (None: none of these) the crease rows (:mod:`dynnet.contact.creases`) and the edge-edge rows
+    (:mod:`dynnet.contact.edges`, ``edge_contact``), then the *kept* rows: last round's rows
+    that carried a force and have no row now (a vertex out of the band, an edge pair no longer
+    held), at the same face or edge pair, so that no row ends while it carries a force.
+
+    ``previous``: ``(rows, forces, primary)`` of last round (``primary``: how many of them are
+    the detector's). Returns the rows, the force each carries over (:func:`carry`, by key) and
+    the index from which they are kept rows.
+    """
+    rows = ContactRows.of(found)
+    primary = len(rows)
+    old_rows, old_forces, old_primary = (
+        (None, None, 0) if previous is None else previous
+    )  # fmt: skip
+    edge_kept, edge_kept_from = ContactRows.empty(), np.zeros(0, np.int64)
+    if reach is not None:
+        if len(found):
+            rows = rows.join(crease_rows(positions, faces, found, reach, adjacency))
+        edge_rows, edge_kept, edge_kept_from = edge_contact.rows(positions, reach, old_rows,
+                                                                 old_forces)  # fmt: skip
+        rows = rows.join(edge_rows)
+    n_faces = 0 if faces is None else len(faces)
+    carried, left = carry(old_rows, old_forces, old_primary, rows, primary, n_faces)
+    kept_from = len(rows)
+    if reach is not None and left.size:  # a vertex pushed out of the band
+        kept, persisting = persisting_rows(positions, faces, old_rows.take(left), margin)
+        rows = rows.join(persisting)
+        carried = np.r_[carried, old_forces[left[kept]]]
+    if len(edge_kept):  # an edge-edge row no longer held
+        rows = rows.join(edge_kept)
+        carried = np.r_[carried, old_forces[edge_kept_from]]
+    return rows, carried, kept_from
+
+
 #: The share of its force a kept row (a vertex pushed out of the band,
 #: :func:`dynnet.contact.creases.persisting_rows`) loses at least each round.
 RELEASE = 0.5
@@ -265,37 +304,22 @@ class ForceContact:
             )
         old_correspondences, old_forces = previous
         old_creases, old_crease_forces = self.crease_state(old_correspondences)
-        rows = ContactRows.of(correspondences)
-        primary = len(rows)
         network = engine.network
         faces = network.topology.faces
         creases = self.creases is not None and faces is not None
-        if creases:  # several rows for a vertex in a crease (contact.creases)
-            if self._faces_at is None or self._faces_at[0] is not faces:
-                self._faces_at = (faces, faces_at(faces, network.n_nodes))
-            rows = rows.join(crease_rows(chi1_prime, faces, correspondences, self.creases,
-                                         self._faces_at[1]))  # fmt: skip
+        if creases and (self._faces_at is None or self._faces_at[0] is not faces):
+            self._faces_at = (faces, faces_at(faces, network.n_nodes))
         old_rows = (ContactRows.of(old_correspondences)
                     if old_correspondences.on_surface and len(old_correspondences)
                     else ContactRows.empty()).join(old_creases)  # fmt: skip
         old_all_forces = np.r_[np.asarray(old_forces, float), old_crease_forces]
-        edge_kept, edge_kept_from = ContactRows.empty(), np.zeros(0, np.int64)
-        if creases:  # edges kept from passing through edges (contact.edges)
-            edge_rows, edge_kept, edge_kept_from = self.edge_contact(network).rows(
-                chi1_prime, self.creases, old_rows, old_all_forces
-            )
-            rows = rows.join(edge_rows)
-        n_faces = 0 if faces is None else len(faces)
-        carried, left = carry(old_rows, old_all_forces, len(old_correspondences), rows, primary,
-                              n_faces)  # fmt: skip
-        kept_from = len(rows)
-        if creases and left.size:  # a vertex pushed out of the band: released as its gap opens
-            kept, persisting = persisting_rows(chi1_prime, faces, old_rows.take(left), self.margin)
-            rows = rows.join(persisting)
-            carried = np.r_[carried, old_all_forces[left[kept]]]
-        if len(edge_kept):  # an edge-edge row no longer held: released the same way
-            rows = rows.join(edge_kept)
-            carried = np.r_[carried, old_all_forces[edge_kept_from]]
+        rows, carried, kept_from = contact_rows(
+            chi1_prime, correspondences, faces, self.creases if creases else None, self.margin,
+            self._faces_at[1] if creases else None,
+            self.edge_contact(network) if creases else None,
+            (old_rows, old_all_forces, len(old_correspondences)),
+        )  # fmt: skip
+        primary = len(correspondences)
         D = compliance(network, rows)
         movable = D > 0
         updated = np.zeros(len(rows))

@@ -67,15 +67,16 @@ from scipy.sparse.linalg import splu
 
 from dynnet.collision.base import Correspondences
 from dynnet.collision.surface import SurfacePointDetector
-from dynnet.contact.creases import ContactRows, carry, crease_rows, faces_at
+from dynnet.contact.creases import ContactRows, carry, faces_at
 from dynnet.contact.edges import EdgeContact
-from dynnet.contact.normals import hold_normals
 from dynnet.contact.force import (
     ForceContact,
     contact_nodes,
+    contact_rows,
     distribute,
     forces_on_nodes,
 )
+from dynnet.contact.normals import hold_normals
 from dynnet.errors import InputError, require
 from dynnet.network import DynamicNetwork
 from dynnet.solve import diagnostics
@@ -672,15 +673,17 @@ def solve_equilibrium(
 
     edges = None if faces is None else EdgeContact(faces, network.topology.face_object)
 
-    def with_creases(found, positions, held=None, held_forces=None) -> ContactRows:
-        """The detector's rows, the crease rows (:mod:`dynnet.contact.creases`) and the
-        edge-edge rows (:mod:`dynnet.contact.edges`; ``held``: last iteration's rows)."""
-        rows = ContactRows.of(found)
-        if faces is None:
-            return rows
-        if len(found):
-            rows = rows.join(crease_rows(positions, faces, found, reach, adjacency))
-        return rows.join(edges.rows(positions, reach, held, held_forces)[0])
+    def with_creases(found, positions, previous=None) -> ContactRows:
+        """The contact rows (:func:`dynnet.contact.force.contact_rows`: the detector's, the
+        crease and the edge-edge rows, held by ``previous``: last iteration's rows, forces and
+        detector rows) but the kept ones: those are the rounds' way to release a force over a
+        few rounds; here each outer iteration's solve sets every force afresh (kept as hard
+        constraints, rows on faces a vertex has left held it there: measured on
+        cylinder-across-edge@3x, stalled with 52 crossings instead of converged)."""
+        rows, _, kept_from = contact_rows(positions, found, faces,
+                                          None if faces is None else reach, margin, adjacency,
+                                          edges, previous)  # fmt: skip
+        return rows.take(np.arange(kept_from))
 
     def measure(d, found, rows, lam_found, iteration):
         positions = P + d
@@ -747,7 +750,7 @@ def solve_equilibrium(
         # re-detect at the new positions; the forces carry over by vertex
         fresh = hold_normals(_detect(detector, network, P + d, found), found,
                              lam_found[: len(found)], P + d)  # fmt: skip
-        fresh_rows = with_creases(fresh, P + d, rows, lam_found)
+        fresh_rows = with_creases(fresh, P + d, (rows, lam_found, len(found)))
         lam_fresh = carry(rows, lam_found, len(found), fresh_rows, len(fresh), n_faces)[0]
         record = measure(d, fresh, fresh_rows, lam_fresh, iteration)
         history.append(record)

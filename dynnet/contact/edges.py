@@ -31,13 +31,14 @@ from settling when this was tried without it, session 4):
   vertices inside);
 * a row that carried a force last round is *held* while ``s`` and ``t`` stay within
   :data:`HOLD` of ``[0, 1]`` (weights clipped to ``[0, 1]``), the edges are not near parallel
-  (:data:`HOLD_SINE`) and ``g`` is below ``reach``, its force carried (key: the pair of edges)
-  and its normal oriented as last round's: whatever the edges' convexity and pseudo-normals do
-  meanwhile (pressed into each other they dent: measured on ``cylinder-across-edge@3x``, rows
-  whose edges turned concave or whose pseudo-normals turned past the normal were dropped with a
-  force, and the direct solver's residual jumped from 3 to 400 eps2 every 8 iterations). A held
-  row whose gap opens past the margin loses its force by the projected update, and with it the
-  hold;
+  (:data:`HOLD_SINE`), both are still convex (at all: below the new rows' threshold too) and
+  ``g`` is below ``reach``; its force is carried (key: the pair of edges) and its normal
+  oriented as last round's, whatever the pseudo-normals do meanwhile (pressed into each other
+  the edges dent and their pseudo-normals turn: held rows oriented by them flipped with a force
+  on them). A held row whose gap opens past the margin loses its force by the projected update,
+  and with it the hold. (Holding rows whose edges turned concave too was measured: the rounds
+  then stalled on ``cylinder-across-edge`` at 2x and 3x and ``block-edge-into-face@3x``, which
+  converge with the rule as it is);
 * past that, it is *kept* with its last normal while the force is released (at least half a round,
   :data:`dynnet.contact.force.RELEASE`), as the crease module's kept rows are.
 
@@ -69,8 +70,8 @@ HOLD = 0.1
 MIN_FACING = 0.5
 
 #: A new row needs both edges convex (each face's centroid below the other's plane by this sine,
-#: about 1 degree). An edge can pass through another body with both
-#: ends outside only across a convex edge of that body, and only where it is convex itself
+#: about 1 degree). An edge can pass through another body with both ends outside only across a
+#: convex edge of that body, and only where it is convex itself
 #: (the other edge enters one of its faces and leaves through the other): flat and concave edges
 #: get no row (on flat contact patches such rows would only repeat the vertex-face rows there:
 #: measured on sphere-into-edge at 1x, 85 rows, 72 with a force, and a period-4 cycle).
@@ -238,10 +239,7 @@ class EdgeContact:
         gap = np.einsum("ij,ij->i", normal, pa - pb)
         convex = np.minimum(convex_a, convex_b)
         new = inside & (np.abs(facing) > MIN_FACING) & (convex > MIN_CONVEX) & (gap > -reach)
-        import os
-
-        hc = float(os.environ.get("HOLD_CONVEX", "-9"))
-        accept = (gap < reach) & (np.where(was_held, near & (convex > hc), new))
+        accept = (gap < reach) & np.where(was_held, near & (convex > 0.0), new)
         rows = self._make(first[accept], second[accept], s[accept], t[accept], normal[accept],
                           gap[accept], keys[accept])  # fmt: skip
         # a held pair no longer held: kept along its last normal while its force is released

@@ -108,10 +108,11 @@ def contact_rows(positions, found: Correspondences, faces, reach, margin, adjace
                  previous=None) -> tuple[ContactRows, np.ndarray, int]:  # fmt: skip
     """Every contact row of the force contact at ``positions``, the one rule the rounds and the
     direct solver share: the detector's rows ``found`` (one per vertex), then with a ``reach``
-    (None: none of these) the crease rows (:mod:`dynnet.contact.creases`) and the edge-edge rows
-    (:mod:`dynnet.contact.edges`, ``edge_contact``), then the *kept* rows: last round's rows
-    that carried a force and have no row now (a vertex out of the band, an edge pair no longer
-    held), at the same face or edge pair, so that no row ends while it carries a force.
+    (None: none of these) the crease rows (:mod:`dynnet.contact.creases`) and the edge-edge
+    rows (:mod:`dynnet.contact.edges`, ``edge_contact``; None: none), then the *kept* rows:
+    last round's rows that carried a force and have no row now (a vertex out of the band, an
+    edge pair no longer held), at the same face or edge pair, so that no row ends while it
+    carries a force.
 
     ``previous``: ``(rows, forces, primary)`` of last round (``primary``: how many of them are
     the detector's). Returns the rows, the force each carries over (:func:`carry`, by key) and
@@ -126,6 +127,7 @@ def contact_rows(positions, found: Correspondences, faces, reach, margin, adjace
     if reach is not None:
         if len(found):
             rows = rows.join(crease_rows(positions, faces, found, reach, adjacency))
+    if reach is not None and edge_contact is not None:
         edge_rows, edge_kept, edge_kept_from = edge_contact.rows(positions, reach, old_rows,
                                                                  old_forces)  # fmt: skip
         rows = rows.join(edge_rows)

@@ -55,6 +55,10 @@ def hold_normals(
 ) -> Correspondences:
     """``found`` with the normal (and the gap along it) of every row that the rule holds taken
     from ``previous`` (last round's rows, with their ``forces``), at ``positions``."""
+    import os
+
+    if os.environ.get("HOLD_NORMALS") == "0":
+        return found
     if (not len(found) or previous is None or forces is None or not len(previous)
             or not found.on_surface or not previous.on_surface):  # fmt: skip
         return found

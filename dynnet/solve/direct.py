@@ -478,6 +478,15 @@ class _ActiveBlock:
         return x[where[idx]]
 
 
+#: The direct solver's edge-edge rows (:mod:`dynnet.contact.edges`) join only once the outer
+#: iterations with the vertex-face rows alone have met their test or stalled, and only if some
+#: surface edges then cross (a pair of the rule's with a gap below 0): constraint generation, as an
+#: active-set method adds the constraints a solution violates. With them from the first
+#: iteration the solver derailed on scenes it solved without them (measured:
+#: block-edge-into-face@3x stalled with 8-32 crossings instead of converging in 83 iterations;
+#: sphere-into-edge at 1x-3x and cylinder-across-edge@3x converged either way).
+EDGE_STAGE = "after the vertex rows"
+
 #: active-set steps from :func:`_start`'s set before starting again from every penetrating contact
 #: (from it the loop settled in 1-9 steps on the paper's scene at f = 1, 2, 4 and the other
 #: built-in scenarios; on the rigid-sphere variant, whose contacts tested from both sides act on
@@ -673,6 +682,12 @@ def solve_equilibrium(
 
     edges = None if faces is None else EdgeContact(faces, network.topology.face_object)
 
+    # the edge-edge rows join once the vertex rows have done what they can (EDGE_STAGE)
+    edge_stage = False
+
+    def edges_cross(positions) -> bool:
+        return edges is not None and bool((edges.rows(positions, reach)[0].gaps < 0).any())
+
     def with_creases(found, positions, previous=None) -> ContactRows:
         """The contact rows (:func:`dynnet.contact.force.contact_rows`: the detector's, the
         crease and the edge-edge rows, held by ``previous``: last iteration's rows, forces and
@@ -682,7 +697,7 @@ def solve_equilibrium(
         cylinder-across-edge@3x, stalled with 52 crossings instead of converged)."""
         rows, _, kept_from = contact_rows(positions, found, faces,
                                           None if faces is None else reach, margin, adjacency,
-                                          edges, previous)  # fmt: skip
+                                          edges if edge_stage else None, previous)  # fmt: skip
         return rows.take(np.arange(kept_from))
 
     def measure(d, found, rows, lam_found, iteration):
@@ -765,15 +780,25 @@ def solve_equilibrium(
         balanced = record.max_force < eps2 and record.max_penetration < eps1
         # no contact before or after: the linear solve was exact, another pass changes nothing
         exact = not len(previous_rows) and not len(fresh)
-        if balanced and (exact or (settled and moved < eps1)):
-            status = "converged"
-            break
+        done = balanced and (exact or (settled and moved < eps1))
         merit = stall_merit(record, eps1, eps2, "mobile")
         if merit < 0.99 * best:
             best, best_iteration = merit, iteration
         elif iteration - best_iteration >= RELAX_AFTER:
             relax = RELAXATION
-        if iteration - best_iteration >= STALL_ITERATIONS:
+        stuck = iteration - best_iteration >= STALL_ITERATIONS
+        if (done or stuck) and not edge_stage and edges_cross(P + d):
+            edge_stage = True  # edges still cross: on with the edge-edge rows (EDGE_STAGE)
+            rows = final_rows = with_creases(fresh, P + d, (previous_rows, previous_lam,
+                                                            previous_primary))  # fmt: skip
+            final_lam = carry(previous_rows, previous_lam, previous_primary, rows, len(fresh),
+                              n_faces)[0]  # fmt: skip
+            best, best_iteration, relax, active_vertices = math.inf, iteration, 1.0, None
+            continue
+        if done:
+            status = "converged"
+            break
+        if stuck:
             status = "stalled"
             break
     solve_time = time.perf_counter() - started

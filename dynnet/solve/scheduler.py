@@ -35,7 +35,6 @@ from dynnet import formulas
 from dynnet.certificate import Certificate
 from dynnet.collision.base import Correspondences, Detector
 from dynnet.contact import CONTACT_MODELS
-from dynnet.contact.normals import hold_normals
 from dynnet.contact.transmitted import correction_weights
 from dynnet.errors import InputError, InputTypeError, require
 from dynnet.network import DynamicNetwork
@@ -333,10 +332,8 @@ class Scheduler:
 
     def _settle(self, chi1_prime: np.ndarray, chi3: int, alpha: float, found=None) -> None:
         correspondences = self.detect(chi1_prime) if found is None else found
-        previous = (self.engine.correspondences, self.engine.contact_forces)
-        if self.model.name == "force":  # a contact that keeps its face keeps its direction
-            correspondences = hold_normals(correspondences, *previous, chi1_prime)
         self._detected = penetrations(chi1_prime, correspondences)
+        previous = (self.engine.correspondences, self.engine.contact_forces)
         chi1, forces = self.model.correct(self.engine, chi1_prime, correspondences, alpha,
                                           previous)  # fmt: skip
         self.engine.commit(chi1, correspondences, forces, chi3)

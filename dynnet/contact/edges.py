@@ -24,9 +24,12 @@ from settling when this was tried without it, session 4):
 
 * a pair gets a new row, at force 0, only where both closest points are inside the edges
   (``0 <= s, t <= 1``), the edges cross at more than :data:`MIN_SINE`, both are convex and
-  facing (:data:`MIN_CONVEX`, :data:`MIN_FACING`) and ``|g|`` is below ``reach`` (the crease
-  rows' reach: band plus margin, so the row exists before its gap reaches the margin, and
-  starts without force; a pair whose lines are farther apart is no contact, however its
+  facing (:data:`MIN_CONVEX`, :data:`MIN_FACING`) and ``g`` is below the gap the row
+  holds (``start``, :data:`EDGE_GAP` of the margin; it starts without force, as its force
+  update would leave it while the gap is above that: a row that exists earlier only takes a
+  share of its nodes' mass splitting; measured with rows from the reach, band plus margin, on:
+  the 1x rounds of ``three-objects`` took 217 instead of 52, ``mixed-materials`` 224 instead
+  of 70) and above ``-reach`` (a pair whose lines are farther apart is no contact, however its
   normal is oriented: deeper crossings are first undone by the vertex-face rows of the
   vertices inside);
 * a row that carried a force last round is *held* while ``s`` and ``t`` stay within
@@ -76,6 +79,23 @@ MIN_FACING = 0.5
 #: get no row (on flat contact patches such rows would only repeat the vertex-face rows there:
 #: measured on sphere-into-edge at 1x, 85 rows, 72 with a force, and a period-4 cycle).
 MIN_CONVEX = 0.01
+
+
+#: The gap an edge-edge row holds its edges at, as a share of the contacts' margin (the small
+#: default gap of this rule: 0.005 L with the mode's margin 0.1 L; above 0, since the certificate
+#: counts touching edges as crossing). The vertex-face rows hold every vertex at the margin,
+#: which keeps most edges off the other surface already; the edge-edge rows are the net below it
+#: where an edge over a sharp ridge sags past the margin. Measured, 1x rounds (before these rows:
+#: mixed-materials 70, paper-rigid-sphere 82, paper 72, three-objects 52): with 1 (the full
+#: margin) 176, 121, 127, 211; with 0.25 131, 104, 72, 60; 0.1: 106, 93; 0.05: 97, 92 (and
+#: sphere-into-edge@2x still converged, in 308 rounds; 71 with 1, 122 with 0.25).
+EDGE_GAP = 0.05
+
+
+def target_gaps(rows: ContactRows, margin: float) -> np.ndarray:
+    """The gap every row is driven to: ``margin`` for a vertex-face row, ``EDGE_GAP * margin``
+    for an edge-edge row (negative key)."""
+    return np.where(rows.faces < 0, EDGE_GAP * margin, margin)
 
 
 @dataclass(frozen=True, eq=False)
@@ -195,13 +215,16 @@ class EdgeContact:
         return np.concatenate(firsts), np.concatenate(seconds)
 
     def rows(self, positions, reach: float, held: ContactRows | None = None,
-             held_forces=None) -> tuple[ContactRows, ContactRows, np.ndarray]:  # fmt: skip
+             held_forces=None, start: float | None = None,
+             ) -> tuple[ContactRows, ContactRows, np.ndarray]:  # fmt: skip
         """The edge-edge rows at ``positions``, and the kept ones.
 
         ``held``, ``held_forces``: last round's rows (any kind; the edge-edge ones are those with
-        a negative key) and their forces. Returns ``(rows, kept, kept_rows)``: the rows of the
-        rule (new and held), the rows kept for release (a force last round, no longer held; their
-        last normal) and the indices into ``held`` they come from.
+        a negative key) and their forces. ``start``: a new row needs its gap below it (default
+        ``reach``; the force contact passes its margin, see the module doc). Returns ``(rows,
+        kept, kept_rows)``: the rows of the rule (new and held), the rows kept for release (a
+        force last round, no longer held; their last normal) and the indices into ``held`` they
+        come from.
         """
         positions = np.asarray(positions, dtype=float)
         first, second = self._candidates(positions, reach)
@@ -238,7 +261,9 @@ class EdgeContact:
         normal *= np.where(np.einsum("ij,ij->i", normal, reference) < 0, -1.0, 1.0)[:, None]
         gap = np.einsum("ij,ij->i", normal, pa - pb)
         convex = np.minimum(convex_a, convex_b)
-        new = inside & (np.abs(facing) > MIN_FACING) & (convex > MIN_CONVEX) & (gap > -reach)
+        start = reach if start is None else start
+        new = (inside & (np.abs(facing) > MIN_FACING) & (convex > MIN_CONVEX) & (gap > -reach)
+               & (gap < start))  # fmt: skip
         accept = (gap < reach) & np.where(was_held, near & (convex > 0.0), new)
         rows = self._make(first[accept], second[accept], s[accept], t[accept], normal[accept],
                           gap[accept], keys[accept])  # fmt: skip

@@ -30,7 +30,7 @@ from dynnet.contact.creases import (
     faces_at,
     persisting_rows,
 )
-from dynnet.contact.edges import EdgeContact
+from dynnet.contact.edges import EDGE_GAP, EdgeContact, target_gaps
 from dynnet.errors import InputError
 from dynnet.inspection import Inspectable, fields
 from dynnet.nodes import Node
@@ -129,7 +129,8 @@ def contact_rows(positions, found: Correspondences, faces, reach, margin, adjace
             rows = rows.join(crease_rows(positions, faces, found, reach, adjacency))
     if reach is not None and edge_contact is not None:
         edge_rows, edge_kept, edge_kept_from = edge_contact.rows(positions, reach, old_rows,
-                                                                 old_forces)  # fmt: skip
+                                                                 old_forces,
+                                                                 EDGE_GAP * margin)  # fmt: skip
         rows = rows.join(edge_rows)
     n_faces = 0 if faces is None else len(faces)
     carried, left = carry(old_rows, old_forces, old_primary, rows, primary, n_faces)
@@ -326,7 +327,11 @@ class ForceContact:
         movable = D > 0
         updated = np.zeros(len(rows))
         updated[movable] = formulas.contact_force_update(
-            carried[movable], rows.gaps[movable] - self.margin, alpha, D[movable], self.omega
+            carried[movable],
+            (rows.gaps - target_gaps(rows, self.margin))[movable],
+            alpha,
+            D[movable],
+            self.omega,
         )
         # a kept row loses at least RELEASE of its force a round (it ends within a few rounds)
         updated[kept_from:] = np.minimum(updated[kept_from:], (1 - RELEASE) * carried[kept_from:])

@@ -1,4 +1,4 @@
-"""Held contact normals: a contact that keeps its face keeps its direction (the converging mode).
+"""Held contact normals: a contact that keeps its face keeps its direction (the direct solver).
 
 The detector gives each contact vertex the other surface's *smoothed* normal at its closest point
 (:mod:`dynnet.collision.surface`): the face's normal in its interior, turning to the edge's or
@@ -18,6 +18,18 @@ measured along the held normal, ``g = n_held . (x - c)`` with ``c`` the closest 
 weights are the detector's). Otherwise (another face, no force, a larger turn, or both normals
 the face's: a contact inside a face follows the face as it tilts) the detector's normal is taken,
 so a contact inside a face ends along the face's normal exactly as before.
+
+Where it applies: the direct solver's outer iterations
+(:func:`dynnet.solve.direct.solve_equilibrium`), whose normals are the points each linearisation
+is taken at. Measured there on seven scenes
+(``cylinder-across-edge`` at 2x and 3x, ``sphere-into-edge`` at 2x and 3x,
+``block-edge-into-face@3x``, ``box-corner-into-sphere@3x``, ``paper``): all converge, in 11, 70,
+33, 31, 47, 11 and 8 outer iterations; without it both ``cylinder-across-edge`` levels stall and
+the others take 89, 278, 83 and 63 (``paper`` 8). The rounds do not use it: their contacts move a
+little every round and their normals must follow the faces (measured with it: converged still,
+but ``cylinder-across-edge@2x`` in 466 rounds instead of 134, ``@3x`` in 344 instead of 194,
+``sphere-into-edge@3x`` in 195 instead of 101); the edge-edge rows
+(:mod:`dynnet.contact.edges`) are what settled their flips.
 
 Why it terminates where the flip did not: a held row is a fixed plane, the case the projected
 force update settles on (a flat face); a normal changes only by a jump of more than

@@ -68,7 +68,7 @@ from scipy.sparse.linalg import splu
 from dynnet.collision.base import Correspondences
 from dynnet.collision.surface import SurfacePointDetector
 from dynnet.contact.creases import ContactRows, carry, faces_at
-from dynnet.contact.edges import EdgeContact
+from dynnet.contact.edges import EdgeContact, target_gaps
 from dynnet.contact.force import (
     ForceContact,
     contact_nodes,
@@ -321,7 +321,7 @@ _ROWS = 512
 class _Contacts:
     """The contacts of one detection: ``G``, the compliance ``C`` and the rest gaps."""
 
-    def __init__(self, model: _Model, found: Correspondences, margin: float = 0.0):
+    def __init__(self, model: _Model, found: Correspondences, margin=0.0):
         self.found = found
         nodes, coefficients = contact_nodes(found)
         mobile = model.mobile[nodes]
@@ -332,10 +332,11 @@ class _Contacts:
         self.coefficients = np.where(mobile, coefficients, 0.0)[self.rows]
         self.normals = found.normals[self.rows]
         P = model.network.rest_positions
-        # g(d) = g_rest + G d with g_rest the gap at d = 0 (same n, beta), less the margin the
-        # contacts are held at (options margin)
+        # g(d) = g_rest + G d with g_rest the gap at d = 0 (same n, beta), less the gap each
+        # contact is held at (options margin; per row: contact.edges.target_gaps)
+        target = np.broadcast_to(margin, len(nodes))[self.rows]
         self.g_rest = np.einsum("cj,cja,ca->c", coefficients[self.rows], P[nodes[self.rows]],
-                                self.normals) - margin  # fmt: skip
+                                self.normals) - target  # fmt: skip
         Dinv = model.A_diagonal_inverse()[self.nodes]  # (c, 4, 3, 3)
         jacobi = np.einsum("cj,ca,cjab,cb->c", self.coefficients**2, self.normals, Dinv,
                            self.normals)  # fmt: skip
@@ -730,7 +731,7 @@ def solve_equilibrium(
     final_found, final_rows, final_lam = found, rows, np.zeros(len(rows))
     iteration = 0
     for iteration in range(1, max_iterations + 1):
-        contacts = _Contacts(model, rows, margin)
+        contacts = _Contacts(model, rows, target_gaps(rows, margin))
         carried_all = carry(previous_rows, previous_lam, previous_primary, rows, len(found),
                             n_faces)[0]  # fmt: skip
         carried = carried_all[contacts.rows]

@@ -263,9 +263,11 @@ def test_a_new_run_discards_what_an_earlier_run_left_to_evaluate():
     engine (it would describe a state that is gone), and the next run's graph is its own."""
     bodies = boxes(11, 1, rigid=True)
     network = DynamicNetwork.from_meshes(bodies)
-    dynnet.run(network, engine="vectorized", alpha=0.05, max_rounds=5)
+    # the reference's detector (on the grid: a contact's normal is compared to 1e-9)
+    snapped = Snapped(default_detector(resolve("converging", {}), network.mean_edge_length()))
+    dynnet.run(network, snapped, engine="vectorized", alpha=0.05, max_rounds=5)
     assert network._pending is not None
-    dynnet.run(network, engine="vectorized", alpha=0.05, max_rounds=2)
+    dynnet.run(network, snapped, engine="vectorized", alpha=0.05, max_rounds=2)
     reference, _ = run(bodies, "object", "converging", {}, 0.05, 2)
     assert_same_graph(reference, network, 2.0, 10.0)
     assert network._pending is None  # evaluated by that access, once

@@ -183,3 +183,63 @@ def test_explain_adds_up_on_the_nodes_of_an_edge_row():
         np.testing.assert_allclose(np.sum([s.vector for s in e.signals], axis=0), total[node],
                                    rtol=1e-10, atol=1e-13)  # fmt: skip
         assert all(objects[s.source] != objects[node] for s in e.signals if s.kind == "contact")
+
+
+# two triangles meeting at a ridge along y (face 0 rising to it from -x), and a vertex above
+TENT_X = np.array([[-1, -1, 0], [-1, 1, 0], [0, 0, 0.5], [0, -1, 0.5], [0.2, 0.1, 1.0]], float)
+TENT = np.array([[0, 3, 2], [0, 2, 1]])
+
+
+def _row(normal, face=0, vertex=4, gap=0.3):
+    """One detector row of ``vertex`` on ``face`` of TENT (weights a third each), ``normal``."""
+    from dynnet.collision.base import Correspondences
+
+    return Correspondences.on_triangles([vertex], TENT[[face]], [[1 / 3, 1 / 3, 1 / 3]], [face],
+                                        [normal], [gap])  # fmt: skip
+
+
+def test_a_turned_normal_on_the_same_face_is_held_and_its_gap_measured_along_it():
+    """hold_normals: the detector's normal turned by 10 degrees on the same face, with a force
+    last round, gives way to last round's (turned) one, the gap along it at most the distance to
+    the closest point; another face, no force, more than HOLD_ANGLE or two face normals (a
+    contact inside a face follows the face) take the detector's."""
+    from dynnet.contact.normals import HOLD_ANGLE, hold_normals
+
+    a, b, c = TENT_X[TENT[0]]
+    face = np.cross(b - a, c - a)
+    face /= np.linalg.norm(face)
+
+    def turned(degrees):  # the face normal turned about y
+        r = trimesh.transformations.rotation_matrix(np.radians(degrees), [0, 1, 0])[:3, :3]
+        return r @ face
+
+    old, new = _row(turned(20)), _row(turned(10))
+    held = hold_normals(new, old, np.array([1.0]), TENT_X)
+    np.testing.assert_allclose(held.normals[0], old.normals[0])
+    closest = TENT_X[TENT[0]].mean(axis=0)
+    np.testing.assert_allclose(held.gaps[0], old.normals[0] @ (TENT_X[4] - closest))
+    assert held.gaps[0] <= np.linalg.norm(TENT_X[4] - closest)
+    for found, previous, force in (
+        (_row(turned(10), face=1), old, 1.0),  # another face
+        (new, old, 0.0),  # no force last round
+        (_row(turned(20 + HOLD_ANGLE + 1)), old, 1.0),  # turned too far
+        (_row(face), _row(turned(0.5)), 1.0),  # both (about) the face's own normal
+    ):
+        assert hold_normals(found, previous, np.array([force]), TENT_X) is found
+
+
+def test_the_direct_solver_settles_where_the_smoothed_normal_flipped():
+    """cylinder-across-edge@2x on the direct solver: the contacts' smoothed normals near the
+    block's edge flipped between two directions every outer iteration (stalled at 340 eps2);
+    with the held normals it converges, certified; without them it still stalls."""
+    from dynnet.solve import direct
+
+    result = dynnet.run(load_scenario("cylinder-across-edge@2x").network(), engine="direct")
+    assert result.status == "converged", result.certificate.summary()
+    original = direct.hold_normals
+    try:
+        direct.hold_normals = lambda found, *arguments: found
+        without = dynnet.run(load_scenario("cylinder-across-edge@2x").network(), engine="direct")
+    finally:
+        direct.hold_normals = original
+    assert without.status == "stalled"

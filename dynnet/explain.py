@@ -49,6 +49,7 @@ import numpy as np
 
 from dynnet import formulas, vocabulary
 from dynnet.contact.creases import ContactRows
+from dynnet.contact.edges import EDGE_GAP, target_gaps
 from dynnet.contact.force import compliance, contact_nodes
 from dynnet.contact.transmitted import transmission_shares
 from dynnet.errors import InputError, require
@@ -109,6 +110,12 @@ class ContactUpdate:
     change: float
     coefficient: float
     signal: np.ndarray
+    #: the gap the row is driven to: the margin, or for an edge-edge row
+    #: (:mod:`dynnet.contact.edges`) its share of it
+    target: float = 0.0
+    #: a kept row (:func:`dynnet.contact.force.contact_rows`): its force after the update is at
+    #: most ``(1 - RELEASE)`` of ``carried``
+    kept: bool = False
 
 
 @dataclass(frozen=True, eq=False)
@@ -423,6 +430,7 @@ def _force_correction(scheduler, c, node) -> dict:
                    np.asarray(c["after_extra"][1], float)]  # fmt: skip
     carried = forces - change
     D = compliance(scheduler.network, rows)
+    target = target_gaps(rows, scheduler.model.margin)
     nodes, coefficients = contact_nodes(rows)
     updates, pushes = [], []
     for r in np.flatnonzero((nodes == node).any(axis=1)):
@@ -433,7 +441,8 @@ def _force_correction(scheduler, c, node) -> dict:
         vertex = int(nodes[r, 0])
         updates.append(ContactUpdate(vertex, float(carried[r]), float(rows.gaps[r]), float(D[r]),
                                      float(forces[r]), float(change[r]), coefficient,
-                                     vector))  # fmt: skip
+                                     vector, float(target[r]),
+                                     bool(r >= c.get("after_kept_from", len(rows)))))  # fmt: skip
         pushes.append(
             Signal(
                 "contact",
@@ -448,6 +457,8 @@ def _force_correction(scheduler, c, node) -> dict:
     model = scheduler.model
     rule = (f"lambda after = max(0, lambda before - omega (gap - margin) / (alpha D)), omega = "
             f"{format_value(model.omega)}, margin = {format_value(model.margin)}")  # fmt: skip
+    if any(u.target != model.margin for u in updates):
+        rule += f" ({format_value(EDGE_GAP * model.margin)} for an edge-edge row)"
     return {"correction_weight": c["alpha"], "contact_updates": tuple(updates),
             "correction_signals": tuple(pushes), "correction_rule": rule}  # fmt: skip
 

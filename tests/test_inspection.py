@@ -14,6 +14,8 @@ from hypothesis import strategies as st
 
 import dynnet
 from dynnet.cli import main
+from dynnet.contact.edges import EDGE_GAP
+from dynnet.contact.force import RELEASE
 from dynnet.errors import InputError
 from dynnet.explain import explain, replay
 from dynnet.files.results import read_results
@@ -154,9 +156,14 @@ def test_the_page_adds_up(mode):
             model = scheduler.model
             for u in e.contact_updates:
                 assert u.change == u.force - u.carried
-                np.testing.assert_allclose(u.force, dynnet.formulas.contact_force_update(
-                    u.carried, u.gap - model.margin, e.alpha, u.compliance, model.omega),
-                    rtol=1e-12, atol=1e-15)  # fmt: skip
+                # a vertex-face row's margin, or an edge-edge row's share of it (contact.edges)
+                assert u.target in (model.margin, EDGE_GAP * model.margin)
+                update = dynnet.formulas.contact_force_update(
+                    u.carried, u.gap - u.target, e.alpha, u.compliance, model.omega
+                )
+                if u.kept:  # released: at most (1 - RELEASE) of what it carried
+                    update = min(update, (1 - RELEASE) * u.carried)
+                np.testing.assert_allclose(u.force, update, rtol=1e-12, atol=1e-15)
             assert "lambda after = max(0, lambda before - omega" in e.correction_rule
         elif e.correction_weight is not None:
             term = e.status * e.correction_weight * (e.correction_target - e.chi1_prime)

@@ -230,6 +230,7 @@ class ForceContact:
         self._creases = ContactRows.empty()
         self._crease_forces = np.zeros(0)
         self.last_rows, self.last_change = ContactRows.empty(), np.zeros(0)
+        self.last_kept_from = 0
 
     # -- the object engine's view ----------------------------------------------------------------
     @staticmethod
@@ -336,8 +337,10 @@ class ForceContact:
         # a kept row loses at least RELEASE of its force a round (it ends within a few rounds)
         updated[kept_from:] = np.minimum(updated[kept_from:], (1 - RELEASE) * carried[kept_from:])
         chi1 = engine.push(chi1_prime, rows, updated - carried, alpha)
-        #: every row of this correction and the change of its force (what moved the nodes)
+        #: every row of this correction and the change of its force (what moved the nodes), and
+        #: the index from which they are kept rows (their force at most (1 - RELEASE) carried)
         self.last_rows, self.last_change = rows, updated - carried
+        self.last_kept_from = kept_from
         self._for = correspondences
         self._creases = rows.take(np.arange(primary, len(rows)))
         self._crease_forces = updated[primary:]

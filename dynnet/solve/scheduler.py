@@ -466,6 +466,7 @@ class Scheduler:
                 capture.update(
                     after_rows=self.model.last_rows,
                     after_change=self.model.last_change,
+                    after_kept_from=self.model.last_kept_from,
                     after_extra=self.model.crease_state(engine.correspondences),
                 )
         return True

@@ -480,10 +480,12 @@ class _ActiveBlock:
 
 
 #: The direct solver's edge-edge rows (:mod:`dynnet.contact.edges`) join only once the outer
-#: iterations with the vertex-face rows alone have met their test or stalled, and only if some
-#: surface edges then cross (a pair of the rule's with a gap below 0): constraint generation, as an
-#: active-set method adds the constraints a solution violates. With them from the first
-#: iteration the solver derailed on scenes it solved without them (measured:
+#: iterations with the vertex-face rows alone have met their test or stalled with every vertex
+#: out, and only if some surface edges then cross (a pair of the rule's with a gap below 0):
+#: constraint generation, as an active-set method adds the constraints a solution violates (a
+#: solve that stalled with vertices inside has torn through: edge rows there only cost time,
+#: measured on mixed-materials@2x: over 6 minutes instead of 4 s, still stalled). With them from
+#: the first iteration the solver derailed on scenes it solved without them (measured:
 #: block-edge-into-face@3x stalled with 8-32 crossings instead of converging in 83 iterations;
 #: sphere-into-edge at 1x-3x and cylinder-across-edge@3x converged either way).
 EDGE_STAGE = "after the vertex rows"
@@ -788,7 +790,8 @@ def solve_equilibrium(
         elif iteration - best_iteration >= RELAX_AFTER:
             relax = RELAXATION
         stuck = iteration - best_iteration >= STALL_ITERATIONS
-        if (done or stuck) and not edge_stage and edges_cross(P + d):
+        vertices_out = record.max_penetration < eps1  # else: torn through, no edge stage
+        if (done or stuck) and not edge_stage and vertices_out and edges_cross(P + d):
             edge_stage = True  # edges still cross: on with the edge-edge rows (EDGE_STAGE)
             rows = final_rows = with_creases(fresh, P + d, (previous_rows, previous_lam,
                                                             previous_primary))  # fmt: skip

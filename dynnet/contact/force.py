@@ -224,6 +224,8 @@ class ForceContact:
         self.creases = creases
         self._faces_at = None
         self._edge_contact = None
+        #: the edge-edge rows are on (:meth:`start_edges`: once the vertex rows are done)
+        self.edges_on = False
         # the crease rows of the state last corrected, for the detector rows ``_for`` (the
         # engine's committed correspondences: any other state has no crease rows)
         self._for: Correspondences | None = None
@@ -273,10 +275,12 @@ class ForceContact:
         rows, forces = self.crease_state(correspondences)
         out = {f"crease_{name}": np.array(getattr(rows, name)) for name in self.CREASE_ARRAYS}
         out["crease_forces"] = np.array(forces, dtype=float)
+        out["edge_rows_on"] = np.array(self.edges_on)
         return out
 
     def restore_creases(self, correspondences: Correspondences, arrays) -> None:
         """Make the crease rows of :meth:`crease_arrays` those of ``correspondences`` again."""
+        self.edges_on = bool(arrays.get("edge_rows_on", False))
         if "crease_nodes" not in arrays:
             self._for, self._creases, self._crease_forces = None, ContactRows.empty(), np.zeros(0)
             return
@@ -296,6 +300,22 @@ class ForceContact:
         if self._edge_contact is None or self._edge_contact.source is not faces:
             self._edge_contact = EdgeContact(faces, network.topology.face_object)
         return self._edge_contact
+
+    def start_edges(self, network, positions, depth: float, eps1: float) -> bool:
+        """Turn the edge-edge rows on, once: when the rounds with the vertex rows have met their
+        test or stalled with every vertex out (``depth < eps1``) and some surface edges cross
+        (a pair of :mod:`dynnet.contact.edges`' rule with a gap below 0). True when it did.
+
+        Constraint generation, as the direct solver does it (``dynnet.solve.direct.EDGE_STAGE``):
+        with the rows on from the first round, scenes the vertex rows solve slowed or stalled
+        (measured: tests/test_resume.py's two boxes, 48 rounds without, stalled after 492
+        with)."""
+        faces = network.topology.faces
+        if self.edges_on or self.creases is None or faces is None or not depth < eps1:
+            return False
+        found = self.edge_contact(network).rows(positions, self.creases)[0]
+        self.edges_on = bool((found.gaps < 0).any())
+        return self.edges_on
 
     # -- the correction -------------------------------------------------------------------------
     def correct(self, engine, chi1_prime, correspondences, alpha, previous):
@@ -320,7 +340,7 @@ class ForceContact:
         rows, carried, kept_from = contact_rows(
             chi1_prime, correspondences, faces, self.creases if creases else None, self.margin,
             self._faces_at[1] if creases else None,
-            self.edge_contact(network) if creases else None,
+            self.edge_contact(network) if creases and self.edges_on else None,
             (old_rows, old_all_forces, len(old_correspondences)),
         )  # fmt: skip
         primary = len(correspondences)

@@ -344,6 +344,8 @@ class Scheduler:
         self.history, self.rounds, self.status = [], 0, None
         self.certificate, self._best = None, (math.inf, 0)
         self.momentum, self._damped = self._momentum0, 0
+        if self.model.name == "force":
+            self.model.edges_on = False
         self.engine.reset()
         rest = self.network.rest_positions
         found = self.detect(rest)
@@ -405,6 +407,17 @@ class Scheduler:
             return "stalled"
         return None
 
+    def _start_edges(self, record: RoundRecord) -> bool:
+        """The force contact's edge-edge rows join once the vertex rows are done and edges still
+        cross (:meth:`dynnet.contact.force.ForceContact.start_edges`); the stall count starts
+        again."""
+        if self.model.name != "force" or not self.model.start_edges(
+            self.network, self.engine.positions(), record.max_penetration, self.eps1
+        ):
+            return False
+        self._best = (math.inf, self.rounds)
+        return True
+
     def blown_up(self, chi1_prime: np.ndarray) -> bool:
         """True when a transition left the finite numbers or went 1000 scene sizes away."""
         excursion = np.abs(chi1_prime - self.network.rest_positions).max(initial=0.0)
@@ -436,6 +449,8 @@ class Scheduler:
             if self.model.name == "force":  # the crease rows beside the detector's
                 capture["extra"] = self.model.crease_state(engine.correspondences)
         self.status = self.verdict(record, magnitude)
+        if self.status in ("converged", "stalled") and self._start_edges(record):
+            self.status = None  # edges still cross: on with the edge-edge rows
         if capture is not None:
             capture["verdict"] = self.status
         if self.status is not None:

@@ -28,8 +28,8 @@ is taken at. Measured there on seven scenes
 the others take 89, 278, 83 and 63 (``paper`` 8). The rounds do not use it: their contacts move a
 little every round and their normals must follow the faces (measured with it: converged still,
 but ``cylinder-across-edge@2x`` in 466 rounds instead of 134, ``@3x`` in 344 instead of 194,
-``sphere-into-edge@3x`` in 195 instead of 101); the edge-edge rows
-(:mod:`dynnet.contact.edges`) are what settled their flips.
+``sphere-into-edge@3x`` in 195 instead of 101, with the edge-edge rows on from the first
+round).
 
 Why it terminates where the flip did not: a held row is a fixed plane, the case the projected
 force update settles on (a flat face); a normal changes only by a jump of more than

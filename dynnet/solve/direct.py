@@ -490,6 +490,14 @@ class _ActiveBlock:
 #: sphere-into-edge at 1x-3x and cylinder-across-edge@3x converged either way).
 EDGE_STAGE = "after the vertex rows"
 
+#: The direct solver holds its contacts' normals (:func:`dynnet.contact.normals.hold_normals`)
+#: once its outer iterations have stalled without them (the stall count then starts again):
+#: where the smoothed normal flips between two directions every iteration it settles then
+#: (measured: cylinder-across-edge@2x, stalled after 52 iterations without, converged in 11 with
+#: them from the first; @3x stalled, converged in 40), but from the first iteration they also
+#: cost a scene it solved (block-edge-into-face@2x: stalled after 41 instead of converging in 31).
+HOLD_AFTER_STALL = True
+
 #: active-set steps from :func:`_start`'s set before starting again from every penetrating contact
 #: (from it the loop settled in 1-9 steps on the paper's scene at f = 1, 2, 4 and the other
 #: built-in scenarios; on the rigid-sphere variant, whose contacts tested from both sides act on
@@ -685,8 +693,9 @@ def solve_equilibrium(
 
     edges = None if faces is None else EdgeContact(faces, network.topology.face_object)
 
-    # the edge-edge rows join once the vertex rows have done what they can (EDGE_STAGE)
-    edge_stage = False
+    # the edge-edge rows join once the vertex rows have done what they can (EDGE_STAGE), the
+    # normals are held once the iterations stall (HOLD_AFTER_STALL)
+    edge_stage = holding = False
 
     def edges_cross(positions) -> bool:
         return edges is not None and bool((edges.rows(positions, reach)[0].gaps < 0).any())
@@ -766,8 +775,9 @@ def solve_equilibrium(
             history.append(measure(np.nan_to_num(d), found, rows, lam_found, iteration))
             break
         # re-detect at the new positions; the forces carry over by vertex
-        fresh = hold_normals(_detect(detector, network, P + d, found), found,
-                             lam_found[: len(found)], P + d)  # fmt: skip
+        fresh = _detect(detector, network, P + d, found)
+        if holding:  # the normals flipped: held (dynnet.contact.normals, HOLD_AFTER_STALL)
+            fresh = hold_normals(fresh, found, lam_found[: len(found)], P + d)
         fresh_rows = with_creases(fresh, P + d, (rows, lam_found, len(found)))
         lam_fresh = carry(rows, lam_found, len(found), fresh_rows, len(fresh), n_faces)[0]
         record = measure(d, fresh, fresh_rows, lam_fresh, iteration)
@@ -797,6 +807,10 @@ def solve_equilibrium(
                                                             previous_primary))  # fmt: skip
             final_lam = carry(previous_rows, previous_lam, previous_primary, rows, len(fresh),
                               n_faces)[0]  # fmt: skip
+            best, best_iteration, relax, active_vertices = math.inf, iteration, 1.0, None
+            continue
+        if stuck and not done and not holding:
+            holding = True  # held normals from now on (HOLD_AFTER_STALL)
             best, best_iteration, relax, active_vertices = math.inf, iteration, 1.0, None
             continue
         if done:

@@ -18,12 +18,7 @@ array are byte-identical to main's (main's digest: 84ceb055...). The converging 
 were pinned again when the crease rows (:mod:`dynnet.contact.creases`) changed its rounds; the
 merge was checked array by array against the contact branch's own state (equal but for the new
 ``depth`` array and ``history_penetrating``, which now counts depths beyond eps1, and the direct
-solver's ``history_max_force`` above). The direct solver's digest was pinned again for its held
-normals (:mod:`dynnet.contact.normals`; issue 10, session 5): against the digest before, its
-``positions``, ``contact_*``, ``correspondence*``, ``correspondences``, ``extra_contact_*`` (4
-crease rows without force instead of 1) and ``history_contacts`` / ``history_max_force*``
-arrays differ (converged in 8 outer iterations either way); the round engines' six rounds are
-unchanged by the edge-edge rows (none forms there). Digests depend on the floating
+solver's ``history_max_force`` above). Digests depend on the floating
 point libraries: with other numpy / scipy versions the comparison is skipped (saying so), and
 the engines are still compared with each other, which holds everywhere.
 """
@@ -54,7 +49,7 @@ PINNED = {
     ("converging", "vectorized"): "41b22d2abcf43f12512aec20e00b7406757ba1592502449695bf0b5bbe36daff",  # noqa: E501
     ("paper", "object"): "4c9c59201c3d56295cb1630c65af907f0c96db0ace54be683b553fe6b474ce7f",
     ("paper", "vectorized"): "3561355be01b06b03e31588be581a99dfd7f9e2ac354fa67e6f54da515a9776d",
-    ("converging", "direct"): "7890111ed5ca6f1e92f2d4341375feabf5c2e6a274c0e64a284fb8b82b2cb314",
+    ("converging", "direct"): "415f09d03b3a3f99301f9f92326d9dacd927b1037c72736493efb11dc2436aa6",
 }  # fmt: skip
 
 

@@ -496,6 +496,7 @@ EDGE_STAGE = "after the vertex rows"
 #: (measured: cylinder-across-edge@2x, stalled after 52 iterations without, converged in 11 with
 #: them from the first; @3x stalled, converged in 40), but from the first iteration they also
 #: cost a scene it solved (block-edge-into-face@2x: stalled after 41 instead of converging in 31).
+#: Not after a stall with vertices inside (torn through: paper@3x took 216 s instead of 73).
 HOLD_AFTER_STALL = True
 
 #: active-set steps from :func:`_start`'s set before starting again from every penetrating contact
@@ -809,7 +810,7 @@ def solve_equilibrium(
                               n_faces)[0]  # fmt: skip
             best, best_iteration, relax, active_vertices = math.inf, iteration, 1.0, None
             continue
-        if stuck and not done and not holding:
+        if stuck and not done and not holding and vertices_out:
             holding = True  # held normals from now on (HOLD_AFTER_STALL)
             best, best_iteration, relax, active_vertices = math.inf, iteration, 1.0, None
             continue

@@ -21,12 +21,14 @@ so a contact inside a face ends along the face's normal exactly as before.
 
 Where it applies: the direct solver's outer iterations
 (:func:`dynnet.solve.direct.solve_equilibrium`), whose normals are the points each linearisation
-is taken at. Measured there on seven scenes
-(``cylinder-across-edge`` at 2x and 3x, ``sphere-into-edge`` at 2x and 3x,
+is taken at, once they stalled without it (``dynnet.solve.direct.HOLD_AFTER_STALL``; final
+numbers in benchmarks/README.md, session 5). Measured with it from the first iteration on seven
+scenes (``cylinder-across-edge`` at 2x and 3x, ``sphere-into-edge`` at 2x and 3x,
 ``block-edge-into-face@3x``, ``box-corner-into-sphere@3x``, ``paper``): all converge, in 11, 70,
 33, 31, 47, 11 and 8 outer iterations; without it both ``cylinder-across-edge`` levels stall and
-the others take 89, 278, 83 and 63 (``paper`` 8). The rounds do not use it: their contacts move a
-little every round and their normals must follow the faces (measured with it: converged still,
+the others take 89, 278, 83 and 63 (``paper`` 8); but ``block-edge-into-face@2x``, solved in 31
+without it, stalled with it, hence only after a stall. The rounds do not use it: their contacts
+move a little every round and their normals must follow the faces (measured with it: converged,
 but ``cylinder-across-edge@2x`` in 466 rounds instead of 134, ``@3x`` in 344 instead of 194,
 ``sphere-into-edge@3x`` in 195 instead of 101, with the edge-edge rows on from the first
 round).

@@ -49,6 +49,7 @@ import numpy as np
 
 from dynnet import formulas, vocabulary
 from dynnet.contact.creases import ContactRows
+from dynnet.contact.edges import EDGE_GAP, target_gaps
 from dynnet.contact.force import compliance, contact_nodes
 from dynnet.contact.transmitted import transmission_shares
 from dynnet.errors import InputError, require
@@ -109,6 +110,12 @@ class ContactUpdate:
     change: float
     coefficient: float
     signal: np.ndarray
+    #: the gap the row is driven to: the margin, or for an edge-edge row
+    #: (:mod:`dynnet.contact.edges`) its share of it
+    target: float = 0.0
+    #: a kept row (:func:`dynnet.contact.force.contact_rows`): its force after the update is at
+    #: most ``(1 - RELEASE)`` of ``carried``
+    kept: bool = False
 
 
 @dataclass(frozen=True, eq=False)
@@ -331,7 +338,18 @@ def _external_signals(scheduler, positions, corr, forces, node, extra=None) -> l
     for row in np.flatnonzero((nodes == node).any(axis=1)):
         members = nodes[row].tolist()
         lam, normal = forces[row], rows.normals[row]
-        if members[0] == node:  # the contact vertex: beta_m lambda n from each corner m
+        if rows.faces[row] < 0:  # an edge-edge row (contact.edges): c lambda n, from the other edge
+            mine = members.index(node)
+            c = coefficients[row, mine]
+            others = [j for j in range(4) if (j < 2) != (mine < 2)]
+            total = float(np.abs(coefficients[row, others]).sum()) or 1.0
+            for j in others:
+                share = abs(coefficients[row, j]) / total
+                vector = formulas.contact_signal(c * share, lam, normal)
+                out.append(Signal("contact", members[j], vector,
+                                  f"edge-edge: c {format_value(c)} x share {format_value(share)} "
+                                  f"x lambda {format_value(lam)} x n {_v(normal)}"))  # fmt: skip
+        elif members[0] == node:  # the contact vertex: beta_m lambda n from each corner m
             for m, beta in zip(members[1:], -coefficients[row, 1:], strict=True):
                 vector = formulas.contact_signal(beta, lam, normal)
                 out.append(Signal("contact", m, vector, f"beta {format_value(beta)} x lambda "
@@ -412,6 +430,7 @@ def _force_correction(scheduler, c, node) -> dict:
                    np.asarray(c["after_extra"][1], float)]  # fmt: skip
     carried = forces - change
     D = compliance(scheduler.network, rows)
+    target = target_gaps(rows, scheduler.model.margin)
     nodes, coefficients = contact_nodes(rows)
     updates, pushes = [], []
     for r in np.flatnonzero((nodes == node).any(axis=1)):
@@ -422,7 +441,8 @@ def _force_correction(scheduler, c, node) -> dict:
         vertex = int(nodes[r, 0])
         updates.append(ContactUpdate(vertex, float(carried[r]), float(rows.gaps[r]), float(D[r]),
                                      float(forces[r]), float(change[r]), coefficient,
-                                     vector))  # fmt: skip
+                                     vector, float(target[r]),
+                                     bool(r >= c.get("after_kept_from", len(rows)))))  # fmt: skip
         pushes.append(
             Signal(
                 "contact",
@@ -437,6 +457,8 @@ def _force_correction(scheduler, c, node) -> dict:
     model = scheduler.model
     rule = (f"lambda after = max(0, lambda before - omega (gap - margin) / (alpha D)), omega = "
             f"{format_value(model.omega)}, margin = {format_value(model.margin)}")  # fmt: skip
+    if any(u.target != model.margin for u in updates):
+        rule += f" ({format_value(EDGE_GAP * model.margin)} for an edge-edge row)"
     return {"correction_weight": c["alpha"], "contact_updates": tuple(updates),
             "correction_signals": tuple(pushes), "correction_rule": rule}  # fmt: skip
 

@@ -30,6 +30,7 @@ from dynnet.contact.creases import (
     faces_at,
     persisting_rows,
 )
+from dynnet.contact.edges import EDGE_GAP, EdgeContact, target_gaps
 from dynnet.errors import InputError
 from dynnet.inspection import Inspectable, fields
 from dynnet.nodes import Node
@@ -100,6 +101,48 @@ def forces_on_nodes(n_nodes: int, correspondences: Correspondences, magnitudes) 
         return np.zeros((n_nodes, 3))
     nodes, coefficients = contact_nodes(correspondences)
     return distribute(n_nodes, nodes, coefficients, correspondences.normals, magnitudes)
+
+
+def contact_rows(positions, found: Correspondences, faces, reach, margin, adjacency=None,
+                 edge_contact: EdgeContact | None = None,
+                 previous=None) -> tuple[ContactRows, np.ndarray, int]:  # fmt: skip
+    """Every contact row of the force contact at ``positions``, the one rule the rounds and the
+    direct solver share: the detector's rows ``found`` (one per vertex), then with a ``reach``
+    (None: none of these) the crease rows (:mod:`dynnet.contact.creases`) and the edge-edge
+    rows (:mod:`dynnet.contact.edges`, ``edge_contact``; None: none), then the *kept* rows:
+    last round's rows that carried a force and have no row now (a vertex out of the band, an
+    edge pair no longer held), at the same face or edge pair, so that no row ends while it
+    carries a force.
+
+    ``previous``: ``(rows, forces, primary)`` of last round (``primary``: how many of them are
+    the detector's). Returns the rows, the force each carries over (:func:`carry`, by key) and
+    the index from which they are kept rows.
+    """
+    rows = ContactRows.of(found)
+    primary = len(rows)
+    old_rows, old_forces, old_primary = (
+        (None, None, 0) if previous is None else previous
+    )  # fmt: skip
+    edge_kept, edge_kept_from = ContactRows.empty(), np.zeros(0, np.int64)
+    if reach is not None:
+        if len(found):
+            rows = rows.join(crease_rows(positions, faces, found, reach, adjacency))
+    if reach is not None and edge_contact is not None:
+        edge_rows, edge_kept, edge_kept_from = edge_contact.rows(positions, reach, old_rows,
+                                                                 old_forces,
+                                                                 EDGE_GAP * margin)  # fmt: skip
+        rows = rows.join(edge_rows)
+    n_faces = 0 if faces is None else len(faces)
+    carried, left = carry(old_rows, old_forces, old_primary, rows, primary, n_faces)
+    kept_from = len(rows)
+    if reach is not None and left.size:  # a vertex pushed out of the band
+        kept, persisting = persisting_rows(positions, faces, old_rows.take(left), margin)
+        rows = rows.join(persisting)
+        carried = np.r_[carried, old_forces[left[kept]]]
+    if len(edge_kept):  # an edge-edge row no longer held
+        rows = rows.join(edge_kept)
+        carried = np.r_[carried, old_forces[edge_kept_from]]
+    return rows, carried, kept_from
 
 
 #: The share of its force a kept row (a vertex pushed out of the band,
@@ -180,12 +223,16 @@ class ForceContact:
         #: the reach of the crease rows (:mod:`dynnet.contact.creases`; None: none)
         self.creases = creases
         self._faces_at = None
+        self._edge_contact = None
+        #: the edge-edge rows are on (:meth:`start_edges`: once the vertex rows are done)
+        self.edges_on = False
         # the crease rows of the state last corrected, for the detector rows ``_for`` (the
         # engine's committed correspondences: any other state has no crease rows)
         self._for: Correspondences | None = None
         self._creases = ContactRows.empty()
         self._crease_forces = np.zeros(0)
         self.last_rows, self.last_change = ContactRows.empty(), np.zeros(0)
+        self.last_kept_from = 0
 
     # -- the object engine's view ----------------------------------------------------------------
     @staticmethod
@@ -228,10 +275,12 @@ class ForceContact:
         rows, forces = self.crease_state(correspondences)
         out = {f"crease_{name}": np.array(getattr(rows, name)) for name in self.CREASE_ARRAYS}
         out["crease_forces"] = np.array(forces, dtype=float)
+        out["edge_rows_on"] = np.array(self.edges_on)
         return out
 
     def restore_creases(self, correspondences: Correspondences, arrays) -> None:
         """Make the crease rows of :meth:`crease_arrays` those of ``correspondences`` again."""
+        self.edges_on = bool(arrays.get("edge_rows_on", False))
         if "crease_nodes" not in arrays:
             self._for, self._creases, self._crease_forces = None, ContactRows.empty(), np.zeros(0)
             return
@@ -244,6 +293,30 @@ class ForceContact:
         self._crease_forces = np.asarray(arrays["crease_forces"], dtype=float).reshape(-1)
         self._for = correspondences
 
+    def edge_contact(self, network) -> EdgeContact:
+        """The edge-edge rows' rule for ``network``'s surface (:mod:`dynnet.contact.edges`),
+        built once."""
+        faces = network.topology.faces
+        if self._edge_contact is None or self._edge_contact.source is not faces:
+            self._edge_contact = EdgeContact(faces, network.topology.face_object)
+        return self._edge_contact
+
+    def start_edges(self, network, positions, depth: float, eps1: float) -> bool:
+        """Turn the edge-edge rows on, once: when the rounds with the vertex rows have met their
+        test or stalled with every vertex out (``depth < eps1``) and some surface edges cross
+        (a pair of :mod:`dynnet.contact.edges`' rule with a gap below 0). True when it did.
+
+        Constraint generation, as the direct solver does it (its edge stage):
+        with the rows on from the first round, scenes the vertex rows solve slowed or stalled
+        (measured: tests/test_resume.py's two boxes, 48 rounds without, stalled after 492
+        with)."""
+        faces = network.topology.faces
+        if self.edges_on or self.creases is None or faces is None or not depth < eps1:
+            return False
+        found = self.edge_contact(network).rows(positions, self.creases)[0]
+        self.edges_on = bool((found.gaps < 0).any())
+        return self.edges_on
+
     # -- the correction -------------------------------------------------------------------------
     def correct(self, engine, chi1_prime, correspondences, alpha, previous):
         """Update every contact force from its gap at ``chi1(t')``, then move the nodes by what the
@@ -255,39 +328,39 @@ class ForceContact:
             )
         old_correspondences, old_forces = previous
         old_creases, old_crease_forces = self.crease_state(old_correspondences)
-        rows = ContactRows.of(correspondences)
-        primary = len(rows)
         network = engine.network
         faces = network.topology.faces
         creases = self.creases is not None and faces is not None
-        if creases:  # several rows for a vertex in a crease (contact.creases)
-            if self._faces_at is None or self._faces_at[0] is not faces:
-                self._faces_at = (faces, faces_at(faces, network.n_nodes))
-            rows = rows.join(crease_rows(chi1_prime, faces, correspondences, self.creases,
-                                         self._faces_at[1]))  # fmt: skip
+        if creases and (self._faces_at is None or self._faces_at[0] is not faces):
+            self._faces_at = (faces, faces_at(faces, network.n_nodes))
         old_rows = (ContactRows.of(old_correspondences)
                     if old_correspondences.on_surface and len(old_correspondences)
                     else ContactRows.empty()).join(old_creases)  # fmt: skip
         old_all_forces = np.r_[np.asarray(old_forces, float), old_crease_forces]
-        n_faces = 0 if faces is None else len(faces)
-        carried, left = carry(old_rows, old_all_forces, len(old_correspondences), rows, primary,
-                              n_faces)  # fmt: skip
-        kept_from = len(rows)
-        if creases and left.size:  # a vertex pushed out of the band: released as its gap opens
-            kept, persisting = persisting_rows(chi1_prime, faces, old_rows.take(left), self.margin)
-            rows = rows.join(persisting)
-            carried = np.r_[carried, old_all_forces[left[kept]]]
+        rows, carried, kept_from = contact_rows(
+            chi1_prime, correspondences, faces, self.creases if creases else None, self.margin,
+            self._faces_at[1] if creases else None,
+            self.edge_contact(network) if creases and self.edges_on else None,
+            (old_rows, old_all_forces, len(old_correspondences)),
+        )  # fmt: skip
+        primary = len(correspondences)
         D = compliance(network, rows)
         movable = D > 0
         updated = np.zeros(len(rows))
         updated[movable] = formulas.contact_force_update(
-            carried[movable], rows.gaps[movable] - self.margin, alpha, D[movable], self.omega
+            carried[movable],
+            (rows.gaps - target_gaps(rows, self.margin))[movable],
+            alpha,
+            D[movable],
+            self.omega,
         )
         # a kept row loses at least RELEASE of its force a round (it ends within a few rounds)
         updated[kept_from:] = np.minimum(updated[kept_from:], (1 - RELEASE) * carried[kept_from:])
         chi1 = engine.push(chi1_prime, rows, updated - carried, alpha)
-        #: every row of this correction and the change of its force (what moved the nodes)
+        #: every row of this correction and the change of its force (what moved the nodes), and
+        #: the index from which they are kept rows (their force at most (1 - RELEASE) carried)
         self.last_rows, self.last_change = rows, updated - carried
+        self.last_kept_from = kept_from
         self._for = correspondences
         self._creases = rows.take(np.arange(primary, len(rows)))
         self._crease_forces = updated[primary:]

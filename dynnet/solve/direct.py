@@ -71,13 +71,16 @@ from scipy.sparse.linalg import splu
 
 from dynnet.collision.base import Correspondences
 from dynnet.collision.surface import SurfacePointDetector
-from dynnet.contact.creases import ContactRows, carry, crease_rows, faces_at
+from dynnet.contact.creases import ContactRows, carry, faces_at
+from dynnet.contact.edges import EdgeContact, target_gaps
 from dynnet.contact.force import (
     ForceContact,
     contact_nodes,
+    contact_rows,
     distribute,
     forces_on_nodes,
 )
+from dynnet.contact.normals import hold_normals
 from dynnet.errors import InputError, require
 from dynnet.network import DynamicNetwork
 from dynnet.solve import diagnostics
@@ -380,7 +383,7 @@ _ROWS = 512
 class _Contacts:
     """The contacts of one detection: ``G``, the compliance ``C`` and the rest gaps."""
 
-    def __init__(self, model: _Model, found: Correspondences, margin: float = 0.0):
+    def __init__(self, model: _Model, found: Correspondences, margin=0.0):
         self.found = found
         nodes, coefficients = contact_nodes(found)
         mobile = model.mobile[nodes]
@@ -391,10 +394,11 @@ class _Contacts:
         self.coefficients = np.where(mobile, coefficients, 0.0)[self.rows]
         self.normals = found.normals[self.rows]
         P = model.network.rest_positions
-        # g(d) = g_rest + G d with g_rest the gap at d = 0 (same n, beta), less the margin the
-        # contacts are held at (options margin)
+        # g(d) = g_rest + G d with g_rest the gap at d = 0 (same n, beta), less the gap each
+        # contact is held at (options margin; per row: contact.edges.target_gaps)
+        target = np.broadcast_to(margin, len(nodes))[self.rows]
         self.g_rest = np.einsum("cj,cja,ca->c", coefficients[self.rows], P[nodes[self.rows]],
-                                self.normals) - margin  # fmt: skip
+                                self.normals) - target  # fmt: skip
         Dinv = model.A_diagonal_inverse()[self.nodes]  # (c, 4, 3, 3)
         jacobi = np.einsum("cj,ca,cjab,cb->c", self.coefficients**2, self.normals, Dinv,
                            self.normals)  # fmt: skip
@@ -543,6 +547,24 @@ class _ActiveBlock:
             x = x - Y @ np.linalg.solve(Y[at], x[at])  # x_D = 0
         return x[where[idx]]
 
+
+# The edge stage of solve_equilibrium: the edge-edge rows (dynnet.contact.edges) join only
+# once the outer iterations with the vertex-face rows alone have met their test or stalled with every vertex
+# out, and only if some surface edges then cross (a pair of the rule's with a gap below 0):
+# constraint generation, as an active-set method adds the constraints a solution violates (a
+# solve that stalled with vertices inside has torn through: edge rows there only cost time,
+# measured on mixed-materials@2x: over 6 minutes instead of 4 s, still stalled). With them from
+# the first iteration the solver derailed on scenes it solved without them (measured:
+# block-edge-into-face@3x stalled with 8-32 crossings instead of converging in 83 iterations;
+# sphere-into-edge at 1x-3x and cylinder-across-edge@3x converged either way).
+
+# The held-normal stage of solve_equilibrium: its contacts' normals (dynnet.contact.normals)
+# are held once its outer iterations have stalled without them (the stall count then starts again):
+# where the smoothed normal flips between two directions every iteration it settles then
+# (measured: cylinder-across-edge@2x, stalled after 52 iterations without, converged in 11 with
+# them from the first; @3x stalled, converged in 40), but from the first iteration they also
+# cost a scene it solved (block-edge-into-face@2x: stalled after 41 instead of converging in 31).
+# Not after a stall with vertices inside (torn through: paper@3x took 216 s instead of 73).
 
 #: active-set steps from :func:`_start`'s set before starting again from every penetrating contact
 #: (from it the loop settled in 1-9 steps on the paper's scene at f = 1, 2, 4 and the other
@@ -743,12 +765,26 @@ def solve_equilibrium(
     adjacency = None if faces is None else faces_at(faces, network.n_nodes)
     reach = (opts["band"] + opts["margin"]) * length
 
-    def with_creases(found, positions) -> ContactRows:
-        """The detector's rows and the crease rows (:mod:`dynnet.contact.creases`)."""
-        rows = ContactRows.of(found)
-        if not len(found) or faces is None:
-            return rows
-        return rows.join(crease_rows(positions, faces, found, reach, adjacency))
+    edges = None if faces is None else EdgeContact(faces, network.topology.face_object)
+
+    # the edge-edge rows join once the vertex rows have done what they can (the edge stage,
+    # above), the normals are held once the iterations stall (the held-normal stage, above)
+    edge_stage = holding = False
+
+    def edges_cross(positions) -> bool:
+        return edges is not None and bool((edges.rows(positions, reach)[0].gaps < 0).any())
+
+    def with_creases(found, positions, previous=None) -> ContactRows:
+        """The contact rows (:func:`dynnet.contact.force.contact_rows`: the detector's, the
+        crease and the edge-edge rows, held by ``previous``: last iteration's rows, forces and
+        detector rows) but the kept ones: those are the rounds' way to release a force over a
+        few rounds; here each outer iteration's solve sets every force afresh (kept as hard
+        constraints, rows on faces a vertex has left held it there: measured on
+        cylinder-across-edge@3x, stalled with 52 crossings instead of converged)."""
+        rows, _, kept_from = contact_rows(positions, found, faces,
+                                          None if faces is None else reach, margin, adjacency,
+                                          edges if edge_stage else None, previous)  # fmt: skip
+        return rows.take(np.arange(kept_from))
 
     def measure(d, found, rows, lam_found, iteration):
         positions = P + d
@@ -778,7 +814,7 @@ def solve_equilibrium(
     final_found, final_rows, final_lam = found, rows, np.zeros(len(rows))
     iteration = 0
     for iteration in range(1, max_iterations + 1):
-        contacts = _Contacts(model, rows, margin)
+        contacts = _Contacts(model, rows, target_gaps(rows, margin))
         carried_all = carry(previous_rows, previous_lam, previous_primary, rows, len(found),
                             n_faces)[0]  # fmt: skip
         carried = carried_all[contacts.rows]
@@ -815,7 +851,9 @@ def solve_equilibrium(
             break
         # re-detect at the new positions; the forces carry over by vertex
         fresh = _detect(detector, network, P + d, found)
-        fresh_rows = with_creases(fresh, P + d)
+        if holding:  # the normals flipped: held (dynnet.contact.normals, the held-normal stage)
+            fresh = hold_normals(fresh, found, lam_found[: len(found)], P + d)
+        fresh_rows = with_creases(fresh, P + d, (rows, lam_found, len(found)))
         lam_fresh = carry(rows, lam_found, len(found), fresh_rows, len(fresh), n_faces)[0]
         record = measure(d, fresh, fresh_rows, lam_fresh, iteration)
         history.append(record)
@@ -832,15 +870,30 @@ def solve_equilibrium(
         balanced = record.max_force < eps2 and record.max_penetration < eps1
         # no contact before or after: the linear solve was exact, another pass changes nothing
         exact = not len(previous_rows) and not len(fresh)
-        if balanced and (exact or (settled and moved < eps1)):
-            status = "converged"
-            break
+        done = balanced and (exact or (settled and moved < eps1))
         merit = stall_merit(record, eps1, eps2, "mobile")
         if merit < 0.99 * best:
             best, best_iteration = merit, iteration
         elif iteration - best_iteration >= RELAX_AFTER and relax == 1.0:
             relax = RELAXATION
-        if iteration - best_iteration >= STALL_ITERATIONS * (1 + phase):
+        stuck = iteration - best_iteration >= STALL_ITERATIONS * (1 + phase)
+        vertices_out = record.max_penetration < eps1  # else: torn through, no edge stage
+        if (done or stuck) and not edge_stage and vertices_out and edges_cross(P + d):
+            edge_stage = True  # edges still cross: on with the edge-edge rows (the edge stage)
+            rows = final_rows = with_creases(fresh, P + d, (previous_rows, previous_lam,
+                                                            previous_primary))  # fmt: skip
+            final_lam = carry(previous_rows, previous_lam, previous_primary, rows, len(fresh),
+                              n_faces)[0]  # fmt: skip
+            best, best_iteration, relax, phase, active_vertices = math.inf, iteration, 1.0, 0, None
+            continue
+        if stuck and not done and not holding and vertices_out:
+            holding = True  # held normals from now on (the held-normal stage, above)
+            best, best_iteration, relax, phase, active_vertices = math.inf, iteration, 1.0, 0, None
+            continue
+        if done:
+            status = "converged"
+            break
+        if stuck:
             if relax * RELAXATION < RELAX_FLOOR:
                 status = "stalled"
                 break

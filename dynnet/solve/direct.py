@@ -548,15 +548,15 @@ class _ActiveBlock:
         return x[where[idx]]
 
 
-# The edge stage of solve_equilibrium: the edge-edge rows (dynnet.contact.edges) join only
-# once the outer iterations with the vertex-face rows alone have met their test or stalled
-# with every vertex out, and only if some surface edges then cross (a pair of the rule's with a
-# gap below 0): constraint generation, as an active-set method adds the constraints a solution violates (a
-# solve that stalled with vertices inside has torn through: edge rows there only cost time,
-# measured on mixed-materials@2x: over 6 minutes instead of 4 s, still stalled). With them from
-# the first iteration the solver derailed on scenes it solved without them (measured:
-# block-edge-into-face@3x stalled with 8-32 crossings instead of converging in 83 iterations;
-# sphere-into-edge at 1x-3x and cylinder-across-edge@3x converged either way).
+# The edge stage of solve_equilibrium: the edge-edge rows (dynnet.contact.edges) join only once the
+# outer iterations with the vertex-face rows alone have met their test or stalled with every vertex
+# out, and only if some surface edges then cross (a pair of the rule's with a gap below 0):
+# constraint generation, as an active-set method adds the constraints a solution violates (a solve
+# that stalled with vertices inside has torn through: edge rows there only cost time, measured on
+# mixed-materials@2x: over 6 minutes instead of 4 s, still stalled). With them from the first
+# iteration the solver derailed on scenes it solved without them (measured: block-edge-into-face@3x
+# stalled with 8-32 crossings instead of converging in 83 iterations; sphere-into-edge at 1x-3x and
+# cylinder-across-edge@3x converged either way).
 
 # The held-normal stage of solve_equilibrium: its contacts' normals (dynnet.contact.normals)
 # are held once its outer iterations have stalled without them (the stall count then starts again):

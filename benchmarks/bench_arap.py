@@ -199,7 +199,7 @@ def main(argv=None) -> None:
     from importlib.metadata import version
 
     from dynnet.solve.modes import OPTIONS
-    from dynnet.testing.checks import surface_crossings
+    from dynnet.testing.checks.surfaces import surface_crossings
 
     libraries = ", ".join(f"{name} {version(name)}" for name in LIBRARIES)
     print(f"{platform.node()} {platform.machine()}, {os.cpu_count()} cpus, load "

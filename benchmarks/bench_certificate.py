@@ -103,7 +103,8 @@ def best(meshes, points, repeat: int) -> dict[str, float]:
 
 def references(state: Path) -> tuple[int, int]:
     """Counts by dynnet.testing.checks (winding number > 1/2; proper edge-triangle crossings)."""
-    from dynnet.testing.checks import load_state, no_vertex_inside, surface_crossings
+    from dynnet.testing.checks.state import load_state
+    from dynnet.testing.checks.surfaces import no_vertex_inside, surface_crossings
 
     s = load_state(state)
     return no_vertex_inside(s).details["inside"], surface_crossings(s).details["crossings"]

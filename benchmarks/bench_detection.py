@@ -252,7 +252,8 @@ def surface_same(a, b) -> bool:
 
 
 def surface_main() -> None:
-    from dynnet.collision.surface import SKIN_FRACTION, SurfacePointDetector
+    from dynnet.collision.surface.detector import SurfacePointDetector
+    from dynnet.collision.surface.lists import SKIN_FRACTION
 
     parser = argparse.ArgumentParser(description="SurfacePointDetector in a loop of calls")
     parser.add_argument("--repeat", type=int, default=5, help="loops per timing (best is kept)")

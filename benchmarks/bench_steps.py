@@ -126,7 +126,8 @@ def solve(rigid: bool, kwargs: dict, max_rounds: int):
 def check(result) -> str:
     if not result.converged:
         return "-"
-    from dynnet.testing.checks import check_all, state_from_run
+    from dynnet.testing.checks.report import check_all
+    from dynnet.testing.checks.state import state_from_run
 
     try:
         report = check_all(state_from_run(result), result.eps1, result.eps2)

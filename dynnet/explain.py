@@ -58,7 +58,7 @@ from dynnet.files.results import read_results
 from dynnet.inspection import Inspectable, Table, fields, format_value
 from dynnet.inspection import jsonable as _jsonable
 from dynnet.network import DynamicNetwork
-from dynnet.scenarios.loader import parse_scenario
+from dynnet.scenarios.loader.scenario import parse_scenario
 from dynnet.solve.scheduler import Scheduler, correction_weights
 
 __all__ = ["ContactUpdate", "Explanation", "NodeState", "Signal", "explain", "explain_captured",

@@ -30,7 +30,7 @@ from dynnet import (
 )
 from dynnet.cli import main
 from dynnet.collision.detectors import NearestVertexDetector, RadialDetector
-from dynnet.collision.surface import SurfacePointDetector
+from dynnet.collision.surface.detector import SurfacePointDetector
 from dynnet.errors import InputTypeError, MeshError, ResourceError
 from dynnet.files.results import read_results
 from dynnet.limits import available_memory, memory_limit

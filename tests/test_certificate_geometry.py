@@ -31,14 +31,13 @@ from dynnet.certificate.geometry import (
     surface_edges,
     winding_number,
 )
-from dynnet.testing.checks import (
-    load_state,
-    no_vertex_inside,
+from dynnet.testing.checks.geometry import (
     point_mesh_distance,
     segments_cross_triangles,
-    surface_crossings,
     winding_numbers,
 )
+from dynnet.testing.checks.state import load_state
+from dynnet.testing.checks.surfaces import no_vertex_inside, surface_crossings
 
 SOLVER_MODULES = (
     "dynnet.collision",

@@ -20,23 +20,21 @@ from hypothesis import strategies as st
 import dynnet
 from dynnet import DynamicNetwork, Material
 from dynnet.testing import checks, scenes
-from dynnet.testing.checks import (
-    action_equals_reaction,
-    check_all,
-    contacts_closed,
+from dynnet.testing.checks.contacts import action_equals_reaction, contacts_closed
+from dynnet.testing.checks.forces import (
     fixed_nodes_unmoved,
     forces,
     free_nodes_balanced,
-    load_state,
-    no_vertex_inside,
+    stiffness_matrix,
+)
+from dynnet.testing.checks.geometry import (
     point_mesh_distance,
     segments_cross_triangles,
-    state_from_run,
-    stiffness_matrix,
-    surface_crossings,
-    two_node_spring,
     winding_numbers,
 )
+from dynnet.testing.checks.report import check_all
+from dynnet.testing.checks.state import load_state, state_from_run, two_node_spring
+from dynnet.testing.checks.surfaces import no_vertex_inside, surface_crossings
 
 DOCS = Path(__file__).resolve().parents[1] / "docs"
 
@@ -46,9 +44,9 @@ DOCS = Path(__file__).resolve().parents[1] / "docs"
 
 
 def test_checker_imports_no_engine_code():
-    source = Path(checks.__file__).read_text(encoding="utf-8")
     imported = set()
-    for node in ast.walk(ast.parse(source)):
+    sources = [p.read_text(encoding="utf-8") for p in Path(checks.__file__).parent.glob("*.py")]
+    for node in (n for s in sources for n in ast.walk(ast.parse(s))):
         if isinstance(node, ast.Import):
             imported |= {a.name for a in node.names}
         elif isinstance(node, ast.ImportFrom) and node.module:
@@ -60,7 +58,8 @@ def test_checker_imports_no_engine_code():
         "dynnet.solve.scheduler",
     }
     assert not {m for m in imported if any(m.startswith(f) for f in forbidden)}
-    assert {m for m in imported if m.startswith("dynnet")} <= {"dynnet.files.run_files"}
+    own = {m for m in imported if m.startswith(checks.__name__)}  # its own submodules
+    assert {m for m in imported if m.startswith("dynnet")} - own <= {"dynnet.files.run_files"}
 
 
 # ------------------------------------------------------------------------------------------------

@@ -13,7 +13,7 @@ from dynnet.contact.creases import ContactRows, carry, crease_rows, persisting_r
 from dynnet.meshes import Body, subdivided_box
 from dynnet.scenarios import load_scenario
 from dynnet.testing import certificate_of
-from dynnet.testing.checks import state_from_run
+from dynnet.testing.checks.state import state_from_run
 
 # A valley: two triangles meeting along the y axis, each rising 0.3 per unit away from it (a
 # concave crease, seen from above), and a ridge: the same turned upside down (convex).

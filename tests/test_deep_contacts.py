@@ -7,7 +7,7 @@ import pytest
 import dynnet
 from dynnet import DynamicNetwork, Material
 from dynnet.collision import deep
-from dynnet.collision.surface import SurfacePointDetector
+from dynnet.collision.surface.detector import SurfacePointDetector
 from dynnet.errors import InputError
 from dynnet.meshes import Body, subdivided_box, uv_sphere
 from dynnet.solve.direct import solve_equilibrium

@@ -13,7 +13,7 @@ from dynnet.contact.edges import HOLD, EdgeContact
 from dynnet.meshes import Body, subdivided_box
 from dynnet.scenarios import load_scenario
 from dynnet.testing import certificate_of
-from dynnet.testing.checks import state_from_run
+from dynnet.testing.checks.state import state_from_run
 
 pytestmark = pytest.mark.filterwarnings("ignore:the objects do not touch at rest")
 
@@ -230,16 +230,22 @@ def test_a_turned_normal_on_the_same_face_is_held_and_its_gap_measured_along_it(
 
 def test_the_direct_solver_settles_where_the_smoothed_normal_flipped():
     """cylinder-across-edge@2x on the direct solver: the contacts' smoothed normals near the
-    block's edge flipped between two directions every outer iteration (stalled at 340 eps2);
-    with the held normals it converges, certified; without them it still stalls."""
+    block's edge flip between two directions every outer iteration; with the held normals it
+    converges, certified, in under half the iterations it needs without them (there only the
+    relaxation ladder damps the flip: 71 against 187, measured). With the closest points as the
+    detector gives them (``deep = "closest"``): the ray rule of deep overlaps redirects rows of
+    this scene, and with it the direct solver stalls here (benchmarks/README.md, session 5)."""
     from dynnet.solve import direct
 
-    result = dynnet.run(load_scenario("cylinder-across-edge@2x").network(), engine="direct")
+    closest = {"deep": "closest"}
+    result = dynnet.run(load_scenario("cylinder-across-edge@2x").network(), engine="direct",
+                        options=closest)  # fmt: skip
     assert result.status == "converged", result.certificate.summary()
     original = direct.hold_normals
     try:
         direct.hold_normals = lambda found, *arguments: found
-        without = dynnet.run(load_scenario("cylinder-across-edge@2x").network(), engine="direct")
+        without = dynnet.run(load_scenario("cylinder-across-edge@2x").network(), engine="direct",
+                             options=closest)  # fmt: skip
     finally:
         direct.hold_normals = original
-    assert without.status == "stalled"
+    assert without.status == "stalled" or len(without.history) > 2 * len(result.history)

@@ -12,7 +12,7 @@ import dynnet.solve.direct
 from dynnet import DynamicNetwork, Material
 from dynnet.cli import main
 from dynnet.collision.detectors import NearestVertexDetector
-from dynnet.collision.surface import SurfacePointDetector
+from dynnet.collision.surface.detector import SurfacePointDetector
 from dynnet.files.trace import Trace
 from dynnet.meshes import Body, paper_scene, subdivided_box
 from dynnet.solve.direct import (

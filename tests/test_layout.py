@@ -74,6 +74,74 @@ GEOMETRY = {
     ],
 }  # fmt: skip
 
+#: The same for ``dynnet.testing.checks`` (split by devtools/relayout2/split.py).
+CHECKS = {
+    "dynnet.testing.checks.result": [
+        "CheckResult",
+    ],
+    "dynnet.testing.checks.state": [
+        "load_state", "state_from_run", "_S", "mean_edge_length", "default_tolerances",
+        "two_node_spring",
+    ],
+    "dynnet.testing.checks.forces": [
+        "Forces", "fixed_nodes_unmoved", "assert_fixed_nodes_unmoved", "stiffness_matrix", "forces",
+        "free_nodes_balanced", "assert_free_nodes_balanced",
+    ],
+    "dynnet.testing.checks.contacts": [
+        "action_equals_reaction", "assert_action_equals_reaction", "contacts_closed",
+        "assert_contacts_closed",
+    ],
+    "dynnet.testing.checks.geometry": [
+        "winding_numbers", "point_mesh_distance", "segments_cross_triangles", "_surface_edges",
+    ],
+    "dynnet.testing.checks.surfaces": [
+        "no_vertex_inside", "assert_no_vertex_inside", "surface_crossings",
+        "assert_no_surface_crossings",
+    ],
+    "dynnet.testing.checks.report": [
+        "Report", "check_all", "assert_all",
+    ],
+}  # fmt: skip
+
+#: The same for ``dynnet.collision.surface`` (split by devtools/relayout2/split.py).
+SURFACE = {
+    "dynnet.collision.surface.closest": [
+        "TIE_TOLERANCE", "_closest_points",
+    ],
+    "dynnet.collision.surface.normals": [
+        "FEATURE_TOLERANCE", "DIRECTION_TOLERANCE", "NORMALS", "SMOOTHING", "_adjacency",
+        "_smooth_normals",
+    ],
+    "dynnet.collision.surface.lists": [
+        "SKIN_FRACTION",
+    ],
+    "dynnet.collision.surface.detector": [
+        "DEEP", "SurfacePointDetector",
+    ],
+}  # fmt: skip
+
+#: The same for ``dynnet.scenarios.loader`` (split by devtools/relayout2/split.py).
+LOADER = {
+    "dynnet.scenarios.loader.values": [
+        "_fail", "_suggest", "_check_keys", "_is_number",
+    ],
+    "dynnet.scenarios.loader.solver": [
+        "DETECTOR_KINDS", "solver_keys", "default_engine", "detector_classes",
+    ],
+    "dynnet.scenarios.loader.objects": [
+        "MESH_PRIMITIVES", "ObjectSpec", "OverlapMove", "_tidy",
+    ],
+    "dynnet.scenarios.loader.scenario": [
+        "Scenario", "parse_scenario",
+    ],
+    "dynnet.scenarios.loader.builtin": [
+        "builtin_scenarios", "builtin_source", "load_scenario",
+    ],
+    "dynnet.scenarios.loader.toml_writer": [
+        "to_toml",
+    ],
+}  # fmt: skip
+
 #: A module moved into a subpackage: old path -> new path, and one name it defines (filled in by
 #: the regrouping, which moves the files; empty while every module is where it was).
 MOVED: dict[str, tuple[str, str]] = {
@@ -105,7 +173,14 @@ def test_every_module_path_of_before_the_regrouping_still_imports(path):
 
 
 @pytest.mark.parametrize(
-    "old, homes", [("dynnet.meshes", MESHES), ("dynnet.collision.geometry", GEOMETRY)]
+    "old, homes",
+    [
+        ("dynnet.meshes", MESHES),
+        ("dynnet.collision.geometry", GEOMETRY),
+        ("dynnet.testing.checks", CHECKS),
+        ("dynnet.collision.surface", SURFACE),
+        ("dynnet.scenarios.loader", LOADER),
+    ],
 )
 def test_a_split_module_still_offers_every_name_as_the_object_its_new_home_defines(old, homes):
     before = importlib.import_module(old)

@@ -25,7 +25,7 @@ from dynnet.cli import main
 from dynnet.errors import InputError
 from dynnet.mesh_checks import mesh_problems
 from dynnet.scenarios import builtin_scenarios, builtin_source, load_scenario, parse_scenario
-from dynnet.testing.checks import point_mesh_distance, winding_numbers
+from dynnet.testing.checks.geometry import point_mesh_distance, winding_numbers
 
 ROOT = Path(__file__).resolve().parent.parent
 MESHES = ROOT / "dynnet" / "scenarios" / "meshes"

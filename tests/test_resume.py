@@ -20,7 +20,7 @@ from hypothesis import strategies as st
 
 from dynnet import DynamicNetwork
 from dynnet.cli import EXIT_INPUT, EXIT_NOT_CONVERGED, main
-from dynnet.collision.surface import SurfacePointDetector
+from dynnet.collision.surface.detector import SurfacePointDetector
 from dynnet.errors import InputError
 from dynnet.files import checkpoint
 from dynnet.files.results import read_results, state_arrays, write_results

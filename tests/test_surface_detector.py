@@ -15,9 +15,9 @@ from hypothesis import strategies as st
 
 from dynnet.collision import geometry
 from dynnet.collision.base import Correspondences, Topology
-from dynnet.collision.surface import SurfacePointDetector
+from dynnet.collision.surface.detector import SurfacePointDetector
 from dynnet.meshes import subdivided_box, uv_sphere
-from dynnet.testing.checks import point_mesh_distance, winding_numbers
+from dynnet.testing.checks.geometry import point_mesh_distance, winding_numbers
 
 # --- scenes -------------------------------------------------------------------------------------
 

@@ -153,7 +153,7 @@ SPLITS = [
                 "The surface-point detector (section 2.2's ``CollisionDetection()`` of the\n"
                 "converging mode): each surface vertex in or near another object corresponds to its\n"
                 "closest point there, with the normal and the gap.",
-                ["SurfacePointDetector"],
+                ["SurfacePointDetector", "DEEP"],
             ),
         },
     ),

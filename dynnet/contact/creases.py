@@ -34,7 +34,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from dynnet.collision.base import Correspondences
-from dynnet.collision.surface import _closest_points
+from dynnet.collision.surface.closest import _closest_points
 
 #: A face counts as concave against a neighbour when each one's centroid lies above the other's
 #: plane by more than this fraction of the distance between the centroids (about 3 degrees):

@@ -63,8 +63,11 @@ LAZY_IMPORTS = {
 STARTUP_MODULES = (
     "dynnet", "dynnet.cli", "dynnet.files.checkpoint", "dynnet.files.export",
     "dynnet.files.per_node", "dynnet.run_scenario", "dynnet.scenarios.loader",
-    "dynnet.notebook", "dynnet.study", "dynnet.study.command", "dynnet.study.plot",
-    "dynnet.study.runner", "dynnet.study.spec",
+    "dynnet.scenarios.loader.values", "dynnet.scenarios.loader.solver",
+    "dynnet.scenarios.loader.objects", "dynnet.scenarios.loader.scenario",
+    "dynnet.scenarios.loader.builtin", "dynnet.scenarios.loader.toml_writer", "dynnet.notebook",
+    "dynnet.study", "dynnet.study.command", "dynnet.study.plot", "dynnet.study.runner",
+    "dynnet.study.spec",
 )  # fmt: skip
 
 #: function-level imports that point up the layers, left out of the cycle test, each with why:

@@ -7,21 +7,16 @@ twice its overlap (its ``[overlap]`` table). The format is documented in
 (``dynnet scenario show paper`` prints one).
 """
 
-from dynnet.scenarios.loader import (
+from dynnet.scenarios.loader.builtin import builtin_scenarios, builtin_source, load_scenario
+from dynnet.scenarios.loader.objects import MESH_PRIMITIVES, ObjectSpec, OverlapMove
+from dynnet.scenarios.loader.scenario import Scenario, parse_scenario
+from dynnet.scenarios.loader.solver import (
     DETECTOR_KINDS,
-    MESH_PRIMITIVES,
-    ObjectSpec,
-    OverlapMove,
-    Scenario,
-    builtin_scenarios,
-    builtin_source,
     default_engine,
     detector_classes,
-    load_scenario,
-    parse_scenario,
     solver_keys,
-    to_toml,
 )
+from dynnet.scenarios.loader.toml_writer import to_toml
 
 __all__ = [
     "DETECTOR_KINDS", "MESH_PRIMITIVES", "ObjectSpec", "OverlapMove", "Scenario",

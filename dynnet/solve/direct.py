@@ -70,7 +70,7 @@ from scipy.sparse.csgraph import connected_components
 from scipy.sparse.linalg import splu
 
 from dynnet.collision.base import Correspondences
-from dynnet.collision.surface import SurfacePointDetector
+from dynnet.collision.surface.detector import SurfacePointDetector
 from dynnet.contact.creases import ContactRows, carry, faces_at
 from dynnet.contact.edges import EdgeContact, target_gaps
 from dynnet.contact.force import (

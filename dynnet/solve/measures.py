@@ -18,7 +18,7 @@ from dynnet import formulas
 from dynnet.certificate import Certificate, certify
 from dynnet.collision.base import Correspondences, FunctionDetector
 from dynnet.collision.detectors import NearestVertexDetector
-from dynnet.collision.surface import SurfacePointDetector
+from dynnet.collision.surface.detector import SurfacePointDetector
 from dynnet.errors import InputError, InputTypeError, require
 from dynnet.network import DynamicNetwork
 from dynnet.solve.records import RoundRecord

@@ -22,16 +22,11 @@ from pathlib import Path
 from typing import Any
 
 from dynnet.errors import InputError, InputTypeError
-from dynnet.scenarios.loader import (
-    _check_keys,
-    _fail,
-    _is_number,
-    _suggest,
-    _tidy,
-    load_scenario,
-    parse_scenario,
-    to_toml,
-)
+from dynnet.scenarios.loader.builtin import load_scenario
+from dynnet.scenarios.loader.objects import _tidy
+from dynnet.scenarios.loader.scenario import parse_scenario
+from dynnet.scenarios.loader.toml_writer import to_toml
+from dynnet.scenarios.loader.values import _check_keys, _fail, _is_number, _suggest
 
 __all__ = [
     "OVERLAP",

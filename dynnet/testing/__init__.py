@@ -16,29 +16,29 @@ docs/testing.md has an example property test to copy.
 """
 
 from dynnet.testing.certified import assert_certified, certificate_of
-from dynnet.testing.checks import (
-    CheckResult,
-    Forces,
-    Report,
+from dynnet.testing.checks.contacts import (
     action_equals_reaction,
     assert_action_equals_reaction,
-    assert_all,
     assert_contacts_closed,
+    contacts_closed,
+)
+from dynnet.testing.checks.forces import (
+    Forces,
     assert_fixed_nodes_unmoved,
     assert_free_nodes_balanced,
-    assert_no_surface_crossings,
-    assert_no_vertex_inside,
-    check_all,
-    contacts_closed,
     fixed_nodes_unmoved,
     forces,
     free_nodes_balanced,
-    load_state,
+)
+from dynnet.testing.checks.geometry import point_mesh_distance, winding_numbers
+from dynnet.testing.checks.report import Report, assert_all, check_all
+from dynnet.testing.checks.result import CheckResult
+from dynnet.testing.checks.state import load_state, state_from_run
+from dynnet.testing.checks.surfaces import (
+    assert_no_surface_crossings,
+    assert_no_vertex_inside,
     no_vertex_inside,
-    point_mesh_distance,
-    state_from_run,
     surface_crossings,
-    winding_numbers,
 )
 
 #: the names that need hypothesis (a test dependency), imported on first use, so the checks

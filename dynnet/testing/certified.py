@@ -21,7 +21,7 @@ import os
 from pathlib import Path
 
 from dynnet.certificate import Certificate, certify
-from dynnet.testing.checks import load_state, mean_edge_length, state_from_run
+from dynnet.testing.checks.state import load_state, mean_edge_length, state_from_run
 
 __all__ = ["assert_certified", "certificate_of"]
 

@@ -37,7 +37,8 @@ from dynnet.errors import require
 from dynnet.material import Material
 from dynnet.meshes import Body, assemble, interior_grid, uv_sphere
 from dynnet.network import DynamicNetwork
-from dynnet.testing.checks import mean_edge_length, point_mesh_distance, winding_numbers
+from dynnet.testing.checks.geometry import point_mesh_distance, winding_numbers
+from dynnet.testing.checks.state import mean_edge_length
 
 __all__ = [
     "KINDS",

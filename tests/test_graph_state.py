@@ -271,3 +271,23 @@ def test_a_new_run_discards_what_an_earlier_run_left_to_evaluate():
     reference, _ = run(bodies, "object", "converging", {}, 0.05, 2)
     assert_same_graph(reference, network, 2.0, 10.0)
     assert network._pending is None  # evaluated by that access, once
+
+
+def test_the_multilevel_rounds_leave_the_graph_of_their_final_state():
+    """``options={"levels": 2}`` (a fine network with a coarse one): the graph after the run
+    holds the final committed state as the other engines leave it: every node's ``chi1`` the
+    engine's committed positions and ``chi3`` its rounds, ``chi4`` and every signal the output
+    functions of that state."""
+    from dynnet.testing.scenes import sphere_into_box
+
+    network = DynamicNetwork.from_meshes(sphere_into_box(segments=32, rings=17, divisions=10))
+    scheduler = dynnet.Scheduler(network, engine="vectorized", options={"levels": 2},
+                                 max_rounds=40)  # fmt: skip
+    result = scheduler.run()
+    assert scheduler.engine.coarse and len(scheduler.engine.sizes) == 2  # a coarse network
+    assert result.rounds >= 1 and not network._built
+    for node in network.nodes:
+        assert node.chi3 == result.rounds
+    np.testing.assert_array_equal(network.positions(), scheduler.engine.chi1)
+    assert_signals_are_the_final_states(network)
+    assert any(isinstance(d["edge"], ForceEdge) for _, _, d in network.graph.edges(data=True))

@@ -52,6 +52,20 @@ def test_objects_that_do_not_touch_are_warned_about():
     assert result.rounds == 0 and len(result.warnings) == 1
 
 
+def test_objects_whose_edges_cross_with_every_vertex_outside_are_not_said_not_to_touch():
+    """Two boxes whose ridges cross between their vertices: no vertex is in contact, but the
+    edges pass through each other, so there is something to resolve (the edge-edge rows do): no
+    "do not touch" warning, on either solver."""
+    from tests.test_edge_contact import crossing_ridges
+
+    for engine in ("vectorized", "direct"):
+        net = dynnet.DynamicNetwork.from_meshes(crossing_ridges())
+        with warnings.catch_warnings():
+            warnings.simplefilter("error", SetupWarning)
+            result = dynnet.run(net, engine=engine)
+        assert result.warnings == [] and result.status == "converged", engine
+
+
 def test_a_sound_scene_gets_no_warning():
     net = dynnet.DynamicNetwork.from_meshes(scenes.two_boxes())
     with warnings.catch_warnings():

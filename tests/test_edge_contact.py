@@ -15,8 +15,6 @@ from dynnet.scenarios import load_scenario
 from dynnet.testing import certificate_of
 from dynnet.testing.checks.state import state_from_run
 
-pytestmark = pytest.mark.filterwarnings("ignore:the objects do not touch at rest")
-
 HALF_DIAGONAL = np.sqrt(0.5)
 
 

@@ -6,7 +6,8 @@ library user sees it once and can filter it, and it is recorded in ``RunResult.w
 
 * an object with no fixed node and no external input that, held by the contacts alone, moved as
   a rigid body (its mean displacement) by more than it deformed: it slid away;
-* objects that do not touch at rest: there is nothing to resolve;
+* objects that do not touch at rest (no vertex in contact, no edge through another's): there is
+  nothing to resolve;
 * (from the scenario loader) a fixed region that matches no node of its object.
 
 Scenes that cannot be resolved at all are not warned about but refused
@@ -18,6 +19,8 @@ from __future__ import annotations
 import warnings
 
 import numpy as np
+
+from dynnet.contact.edges import EdgeContact
 
 __all__ = ["SetupWarning", "after_run", "before_run", "warn"]
 
@@ -43,10 +46,22 @@ def unheld_objects(network) -> list[int]:
     return [b for b in range(network.n_objects) if not held[b] and not pushed[b]]
 
 
+def edges_cross_at_rest(network) -> bool:
+    """Whether a surface edge of one object passes through another's at the rest positions (an
+    edge-edge row of :mod:`dynnet.contact.edges` with a gap below 0): objects can overlap with no
+    vertex in contact, an edge across another's edge."""
+    faces = network.topology.faces
+    if faces is None or not len(faces):
+        return False
+    rule = EdgeContact(faces, network.topology.face_object)
+    rows = rule.rows(network.rest_positions, network.mean_edge_length())[0]
+    return bool((rows.gaps < 0).any())
+
+
 def before_run(network, correspondences) -> list[str]:
     """The warnings a network and its rest-state correspondences call for, issued."""
     found: list[str] = list(getattr(network, "setup_warnings", []))  # the scenario's, issued
-    if network.n_objects > 1 and not len(correspondences):
+    if network.n_objects > 1 and not len(correspondences) and not edges_cross_at_rest(network):
         warn(
             "the objects do not touch at rest (no vertex in contact with another object): there "
             "is nothing to resolve; move them so that they overlap",

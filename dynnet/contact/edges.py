@@ -278,6 +278,11 @@ class EdgeContact:
                           keys[lost])  # fmt: skip
         return rows, kept, source
 
+    def crossing(self, positions, reach: float) -> bool:
+        """Whether some surface edges pass through each other at ``positions``: a row of the rule
+        (within ``reach``) with a gap below 0."""
+        return bool((self.rows(positions, reach)[0].gaps < 0).any())
+
     def _make(self, first, second, s, t, normal, gap, keys) -> ContactRows:
         e = self.edges.edges
         nodes = np.stack([e[first, 0], e[first, 1], e[second, 0], e[second, 1]], axis=1)

@@ -313,8 +313,7 @@ class ForceContact:
         faces = network.topology.faces
         if self.edges_on or self.creases is None or faces is None or not depth < eps1:
             return False
-        found = self.edge_contact(network).rows(positions, self.creases)[0]
-        self.edges_on = bool((found.gaps < 0).any())
+        self.edges_on = self.edge_contact(network).crossing(positions, self.creases)
         return self.edges_on
 
     # -- the correction -------------------------------------------------------------------------

@@ -54,8 +54,7 @@ def edges_cross_at_rest(network) -> bool:
     if faces is None or not len(faces):
         return False
     rule = EdgeContact(faces, network.topology.face_object)
-    rows = rule.rows(network.rest_positions, network.mean_edge_length())[0]
-    return bool((rows.gaps < 0).any())
+    return rule.crossing(network.rest_positions, network.mean_edge_length())
 
 
 def before_run(network, correspondences) -> list[str]:

@@ -772,7 +772,7 @@ def solve_equilibrium(
     edge_stage = holding = False
 
     def edges_cross(positions) -> bool:
-        return edges is not None and bool((edges.rows(positions, reach)[0].gaps < 0).any())
+        return edges is not None and edges.crossing(positions, reach)
 
     def with_creases(found, positions, previous=None) -> ContactRows:
         """The contact rows (:func:`dynnet.contact.force.contact_rows`: the detector's, the

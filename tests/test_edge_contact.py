@@ -42,6 +42,9 @@ def _no_edge_rows(scheduler: Scheduler) -> None:
         def rows(self, *arguments):
             return ContactRows.empty(), ContactRows.empty(), np.zeros(0, np.int64)
 
+        def crossing(self, *arguments):
+            return False
+
     scheduler.model.edge_contact = lambda network: _Nothing()
 
 
